@@ -1,0 +1,144 @@
+//! Dormand–Prince 5(4) (Dormand & Prince 1980) with the 4th-order continuous extension of
+//! Shampine (1986), as in Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.5 and II.6 (DOPRI5).
+
+use super::Stepper;
+
+/// Nodes c_i.
+pub const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
+
+/// Coupling coefficients a_ij (row i uses the first i entries).
+pub const A: [[f64; 6]; 7] = [
+    [0.0; 6],
+    [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
+    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
+    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+];
+
+/// 5th-order weights (equal to the last row of A: first same as last).
+pub const B: [f64; 7] = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0];
+
+/// b − b̂: the difference to the embedded 4th-order weights.
+pub const E: [f64; 7] = [
+    71.0 / 57600.0,
+    0.0,
+    -71.0 / 16695.0,
+    71.0 / 1920.0,
+    -17253.0 / 339200.0,
+    22.0 / 525.0,
+    -1.0 / 40.0,
+];
+
+/// Shampine's dense-output coefficients (DOPRI5's d_i).
+pub const D: [f64; 7] = [
+    -12715105075.0 / 11282082432.0,
+    0.0,
+    87487479700.0 / 32700410799.0,
+    -10690763975.0 / 1880347072.0,
+    701980252875.0 / 199316789632.0,
+    -1453857185.0 / 822651844.0,
+    69997945.0 / 29380423.0,
+];
+
+pub struct Dopri5<const N: usize> {
+    k: [[f64; N]; 7],
+    y0: [f64; N],
+    y1: [f64; N],
+    h: f64,
+}
+
+impl<const N: usize> Dopri5<N> {
+    pub fn new() -> Self {
+        Dopri5 { k: [[0.0; N]; 7], y0: [0.0; N], y1: [0.0; N], h: 0.0 }
+    }
+}
+
+impl<const N: usize> Default for Dopri5<N> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const N: usize> Stepper<N> for Dopri5<N> {
+    const ORDER: u32 = 5;
+    const ADAPTIVE: bool = true;
+
+    fn attempt<F: FnMut(f64, &[f64; N], &mut [f64; N])>(
+        &mut self,
+        rhs: &mut F,
+        t: f64,
+        y: &[f64; N],
+        f0: &[f64; N],
+        h: f64,
+        y1: &mut [f64; N],
+        f1: &mut [f64; N],
+        err: &mut [f64; N],
+    ) {
+        self.k[0] = *f0;
+        let mut stage = [0.0; N];
+        for i in 1..7 {
+            for n in 0..N {
+                let mut acc = 0.0;
+                for j in 0..i {
+                    acc += A[i][j] * self.k[j][n];
+                }
+                stage[n] = y[n] + h * acc;
+            }
+            let mut k = [0.0; N];
+            rhs(t + C[i] * h, &stage, &mut k);
+            self.k[i] = k;
+        }
+        // Stage 7 sits at y1 (FSAL): its derivative is f1.
+        *y1 = stage;
+        *f1 = self.k[6];
+        for n in 0..N {
+            let mut acc = 0.0;
+            for j in 0..7 {
+                acc += E[j] * self.k[j][n];
+            }
+            err[n] = h * acc;
+        }
+        self.y0 = *y;
+        self.y1 = *y1;
+        self.h = h;
+    }
+
+    fn dense(&self, theta: f64, out: &mut [f64; N]) {
+        let h = self.h;
+        let th1 = 1.0 - theta;
+        for n in 0..N {
+            let r2 = self.y1[n] - self.y0[n];
+            let r3 = h * self.k[0][n] - r2;
+            let r4 = r2 - h * self.k[6][n] - r3;
+            let mut r5 = 0.0;
+            for j in 0..7 {
+                r5 += D[j] * self.k[j][n];
+            }
+            r5 *= h;
+            out[n] = self.y0[n] + theta * (r2 + th1 * (r3 + theta * (r4 + th1 * r5)));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tableau_invariants() {
+        for i in 0..7 {
+            let row: f64 = A[i].iter().sum();
+            assert!((row - C[i]).abs() < 1e-15, "row {i}: Σa = {row}, c = {}", C[i]);
+        }
+        assert!((B.iter().sum::<f64>() - 1.0).abs() < 1e-15);
+        assert!(E.iter().sum::<f64>().abs() < 1e-15);
+        assert!(D.iter().sum::<f64>().abs() < 1e-12);
+        // Order conditions Σ b_i c_i^(q−1) = 1/q for q ≤ 5.
+        for q in 1..=5 {
+            let s: f64 = (0..7).map(|i| B[i] * C[i].powi(q - 1)).sum();
+            assert!((s - 1.0 / q as f64).abs() < 1e-14, "q = {q}: {s}");
+        }
+    }
+}

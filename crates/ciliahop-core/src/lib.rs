@@ -1,0 +1,18 @@
+//! ciliahop-core: the ciliary micro-hopping model of Nagaoka & Yoshida (IROS 2013) with a
+//! hybrid Runge–Kutta integrator that locates every contact and slip switch as an event.
+//!
+//! Layout: `params` (resolved parameters), `model` (body, cilia, friction, motor),
+//! `integrate` (one-step methods), `events` (switch detection and mode decisions),
+//! `simulate` (the driver), `record` (sampled output and summary), `batch` (rayon).
+
+pub mod batch;
+pub mod events;
+pub mod integrate;
+pub mod model;
+pub mod params;
+pub mod record;
+pub mod simulate;
+
+pub use batch::simulate_batch;
+pub use params::Params;
+pub use simulate::{simulate, Run, RunOptions, SimulationError};

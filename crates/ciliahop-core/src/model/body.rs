@@ -1,0 +1,270 @@
+//! The rigid body, eqs. 1-3: the right-hand side that sums the force terms of the cilia, the
+//! friction, the eccentric motor and gravity, plus the event functions of docs/numerics.md.
+
+use super::cilia::{self, Pose, Tip};
+use super::friction::{self, Mode, StickGroup};
+use super::motor::{self, MotorOutput};
+use super::{idx, State};
+use crate::params::{FrictionLaw, Params};
+
+/// Everything a right-hand-side evaluation leaves behind, per cilium and for the body.
+#[derive(Clone, Debug)]
+pub struct Diagnostics {
+    pub tips: Vec<Tip>,
+    /// F_iz of eq. 6 before the unilateral rule (N); 0 in the air.
+    pub normal_raw_n: Vec<f64>,
+    /// Transmitted normal force F_iz (N).
+    pub normal_n: Vec<f64>,
+    /// Transmitted tangential force F_ix + f_i (N).
+    pub tangential_n: Vec<f64>,
+    /// f_i (N).
+    pub friction_n: Vec<f64>,
+    /// ρ of the stuck group (friction per unit load); 0 without a group.
+    pub stick_ratio: f64,
+    pub stick_group: StickGroup,
+    pub motor: MotorOutput,
+    /// Event functions: each is ≥ 0 while the current mode holds (docs/numerics.md).
+    /// Slots 3i, 3i+1, 3i+2: contact, load, slip of cilium i; 3n, 3n+1: the stick bounds.
+    pub events: Vec<f64>,
+}
+
+/// The model with its current contact modes. Parameters are borrowed and never change.
+pub struct Model<'a> {
+    pub params: &'a Params,
+    pub modes: Vec<Mode>,
+    pub diag: Diagnostics,
+    pub rhs_evaluations: u64,
+}
+
+impl<'a> Model<'a> {
+    pub fn new(params: &'a Params) -> Self {
+        let n = params.cilia.len();
+        Model {
+            params,
+            modes: vec![Mode::Air; n],
+            diag: Diagnostics {
+                tips: vec![Tip::default(); n],
+                normal_raw_n: vec![0.0; n],
+                normal_n: vec![0.0; n],
+                tangential_n: vec![0.0; n],
+                friction_n: vec![0.0; n],
+                stick_ratio: 0.0,
+                stick_group: StickGroup::default(),
+                motor: MotorOutput::default(),
+                events: vec![f64::INFINITY; 3 * n + 2],
+            },
+            rhs_evaluations: 0,
+        }
+    }
+
+    pub fn event_count(&self) -> usize {
+        self.diag.events.len()
+    }
+
+    pub fn pose(y: &State) -> Pose {
+        let (sin_theta, cos_theta) = y[idx::THETA].sin_cos();
+        Pose {
+            x_m: y[idx::X],
+            z_m: y[idx::Z],
+            sin_theta,
+            cos_theta,
+            vx_m_s: y[idx::VX],
+            vz_m_s: y[idx::VZ],
+            theta_dot_rad_s: y[idx::THETA_DOT],
+        }
+    }
+
+    pub fn voltage_v(&self, t_s: f64) -> f64 {
+        self.params.motor.duty.at(t_s) * self.params.motor.supply_voltage_v
+    }
+
+    /// dy/dt at (t, y) in the current modes; fills `diag`.
+    pub fn derivatives(&mut self, t_s: f64, y: &State, dy: &mut State) {
+        self.rhs_evaluations += 1;
+        let p = self.params;
+        let body = &p.body;
+        let pose = Self::pose(y);
+        let unilateral = p.contact.unilateral;
+        let n = p.cilia.len();
+        let d = &mut self.diag;
+
+        let mo = motor::evaluate(
+            &p.motor,
+            p.motor.duty.at(t_s) * p.motor.supply_voltage_v,
+            y[idx::MOTOR_ANGLE],
+            y[idx::MOTOR_SPEED],
+            y[idx::CURRENT],
+            y[idx::THETA],
+            p.gravity_m_s2,
+        );
+        let (st, ct) = (pose.sin_theta, pose.cos_theta);
+        let (gx, gz) = (p.motor.force_point_x_m, p.motor.force_point_z_m);
+        // Eqs. 1-3 without the stick group's friction; the motor arm rotated with the body.
+        let mut force_x = mo.force_x_n;
+        let mut force_z = mo.force_z_n - body.mass_kg * p.gravity_m_s2;
+        let mut torque = (gx * ct - gz * st) * mo.force_z_n - (gx * st + gz * ct) * mo.force_x_n - mo.reaction_n_m;
+        let mut dissipation = mo.loss_power_w;
+        let mut group = StickGroup::default();
+
+        for (i, c) in p.cilia.iter().enumerate() {
+            let tip = cilia::tip(c, &pose);
+            d.tips[i] = tip;
+            let mode = self.modes[i];
+            let e = &mut d.events[3 * i..3 * i + 3];
+            e[0] = if mode.in_contact() { -tip.pz_m } else { tip.pz_m };
+            e[1] = f64::INFINITY;
+            e[2] = f64::INFINITY;
+            d.normal_raw_n[i] = 0.0;
+            d.normal_n[i] = 0.0;
+            d.tangential_n[i] = 0.0;
+            d.friction_n[i] = 0.0;
+            if !mode.in_contact() {
+                continue;
+            }
+            let cf = cilia::contact_force(c, &pose, &tip);
+            d.normal_raw_n[i] = cf.fz_n;
+            if unilateral {
+                e[1] = if mode.loaded() { cf.fz_n } else { -cf.fz_n };
+            }
+            if !mode.loaded() {
+                continue;
+            }
+            let friction = match mode {
+                Mode::Forward => {
+                    e[2] = tip.vx_m_s;
+                    friction::sliding(c, mode, cf.fz_n)
+                }
+                Mode::Backward => {
+                    e[2] = -tip.vx_m_s;
+                    friction::sliding(c, mode, cf.fz_n)
+                }
+                Mode::Smooth => match p.contact.friction_law {
+                    FrictionLaw::Smooth { velocity_m_s } => friction::smooth(c, tip.vx_m_s, cf.fz_n, velocity_m_s),
+                    FrictionLaw::Coulomb => 0.0,
+                },
+                _ => 0.0,
+            };
+            if mode == Mode::Stick {
+                group.add(c, cf.fz_n, tip.a_m, tip.b_m);
+            } else {
+                dissipation += (friction * tip.vx_m_s).abs();
+            }
+            dissipation += cf.damper_power_w;
+            let tangential = cf.fx_n + friction;
+            d.normal_n[i] = cf.fz_n;
+            d.tangential_n[i] = tangential;
+            d.friction_n[i] = friction;
+            force_x += tangential;
+            force_z += cf.fz_n;
+            torque += tip.a_m * cf.fz_n - tip.b_m * tangential;
+        }
+
+        // The stuck group's friction, shared by load (docs/numerics.md).
+        let (ev_lo, ev_hi) = (3 * n, 3 * n + 1);
+        if group.members > 0 {
+            let rho = group.ratio(force_x, torque, pose.theta_dot_rad_s, body.mass_kg, body.inertia_kg_m2);
+            d.events[ev_lo] = rho + group.mu_forward_min;
+            d.events[ev_hi] = group.mu_backward_min - rho;
+            d.stick_ratio = rho;
+            if group.load_n > 0.0 {
+                force_x += rho * group.load_n;
+                torque -= rho * group.load_b_n_m;
+                for i in 0..n {
+                    if self.modes[i] == Mode::Stick {
+                        let f = rho * d.normal_n[i];
+                        d.friction_n[i] = f;
+                        d.tangential_n[i] += f;
+                    }
+                }
+            }
+        } else {
+            d.events[ev_lo] = f64::INFINITY;
+            d.events[ev_hi] = f64::INFINITY;
+            d.stick_ratio = 0.0;
+        }
+        d.stick_group = group;
+        d.motor = mo;
+
+        dy[idx::X] = y[idx::VX];
+        dy[idx::Z] = y[idx::VZ];
+        dy[idx::THETA] = y[idx::THETA_DOT];
+        dy[idx::VX] = force_x / body.mass_kg; // eq. 1
+        dy[idx::VZ] = force_z / body.mass_kg; // eq. 2
+        dy[idx::THETA_DOT] = torque / body.inertia_kg_m2; // eq. 3
+        dy[idx::MOTOR_ANGLE] = y[idx::MOTOR_SPEED];
+        dy[idx::MOTOR_SPEED] = mo.speed_dot_rad_s2; // eqs. 9, 11
+        dy[idx::CURRENT] = mo.current_dot_a_s; // eq. 10
+        dy[idx::ENERGY_DRAWN] = mo.electrical_power_w;
+        dy[idx::ENERGY_DISSIPATED] = dissipation;
+    }
+
+    /// Σ F_iz at rest (all rates zero, ω = 0) at height z and pitch θ: eq. 6 statically.
+    pub fn static_normal_force_n(params: &Params, z_m: f64, theta_rad: f64) -> f64 {
+        let (sin_theta, cos_theta) = theta_rad.sin_cos();
+        let pose = Pose { x_m: 0.0, z_m, sin_theta, cos_theta, vx_m_s: 0.0, vz_m_s: 0.0, theta_dot_rad_s: 0.0 };
+        params
+            .cilia
+            .iter()
+            .map(|c| {
+                let tip = cilia::tip(c, &pose);
+                if tip.pz_m > 0.0 {
+                    return 0.0;
+                }
+                let fz = cilia::contact_force(c, &pose, &tip).fz_n;
+                if params.contact.unilateral {
+                    fz.max(0.0)
+                } else {
+                    fz
+                }
+            })
+            .sum()
+    }
+}
+
+/// The height at which the cilia carry the weight at rest (`body.z0_m = "equilibrium"`),
+/// found by bisection to adjacent floating-point numbers. With g = 0, the lowest tip touches.
+pub fn equilibrium_height_m(params: &Params) -> f64 {
+    let theta = params.body.theta0_rad;
+    let (st, ct) = theta.sin_cos();
+    // The height at which the lowest tip just touches.
+    let touch = params
+        .cilia
+        .iter()
+        .map(|c| {
+            let tilt = (theta + c.angle_rad).sin();
+            -(c.root_x_m * st + c.root_z_m * ct - c.length_m * tilt)
+        })
+        .fold(f64::NEG_INFINITY, f64::max);
+    let weight = params.body.mass_kg * params.gravity_m_s2;
+    if weight <= 0.0 {
+        return touch;
+    }
+    let excess = |z: f64| Model::static_normal_force_n(params, z, theta) - weight;
+    // Bracket: above `touch` nothing pushes; below it the springs grow without bound.
+    let mut hi = touch;
+    let mut depth = 1e-9;
+    let mut lo = touch - depth;
+    while excess(lo) < 0.0 {
+        depth *= 2.0;
+        lo = touch - depth;
+        if depth > 1.0 {
+            return f64::NAN;
+        }
+    }
+    loop {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if excess(mid) >= 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    if excess(hi).abs() < excess(lo).abs() {
+        hi
+    } else {
+        lo
+    }
+}

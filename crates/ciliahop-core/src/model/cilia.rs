@@ -1,0 +1,123 @@
+//! One cilia bundle: tip kinematics (eq. 4) and the contact force (eqs. 5-6).
+
+use crate::params::Cilium;
+
+/// Body pose and rates that the cilia see.
+#[derive(Clone, Copy, Debug)]
+pub struct Pose {
+    pub x_m: f64,
+    pub z_m: f64,
+    pub sin_theta: f64,
+    pub cos_theta: f64,
+    pub vx_m_s: f64,
+    pub vz_m_s: f64,
+    pub theta_dot_rad_s: f64,
+}
+
+/// Where the undeformed tip is, relative to the COM and to the surface.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Tip {
+    /// a_i: x offset of the tip from the COM (m); also the arm of F_iz in eq. 3.
+    pub a_m: f64,
+    /// b_i: z offset of the tip from the COM (m); also the arm of the tangential force.
+    pub b_m: f64,
+    /// p_iz of eq. 4 (m): contact when ≤ 0.
+    pub pz_m: f64,
+    /// ṗ_ix (m/s): the slip velocity.
+    pub vx_m_s: f64,
+    /// ṗ_iz (m/s).
+    pub vz_m_s: f64,
+    /// sin(θ + φ_i), cos(θ + φ_i).
+    pub sin_tilt: f64,
+    pub cos_tilt: f64,
+}
+
+/// Eq. 4 and its time derivative.
+#[inline]
+pub fn tip(c: &Cilium, pose: &Pose) -> Tip {
+    let (st, ct) = (pose.sin_theta, pose.cos_theta);
+    let sin_tilt = st * c.cos_angle + ct * c.sin_angle;
+    let cos_tilt = ct * c.cos_angle - st * c.sin_angle;
+    let a_m = c.root_x_m * ct - c.root_z_m * st - c.length_m * cos_tilt;
+    let b_m = c.root_x_m * st + c.root_z_m * ct - c.length_m * sin_tilt;
+    Tip {
+        a_m,
+        b_m,
+        pz_m: pose.z_m + b_m,
+        vx_m_s: pose.vx_m_s - pose.theta_dot_rad_s * b_m,
+        vz_m_s: pose.vz_m_s + pose.theta_dot_rad_s * a_m,
+        sin_tilt,
+        cos_tilt,
+    }
+}
+
+/// Eq. 6 for a cilium whose tip is at or below the surface.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ContactForce {
+    /// F_ix, F_iz of eq. 6 (N), before the unilateral rule.
+    pub fx_n: f64,
+    pub fz_n: f64,
+    /// Power of the two dampers, c_h ḣ*² + c_φ φ̇*² (W).
+    pub damper_power_w: f64,
+}
+
+#[inline]
+pub fn contact_force(c: &Cilium, pose: &Pose, tip: &Tip) -> ContactForce {
+    let p = tip.pz_m;
+    let (s, co) = (tip.sin_tilt, tip.cos_tilt);
+    let w = pose.theta_dot_rad_s;
+    // Equivalent deformation h* and rotation φ* and their rates (MODEL.md; the damper acts on ḣ*).
+    let h_star = c.length_m + p * s;
+    let phi_shift = p * co / c.length_m; // φ* − φ
+    let h_star_dot = tip.vz_m_s * s + p * co * w;
+    let phi_star_dot = (tip.vz_m_s * co - p * s * w) / c.length_m;
+    let f_h = -c.stiffness_n_m * p * s - c.damping_n_s_m * h_star_dot;
+    let f_phi = (-c.rot_stiffness_n_m_rad * phi_shift - c.rot_damping_n_m_s_rad * phi_star_dot) / h_star;
+    // Direction θ + φ*: rotate (θ + φ) by the small shift.
+    let (sd, cd) = phi_shift.sin_cos();
+    let sin_dir = s * cd + co * sd;
+    let cos_dir = co * cd - s * sd;
+    ContactForce {
+        fx_n: f_h * cos_dir - f_phi * sin_dir,
+        fz_n: f_h * sin_dir + f_phi * cos_dir,
+        damper_power_w: c.damping_n_s_m * h_star_dot * h_star_dot
+            + c.rot_damping_n_m_s_rad * phi_star_dot * phi_star_dot,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::Params;
+
+    fn level_pose(z_m: f64) -> Pose {
+        Pose { x_m: 0.0, z_m, sin_theta: 0.0, cos_theta: 1.0, vx_m_s: 0.0, vz_m_s: 0.0, theta_dot_rad_s: 0.0 }
+    }
+
+    #[test]
+    fn tip_height_matches_eq4_at_level_pose() {
+        let p = Params::table1();
+        let c = &p.cilia[0];
+        let t = tip(c, &level_pose(0.035));
+        // r_iz − h sin 70° = −0.02 − 0.01596·0.9397 = −0.034997...
+        let want = 0.035 - 0.02 - 0.01596 * 70f64.to_radians().sin();
+        assert!((t.pz_m - want).abs() < 1e-16);
+        assert!((t.a_m - (0.035 - 0.01596 * 70f64.to_radians().cos())).abs() < 1e-16);
+    }
+
+    #[test]
+    fn static_force_is_the_spring_along_the_cilium_to_first_order() {
+        // A tip pressed 1 µm in: F_h = k·1e-6·sinφ along the cilium, F_φ small.
+        let p = Params::table1();
+        let c = &p.cilia[0];
+        let t0 = tip(c, &level_pose(0.0));
+        let pose = level_pose(-t0.pz_m - 1e-6);
+        let t = tip(c, &pose);
+        let f = contact_force(c, &pose, &t);
+        let s = 70f64.to_radians().sin();
+        let fz_spring = 2e3 * 1e-6 * s * s;
+        assert!((f.fz_n - fz_spring).abs() / fz_spring < 1e-3, "{} vs {}", f.fz_n, fz_spring);
+        // x-component of the slanted spring: cot φ of the normal one (MODEL.md's 0.36).
+        assert!((f.fx_n / f.fz_n - 1.0 / 70f64.to_radians().tan()).abs() < 1e-3);
+    }
+}

@@ -1,0 +1,417 @@
+//! Resolved model parameters: immutable data, SI units in every name.
+//!
+//! Defaults are Table I of the paper with MODEL.md's errata and missing values resolved
+//! (`Params::table1`). Validation here is a second line of defence; the Python front refuses
+//! bad configs first, naming the config key.
+
+use std::fmt;
+
+/// Where the body starts vertically.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum InitialHeight {
+    /// Σ F_iz = M g at θ = θ0 with all rates zero (MODEL.md's default).
+    Equilibrium,
+    /// A literal Z_G0 (m); Table I prints 0.0345.
+    Fixed(f64),
+}
+
+/// Rigid body (eqs. 1-3).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Body {
+    pub mass_kg: f64,
+    pub inertia_kg_m2: f64,
+    pub x0_m: f64,
+    pub z0: InitialHeight,
+    pub theta0_rad: f64,
+}
+
+/// One cilia bundle (eqs. 4-7). Derived trigonometry is cached at construction.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cilium {
+    pub length_m: f64,
+    pub angle_rad: f64,
+    pub root_x_m: f64,
+    pub root_z_m: f64,
+    pub stiffness_n_m: f64,
+    pub damping_n_s_m: f64,
+    pub rot_stiffness_n_m_rad: f64,
+    pub rot_damping_n_m_s_rad: f64,
+    pub friction_mu0: f64,
+    pub sin_angle: f64,
+    pub cos_angle: f64,
+    /// μ+ of eq. 7: apparent friction when the tip slides toward +X.
+    pub mu_forward: f64,
+    /// μ− of eq. 7: apparent friction when the tip slides toward −X.
+    pub mu_backward: f64,
+}
+
+impl Cilium {
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        length_m: f64,
+        angle_deg: f64,
+        root_x_m: f64,
+        root_z_m: f64,
+        stiffness_n_m: f64,
+        damping_n_s_m: f64,
+        rot_stiffness_n_m_rad: f64,
+        rot_damping_n_m_s_rad: f64,
+        friction_mu0: f64,
+    ) -> Self {
+        let angle_rad = angle_deg.to_radians();
+        let (sin_angle, cos_angle) = angle_rad.sin_cos();
+        let tan_angle = sin_angle / cos_angle;
+        // Eq. 7 with the fixed cilia angle φ_i (MODEL.md).
+        let mu_forward = friction_mu0 / (1.0 + friction_mu0 * tan_angle);
+        let mu_backward = friction_mu0 / (1.0 - friction_mu0 * tan_angle);
+        Cilium {
+            length_m,
+            angle_rad,
+            root_x_m,
+            root_z_m,
+            stiffness_n_m,
+            damping_n_s_m,
+            rot_stiffness_n_m_rad,
+            rot_damping_n_m_s_rad,
+            friction_mu0,
+            sin_angle,
+            cos_angle,
+            mu_forward,
+            mu_backward,
+        }
+    }
+}
+
+/// Reaction of the motor torque on the body in eq. 3.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ReactionTorque {
+    /// τ_m = K_τ I − ν_M ω: what the bearings and windings pass to the stator.
+    Physical,
+    /// τ_m = τ / r_m as printed (dimensionally inconsistent; kept for comparison).
+    Paper,
+    /// No reaction torque.
+    Off,
+}
+
+/// Duty as a piecewise-linear function of time, held at the end values outside its points.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DutySchedule {
+    /// (t_s, duty) with strictly increasing times.
+    pub points: Vec<(f64, f64)>,
+}
+
+impl DutySchedule {
+    pub fn constant(duty: f64) -> Self {
+        DutySchedule { points: vec![(0.0, duty)] }
+    }
+
+    pub fn at(&self, t_s: f64) -> f64 {
+        let p = &self.points;
+        if t_s <= p[0].0 {
+            return p[0].1;
+        }
+        let last = p[p.len() - 1];
+        if t_s >= last.0 {
+            return last.1;
+        }
+        // Few points: a linear scan beats a binary search and keeps the code obvious.
+        let k = p.iter().position(|&(tk, _)| tk > t_s).unwrap_or(p.len() - 1);
+        let (t0, d0) = p[k - 1];
+        let (t1, d1) = p[k];
+        d0 + (d1 - d0) * (t_s - t0) / (t1 - t0)
+    }
+
+    /// Times where the slope changes: the integrator ends a step on each.
+    pub fn breakpoints(&self) -> impl Iterator<Item = f64> + '_ {
+        self.points.iter().map(|&(t, _)| t)
+    }
+}
+
+/// DC motor with eccentric mass (eqs. 8-12).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Motor {
+    pub eccentric_mass_kg: f64,
+    pub eccentric_radius_m: f64,
+    pub shaft_offset_m: f64,
+    pub force_point_x_m: f64,
+    pub force_point_z_m: f64,
+    pub back_emf_v_s_rad: f64,
+    pub torque_constant_n_m_a: f64,
+    pub resistance_ohm: f64,
+    /// 0 selects the first-order model of eq. 11.
+    pub inductance_h: f64,
+    pub rotor_inertia_kg_m2: f64,
+    pub viscous_damping_n_m_s_rad: f64,
+    pub initial_angle_rad: f64,
+    /// May be negative: the motor turns the other way.
+    pub supply_voltage_v: f64,
+    pub duty: DutySchedule,
+    pub reaction_torque: ReactionTorque,
+    /// τ_r = m g r_e cos(Ω+θ) when true (the paper drops it).
+    pub gravity_load_torque: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FrictionLaw {
+    /// sgn(ṗ_ix) as printed, with Filippov stick at zero slip (docs/numerics.md).
+    Coulomb,
+    /// tanh(ṗ_ix / v_s) in place of sgn.
+    Smooth { velocity_m_s: f64 },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contact {
+    pub friction_law: FrictionLaw,
+    /// A cilium whose eq. 6 normal force is negative transmits nothing.
+    pub unilateral: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Dormand–Prince 5(4), adaptive, with 4th-order dense output.
+    Dopri5,
+    /// Classical Runge–Kutta, fixed step, a reference.
+    Rk4,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolverOptions {
+    pub method: Method,
+    pub rtol: f64,
+    pub atol: f64,
+    /// Upper bound of the step (s); infinity for none.
+    pub max_step_s: f64,
+    /// 0 picks the first step automatically (Hairer's rule).
+    pub first_step_s: f64,
+    pub max_steps: u64,
+    /// Step of the fixed-step method (s).
+    pub fixed_step_s: f64,
+    /// Width to which an event time is bracketed (s).
+    pub event_tolerance_s: f64,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        SolverOptions {
+            method: Method::Dopri5,
+            rtol: 1e-8,
+            atol: 1e-11,
+            max_step_s: f64::INFINITY,
+            first_step_s: 0.0,
+            max_steps: 100_000_000,
+            fixed_step_s: 1e-5,
+            event_tolerance_s: 1e-12,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Params {
+    pub body: Body,
+    pub gravity_m_s2: f64,
+    pub cilia: Vec<Cilium>,
+    pub motor: Motor,
+    pub contact: Contact,
+    pub solver: SolverOptions,
+}
+
+/// A parameter that fails validation: the field and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InvalidParameter {
+    pub field: String,
+    pub message: String,
+}
+
+impl fmt::Display for InvalidParameter {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "`{}`: {}", self.field, self.message)
+    }
+}
+
+impl std::error::Error for InvalidParameter {}
+
+impl Params {
+    /// Table I with MODEL.md's resolutions: roots at r_iz = −0.02 m, r_ix = 0.035 − 0.01 i
+    /// (i = 0..7), K_τ = K_E, r_e = 3 mm, 3 V supply at full duty, equilibrium start.
+    pub fn table1() -> Self {
+        let cilia = (0..8)
+            .map(|i| {
+                Cilium::new(0.01596, 70.0, 0.035 - 0.01 * i as f64, -0.02, 2e3, 0.1, 1e-5, 1e-5, 0.23)
+            })
+            .collect();
+        Params {
+            body: Body {
+                mass_kg: 1.4,
+                inertia_kg_m2: 0.02,
+                x0_m: 0.05,
+                z0: InitialHeight::Equilibrium,
+                theta0_rad: 0.0,
+            },
+            gravity_m_s2: 5.0e-4,
+            cilia,
+            motor: Motor {
+                eccentric_mass_kg: 0.0012,
+                eccentric_radius_m: 0.003,
+                shaft_offset_m: 0.003,
+                force_point_x_m: 0.0,
+                force_point_z_m: 0.0,
+                back_emf_v_s_rad: 3.39e-3,
+                torque_constant_n_m_a: 3.39e-3,
+                resistance_ohm: 11.0,
+                inductance_h: 0.0,
+                rotor_inertia_kg_m2: 3.06e-8,
+                viscous_damping_n_m_s_rad: 0.0,
+                initial_angle_rad: 0.0,
+                supply_voltage_v: 3.0,
+                duty: DutySchedule::constant(1.0),
+                reaction_torque: ReactionTorque::Physical,
+                gravity_load_torque: false,
+            },
+            contact: Contact { friction_law: FrictionLaw::Coulomb, unilateral: true },
+            solver: SolverOptions::default(),
+        }
+    }
+
+    /// Refuse non-finite or non-physical values, naming the config key.
+    pub fn validate(&self) -> Result<(), InvalidParameter> {
+        fn bad(field: &str, message: String) -> Result<(), InvalidParameter> {
+            Err(InvalidParameter { field: field.to_string(), message })
+        }
+        fn positive(field: &str, v: f64) -> Result<(), InvalidParameter> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                bad(field, format!("= {v}: must be a finite number > 0"))
+            }
+        }
+        fn non_negative(field: &str, v: f64) -> Result<(), InvalidParameter> {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                bad(field, format!("= {v}: must be a finite number ≥ 0"))
+            }
+        }
+        fn finite(field: &str, v: f64) -> Result<(), InvalidParameter> {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                bad(field, format!("= {v}: must be finite"))
+            }
+        }
+        let b = &self.body;
+        positive("body.mass_kg", b.mass_kg)?;
+        positive("body.inertia_kg_m2", b.inertia_kg_m2)?;
+        finite("body.x0_m", b.x0_m)?;
+        finite("body.theta0_rad", b.theta0_rad)?;
+        if let InitialHeight::Fixed(z) = b.z0 {
+            finite("body.z0_m", z)?;
+        }
+        non_negative("environment.gravity_m_s2", self.gravity_m_s2)?;
+        if self.cilia.is_empty() {
+            return bad("cilia.count", "= 0: must be an integer ≥ 1".into());
+        }
+        for (i, c) in self.cilia.iter().enumerate() {
+            let key = |k: &str| format!("cilia.{k}[{i}]");
+            positive(&key("length_m"), c.length_m)?;
+            finite(&key("angle_deg"), c.angle_rad)?;
+            finite(&key("root_x_m"), c.root_x_m)?;
+            finite(&key("root_z_m"), c.root_z_m)?;
+            non_negative(&key("stiffness_n_m"), c.stiffness_n_m)?;
+            non_negative(&key("damping_n_s_m"), c.damping_n_s_m)?;
+            non_negative(&key("rot_stiffness_n_m_rad"), c.rot_stiffness_n_m_rad)?;
+            non_negative(&key("rot_damping_n_m_s_rad"), c.rot_damping_n_m_s_rad)?;
+            non_negative(&key("friction_mu0"), c.friction_mu0)?;
+            let q = c.friction_mu0 * (c.sin_angle / c.cos_angle).abs();
+            if q >= 1.0 || !q.is_finite() {
+                return bad(
+                    &key("angle_deg"),
+                    format!(
+                        "= {:.3}° makes μ0·|tanφ| = {q:.3} ≥ 1: eq. 7 is undefined",
+                        c.angle_rad.to_degrees()
+                    ),
+                );
+            }
+        }
+        let m = &self.motor;
+        non_negative("motor.eccentric_mass_kg", m.eccentric_mass_kg)?;
+        non_negative("motor.eccentric_radius_m", m.eccentric_radius_m)?;
+        finite("motor.force_point_x_m", m.force_point_x_m)?;
+        finite("motor.force_point_z_m", m.force_point_z_m)?;
+        non_negative("motor.back_emf_v_s_rad", m.back_emf_v_s_rad)?;
+        non_negative("motor.torque_constant_n_m_a", m.torque_constant_n_m_a)?;
+        positive("motor.resistance_ohm", m.resistance_ohm)?;
+        non_negative("motor.inductance_h", m.inductance_h)?;
+        positive("motor.rotor_inertia_kg_m2", m.rotor_inertia_kg_m2)?;
+        non_negative("motor.viscous_damping_n_m_s_rad", m.viscous_damping_n_m_s_rad)?;
+        finite("motor.initial_angle_rad", m.initial_angle_rad)?;
+        finite("motor.supply_voltage_v", m.supply_voltage_v)?;
+        if m.reaction_torque == ReactionTorque::Paper {
+            positive("motor.shaft_offset_m", m.shaft_offset_m)?;
+        }
+        if m.duty.points.is_empty() {
+            return bad("motor.duty", "is empty: give a number or [[t_s, duty], ...]".into());
+        }
+        let mut previous_t = f64::NEG_INFINITY;
+        for &(t, d) in &m.duty.points {
+            if !(t.is_finite() && t >= 0.0 && t > previous_t) {
+                return bad("motor.duty", format!("time {t}: times must be ≥ 0 and strictly increasing"));
+            }
+            if !(0.0..=1.0).contains(&d) {
+                return bad("motor.duty", format!("= {d}: duty must lie in [0, 1]"));
+            }
+            previous_t = t;
+        }
+        if let FrictionLaw::Smooth { velocity_m_s } = self.contact.friction_law {
+            positive("contact.smooth_velocity_m_s", velocity_m_s)?;
+        }
+        let s = &self.solver;
+        positive("solver.rtol", s.rtol)?;
+        non_negative("solver.atol", s.atol)?;
+        if !(s.max_step_s > 0.0) {
+            return bad("solver.max_step_s", format!("= {}: must be > 0", s.max_step_s));
+        }
+        non_negative("solver.first_step_s", s.first_step_s)?;
+        if s.max_steps == 0 {
+            return bad("solver.max_steps", "= 0: must be ≥ 1".into());
+        }
+        positive("solver.fixed_step_s", s.fixed_step_s)?;
+        positive("solver.event_tolerance_s", s.event_tolerance_s)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table1_is_valid_and_has_the_resolved_values() {
+        let p = Params::table1();
+        p.validate().unwrap();
+        let roots: Vec<f64> = p.cilia.iter().map(|c| c.root_x_m).collect();
+        for (r, want) in roots.iter().zip([0.035, 0.025, 0.015, 0.005, -0.005, -0.015, -0.025, -0.035]) {
+            assert!((r - want).abs() < 1e-15);
+        }
+        // MODEL.md: μ+ ≈ 0.141, μ− ≈ 0.625 at 70°.
+        assert!((p.cilia[0].mu_forward - 0.1411).abs() < 1e-3);
+        assert!((p.cilia[0].mu_backward - 0.6248).abs() < 1e-3);
+    }
+
+    #[test]
+    fn friction_law_undefined_angle_is_refused() {
+        let mut p = Params::table1();
+        p.cilia[3] = Cilium::new(0.01596, 77.1, 0.005, -0.02, 2e3, 0.1, 1e-5, 1e-5, 0.23);
+        let e = p.validate().unwrap_err();
+        assert_eq!(e.field, "cilia.angle_deg[3]");
+        p.cilia[3] = Cilium::new(0.01596, 76.9, 0.005, -0.02, 2e3, 0.1, 1e-5, 1e-5, 0.23);
+        p.validate().unwrap();
+    }
+
+    #[test]
+    fn duty_schedule_is_piecewise_linear_and_held() {
+        let d = DutySchedule { points: vec![(0.5, 0.2), (1.5, 1.0)] };
+        assert_eq!(d.at(0.0), 0.2);
+        assert!((d.at(1.0) - 0.6).abs() < 1e-15);
+        assert_eq!(d.at(9.0), 1.0);
+    }
+}

@@ -1,0 +1,28 @@
+"""ciliahop: a simulator of ciliary micro-hopping robots (Nagaoka & Yoshida, IROS 2013).
+
+    import ciliahop
+    result = ciliahop.simulate(10.0, overrides={"motor.duty": 0.5})
+    result["x_m"], result.summary
+
+`load_params` resolves and validates parameters (presets, TOML files, overrides);
+`simulate` and `simulate_batch` run the compiled core; `errors` holds the exceptions.
+"""
+
+from . import errors
+from ._core import __version__
+from .api import Result, simulate, simulate_batch
+from .config import Params, load_params
+from .errors import CiliahopError, ConfigError, SimulationError
+
+__all__ = [
+    "CiliahopError",
+    "ConfigError",
+    "Params",
+    "Result",
+    "SimulationError",
+    "__version__",
+    "errors",
+    "load_params",
+    "simulate",
+    "simulate_batch",
+]

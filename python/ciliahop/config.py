@@ -1,0 +1,991 @@
+"""Parameters of the robot and the solver: presets, TOML config files, overrides and validation.
+
+The key names, units and defaults are those of the config table in MODEL.md (Table I of
+Nagaoka & Yoshida, IROS 2013, with its errata resolved). Values are resolved in layers, each
+replacing the keys it names:
+
+    model defaults < preset (``"table1"`` unless told) < config file or dict < overrides
+
+and the result is validated as a whole before any work is done. Every refusal is a
+`ConfigError` naming the key, the value and what would be valid, with the file and line when
+the value came from a TOML file.
+
+Example::
+
+    params = load_params(overrides={"cilia.angle_deg": 60, "motor.duty": 0.5})
+    params.cilia.angle_deg                 # 60.0
+    params.to_core_dict()["cilia"]["root_x_m"]   # [0.035, 0.025, ..., -0.035]
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+import re
+import textwrap
+import tomllib
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
+
+from .errors import ConfigError
+
+__all__ = [
+    "DEFAULT_PRESET",
+    "PRESETS",
+    "BodySection",
+    "CiliaSection",
+    "ContactSection",
+    "EnvironmentSection",
+    "MotorSection",
+    "Params",
+    "SolverSection",
+    "load_params",
+    "parse_assignment",
+    "parse_assignments",
+    "preset_path",
+]
+
+PRESETS: tuple[str, ...] = ("table1", "table1-printed")
+"""Preset names: Table I with the equilibrium start height, and Table I as printed
+(``body.z0_m = 0.0345``)."""
+
+DEFAULT_PRESET = "table1"
+
+
+# ---------------------------------------------------------------------------------------------
+# Value checks. Each runs before pydantic's own type check, so that every refusal carries one
+# sentence saying what is valid; the caller adds the key, the value and the unit.
+
+
+class _Invalid(ValueError):
+    """A refused value: `requirement` says what would be valid. For a list, `index` and
+    `value` point at the offending element."""
+
+    def __init__(self, requirement: str, *, index: int | None = None, value: Any = None) -> None:
+        super().__init__(requirement)
+        self.requirement = requirement
+        self.index = index
+        self.value = value
+
+
+def _is_number(value: Any) -> bool:
+    # bool is an int subclass, but `true` for a mass is a mistake, not 1 kg
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+class _Real:
+    """A float within bounds; non-finite values are refused unless `allow_inf` (+inf only)."""
+
+    def __init__(
+        self,
+        *,
+        gt: float | None = None,
+        ge: float | None = None,
+        le: float | None = None,
+        allow_inf: bool = False,
+    ) -> None:
+        self.gt, self.ge, self.le, self.allow_inf = gt, ge, le, allow_inf
+        if ge is not None and le is not None:
+            bounds = f" in [{_show(ge)}, {_show(le)}]"
+        elif gt is not None:
+            bounds = f" > {_show(gt)}"
+        elif ge is not None:
+            bounds = f" ≥ {_show(ge)}"
+        else:
+            bounds = ""
+        kind = "a number (inf allowed)" if allow_inf else "a finite number"
+        self.requirement = f"must be {kind}{bounds}"
+
+    def __call__(self, value: Any) -> float:
+        if not _is_number(value):
+            raise _Invalid(self.requirement)
+        try:
+            x = float(value)
+        except OverflowError:
+            raise _Invalid(self.requirement) from None
+        finite = math.isfinite(x) or (self.allow_inf and x == math.inf)
+        in_bounds = (
+            (self.gt is None or x > self.gt)
+            and (self.ge is None or x >= self.ge)
+            and (self.le is None or x <= self.le)
+        )
+        if not (finite and in_bounds):
+            raise _Invalid(self.requirement)
+        return x
+
+
+class _Integer:
+    def __init__(self, *, ge: int) -> None:
+        self.ge = ge
+        self.requirement = f"must be an integer ≥ {ge}"
+
+    def __call__(self, value: Any) -> int:
+        if not isinstance(value, int) or isinstance(value, bool) or value < self.ge:
+            raise _Invalid(self.requirement)
+        return value
+
+
+class _Boolean:
+    requirement = "must be true or false"
+
+    def __call__(self, value: Any) -> bool:
+        if not isinstance(value, bool):
+            raise _Invalid(self.requirement)
+        return value
+
+
+class _Choice:
+    def __init__(self, *choices: str) -> None:
+        self.choices = choices
+        self.requirement = "must be one of " + ", ".join(f'"{c}"' for c in choices)
+
+    def __call__(self, value: Any) -> str:
+        if value not in self.choices or not isinstance(value, str):
+            raise _Invalid(self.requirement)
+        return value
+
+
+class _PerCilium:
+    """A scalar applied to every cilium, or a list with one value per cilium (its length is
+    checked against `cilia.count` once the whole section is known)."""
+
+    def __init__(self, item: _Real) -> None:
+        self.item = item
+        self.requirement = f"{item.requirement}, or a list of such numbers (one per cilium)"
+
+    def __call__(self, value: Any) -> float | tuple[float, ...]:
+        if isinstance(value, (list, tuple)):
+            if not value:
+                raise _Invalid("must be a number or a non-empty list (one value per cilium)")
+            checked = []
+            for i, element in enumerate(value):
+                try:
+                    checked.append(self.item(element))
+                except _Invalid as err:
+                    raise _Invalid(err.requirement, index=i, value=element) from None
+            return tuple(checked)
+        try:
+            return self.item(value)
+        except _Invalid:
+            raise _Invalid(self.requirement) from None
+
+
+class _StartHeight:
+    requirement = 'must be "equilibrium" or a finite number'
+
+    def __call__(self, value: Any) -> float | str:
+        if value == "equilibrium" and isinstance(value, str):
+            return value
+        if _is_number(value) and math.isfinite(float(value)):
+            return float(value)
+        raise _Invalid(self.requirement)
+
+
+class _Duty:
+    """A constant duty in [0, 1] or a schedule of [t_s, duty] points."""
+
+    requirement = (
+        "must be a number in [0, 1] or a schedule [[t_s, duty], ...] "
+        "with times ≥ 0 s strictly increasing and duties in [0, 1]"
+    )
+
+    def __call__(self, value: Any) -> float | tuple[tuple[float, float], ...]:
+        if _is_number(value):
+            d = float(value)
+            if not (math.isfinite(d) and 0.0 <= d <= 1.0):
+                raise _Invalid("must be in [0, 1] (or a schedule [[t_s, duty], ...])")
+            return d
+        if not isinstance(value, (list, tuple)) or not value:
+            raise _Invalid(self.requirement)
+        points: list[tuple[float, float]] = []
+        for i, point in enumerate(value):
+            if (
+                not isinstance(point, (list, tuple))
+                or len(point) != 2
+                or not all(_is_number(p) for p in point)
+            ):
+                raise _Invalid("each schedule point must be a pair [t_s, duty]", index=i, value=point)
+            t, d = float(point[0]), float(point[1])
+            if not (math.isfinite(t) and t >= 0.0):
+                raise _Invalid("a schedule time must be finite and ≥ 0 s", index=i, value=point)
+            if points and not t > points[-1][0]:
+                raise _Invalid(
+                    f"schedule times must increase strictly (the previous point is at "
+                    f"{_show(points[-1][0])} s)",
+                    index=i,
+                    value=point,
+                )
+            if not (math.isfinite(d) and 0.0 <= d <= 1.0):
+                raise _Invalid("a scheduled duty must be in [0, 1]", index=i, value=point)
+            points.append((t, d))
+        return tuple(points)
+
+
+def _check(check: Any) -> BeforeValidator:
+    return BeforeValidator(check)
+
+
+def _field(default: Any, unit: str, symbol: str = "") -> Any:
+    return Field(default, json_schema_extra={"unit": unit, "symbol": symbol})
+
+
+Positive = Annotated[float, _check(_Real(gt=0.0))]
+NonNegative = Annotated[float, _check(_Real(ge=0.0))]
+Finite = Annotated[float, _check(_Real())]
+PerCiliumPositive = Annotated[float | tuple[float, ...], _check(_PerCilium(_Real(gt=0.0)))]
+PerCiliumNonNegative = Annotated[float | tuple[float, ...], _check(_PerCilium(_Real(ge=0.0)))]
+PerCiliumFinite = Annotated[float | tuple[float, ...], _check(_PerCilium(_Real()))]
+DutySchedule = tuple[tuple[float, float], ...]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(
+        extra="forbid", frozen=True, strict=True, use_attribute_docstrings=True
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# The sections of MODEL.md's config table.
+
+
+class BodySection(_Section):
+    """The rigid body and its initial state (paper eqs. 1-3)."""
+
+    mass_kg: Positive = _field(1.4, "kg", "M")
+    """Robot mass M (kg). Table I: 1.4 kg."""
+
+    inertia_kg_m2: Positive = _field(0.02, "kg·m²", "J")
+    """Moment of inertia J about the centre of mass (kg·m²). Table I: 0.02."""
+
+    x0_m: Finite = _field(0.05, "m", "X_G0")
+    """Initial horizontal position X_G0 of the centre of mass (m). Table I: 0.05 m."""
+
+    z0_m: Annotated[float | Literal["equilibrium"], _check(_StartHeight())] = _field(
+        "equilibrium", "m", "Z_G0"
+    )
+    """Initial height Z_G0 of the centre of mass (m), or "equilibrium": the height at which the
+    cilia carry the weight at rest (Σ F_iz = M g at θ = θ0). Table I prints 0.0345 m, which
+    presses every cilium 0.5 mm into the surface and throws the robot off it (preset
+    "table1-printed")."""
+
+    theta0_rad: Finite = _field(0.0, "rad", "θ0")
+    """Initial pitch θ0, counter-clockwise positive (rad). Table I: 0."""
+
+
+class EnvironmentSection(_Section):
+    """The surface's gravity field."""
+
+    gravity_m_s2: NonNegative = _field(5.0e-4, "m/s²", "g")
+    """Gravitational acceleration g towards the surface (m/s²). Table I: 5.0e-4, the in-plane
+    component of the tilted air-floating test bed."""
+
+
+class CiliaSection(_Section):
+    """The cilia bundles (eqs. 4-7). Every key but `count` takes a single number for all
+    bundles or a list with one value per bundle."""
+
+    count: Annotated[int, _check(_Integer(ge=1))] = _field(8, "–", "n")
+    """Number of cilia bundles n. Table I: 8."""
+
+    length_m: PerCiliumPositive = _field(0.01596, "m", "h_i")
+    """Free length h_i of a bundle (m). Table I: 0.01596 m."""
+
+    angle_deg: PerCiliumFinite = _field(70.0, "deg", "φ_i")
+    """Cilia angle φ_i from the body's x axis (degrees). Table I: 70°. Eq. 7 needs
+    μ0·|tan φ_i| < 1 (|φ_i| below 77.0° or above 103.0° at μ0 = 0.23)."""
+
+    root_x_m: PerCiliumFinite | None = _field(None, "m", "r_ix")
+    """x offset r_ix of each root from the centre of mass, body frame (m). Default (unset):
+    0.035 − 0.01 i for i = 0…count−1, i.e. 0.035, 0.025, …, −0.035 m for 8 bundles."""
+
+    root_z_m: PerCiliumFinite = _field(-0.02, "m", "r_iz")
+    """z offset r_iz of the roots from the centre of mass, body frame (m). −0.02 m: Table I
+    prints +0.02, with which no cilium could reach the surface."""
+
+    stiffness_n_m: PerCiliumNonNegative = _field(2.0e3, "N/m", "k_h")
+    """Axial stiffness k_h of a bundle (N/m). Table I: 2e3."""
+
+    damping_n_s_m: PerCiliumNonNegative = _field(0.1, "N·s/m", "c_h")
+    """Axial damping c_h of a bundle (N·s/m). Table I: 0.1."""
+
+    rot_stiffness_n_m_rad: PerCiliumNonNegative = _field(1.0e-5, "N·m/rad", "k_φ")
+    """Rotational stiffness k_φ of a bundle (N·m/rad). Table I: 1e-5."""
+
+    rot_damping_n_m_s_rad: PerCiliumNonNegative = _field(1.0e-5, "N·m·s/rad", "c_φ")
+    """Rotational damping c_φ of a bundle (N·m·s/rad). Table I: 1e-5."""
+
+    friction_mu0: PerCiliumNonNegative = _field(0.23, "–", "μ0")
+    """Friction coefficient μ0 of the anisotropic friction law, eq. 7. Table I: 0.23."""
+
+    def values(self, name: str) -> list[float]:
+        """The per-cilium field `name` expanded to `count` values (root_x_m with its default)."""
+        value = getattr(self, name)
+        if name == "root_x_m" and value is None:
+            return default_root_x_m(self.count)
+        if isinstance(value, tuple):
+            return list(value)
+        return [value] * self.count
+
+
+PER_CILIUM_FIELDS: tuple[str, ...] = tuple(f for f in CiliaSection.model_fields if f != "count")
+
+
+class MotorSection(_Section):
+    """The DC motor with its eccentric mass (eqs. 8-12) and its feed-forward PWM drive."""
+
+    eccentric_mass_kg: NonNegative = _field(0.0012, "kg", "m")
+    """Eccentric mass m (kg). Table I: 0.0012 kg. 0 switches the centrifugal force off."""
+
+    eccentric_radius_m: NonNegative = _field(0.003, "m", "r_e")
+    """Eccentricity r_e of the mass (m). Not in Table I: 3 mm assumed (MODEL.md)."""
+
+    shaft_offset_m: Positive = _field(0.003, "m", "r_m")
+    """Distance r_m from the centre of mass to the motor shaft (m). Table I: 0.003 m. Used only
+    by reaction_torque = "paper"."""
+
+    force_point_x_m: Finite = _field(0.0, "m", "g_mx")
+    """x of the point where the centrifugal force acts, body frame (m). Table I: 0."""
+
+    force_point_z_m: Finite = _field(0.0, "m", "g_mz")
+    """z of the point where the centrifugal force acts, body frame (m). Table I: 0."""
+
+    back_emf_v_s_rad: Positive = _field(3.39e-3, "V·s/rad", "K_E")
+    """Back-EMF constant K_E (V·s/rad). Table I: 3.39e-3."""
+
+    torque_constant_n_m_a: Positive = _field(3.39e-3, "N·m/A", "K_τ")
+    """Torque constant K_τ (N·m/A). Not in Table I: equal to K_E in SI units."""
+
+    resistance_ohm: Positive = _field(11.0, "Ω", "R_M")
+    """Armature resistance R_M (Ω). Table I: 11 Ω."""
+
+    inductance_h: NonNegative = _field(0.0, "H", "L_M")
+    """Armature inductance L_M (H). 0: the first-order motor model (current algebraic);
+    > 0 makes the current a state."""
+
+    rotor_inertia_kg_m2: Positive = _field(3.06e-8, "kg·m²", "J_M")
+    """Rotor moment of inertia J_M (kg·m²). Table I: 3.06e-8."""
+
+    viscous_damping_n_m_s_rad: NonNegative = _field(0.0, "N·m·s/rad", "ν_M")
+    """Viscous friction ν_M of the rotor (N·m·s/rad). 0 as in the paper."""
+
+    initial_angle_rad: Finite = _field(0.0, "rad", "Ω0")
+    """Initial motor angle Ω0 (rad). 0: the eccentric mass along +X."""
+
+    supply_voltage_v: Finite = _field(3.0, "V", "")
+    """Supply voltage (V); the motor sees V_M = duty × supply. Not in the paper: 3 V assumed.
+    Positive turns the rotor counter-clockwise; negative reverses the motor."""
+
+    duty: Annotated[float | DutySchedule, _check(_Duty())] = _field(1.0, "–", "")
+    """PWM duty cycle in [0, 1]: a constant, or a schedule [[t_s, duty], ...] of points with
+    times ≥ 0 s strictly increasing. Default 1.0 (the paper's experiment)."""
+
+    reaction_torque: Annotated[
+        Literal["physical", "paper", "off"], _check(_Choice("physical", "paper", "off"))
+    ] = _field("physical", "–", "τ_m")
+    """Motor reaction torque on the body: "physical" applies τ_m = K_τ I − ν_M ω, "paper" the
+    printed τ / r_m, "off" none."""
+
+    gravity_load_torque: Annotated[bool, _check(_Boolean())] = _field(False, "–", "τ_r")
+    """Load the rotor with the eccentric mass's gravity torque τ_r = m g r_e cos(Ω+θ).
+    Off in the paper (τ_r = 0)."""
+
+
+class ContactSection(_Section):
+    """Contact and friction options (eqs. 5-7)."""
+
+    friction_law: Annotated[
+        Literal["coulomb", "smooth"], _check(_Choice("coulomb", "smooth"))
+    ] = _field("coulomb", "–", "")
+    """Friction law: "coulomb" uses sgn(ṗ_ix) as printed (with stick at zero slip), "smooth"
+    uses tanh(ṗ_ix / smooth_velocity_m_s)."""
+
+    smooth_velocity_m_s: Positive = _field(1.0e-4, "m/s", "v_s")
+    """Slip velocity scale v_s of the smooth friction law (m/s)."""
+
+    unilateral: Annotated[bool, _check(_Boolean())] = _field(True, "–", "")
+    """A cilium in contact transmits no force while eq. 6 gives F_iz < 0 (it cannot pull on the
+    surface). false applies eq. 6 as printed."""
+
+
+class SolverSection(_Section):
+    """The integrator (docs/numerics.md)."""
+
+    method: Annotated[Literal["dopri5", "rk4"], _check(_Choice("dopri5", "rk4"))] = _field(
+        "dopri5", "–", ""
+    )
+    """Integrator: "dopri5" (Dormand-Prince 5(4), adaptive) or "rk4" (classical, fixed step)."""
+
+    rtol: NonNegative = _field(1.0e-8, "–", "")
+    """Relative tolerance of the adaptive step control."""
+
+    atol: Positive = _field(1.0e-11, "state units", "")
+    """Absolute tolerance of the adaptive step control (in each state's unit: m, rad, m/s,
+    rad/s, A)."""
+
+    max_step_s: Annotated[float, _check(_Real(gt=0.0, allow_inf=True))] = _field(
+        math.inf, "s", ""
+    )
+    """Largest step (s); inf for no bound. Bounds the step where two crossings of one event
+    within a step would go unseen."""
+
+    first_step_s: NonNegative = _field(0.0, "s", "")
+    """First step (s); 0 chooses it automatically."""
+
+    max_steps: Annotated[int, _check(_Integer(ge=1))] = _field(100_000_000, "–", "")
+    """Number of steps after which the run fails (a guard against a stalled integration)."""
+
+    fixed_step_s: Positive = _field(1.0e-5, "s", "")
+    """Step of the rk4 method (s)."""
+
+    event_tolerance_s: Positive = _field(1.0e-12, "s", "")
+    """Width to which the time of a contact or slip event is located (s)."""
+
+
+SECTIONS: dict[str, type[_Section]] = {
+    "body": BodySection,
+    "environment": EnvironmentSection,
+    "cilia": CiliaSection,
+    "motor": MotorSection,
+    "contact": ContactSection,
+    "solver": SolverSection,
+}
+
+KEYS: tuple[str, ...] = tuple(
+    f"{section}.{name}" for section, model in SECTIONS.items() for name in model.model_fields
+)
+"""Every config key, dotted, in table order."""
+
+
+def default_root_x_m(count: int) -> list[float]:
+    """r_ix = 0.035 − 0.01 i m for i = 0…count−1 (MODEL.md: symmetric about the centre of mass
+    for 8 bundles). Computed in millimetres so that each value is the double nearest to its
+    decimal (0.025, not 0.025000000000000001)."""
+    return [(35 - 10 * i) / 1000 for i in range(count)]
+
+
+@dataclass(frozen=True)
+class KeyInfo:
+    """What a config key means: for tables, help texts and error messages."""
+
+    key: str
+    unit: str
+    symbol: str
+    doc: str
+    default: Any
+
+
+def key_info(key: str) -> KeyInfo:
+    """The unit, symbol, doc and default of a dotted config key."""
+    section, _, name = key.partition(".")
+    field = SECTIONS[section].model_fields[name]
+    extra = field.json_schema_extra if isinstance(field.json_schema_extra, dict) else {}
+    doc = " ".join((field.description or "").split())
+    return KeyInfo(key, str(extra.get("unit", "")), str(extra.get("symbol", "")), doc, field.default)
+
+
+# ---------------------------------------------------------------------------------------------
+# The resolved parameters.
+
+
+class Params(BaseModel):
+    """A resolved, validated, immutable parameter set. Build it with `load_params`.
+
+    Values are kept as they were given (a per-cilium scalar stays a scalar, an unset
+    `cilia.root_x_m` stays None); `to_core_dict` expands them for the core.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+    body: BodySection = Field(default_factory=BodySection)
+    environment: EnvironmentSection = Field(default_factory=EnvironmentSection)
+    cilia: CiliaSection = Field(default_factory=CiliaSection)
+    motor: MotorSection = Field(default_factory=MotorSection)
+    contact: ContactSection = Field(default_factory=ContactSection)
+    solver: SolverSection = Field(default_factory=SolverSection)
+
+    def get(self, key: str) -> Any:
+        """The value of a dotted key as given (``params.get("cilia.angle_deg")``)."""
+        section, _, name = key.partition(".")
+        if section not in SECTIONS or name not in SECTIONS[section].model_fields:
+            raise ConfigError(_unknown_key_message(key), key=key)
+        return getattr(getattr(self, section), name)
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> Params:
+        """A new parameter set: these values with `overrides` (dotted keys) applied on top."""
+        return load_params(preset=None, config=self, overrides=overrides)
+
+    def duty_schedule(self) -> list[list[float]]:
+        """The duty as [t_s, duty] points; a constant duty d is [[0.0, d]]."""
+        duty = self.motor.duty
+        if isinstance(duty, tuple):
+            return [[t, d] for t, d in duty]
+        return [[0.0, duty]]
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """Nested plain dict of the values as given, in config-file layout (lists, not tuples;
+        an unset `cilia.root_x_m` is left out). `load_params(config=d)` reads it back."""
+        out: dict[str, dict[str, Any]] = {}
+        for section in SECTIONS:
+            values = {}
+            for name, value in getattr(self, section):
+                if value is not None:
+                    values[name] = _plain(value)
+            out[section] = values
+        return out
+
+    def to_core_dict(self) -> dict[str, dict[str, Any]]:
+        """The nested dict `ciliahop._core` takes: every section, every per-cilium field a list
+        of length `cilia.count`, the duty a list of [t_s, duty] points."""
+        out = self.to_dict()
+        out["cilia"] = {"count": self.cilia.count}
+        for name in PER_CILIUM_FIELDS:
+            out["cilia"][name] = self.cilia.values(name)
+        out["motor"]["duty"] = self.duty_schedule()
+        return out
+
+    def to_toml(self) -> str:
+        """A TOML config with every key, its unit and meaning as comments; loading it with
+        ``load_params(config=path)`` gives back identical parameters."""
+        lines = [
+            "# ciliahop parameters (SI units; angles in degrees only where a key ends in _deg).",
+            "# Load with `ciliahop simulate --config FILE` or `ciliahop.load_params(config=FILE)`.",
+        ]
+        for section, model in SECTIONS.items():
+            lines += ["", f"[{section}]"]
+            values = getattr(self, section)
+            for name in model.model_fields:
+                info = key_info(f"{section}.{name}")
+                lines += _comment(info.doc)
+                value = getattr(values, name)
+                if value is None:
+                    # root_x_m left to its default: a commented line keeps the round trip exact
+                    expanded = _toml_value(self.cilia.values(name))
+                    lines.append(f"# {name} = {expanded}")
+                else:
+                    lines.append(f"{name} = {_toml_value(_plain(value))}")
+        return "\n".join(lines) + "\n"
+
+    def rows(self) -> Iterator[tuple[str, Any, KeyInfo]]:
+        """(dotted key, value as given, KeyInfo) for every key in table order."""
+        for key in KEYS:
+            yield key, self.get(key), key_info(key)
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading.
+
+
+@dataclass
+class _Layer:
+    """One source of values: where it came from (for error messages) and its nested dict."""
+
+    label: str
+    data: dict[str, Any]
+    file: Path | None = None
+    text: str | None = None
+    rank: int = 0
+
+    def locate(self, err: ConfigError) -> ConfigError:
+        if self.file is None:
+            return err
+        line = _find_line(self.text or "", err.key) if err.key else None
+        return err.located(self.file, line)
+
+
+def preset_path(name: str) -> Path:
+    """The TOML file of preset `name` (one of `PRESETS`)."""
+    if name not in PRESETS:
+        close = difflib.get_close_matches(str(name), PRESETS, n=1)
+        hint = f'; did you mean "{close[0]}"?' if close else ""
+        valid = ", ".join(f'"{p}"' for p in PRESETS)
+        raise ConfigError(
+            f'unknown preset "{name}" (valid: {valid}){hint}', key="preset", value=name
+        )
+    return Path(str(resources.files("ciliahop") / "presets" / f"{name}.toml"))
+
+
+def load_params(
+    preset: str | None = DEFAULT_PRESET,
+    config: str | Path | Mapping[str, Any] | Params | None = None,
+    overrides: Mapping[str, Any] | None = None,
+) -> Params:
+    """Resolve and validate a parameter set.
+
+    Args:
+        preset: a name from `PRESETS` ("table1" by default), or None for the model defaults
+            alone (which equal "table1").
+        config: a TOML file (path), a nested dict in the same layout, or a `Params`; its keys
+            replace the preset's.
+        overrides: a dict of dotted keys (``{"cilia.angle_deg": 60}``) or sections
+            (``{"cilia": {"angle_deg": 60}}``) replacing both. NumPy scalars and arrays are
+            accepted as numbers and lists.
+
+    Returns:
+        The resolved `Params`.
+
+    Raises:
+        ConfigError: for the first invalid key or value, naming it, its value and what would be
+            valid, with the file and line when it came from a TOML file.
+    """
+    layers: list[_Layer] = []
+    if preset is not None:
+        path = preset_path(preset)
+        layers.append(_read_toml(path, label=f'preset "{preset}"', file=None))
+    if isinstance(config, Params):
+        layers.append(_Layer("config", config.to_dict()))
+    elif isinstance(config, Mapping):
+        layers.append(_Layer("config", _plain(dict(config))))
+    elif config is not None:
+        path = Path(config)
+        layers.append(_read_toml(path, label=str(path), file=path))
+    if overrides:
+        if not isinstance(overrides, Mapping):
+            raise ConfigError(
+                f"overrides must be a dict of dotted keys, not {type(overrides).__name__}",
+                key="overrides",
+            )
+        layers.append(_Layer("overrides", _nest(overrides)))
+    for rank, layer in enumerate(layers):
+        layer.rank = rank
+    return _resolve(layers)
+
+
+def _read_toml(path: Path, *, label: str, file: Path | None) -> _Layer:
+    shown = file if file is not None else path
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError("no such config file", file=shown) from None
+    except IsADirectoryError:
+        raise ConfigError("is a directory, not a config file", file=shown) from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"not UTF-8 text ({err.reason})", file=shown) from None
+    except OSError as err:
+        raise ConfigError(f"cannot read the config file: {err.strerror}", file=shown) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        msg = str(err)
+        # tomllib (3.11) puts the position only in the message: "... (at line 3, column 7)"
+        m = re.search(r"\(at line (\d+), column (\d+)\)", msg)
+        line = int(m.group(1)) if m else None
+        what = msg[: m.start()].strip() if m else msg
+        col = f", column {m.group(2)}" if m else ""
+        raise ConfigError(f"invalid TOML: {what}{col}", file=shown, line=line) from None
+    return _Layer(label, data, file=file, text=text)
+
+
+def _resolve(layers: list[_Layer]) -> Params:
+    merged: dict[str, dict[str, Any]] = {}
+    origin: dict[str, _Layer] = {}
+    for layer in layers:
+        for section, values in layer.data.items():
+            if section not in SECTIONS:
+                kind = "section" if isinstance(values, Mapping) else "key"
+                raise layer.locate(
+                    ConfigError(_unknown_key_message(section, kind), key=section, value=values)
+                )
+            if not isinstance(values, Mapping):
+                raise layer.locate(
+                    ConfigError(
+                        f"`{section}` = {_show(values)}: must be a table of keys "
+                        f"(e.g. `{section}.{next(iter(SECTIONS[section].model_fields))}`)",
+                        key=section,
+                        value=values,
+                    )
+                )
+            fields = SECTIONS[section].model_fields
+            for name, value in values.items():
+                key = f"{section}.{name}"
+                if name not in fields:
+                    raise layer.locate(ConfigError(_unknown_key_message(key), key=key, value=value))
+                merged.setdefault(section, {})[name] = value
+                origin[key] = layer
+
+    def locate(err: ConfigError) -> ConfigError:
+        base = (err.key or "").split("[")[0]
+        layer = origin.get(base)
+        return layer.locate(err) if layer is not None else err
+
+    try:
+        params = Params.model_validate(merged)
+    except ValidationError as exc:
+        raise locate(_translate(exc)) from None
+    try:
+        _check_consistency(params, origin, merged.get("cilia", {}))
+    except ConfigError as err:
+        raise locate(err) from None
+    return params
+
+
+def _translate(exc: ValidationError) -> ConfigError:
+    """The first pydantic error as one sentence: key, value, what is valid, unit."""
+    error = exc.errors()[0]
+    loc = [str(p) for p in error["loc"]]
+    key = ".".join(loc[:2])
+    value = error.get("input")
+    cause = (error.get("ctx") or {}).get("error")
+    if isinstance(cause, _Invalid):
+        requirement = cause.requirement
+        if cause.index is not None:
+            shown_key, value = f"{key}[{cause.index}]", cause.value
+        else:
+            shown_key = key
+    else:
+        shown_key, requirement = key, error["msg"]
+    return ConfigError(
+        f"`{shown_key}` = {_show(value)}: {requirement}{_unit_suffix(key)}",
+        key=shown_key,
+        value=value,
+    )
+
+
+def _check_consistency(
+    params: Params, origin: Mapping[str, _Layer], raw_cilia: Mapping[str, Any]
+) -> None:
+    """Checks across keys: per-cilium list lengths, and eq. 7's μ0·|tan φ| < 1. Messages show
+    the values as they were written (80, not 80.0)."""
+    cilia = params.cilia
+    n = cilia.count
+    for name in PER_CILIUM_FIELDS:
+        value = getattr(cilia, name)
+        if isinstance(value, tuple) and len(value) != n:
+            key = f"cilia.{name}"
+            raise ConfigError(
+                f"`{key}` = {_show(value)} has {len(value)} values but `cilia.count` = {n}: "
+                f"give {n} values (one per cilium) or a single number",
+                key=key,
+                value=list(value),
+            )
+
+    def written(name: str, i: int) -> Any:
+        value = raw_cilia.get(name, key_info(f"cilia.{name}").default)
+        return value[i] if isinstance(value, (list, tuple)) else value
+
+    def rank(key: str) -> int:
+        layer = origin.get(key)
+        return -1 if layer is None else layer.rank
+
+    angles, mus = cilia.values("angle_deg"), cilia.values("friction_mu0")
+    per_angle = isinstance(cilia.angle_deg, tuple)
+    per_mu = isinstance(cilia.friction_mu0, tuple)
+    for i, (phi, mu0) in enumerate(zip(angles, mus, strict=True)):
+        product = mu0 * abs(math.tan(math.radians(phi)))
+        if product < 1.0:
+            continue
+        shown = f"{product:.2f}" if product < 100 else f"{product:.3g}"
+        limit = math.degrees(math.atan(1.0 / mu0))
+        phi_text, mu_text = _show(written("angle_deg", i)), _show(written("friction_mu0", i))
+        if rank("cilia.friction_mu0") > rank("cilia.angle_deg"):
+            key = f"cilia.friction_mu0[{i}]" if per_mu else "cilia.friction_mu0"
+            angle_key = f"cilia.angle_deg[{i}]" if per_angle else "cilia.angle_deg"
+            mu_max = 1.0 / abs(math.tan(math.radians(phi)))
+            raise ConfigError(
+                f"`{key}` = {mu_text} makes μ0·|tanφ| = {shown} ≥ 1 at `{angle_key}` = "
+                f"{phi_text} (eq. 7 needs μ0 < {mu_max:.3g} at {phi_text}°)",
+                key=key,
+                value=mu0,
+            )
+        key = f"cilia.angle_deg[{i}]" if per_angle else "cilia.angle_deg"
+        modulo = "" if abs(phi) <= 180.0 else ", modulo 180°"
+        raise ConfigError(
+            f"`{key}` = {phi_text} makes μ0·|tanφ| = {shown} ≥ 1 (eq. 7 undefined for |φ| "
+            f"between {limit:.1f}° and {180.0 - limit:.1f}°{modulo} at μ0 = {mu_text})",
+            key=key,
+            value=phi,
+        )
+
+
+# ---------------------------------------------------------------------------------------------
+# Overrides: dotted keys from Python, "key=value" strings from the command line.
+
+
+def _nest(overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """{"cilia.angle_deg": 60} → {"cilia": {"angle_deg": 60}}; nested sections pass through."""
+    nested: dict[str, Any] = {}
+    for key, value in overrides.items():
+        if not isinstance(key, str):
+            raise ConfigError(f"override key {key!r} is not a string", key=str(key))
+        value = _plain(value)
+        section, dot, name = key.partition(".")
+        if not dot:
+            if key in SECTIONS and isinstance(value, Mapping):
+                nested.setdefault(key, {}).update(value)
+                continue
+            if key in SECTIONS:
+                raise ConfigError(
+                    f"`{key}` is a section: give a key inside it, e.g. "
+                    f"`{key}.{next(iter(SECTIONS[key].model_fields))}`",
+                    key=key,
+                    value=value,
+                )
+            raise ConfigError(_unknown_key_message(key), key=key, value=value)
+        if section not in SECTIONS or name not in SECTIONS[section].model_fields:
+            raise ConfigError(_unknown_key_message(key), key=key, value=value)
+        target = nested.setdefault(section, {})
+        if not isinstance(target, dict):
+            raise ConfigError(f"`{section}` is given both as a value and as a section", key=key)
+        target[name] = value
+    return nested
+
+
+_BARE_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_.+-]*")
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """Parse a command-line "key=value": the value is read as a TOML value (``0.5``, ``true``,
+    ``[0.03, 0.01]``, ``"smooth"``), and a bare word that is not TOML is taken as a string
+    (``contact.friction_law=smooth``)."""
+    key, eq, raw = text.partition("=")
+    key, raw = key.strip(), raw.strip()
+    if not eq or not key:
+        raise ConfigError(
+            f'"{text}" is not of the form key=value (e.g. motor.duty=0.5)', key=key or None
+        )
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        if not _BARE_WORD.fullmatch(raw):
+            raise ConfigError(
+                f'`{key}`: the value "{raw}" is not a TOML value '
+                '(numbers: 0.5, 1e-3; lists: [0.03, 0.01]; strings: "smooth" or smooth)',
+                key=key,
+                value=raw,
+            ) from None
+        value = raw
+    return key, value
+
+
+def parse_assignments(texts: Sequence[str]) -> dict[str, Any]:
+    """Parse several "key=value" strings into an overrides dict; a later one wins."""
+    overrides: dict[str, Any] = {}
+    for text in texts:
+        key, value = parse_assignment(text)
+        overrides[key] = value
+    return overrides
+
+
+# ---------------------------------------------------------------------------------------------
+# Helpers.
+
+
+def _unknown_key_message(key: str, what: str | None = None) -> str:
+    candidates = list(SECTIONS) if "." not in key else list(KEYS)
+    close = difflib.get_close_matches(key, candidates, n=1, cutoff=0.6)
+    if not close:
+        # a key given without its section, or in the wrong one: match on the last part
+        name = key.rsplit(".", 1)[-1]
+        by_name = {k.rsplit(".", 1)[-1]: k for k in KEYS}
+        match = difflib.get_close_matches(name, list(by_name), n=1, cutoff=0.75)
+        close = [by_name[match[0]]] if match else []
+    what = what or ("section" if "." not in key else "key")
+    hint = f"; did you mean `{close[0]}`?" if close else ""
+    return f"unknown {what} `{key}`{hint} (`ciliahop params` lists every key)"
+
+
+def _unit_suffix(key: str) -> str:
+    try:
+        unit = key_info(key).unit
+    except KeyError:
+        return ""
+    return f" ({unit})" if unit and unit not in ("–", "state units") else ""
+
+
+def _show(value: Any) -> str:
+    """A value as it would be written in TOML, numbers short (for messages)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        text = repr(value)
+        return text if len(text) <= 12 else f"{value:.10g}"
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_show(v) for v in value) + "]"
+    if isinstance(value, Mapping):
+        return "{" + ", ".join(f"{k} = {_show(v)}" for k, v in value.items()) + "}"
+    return repr(value)
+
+
+def _toml_value(value: Any) -> str:
+    """A value in TOML syntax that reads back to the identical Python value."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)  # the shortest repr reads back bit for bit
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"no TOML form for {value!r}")
+
+
+def _comment(doc: str, width: int = 96) -> list[str]:
+    return ["# " + line for line in textwrap.wrap(doc, width - 2)]
+
+
+def _plain(value: Any) -> Any:
+    """NumPy scalars and arrays to Python numbers and lists, tuples to lists, recursively."""
+    if type(value).__module__ == "numpy" and hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
+
+
+_HEADER = re.compile(r"^\s*\[\s*([A-Za-z0-9_.\-\"' ]+?)\s*\]\s*(#.*)?$")
+_ASSIGN = re.compile(r"^\s*([A-Za-z0-9_.\-\"' ]+?)\s*=")
+
+
+def _find_line(text: str, key: str) -> int | None:
+    """The 1-based line of `key` (dotted; an index suffix is ignored) in TOML `text`: under its
+    [section] header, as a dotted key, or inside an inline table; the header itself for a
+    section-level key."""
+    base = key.split("[")[0]
+    section, _, name = base.partition(".")
+    current = ""
+    inline_line = None
+    for number, line in enumerate(text.splitlines(), start=1):
+        if line.lstrip().startswith("[["):
+            current = ""
+            continue
+        header = _HEADER.match(line)
+        if header:
+            current = _unquote(header.group(1))
+            if not name and current == section:
+                return number
+            continue
+        assign = _ASSIGN.match(line)
+        if not assign:
+            continue
+        lhs = _unquote(assign.group(1))
+        full = f"{current}.{lhs}" if current else lhs
+        if full == base:
+            return number
+        if not name and full.split(".")[0] == section:
+            return number
+        if full == section and inline_line is None:
+            inline_line = number  # `cilia = { angle_deg = 80 }`
+    return inline_line
+
+
+def _unquote(dotted: str) -> str:
+    return ".".join(part.strip().strip("\"'") for part in dotted.split("."))
