@@ -431,6 +431,7 @@ class _Simulation:
         self.rhs_evaluations = 0
         self.steps = 0
         self.event_times = []
+        self.mode_log = []
 
         # Error norm of numerics.md: RMS over the mechanical and motor states only. The energy
         # quadratures (and the current slot when it is algebraic) get an infinite scale; the
@@ -563,6 +564,7 @@ class _Simulation:
                 break
             modes[worst] = SLIP_FWD if rho < -robot.mu_plus[worst] else SLIP_BWD
         self.modes = modes
+        self.mode_log.append((t, tuple(modes)))
 
     # -- the run ------------------------------------------------------------------------------
 
@@ -695,7 +697,8 @@ def simulate_reference(params, duration_s, rate_hz=1000.0, rtol=1e-10, atol=1e-1
     """Run the model for duration_s and sample it at t = k / rate_hz from the dense output.
 
     Returns a dict of NumPy arrays keyed by COLUMNS. If `info` is a dict it receives
-    rhs_evaluations, steps, events and event_times_s (the restart times of mode changes).
+    rhs_evaluations, steps, events, event_times_s (the restart times at mode changes),
+    final_modes and mode_log (time and cilium modes after every decision, t = 0 included).
     """
     robot = _Robot(params)
     sim = _Simulation(robot, rtol, atol, method)
@@ -709,4 +712,5 @@ def simulate_reference(params, duration_s, rate_hz=1000.0, rtol=1e-10, atol=1e-1
         info["events"] = len(sim.event_times)
         info["event_times_s"] = np.array(sim.event_times)
         info["final_modes"] = [MODE_NAMES[m] for m in sim.modes]
+        info["mode_log"] = [(t, [MODE_NAMES[m] for m in modes]) for t, modes in sim.mode_log]
     return out

@@ -58,9 +58,34 @@ PRESETS: tuple[str, ...] = ("table1", "table1-printed")
 DEFAULT_PRESET = "table1"
 
 
+def format_value(value: Any) -> str:
+    """A value as it would be written in TOML, numbers short (for messages and tables)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        text = repr(value)
+        return text if len(text) <= 12 else f"{value:.10g}"
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(format_value(v) for v in value) + "]"
+    if isinstance(value, Mapping):
+        return "{" + ", ".join(f"{k} = {format_value(v)}" for k, v in value.items()) + "}"
+    return repr(value)
+
+
 # ---------------------------------------------------------------------------------------------
 # Value checks. Each runs before pydantic's own type check, so that every refusal carries one
 # sentence saying what is valid; the caller adds the key, the value and the unit.
+
+
+_UNIT = "{unit}"  # where the caller puts the key's unit, e.g. " (kg)"
 
 
 class _Invalid(ValueError):
@@ -92,15 +117,15 @@ class _Real:
     ) -> None:
         self.gt, self.ge, self.le, self.allow_inf = gt, ge, le, allow_inf
         if ge is not None and le is not None:
-            bounds = f" in [{_show(ge)}, {_show(le)}]"
+            bounds = f" in [{ge:g}, {le:g}]"
         elif gt is not None:
-            bounds = f" > {_show(gt)}"
+            bounds = f" > {gt:g}"
         elif ge is not None:
-            bounds = f" ≥ {_show(ge)}"
+            bounds = f" ≥ {ge:g}"
         else:
             bounds = ""
-        kind = "a number (inf allowed)" if allow_inf else "a finite number"
-        self.requirement = f"must be {kind}{bounds}"
+        kind, tail = ("a number", ", or inf") if allow_inf else ("a finite number", "")
+        self.requirement = f"must be {kind}{bounds}{_UNIT}{tail}"
 
     def __call__(self, value: Any) -> float:
         if not _is_number(value):
@@ -158,11 +183,12 @@ class _PerCilium:
     def __init__(self, item: _Real) -> None:
         self.item = item
         self.requirement = f"{item.requirement}, or a list of such numbers (one per cilium)"
+        self.empty = "must be a number or a non-empty list (one value per cilium)"
 
     def __call__(self, value: Any) -> float | tuple[float, ...]:
         if isinstance(value, (list, tuple)):
             if not value:
-                raise _Invalid("must be a number or a non-empty list (one value per cilium)")
+                raise _Invalid(self.empty)
             checked = []
             for i, element in enumerate(value):
                 try:
@@ -177,7 +203,7 @@ class _PerCilium:
 
 
 class _StartHeight:
-    requirement = 'must be "equilibrium" or a finite number'
+    requirement = 'must be "equilibrium" or a finite number{unit}'
 
     def __call__(self, value: Any) -> float | str:
         if value == "equilibrium" and isinstance(value, str):
@@ -217,7 +243,7 @@ class _Duty:
             if points and not t > points[-1][0]:
                 raise _Invalid(
                     f"schedule times must increase strictly (the previous point is at "
-                    f"{_show(points[-1][0])} s)",
+                    f"{points[-1][0]:g} s)",
                     index=i,
                     value=point,
                 )
@@ -676,8 +702,8 @@ def _read_toml(path: Path, *, label: str, file: Path | None) -> _Layer:
         m = re.search(r"\(at line (\d+), column (\d+)\)", msg)
         line = int(m.group(1)) if m else None
         what = msg[: m.start()].strip() if m else msg
-        col = f", column {m.group(2)}" if m else ""
-        raise ConfigError(f"invalid TOML: {what}{col}", file=shown, line=line) from None
+        col = f" at column {m.group(2)}" if m else ""
+        raise ConfigError(f"invalid TOML{col}: {what}", file=shown, line=line) from None
     return _Layer(label, data, file=file, text=text)
 
 
@@ -694,7 +720,7 @@ def _resolve(layers: list[_Layer]) -> Params:
             if not isinstance(values, Mapping):
                 raise layer.locate(
                     ConfigError(
-                        f"`{section}` = {_show(values)}: must be a table of keys "
+                        f"`{section}` = {format_value(values)}: must be a table of keys "
                         f"(e.g. `{section}.{next(iter(SECTIONS[section].model_fields))}`)",
                         key=section,
                         value=values,
@@ -718,7 +744,7 @@ def _resolve(layers: list[_Layer]) -> Params:
     except ValidationError as exc:
         raise locate(_translate(exc)) from None
     try:
-        _check_consistency(params, origin, merged.get("cilia", {}))
+        _check_consistency(params, origin)
     except ConfigError as err:
         raise locate(err) from None
     return params
@@ -740,17 +766,14 @@ def _translate(exc: ValidationError) -> ConfigError:
     else:
         shown_key, requirement = key, error["msg"]
     return ConfigError(
-        f"`{shown_key}` = {_show(value)}: {requirement}{_unit_suffix(key)}",
+        f"`{shown_key}` = {format_value(value)}: {requirement.replace(_UNIT, _unit_suffix(key))}",
         key=shown_key,
         value=value,
     )
 
 
-def _check_consistency(
-    params: Params, origin: Mapping[str, _Layer], raw_cilia: Mapping[str, Any]
-) -> None:
-    """Checks across keys: per-cilium list lengths, and eq. 7's μ0·|tan φ| < 1. Messages show
-    the values as they were written (80, not 80.0)."""
+def _check_consistency(params: Params, origin: Mapping[str, _Layer]) -> None:
+    """Checks across keys: per-cilium list lengths, and eq. 7's μ0·|tan φ| < 1."""
     cilia = params.cilia
     n = cilia.count
     for name in PER_CILIUM_FIELDS:
@@ -758,15 +781,11 @@ def _check_consistency(
         if isinstance(value, tuple) and len(value) != n:
             key = f"cilia.{name}"
             raise ConfigError(
-                f"`{key}` = {_show(value)} has {len(value)} values but `cilia.count` = {n}: "
+                f"`{key}` = {format_value(value)} has {len(value)} values but `cilia.count` = {n}: "
                 f"give {n} values (one per cilium) or a single number",
                 key=key,
                 value=list(value),
             )
-
-    def written(name: str, i: int) -> Any:
-        value = raw_cilia.get(name, key_info(f"cilia.{name}").default)
-        return value[i] if isinstance(value, (list, tuple)) else value
 
     def rank(key: str) -> int:
         layer = origin.get(key)
@@ -781,7 +800,7 @@ def _check_consistency(
             continue
         shown = f"{product:.2f}" if product < 100 else f"{product:.3g}"
         limit = math.degrees(math.atan(1.0 / mu0))
-        phi_text, mu_text = _show(written("angle_deg", i)), _show(written("friction_mu0", i))
+        phi_text, mu_text = f"{phi:.10g}", f"{mu0:.10g}"
         if rank("cilia.friction_mu0") > rank("cilia.angle_deg"):
             key = f"cilia.friction_mu0[{i}]" if per_mu else "cilia.friction_mu0"
             angle_key = f"cilia.angle_deg[{i}]" if per_angle else "cilia.angle_deg"
@@ -793,7 +812,7 @@ def _check_consistency(
                 value=mu0,
             )
         key = f"cilia.angle_deg[{i}]" if per_angle else "cilia.angle_deg"
-        modulo = "" if abs(phi) <= 180.0 else ", modulo 180°"
+        modulo = "" if abs(phi) <= 180.0 else " modulo 180°"
         raise ConfigError(
             f"`{key}` = {phi_text} makes μ0·|tanφ| = {shown} ≥ 1 (eq. 7 undefined for |φ| "
             f"between {limit:.1f}° and {180.0 - limit:.1f}°{modulo} at μ0 = {mu_text})",
@@ -825,7 +844,7 @@ def _nest(overrides: Mapping[str, Any]) -> dict[str, Any]:
                     key=key,
                     value=value,
                 )
-            raise ConfigError(_unknown_key_message(key), key=key, value=value)
+            raise ConfigError(_unknown_key_message(key, "key"), key=key, value=value)
         if section not in SECTIONS or name not in SECTIONS[section].model_fields:
             raise ConfigError(_unknown_key_message(key), key=key, value=value)
         target = nested.setdefault(section, {})
@@ -895,28 +914,6 @@ def _unit_suffix(key: str) -> str:
     except KeyError:
         return ""
     return f" ({unit})" if unit and unit not in ("–", "state units") else ""
-
-
-def _show(value: Any) -> str:
-    """A value as it would be written in TOML, numbers short (for messages)."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value):
-            return "nan"
-        if math.isinf(value):
-            return "inf" if value > 0 else "-inf"
-        text = repr(value)
-        return text if len(text) <= 12 else f"{value:.10g}"
-    if isinstance(value, str):
-        return json.dumps(value, ensure_ascii=False)
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_show(v) for v in value) + "]"
-    if isinstance(value, Mapping):
-        return "{" + ", ".join(f"{k} = {_show(v)}" for k, v in value.items()) + "}"
-    return repr(value)
 
 
 def _toml_value(value: Any) -> str:

@@ -1,10 +1,21 @@
 //! Run the default robot and print the summary and solver statistics:
-//! `cargo run --release --example default_robot -- 10`
+//! `cargo run --release --example default_robot -- DURATION_S [dop853|dopri5|rk4] [RTOL] [ATOL]`
 use ciliahop_core::{simulate, Params, RunOptions};
 
 fn main() {
     let duration_s: f64 = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(10.0);
-    let params = Params::table1();
+    let mut params = Params::table1();
+    params.solver.method = match std::env::args().nth(2).as_deref() {
+        Some("dopri5") => ciliahop_core::params::Method::Dopri5,
+        Some("rk4") => ciliahop_core::params::Method::Rk4,
+        _ => ciliahop_core::params::Method::Dop853,
+    };
+    if let Some(r) = std::env::args().nth(3).and_then(|s| s.parse().ok()) {
+        params.solver.rtol = r;
+    }
+    if let Some(a) = std::env::args().nth(4).and_then(|s| s.parse().ok()) {
+        params.solver.atol = a;
+    }
     let options = RunOptions { duration_s, rate_hz: 1000.0, record_forces: false };
     let start = std::time::Instant::now();
     let run = simulate(&params, &options, &mut |_| true);

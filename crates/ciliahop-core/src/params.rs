@@ -170,6 +170,8 @@ pub struct Contact {
 pub enum Method {
     /// Dormand–Prince 5(4), adaptive, with 4th-order dense output.
     Dopri5,
+    /// Dormand–Prince 8(5,3), adaptive, with 7th-order dense output.
+    Dop853,
     /// Classical Runge–Kutta, fixed step, a reference.
     Rk4,
 }
@@ -193,7 +195,7 @@ pub struct SolverOptions {
 impl Default for SolverOptions {
     fn default() -> Self {
         SolverOptions {
-            method: Method::Dopri5,
+            method: Method::Dop853,
             rtol: 1e-8,
             atol: 1e-11,
             max_step_s: f64::INFINITY,

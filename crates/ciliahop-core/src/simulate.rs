@@ -3,7 +3,7 @@
 use std::fmt;
 
 use crate::events::{self, EventCounts, EventKind};
-use crate::integrate::{error_norm, Dopri5, ErrorScale, Rk4, Stepper};
+use crate::integrate::{error_norm, Dop853, Dopri5, ErrorScale, Rk4, Stepper};
 use crate::model::{self, idx, Model, State, N};
 use crate::params::{InitialHeight, InvalidParameter, Method, Params};
 use crate::record::{any_contact, Recording, Summary};
@@ -116,6 +116,7 @@ pub fn simulate(params: &Params, options: &RunOptions, progress: &mut dyn FnMut(
     }
     match params.solver.method {
         Method::Dopri5 => Driver::<Dopri5<N>>::new(params, options, Dopri5::new()).run(progress),
+        Method::Dop853 => Driver::<Dop853<N>>::new(params, options, Dop853::new()).run(progress),
         Method::Rk4 => Driver::<Rk4<N>>::new(params, options, Rk4::new()).run(progress),
     }
 }
@@ -175,9 +176,13 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
         k as f64 / self.options.rate_hz
     }
 
-    /// Record the samples that fall in (t0, t0 + θ_end·h] from the last attempted step.
+    /// Record the samples that fall in (t0, t_end] from the last attempted step.
     fn record_until(&mut self, t0: f64, h: f64, t_end: f64) {
         let mut y = [0.0; N];
+        if self.next_sample <= self.last_sample && self.sample_time(self.next_sample) <= t_end {
+            let model = &mut self.model;
+            self.stepper.prepare_dense(&mut |tt, yy, dd| model.derivatives(tt, yy, dd));
+        }
         while self.next_sample <= self.last_sample {
             let ts = self.sample_time(self.next_sample);
             if ts > t_end {
@@ -245,7 +250,7 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
         let mut h = if S::ADAPTIVE { self.initial_step(t, &y, &f) } else { solver.fixed_step_s };
         let mut err_previous = 1e-4f64;
         let mut rejected_last = false;
-        let (mut y1, mut f1, mut err) = ([0.0; N], [0.0; N], [0.0; N]);
+        let (mut y1, mut f1) = ([0.0; N], [0.0; N]);
         let mut error = None;
         let mut y_dense = [0.0; N];
         let mut dy = [0.0; N];
@@ -267,18 +272,19 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
             }
             let model = &mut self.model;
             self.stepper
-                .attempt(&mut |tt, yy, dd| model.derivatives(tt, yy, dd), t, &y, &f, h_try, &mut y1, &mut f1, &mut err);
+                .attempt(&mut |tt, yy, dd| model.derivatives(tt, yy, dd), t, &y, &f, h_try, &mut y1, &mut f1);
             let non_finite = y1.iter().position(|v| !v.is_finite());
 
             if S::ADAPTIVE {
                 let e = if non_finite.is_some() {
                     f64::INFINITY
                 } else {
-                    error_norm(&err, &y, &y1, solver.rtol, solver.atol, &self.scale)
+                    self.stepper.error(solver.rtol, solver.atol, &self.scale)
                 };
+                let exponent = 1.0 / (S::ERROR_ORDER as f64 + 1.0);
                 if !(e <= 1.0) {
                     self.stats.rejected_steps += 1;
-                    let shrink = if e.is_finite() { (0.9 * e.powf(-0.2)).clamp(0.2, 1.0) } else { 0.2 };
+                    let shrink = if e.is_finite() { (0.9 * e.powf(-exponent)).clamp(S::MIN_FACTOR, 1.0) } else { S::MIN_FACTOR };
                     h = h_try * shrink;
                     rejected_last = true;
                     if h < 1e-14 * t.abs().max(1.0) {
@@ -290,9 +296,10 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
                     }
                     continue;
                 }
-                // Hairer's PI control (β = 0.04) for the next step.
-                let beta = 0.04;
-                let fac = (e.max(1e-10).powf(0.2 - 0.75 * beta) / err_previous.powf(beta) / 0.9).clamp(0.1, 5.0);
+                // Hairer's PI control for the next step.
+                let beta = S::PI_BETA;
+                let fac = (e.max(1e-10).powf(exponent - 0.75 * beta) / err_previous.powf(beta) / 0.9)
+                    .clamp(1.0 / S::MAX_FACTOR, 1.0 / S::MIN_FACTOR);
                 let mut h_next = h_try / fac;
                 if rejected_last {
                     h_next = h_next.min(h_try);
@@ -310,6 +317,10 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
 
             // Events: the earliest crossing among the functions that crossed in this step.
             let mut theta_event = f64::INFINITY;
+            if (0..n_events).any(|k| events::crossed(g_start[k], g_end[k])) {
+                let model = &mut self.model;
+                self.stepper.prepare_dense(&mut |tt, yy, dd| model.derivatives(tt, yy, dd));
+            }
             let width = (solver.event_tolerance_s.max(4.0 * f64::EPSILON * t.abs())) / h_try;
             for k in 0..n_events {
                 if !events::crossed(g_start[k], g_end[k]) {

@@ -1,1 +1,330 @@
+//! Thin PyO3 binding of ciliahop-core: resolved-parameter dicts in, NumPy arrays out, the GIL
+//! released while the core runs. All validation that names config keys for users lives in
+//! Python (`ciliahop.config`); this layer only converts types.
 
+use std::time::{Duration, Instant};
+
+use ciliahop_core::model::idx;
+use ciliahop_core::params::{
+    Body, Cilium, Contact, DutySchedule, FrictionLaw, InitialHeight, Method, Motor, Params, ReactionTorque,
+    SolverOptions,
+};
+use ciliahop_core::{Run, RunOptions};
+use numpy::IntoPyArray;
+use pyo3::exceptions::{PyKeyError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+fn section<'py>(params: &Bound<'py, PyDict>, name: &str) -> PyResult<Bound<'py, PyDict>> {
+    params
+        .get_item(name)?
+        .ok_or_else(|| PyKeyError::new_err(format!("missing section `{name}`")))?
+        .downcast_into::<PyDict>()
+        .map_err(|_| PyTypeError::new_err(format!("section `{name}` must be a dict")))
+}
+
+fn item<'py>(sec: &Bound<'py, PyDict>, section: &str, key: &str) -> PyResult<Bound<'py, PyAny>> {
+    sec.get_item(key)?.ok_or_else(|| PyKeyError::new_err(format!("missing key `{section}.{key}`")))
+}
+
+fn float(sec: &Bound<'_, PyDict>, section: &str, key: &str) -> PyResult<f64> {
+    item(sec, section, key)?
+        .extract::<f64>()
+        .map_err(|_| PyTypeError::new_err(format!("`{section}.{key}` must be a number")))
+}
+
+fn floats(sec: &Bound<'_, PyDict>, section: &str, key: &str, count: usize) -> PyResult<Vec<f64>> {
+    let v: Vec<f64> = item(sec, section, key)?
+        .extract()
+        .map_err(|_| PyTypeError::new_err(format!("`{section}.{key}` must be a list of numbers")))?;
+    if v.len() != count {
+        return Err(PyValueError::new_err(format!(
+            "`{section}.{key}` has {} values, cilia.count is {count}",
+            v.len()
+        )));
+    }
+    Ok(v)
+}
+
+fn text(sec: &Bound<'_, PyDict>, section: &str, key: &str) -> PyResult<String> {
+    item(sec, section, key)?
+        .extract::<String>()
+        .map_err(|_| PyTypeError::new_err(format!("`{section}.{key}` must be a string")))
+}
+
+fn flag(sec: &Bound<'_, PyDict>, section: &str, key: &str) -> PyResult<bool> {
+    item(sec, section, key)?
+        .extract::<bool>()
+        .map_err(|_| PyTypeError::new_err(format!("`{section}.{key}` must be true or false")))
+}
+
+fn choice<T: Copy>(value: &str, key: &str, options: &[(&str, T)]) -> PyResult<T> {
+    options.iter().find(|(name, _)| *name == value).map(|&(_, v)| v).ok_or_else(|| {
+        let valid: Vec<&str> = options.iter().map(|(n, _)| *n).collect();
+        PyValueError::new_err(format!("`{key}` = {value:?}: valid values are {valid:?}"))
+    })
+}
+
+/// The resolved nested dict of `ciliahop.config` → core parameters.
+fn to_params(params: &Bound<'_, PyDict>) -> PyResult<Params> {
+    let b = section(params, "body")?;
+    let z0_item = item(&b, "body", "z0_m")?;
+    let z0 = if let Ok(s) = z0_item.extract::<String>() {
+        if s != "equilibrium" {
+            return Err(PyValueError::new_err(format!("`body.z0_m` = {s:?}: give a number or \"equilibrium\"")));
+        }
+        InitialHeight::Equilibrium
+    } else {
+        InitialHeight::Fixed(
+            z0_item.extract::<f64>().map_err(|_| PyTypeError::new_err("`body.z0_m` must be a number or \"equilibrium\""))?,
+        )
+    };
+    let body = Body {
+        mass_kg: float(&b, "body", "mass_kg")?,
+        inertia_kg_m2: float(&b, "body", "inertia_kg_m2")?,
+        x0_m: float(&b, "body", "x0_m")?,
+        z0,
+        theta0_rad: float(&b, "body", "theta0_rad")?,
+    };
+    let env = section(params, "environment")?;
+    let c = section(params, "cilia")?;
+    let count: usize = item(&c, "cilia", "count")?
+        .extract()
+        .map_err(|_| PyTypeError::new_err("`cilia.count` must be a positive integer"))?;
+    let list = |key: &str| floats(&c, "cilia", key, count);
+    let (length, angle, rx, rz) = (list("length_m")?, list("angle_deg")?, list("root_x_m")?, list("root_z_m")?);
+    let (k, ch, kr, cr, mu) = (
+        list("stiffness_n_m")?,
+        list("damping_n_s_m")?,
+        list("rot_stiffness_n_m_rad")?,
+        list("rot_damping_n_m_s_rad")?,
+        list("friction_mu0")?,
+    );
+    let cilia = (0..count)
+        .map(|i| Cilium::new(length[i], angle[i], rx[i], rz[i], k[i], ch[i], kr[i], cr[i], mu[i]))
+        .collect();
+    let m = section(params, "motor")?;
+    let duty_error = || PyTypeError::new_err("`motor.duty` must be a list of [t_s, duty] pairs");
+    let duty_points: Vec<(f64, f64)> = item(&m, "motor", "duty")?
+        .extract::<Vec<Vec<f64>>>()
+        .map_err(|_| duty_error())?
+        .into_iter()
+        .map(|pair| if pair.len() == 2 { Ok((pair[0], pair[1])) } else { Err(duty_error()) })
+        .collect::<PyResult<_>>()?;
+    let motor = Motor {
+        eccentric_mass_kg: float(&m, "motor", "eccentric_mass_kg")?,
+        eccentric_radius_m: float(&m, "motor", "eccentric_radius_m")?,
+        shaft_offset_m: float(&m, "motor", "shaft_offset_m")?,
+        force_point_x_m: float(&m, "motor", "force_point_x_m")?,
+        force_point_z_m: float(&m, "motor", "force_point_z_m")?,
+        back_emf_v_s_rad: float(&m, "motor", "back_emf_v_s_rad")?,
+        torque_constant_n_m_a: float(&m, "motor", "torque_constant_n_m_a")?,
+        resistance_ohm: float(&m, "motor", "resistance_ohm")?,
+        inductance_h: float(&m, "motor", "inductance_h")?,
+        rotor_inertia_kg_m2: float(&m, "motor", "rotor_inertia_kg_m2")?,
+        viscous_damping_n_m_s_rad: float(&m, "motor", "viscous_damping_n_m_s_rad")?,
+        initial_angle_rad: float(&m, "motor", "initial_angle_rad")?,
+        supply_voltage_v: float(&m, "motor", "supply_voltage_v")?,
+        duty: DutySchedule { points: duty_points },
+        reaction_torque: choice(
+            &text(&m, "motor", "reaction_torque")?,
+            "motor.reaction_torque",
+            &[("physical", ReactionTorque::Physical), ("paper", ReactionTorque::Paper), ("off", ReactionTorque::Off)],
+        )?,
+        gravity_load_torque: flag(&m, "motor", "gravity_load_torque")?,
+    };
+    let ct = section(params, "contact")?;
+    let law = text(&ct, "contact", "friction_law")?;
+    let friction_law = match law.as_str() {
+        "coulomb" => FrictionLaw::Coulomb,
+        "smooth" => FrictionLaw::Smooth { velocity_m_s: float(&ct, "contact", "smooth_velocity_m_s")? },
+        other => choice(other, "contact.friction_law", &[("coulomb", FrictionLaw::Coulomb)])?,
+    };
+    let contact = Contact { friction_law, unilateral: flag(&ct, "contact", "unilateral")? };
+    let s = section(params, "solver")?;
+    let solver = SolverOptions {
+        method: choice(
+            &text(&s, "solver", "method")?,
+            "solver.method",
+            &[("dopri5", Method::Dopri5), ("dop853", Method::Dop853), ("rk4", Method::Rk4)],
+        )?,
+        rtol: float(&s, "solver", "rtol")?,
+        atol: float(&s, "solver", "atol")?,
+        max_step_s: float(&s, "solver", "max_step_s")?,
+        first_step_s: float(&s, "solver", "first_step_s")?,
+        max_steps: item(&s, "solver", "max_steps")?
+            .extract()
+            .map_err(|_| PyTypeError::new_err("`solver.max_steps` must be a positive integer"))?,
+        fixed_step_s: float(&s, "solver", "fixed_step_s")?,
+        event_tolerance_s: float(&s, "solver", "event_tolerance_s")?,
+    };
+    let p = Params {
+        body,
+        gravity_m_s2: float(&env, "environment", "gravity_m_s2")?,
+        cilia,
+        motor,
+        contact,
+        solver,
+    };
+    p.validate().map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(p)
+}
+
+fn run_options(duration_s: f64, rate_hz: f64, record_forces: bool) -> PyResult<RunOptions> {
+    if !(duration_s.is_finite() && duration_s > 0.0) {
+        return Err(PyValueError::new_err(format!("duration_s = {duration_s}: must be a finite number > 0")));
+    }
+    if !(rate_hz.is_finite() && rate_hz > 0.0) {
+        return Err(PyValueError::new_err(format!("rate_hz = {rate_hz}: must be a finite number > 0")));
+    }
+    Ok(RunOptions { duration_s, rate_hz, record_forces })
+}
+
+/// A finished run as the dict of `_core.pyi`'s RawResult; the column vectors move into NumPy
+/// without a copy.
+fn to_python<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    let columns = PyDict::new(py);
+    let rec = run.recording;
+    columns.set_item("t_s", rec.t_s.into_pyarray(py))?;
+    let mut state = rec.state.into_iter();
+    for name in idx::NAMES.iter() {
+        columns.set_item(*name, state.next().unwrap_or_default().into_pyarray(py))?;
+    }
+    columns.set_item("motor_torque_n_m", rec.motor_torque_n_m.into_pyarray(py))?;
+    columns.set_item("voltage_v", rec.voltage_v.into_pyarray(py))?;
+    columns.set_item("contacts", rec.contacts.into_pyarray(py))?;
+    columns.set_item("clearance_m", rec.clearance_m.into_pyarray(py))?;
+    for (i, v) in rec.normal_force_n.into_iter().enumerate() {
+        columns.set_item(format!("normal_force_n_{i}"), v.into_pyarray(py))?;
+    }
+    for (i, v) in rec.tangential_force_n.into_iter().enumerate() {
+        columns.set_item(format!("tangential_force_n_{i}"), v.into_pyarray(py))?;
+    }
+    out.set_item("columns", columns)?;
+
+    let s = &run.summary;
+    let summary = PyDict::new(py);
+    summary.set_item("duration_s", s.duration_s)?;
+    summary.set_item("mean_velocity_m_s", s.mean_velocity_m_s)?;
+    summary.set_item("displacement_m", s.displacement_m)?;
+    summary.set_item("hop_count", s.hop_count)?;
+    summary.set_item("max_hop_height_m", s.max_hop_height_m)?;
+    summary.set_item("contact_fraction", s.contact_fraction)?;
+    summary.set_item("energy_drawn_j", s.energy_drawn_j)?;
+    summary.set_item("energy_dissipated_j", s.energy_dissipated_j)?;
+    summary.set_item("energy_per_metre_j_m", s.energy_per_metre_j_m)?;
+    summary.set_item("max_abs_pitch_rad", s.max_abs_pitch_rad)?;
+    summary.set_item("mean_motor_speed_rad_s", s.mean_motor_speed_rad_s)?;
+    out.set_item("summary", summary)?;
+
+    let st = &run.stats;
+    let stats = PyDict::new(py);
+    stats.set_item("steps", st.steps)?;
+    stats.set_item("rejected_steps", st.rejected_steps)?;
+    stats.set_item("rhs_evaluations", st.rhs_evaluations)?;
+    stats.set_item("events", st.events)?;
+    stats.set_item("contact_events", st.event_counts.contact)?;
+    stats.set_item("load_events", st.event_counts.load)?;
+    stats.set_item("slip_events", st.event_counts.slip)?;
+    stats.set_item("stick_events", st.event_counts.stick)?;
+    out.set_item("stats", stats)?;
+
+    match &run.error {
+        None => {
+            out.set_item("status", "ok")?;
+            out.set_item("error", py.None())?;
+        }
+        Some(e) => {
+            out.set_item("status", "failed")?;
+            let err = PyDict::new(py);
+            err.set_item("kind", e.kind())?;
+            err.set_item("message", e.to_string())?;
+            err.set_item("time_s", e.time_s())?;
+            out.set_item("error", err)?;
+        }
+    }
+    out.set_item("z0_m", run.z0_m)?;
+    Ok(out)
+}
+
+/// Raise ValueError naming the first invalid field.
+#[pyfunction]
+fn validate(params: &Bound<'_, PyDict>) -> PyResult<()> {
+    to_params(params).map(|_| ())
+}
+
+/// Z_G at which Σ F_iz = M g at θ = θ0 with all rates zero (m).
+#[pyfunction]
+fn equilibrium_height(params: &Bound<'_, PyDict>) -> PyResult<f64> {
+    Ok(ciliahop_core::model::equilibrium_height_m(&to_params(params)?))
+}
+
+/// One run with the GIL released; `progress(t_s)` about ten times a second of wall time.
+#[pyfunction]
+#[pyo3(signature = (params, duration_s, rate_hz, record_forces = false, progress = None))]
+fn simulate<'py>(
+    py: Python<'py>,
+    params: &Bound<'py, PyDict>,
+    duration_s: f64,
+    rate_hz: f64,
+    record_forces: bool,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let p = to_params(params)?;
+    let options = run_options(duration_s, rate_hz, record_forces)?;
+    let run = py.detach(|| {
+        let mut last_report = Instant::now();
+        let mut report = |t_s: f64| -> bool {
+            if last_report.elapsed() < Duration::from_millis(100) {
+                return true;
+            }
+            last_report = Instant::now();
+            Python::attach(|py| {
+                // Ctrl-C stops the run; what was computed is kept.
+                if py.check_signals().is_err() {
+                    return false;
+                }
+                match &progress {
+                    Some(cb) => cb.call1(py, (t_s,)).is_ok(),
+                    None => true,
+                }
+            })
+        };
+        ciliahop_core::simulate(&p, &options, &mut report)
+    });
+    to_python(py, run)
+}
+
+/// Many runs in parallel on the rayon pool, GIL released.
+#[pyfunction]
+#[pyo3(signature = (params_list, duration_s, rate_hz, record_forces = false))]
+fn simulate_batch<'py>(
+    py: Python<'py>,
+    params_list: &Bound<'py, PyList>,
+    duration_s: f64,
+    rate_hz: f64,
+    record_forces: bool,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let all: Vec<Params> = params_list
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let d = p.downcast_into::<PyDict>().map_err(|_| PyTypeError::new_err(format!("params_list[{i}] must be a dict")))?;
+            to_params(&d).map_err(|e| PyValueError::new_err(format!("params_list[{i}]: {e}")))
+        })
+        .collect::<PyResult<_>>()?;
+    let options = run_options(duration_s, rate_hz, record_forces)?;
+    let runs = py.detach(|| ciliahop_core::simulate_batch(&all, &options));
+    runs.into_iter().map(|r| to_python(py, r)).collect()
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_function(wrap_pyfunction!(validate, m)?)?;
+    m.add_function(wrap_pyfunction!(equilibrium_height, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_batch, m)?)?;
+    Ok(())
+}

@@ -1,7 +1,7 @@
 //! Dormand–Prince 5(4) (Dormand & Prince 1980) with the 4th-order continuous extension of
 //! Shampine (1986), as in Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.5 and II.6 (DOPRI5).
 
-use super::Stepper;
+use super::{tolerance_scale, ErrorScale, Stepper};
 
 /// Nodes c_i.
 pub const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
@@ -64,6 +64,10 @@ impl<const N: usize> Default for Dopri5<N> {
 impl<const N: usize> Stepper<N> for Dopri5<N> {
     const ORDER: u32 = 5;
     const ADAPTIVE: bool = true;
+    const ERROR_ORDER: u32 = 4;
+    const PI_BETA: f64 = 0.04;
+    const MIN_FACTOR: f64 = 0.2;
+    const MAX_FACTOR: f64 = 10.0;
 
     fn attempt<F: FnMut(f64, &[f64; N], &mut [f64; N])>(
         &mut self,
@@ -74,7 +78,6 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
         h: f64,
         y1: &mut [f64; N],
         f1: &mut [f64; N],
-        err: &mut [f64; N],
     ) {
         self.k[0] = *f0;
         let mut stage = [0.0; N];
@@ -93,16 +96,30 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
         // Stage 7 sits at y1 (FSAL): its derivative is f1.
         *y1 = stage;
         *f1 = self.k[6];
-        for n in 0..N {
-            let mut acc = 0.0;
-            for j in 0..7 {
-                acc += E[j] * self.k[j][n];
-            }
-            err[n] = h * acc;
-        }
         self.y0 = *y;
         self.y1 = *y1;
         self.h = h;
+    }
+
+    fn error(&self, rtol: f64, atol: f64, scale: &[ErrorScale; N]) -> f64 {
+        let mut sum = 0.0;
+        let mut count = 0usize;
+        for n in 0..N {
+            if let Some(sc) = tolerance_scale(self.y0[n], self.y1[n], rtol, atol, scale[n]) {
+                let mut acc = 0.0;
+                for j in 0..7 {
+                    acc += E[j] * self.k[j][n];
+                }
+                let r = self.h * acc / sc;
+                sum += r * r;
+                count += 1;
+            }
+        }
+        if count == 0 {
+            0.0
+        } else {
+            (sum / count as f64).sqrt()
+        }
     }
 
     fn dense(&self, theta: f64, out: &mut [f64; N]) {

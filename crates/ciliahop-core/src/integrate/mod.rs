@@ -1,9 +1,11 @@
 //! One-step methods with dense output. They know nothing of the model: a right-hand side is any
 //! `FnMut(t, &y, &mut dy)`, so the same code is tested on problems with exact solutions.
 
+pub mod dop853;
 pub mod dopri5;
 pub mod rk4;
 
+pub use dop853::Dop853;
 pub use dopri5::Dopri5;
 pub use rk4::Rk4;
 
@@ -13,10 +15,17 @@ pub trait Stepper<const N: usize> {
     const ORDER: u32;
     /// Whether the method estimates its error (and so may adapt its step).
     const ADAPTIVE: bool;
+    /// Order of the error estimate: the step-size exponent is 1/(ERROR_ORDER + 1).
+    const ERROR_ORDER: u32;
+    /// Step control: PI coefficient β and the bounds of h_new/h.
+    const PI_BETA: f64;
+    const MIN_FACTOR: f64;
+    const MAX_FACTOR: f64;
 
-    /// Attempt a step of size `h` from (t, y) with f0 = f(t, y). Writes the new state to `y1`,
-    /// its derivative f(t + h, y1) to `f1` (the last evaluation is always there, so that the
-    /// caller can read what it left behind), and the local error estimate to `err`.
+    /// Attempt a step of size `h` from (t, y) with f0 = f(t, y). Writes the new state to `y1`
+    /// and its derivative f(t + h, y1) to `f1`; the last right-hand-side evaluation is always
+    /// that one, so that the caller can read what it left behind.
+    #[allow(clippy::too_many_arguments)]
     fn attempt<F: FnMut(f64, &[f64; N], &mut [f64; N])>(
         &mut self,
         rhs: &mut F,
@@ -26,16 +35,31 @@ pub trait Stepper<const N: usize> {
         h: f64,
         y1: &mut [f64; N],
         f1: &mut [f64; N],
-        err: &mut [f64; N],
     );
+
+    /// The scaled error of the last attempt (≤ 1 to accept), SciPy's norm (see `error_norm`).
+    fn error(&self, rtol: f64, atol: f64, scale: &[ErrorScale; N]) -> f64;
+
+    /// Extra stages the dense output needs, if any; call before `dense` in each step.
+    fn prepare_dense<F: FnMut(f64, &[f64; N], &mut [f64; N])>(&mut self, _rhs: &mut F) {}
 
     /// The state at t + θh, θ ∈ [0, 1], of the last attempted step.
     fn dense(&self, theta: f64, out: &mut [f64; N]);
 }
 
-/// SciPy's error norm: RMS of e_k / (atol + rtol·max(|y0_k|, |y1_k|)) over the components with
-/// a positive `weight`; a weight above 1 replaces max(|y0|, |y1|) by that fixed magnitude
-/// (for angles whose size carries no meaning), 0 leaves the component out.
+/// The per-component scale atol + rtol·|y| of SciPy's norm (0 for ignored components).
+#[inline]
+pub fn tolerance_scale(y0: f64, y1: f64, rtol: f64, atol: f64, scale: ErrorScale) -> Option<f64> {
+    match scale {
+        ErrorScale::Ignore => None,
+        ErrorScale::Relative => Some(atol + rtol * y0.abs().max(y1.abs())),
+        ErrorScale::Fixed(m) => Some(atol + rtol * m),
+    }
+}
+
+/// SciPy's error norm: RMS of e_k / (atol + rtol·max(|y0_k|, |y1_k|)) over the components that
+/// take part; `ErrorScale::Fixed(m)` puts m in place of the magnitude (for an angle whose size
+/// carries no meaning).
 pub fn error_norm<const N: usize>(
     err: &[f64; N],
     y0: &[f64; N],
@@ -47,14 +71,11 @@ pub fn error_norm<const N: usize>(
     let mut sum = 0.0;
     let mut count = 0usize;
     for k in 0..N {
-        let magnitude = match scale[k] {
-            ErrorScale::Ignore => continue,
-            ErrorScale::Relative => y0[k].abs().max(y1[k].abs()),
-            ErrorScale::Fixed(m) => m,
-        };
-        let r = err[k] / (atol + rtol * magnitude);
-        sum += r * r;
-        count += 1;
+        if let Some(sc) = tolerance_scale(y0[k], y1[k], rtol, atol, scale[k]) {
+            let r = err[k] / sc;
+            sum += r * r;
+            count += 1;
+        }
     }
     if count == 0 {
         0.0
@@ -87,10 +108,11 @@ mod tests {
         let (mut t, mut y) = (0.0, [1.0, 0.0]);
         let mut f = [0.0; 2];
         rhs(t, &y, &mut f);
-        let (mut y1, mut f1, mut e) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+        let (mut y1, mut f1) = ([0.0; 2], [0.0; 2]);
         let mut dense_err: f64 = 0.0;
         for _ in 0..steps {
-            stepper.attempt(&mut rhs, t, &y, &f, h, &mut y1, &mut f1, &mut e);
+            stepper.attempt(&mut rhs, t, &y, &f, h, &mut y1, &mut f1);
+            stepper.prepare_dense(&mut rhs);
             // Dense output at the middle of each step against the exact solution.
             let mut mid = [0.0; 2];
             stepper.dense(0.5, &mut mid);
@@ -135,6 +157,22 @@ mod tests {
     }
 
     #[test]
+    fn dop853_converges_at_eighth_order_and_interpolates_at_seventh() {
+        // Coarser steps: at 8th order the finest errors would reach round-off.
+        let t_end = 4.0;
+        let mut global = vec![];
+        let mut dense = vec![];
+        for steps in [4, 6, 8, 12] {
+            let (e, d) = fixed_step_error(&mut Dop853::<2>::new(), steps, t_end);
+            global.push((t_end / steps as f64, e));
+            dense.push((t_end / steps as f64, d));
+        }
+        let order = observed_order(&global);
+        assert!((order - 8.0).abs() < 0.6, "global order {order}");
+        assert!(observed_order(&dense) > 6.5, "dense order {}", observed_order(&dense));
+    }
+
+    #[test]
     fn rk4_converges_at_fourth_order() {
         // Cubic Hermite interpolation: local O(h^4), so order ≥ 3.
         check_orders(Rk4::<2>::new, 4.0, 3.0);
@@ -147,10 +185,11 @@ mod tests {
         let mut f = [0.0; 2];
         rhs(0.0, &[1.0, 0.0], &mut f);
         let mut est = vec![];
+        let scale = [ErrorScale::Fixed(0.0); 2];
         for h in [0.4, 0.2, 0.1, 0.05] {
-            let (mut y1, mut f1, mut e) = ([0.0; 2], [0.0; 2], [0.0; 2]);
-            s.attempt(&mut rhs, 0.0, &[1.0, 0.0], &f, h, &mut y1, &mut f1, &mut e);
-            est.push((h, e[0].abs().max(e[1].abs())));
+            let (mut y1, mut f1) = ([0.0; 2], [0.0; 2]);
+            s.attempt(&mut rhs, 0.0, &[1.0, 0.0], &f, h, &mut y1, &mut f1);
+            est.push((h, s.error(0.0, 1.0, &scale)));
         }
         // The embedded estimate is the local error of the 4th-order solution: O(h^5).
         assert!((observed_order(&est) - 5.0).abs() < 0.3, "{}", observed_order(&est));

@@ -1,7 +1,7 @@
 //! The classical fourth-order Runge–Kutta method at a fixed step, with cubic Hermite dense
 //! output: a simple, independent reference for the adaptive method.
 
-use super::Stepper;
+use super::{ErrorScale, Stepper};
 
 pub struct Rk4<const N: usize> {
     y0: [f64; N],
@@ -26,6 +26,10 @@ impl<const N: usize> Default for Rk4<N> {
 impl<const N: usize> Stepper<N> for Rk4<N> {
     const ORDER: u32 = 4;
     const ADAPTIVE: bool = false;
+    const ERROR_ORDER: u32 = 4;
+    const PI_BETA: f64 = 0.0;
+    const MIN_FACTOR: f64 = 1.0;
+    const MAX_FACTOR: f64 = 1.0;
 
     fn attempt<F: FnMut(f64, &[f64; N], &mut [f64; N])>(
         &mut self,
@@ -36,7 +40,6 @@ impl<const N: usize> Stepper<N> for Rk4<N> {
         h: f64,
         y1: &mut [f64; N],
         f1: &mut [f64; N],
-        err: &mut [f64; N],
     ) {
         let mut stage = [0.0; N];
         let (mut k2, mut k3, mut k4) = ([0.0; N], [0.0; N], [0.0; N]);
@@ -57,12 +60,15 @@ impl<const N: usize> Stepper<N> for Rk4<N> {
         }
         // The next step's first stage, evaluated here so that callers see f at the new point.
         rhs(t + h, y1, f1);
-        *err = [0.0; N];
         self.y0 = *y;
         self.f0 = *f0;
         self.y1 = *y1;
         self.f1 = *f1;
         self.h = h;
+    }
+
+    fn error(&self, _rtol: f64, _atol: f64, _scale: &[ErrorScale; N]) -> f64 {
+        0.0
     }
 
     fn dense(&self, theta: f64, out: &mut [f64; N]) {

@@ -1,0 +1,129 @@
+"""Wall time of ciliahop against the independent SciPy reference on the default robot.
+
+    python benchmarks/bench_vs_scipy.py [--duration 30] [--scipy-duration D] [--rtol 1e-8]
+                                        [--atol 1e-11]
+
+The core runs `--duration` seconds; the reference (tests/reference_model.py, SciPy DOP853)
+runs `--scipy-duration` seconds (default: the same) on the core's resolved parameters, and its
+time is scaled linearly to `--duration` when shorter.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
+
+import reference_model  # noqa: E402
+
+
+def _column(result, name):
+    return np.asarray(result[name])
+
+
+def _value_at(t_s, values, t):
+    """The sample at time t (the recorder samples at k / rate_hz)."""
+    k = int(np.argmin(np.abs(t_s - t)))
+    if abs(t_s[k] - t) > 1e-9 * max(1.0, t):
+        raise ValueError(f"no sample at t = {t} s")
+    return values[k]
+
+
+def _param_differences(a, b, prefix=""):
+    """Keys whose values differ between two nested parameter dicts."""
+    out = []
+    for key in sorted(set(a) | set(b)):
+        name = f"{prefix}{key}"
+        if key not in a or key not in b:
+            out.append(name)
+        elif isinstance(a[key], dict) and isinstance(b[key], dict):
+            out += _param_differences(a[key], b[key], name + ".")
+        elif a[key] != b[key] and not (
+            isinstance(a[key], float) and isinstance(b[key], float)
+            and math.isinf(a[key]) and a[key] == b[key]
+        ):
+            out.append(name)
+    return out
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=30.0, help="simulated time (s)")
+    parser.add_argument("--scipy-duration", type=float, default=None,
+                        help="simulated time of the SciPy run (s), default: --duration")
+    parser.add_argument("--rtol", type=float, default=1e-8)
+    parser.add_argument("--atol", type=float, default=1e-11)
+    parser.add_argument("--rate-hz", type=float, default=1000.0)
+    args = parser.parse_args(argv)
+    T = args.duration
+    T_ref = T if args.scipy_duration is None else min(args.scipy_duration, T)
+    overrides = {"solver.rtol": args.rtol, "solver.atol": args.atol}
+
+    print(f"default robot (preset table1), rtol {args.rtol:g}, atol {args.atol:g}, "
+          f"{args.rate_hz:g} Hz samples")
+
+    try:
+        import ciliahop
+    except ImportError as exc:
+        ciliahop = None
+        print(f"ciliahop: not importable ({exc}); running the SciPy reference only")
+
+    params = reference_model.default_params()
+    core = None
+    if ciliahop is not None:
+        ciliahop.simulate(0.01, preset="table1", overrides=overrides)          # warm-up
+        start = time.perf_counter()
+        core = ciliahop.simulate(T, preset="table1", overrides=overrides, rate_hz=args.rate_hz)
+        core_wall = time.perf_counter() - start
+        params = core.params.to_core_dict()
+        differing = _param_differences(params, reference_model.default_params())
+        if differing:
+            print("  note: the preset differs from reference_model.default_params() in: "
+                  + ", ".join(differing))
+
+    info = {}
+    start = time.perf_counter()
+    ref = reference_model.simulate_reference(
+        params, T_ref, rate_hz=args.rate_hz, rtol=args.rtol, atol=args.atol,
+        method="DOP853", info=info,
+    )
+    ref_wall = time.perf_counter() - start
+    scaled = T_ref < T
+    ref_wall_T = ref_wall * T / T_ref
+
+    print()
+    if core is not None:
+        stats = core.stats
+        print(f"ciliahop  : {core_wall:10.3f} s wall for {T:g} s simulated "
+              f"({1e3 * core_wall / T:.3f} ms per simulated s)")
+        print(f"            steps {stats.get('steps')}, rhs evaluations "
+              f"{stats.get('rhs_evaluations')} "
+              f"({stats.get('rhs_evaluations', 0) / T:.0f} per simulated s)")
+    print(f"SciPy ref : {ref_wall:10.3f} s wall for {T_ref:g} s simulated "
+          f"({1e3 * ref_wall / T_ref:.3f} ms per simulated s)")
+    print(f"            steps {info['steps']}, rhs evaluations {info['rhs_evaluations']} "
+          f"({info['rhs_evaluations'] / T_ref:.0f} per simulated s), "
+          f"mode changes {info['events']}")
+    if scaled:
+        print(f"            scaled linearly to {T:g} s: {ref_wall_T:.3f} s wall "
+              f"(the SciPy run covered {T_ref:g} s only)")
+    if core is not None:
+        print(f"ratio     : SciPy / ciliahop = {ref_wall_T / core_wall:.1f}"
+              + (" (with the scaled SciPy time)" if scaled else ""))
+        x_core = _value_at(_column(core, "t_s"), _column(core, "x_m"), T_ref)
+        x_ref = ref["x_m"][-1]
+        print(f"final X at t = {T_ref:g} s: ciliahop {x_core:.15g} m, SciPy {x_ref:.15g} m, "
+              f"difference {x_core - x_ref:.3e} m")
+    else:
+        print(f"final X at t = {T_ref:g} s: SciPy {ref['x_m'][-1]:.15g} m")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,336 @@
+"""The Python entry points: `simulate`, `simulate_batch` and their `Result`.
+
+Parameters are resolved and validated by `ciliahop.config.load_params` before the compiled core
+(`ciliahop._core`) is called; the core releases the GIL while it integrates.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import secrets
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _core
+from .config import DEFAULT_PRESET, Params, load_params
+from .errors import ConfigError, SimulationError
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+__all__ = ["Result", "simulate", "simulate_batch"]
+
+ConfigArg = str | os.PathLike[str] | Mapping[str, Any] | Params | None
+
+# sample indices are 32-bit in the recorder; refuse before allocating rather than fail inside
+_MAX_SAMPLES = 2**31 - 1
+
+
+class Result:
+    """The samples and statistics of one run.
+
+    Columns are NumPy arrays (read-only) of equal length, one value per sample at `rate_hz`:
+    ``result["x_m"]``; `columns` lists their names, whose suffix gives the unit. A per-cilium
+    column may be two-dimensional, (samples, cilia.count).
+
+    Attributes:
+        summary: the core's summary of the run (final position, mean speed, energy, ...).
+        stats: solver statistics (steps, right-hand-side evaluations, events, ...).
+        params: the resolved `Params` of the run.
+        status: "ok", or "failed" when the integration stopped early.
+        error: None, or a dict with `kind`, `message` and `time_s` of the failure.
+        z0_m: the initial height actually used (m); the solved one for "equilibrium".
+        duration_s: the requested duration (s).
+        rate_hz: the requested sampling rate (Hz).
+    """
+
+    def __init__(
+        self, raw: Mapping[str, Any], params: Params, *, duration_s: float, rate_hz: float
+    ) -> None:
+        self._columns: dict[str, np.ndarray] = {}
+        for name, values in raw["columns"].items():
+            array = np.asarray(values)
+            array.flags.writeable = False  # a result is a record, not a work buffer
+            self._columns[str(name)] = array
+        self.summary: dict[str, float | int] = dict(raw["summary"])
+        self.stats: dict[str, int] = dict(raw["stats"])
+        self.status: str = raw["status"]
+        self.error: dict[str, Any] | None = None if raw["error"] is None else dict(raw["error"])
+        self.z0_m: float = float(raw["z0_m"])
+        self.params = params
+        self.duration_s = duration_s
+        self.rate_hz = rate_hz
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """The column names, in the core's order."""
+        return tuple(self._columns)
+
+    @property
+    def ok(self) -> bool:
+        """True when the run reached its end time."""
+        return self.status == "ok"
+
+    def __getitem__(self, name: str) -> npt.NDArray[Any]:
+        try:
+            return self._columns[name]
+        except KeyError:
+            raise KeyError(
+                f"no column {name!r}; the columns are: {', '.join(self._columns)}"
+            ) from None
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._columns
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._columns)
+
+    def __len__(self) -> int:
+        """The number of samples."""
+        first = next(iter(self._columns.values()), None)
+        return 0 if first is None else int(first.shape[0])
+
+    def __repr__(self) -> str:
+        tail = f", error={self.error['kind']} at t = {self.error['time_s']:.6g} s" if self.error else ""
+        return (
+            f"<Result {self.status}: {len(self)} samples at {self.rate_hz:g} Hz over "
+            f"{self.duration_s:g} s, columns {list(self._columns)}{tail}>"
+        )
+
+    def flat_columns(self) -> dict[str, npt.NDArray[Any]]:
+        """The columns with each two-dimensional (per-cilium) column split into one column per
+        cilium, named ``name[i]``: the layout of `to_pandas`, `to_csv` and `to_parquet`."""
+        flat: dict[str, npt.NDArray[Any]] = {}
+        for name, array in self._columns.items():
+            if array.ndim == 2:
+                for i in range(array.shape[1]):
+                    flat[f"{name}[{i}]"] = array[:, i]
+            else:
+                flat[name] = array
+        return flat
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The columns as a pandas DataFrame (per-cilium columns split, see `flat_columns`)."""
+        import pandas as pd
+
+        return pd.DataFrame({name: np.array(a) for name, a in self.flat_columns().items()})
+
+    def to_csv(self, path: str | os.PathLike[str]) -> Path:
+        """Write the columns as CSV with a header row, floats at full precision. The file is
+        written under a temporary name and renamed, so a failure never leaves half a file."""
+        frame = self.to_pandas()
+        with atomic_path(Path(path)) as tmp:
+            frame.to_csv(tmp, index=False, float_format=None)
+        return Path(path)
+
+    def to_parquet(self, path: str | os.PathLike[str]) -> Path:
+        """Write the columns as Parquet (pyarrow), with the parameters (TOML), summary, stats,
+        status and error as file metadata under ``ciliahop.*`` keys. Written atomically."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.table(self.flat_columns())
+        table = table.replace_schema_metadata(self.metadata())
+        with atomic_path(Path(path)) as tmp:
+            pq.write_table(table, tmp)
+        return Path(path)
+
+    def metadata(self) -> dict[str, str]:
+        """The run's description as strings: version, parameters (TOML), summary, stats,
+        status and error (JSON)."""
+        return {
+            "ciliahop.version": _core.__version__,
+            "ciliahop.params": self.params.to_toml(),
+            "ciliahop.summary": json.dumps(jsonable(self.summary)),
+            "ciliahop.stats": json.dumps(jsonable(self.stats)),
+            "ciliahop.status": self.status,
+            "ciliahop.error": json.dumps(jsonable(self.error)),
+            "ciliahop.z0_m": repr(self.z0_m),
+            "ciliahop.duration_s": repr(self.duration_s),
+            "ciliahop.rate_hz": repr(self.rate_hz),
+        }
+
+
+def simulate(
+    duration_s: float,
+    *,
+    preset: str | None = DEFAULT_PRESET,
+    config: ConfigArg = None,
+    overrides: Mapping[str, Any] | None = None,
+    rate_hz: float = 1000.0,
+    record_forces: bool = False,
+    progress: Callable[[float], object] | None = None,
+) -> Result:
+    """Simulate one robot for `duration_s` seconds.
+
+    Args:
+        duration_s: simulated time (s), finite and > 0.
+        preset: parameter preset (see `ciliahop.config.PRESETS`), "table1" by default.
+        config: a TOML file, a nested dict or a `Params`, applied over the preset.
+        overrides: dotted keys applied last (``{"motor.duty": 0.5}``).
+        rate_hz: sampling rate of the recorded columns (Hz), finite and > 0; samples are taken
+            at t = k / rate_hz, including t = 0.
+        record_forces: also record the per-cilium contact forces.
+        progress: called with the simulated time t_s about ten times a second of wall time.
+
+    Returns:
+        The `Result`, with ``status == "ok"``.
+
+    Raises:
+        ConfigError: for an invalid parameter or argument, before any work.
+        SimulationError: when the integration fails (non-finite state, step size too small,
+            too many steps) or is interrupted; its `.result` holds every sample recorded up to
+            then.
+    """
+    duration_s, rate_hz = _check_run_arguments(duration_s, rate_hz)
+    if progress is not None and not callable(progress):
+        raise ConfigError("`progress` must be callable (it is called with t_s)", key="progress")
+    params = load_params(preset, config, overrides)
+    with _core_errors():
+        raw = _core.simulate(
+            params.to_core_dict(), duration_s, rate_hz, bool(record_forces), progress
+        )
+    result = Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
+    if result.status != "ok":
+        raise _failure(result)
+    return result
+
+
+def simulate_batch(
+    overrides_list: Sequence[Mapping[str, Any] | Params],
+    duration_s: float,
+    *,
+    preset: str | None = DEFAULT_PRESET,
+    config: ConfigArg = None,
+    rate_hz: float = 1000.0,
+    record_forces: bool = False,
+) -> list[Result]:
+    """Simulate many variants of one robot in parallel (on the core's thread pool; set
+    RAYON_NUM_THREADS to bound it).
+
+    Each entry of `overrides_list` is a dict of dotted keys applied over `preset` and `config`
+    (as `overrides` in `simulate`), or a complete `Params` used as it is. Every entry is
+    validated before any run starts. Each result equals that of `simulate` with the same
+    parameters, bit for bit.
+
+    Unlike `simulate`, a run that fails numerically does not raise: its result is returned
+    with ``status == "failed"``, its `error` set and the samples recorded up to the failure,
+    so that one bad point does not discard a whole sweep. Check `Result.ok`.
+
+    Raises:
+        ConfigError: for an invalid entry (the message starts with its index, "overrides[3]:")
+            or argument, before any run.
+    """
+    duration_s, rate_hz = _check_run_arguments(duration_s, rate_hz)
+    if isinstance(overrides_list, (Mapping, str, bytes)):
+        raise ConfigError(
+            "`overrides_list` must be a list of override dicts, one per run",
+            key="overrides_list",
+        )
+    entries = list(overrides_list)
+    base = load_params(preset, config) if any(not isinstance(e, Params) for e in entries) else None
+    params_list: list[Params] = []
+    for i, entry in enumerate(entries):
+        try:
+            if isinstance(entry, Params):
+                params_list.append(entry)
+            elif entry is None or isinstance(entry, Mapping):
+                assert base is not None
+                params_list.append(base.with_overrides(entry or {}))
+            else:
+                raise ConfigError(
+                    f"must be a dict of dotted keys or a Params, not {type(entry).__name__}",
+                    key="overrides_list",
+                )
+        except ConfigError as err:
+            raise err.prefixed(f"overrides[{i}]: ") from None
+    if not params_list:
+        return []
+    with _core_errors():
+        raws = _core.simulate_batch(
+            [p.to_core_dict() for p in params_list], duration_s, rate_hz, bool(record_forces)
+        )
+    return [
+        Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
+        for raw, params in zip(raws, params_list, strict=True)
+    ]
+
+
+def _check_run_arguments(duration_s: Any, rate_hz: Any) -> tuple[float, float]:
+    duration = _positive_finite("duration_s", duration_s, "s")
+    rate = _positive_finite("rate_hz", rate_hz, "Hz")
+    samples = math.floor(duration * rate) + 1
+    if samples > _MAX_SAMPLES:
+        raise ConfigError(
+            f"`duration_s` × `rate_hz` = {duration:g} s × {rate:g} Hz would record {samples:.3g} "
+            f"samples, more than {_MAX_SAMPLES}; lower `rate_hz`",
+            key="rate_hz",
+            value=rate_hz,
+        )
+    return duration, rate
+
+
+def _positive_finite(name: str, value: Any, unit: str) -> float:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    x = float(value) if ok else math.nan
+    if not (math.isfinite(x) and x > 0.0):
+        raise ConfigError(
+            f"`{name}` = {value!r}: must be a finite number > 0 ({unit})", key=name, value=value
+        )
+    return x
+
+
+def _failure(result: Result) -> SimulationError:
+    error = result.error or {"kind": "Unknown", "message": "the core reported a failure", "time_s": math.nan}
+    time_s = float(error.get("time_s", math.nan))
+    kind = str(error.get("kind", "Unknown"))
+    what = "interrupted" if kind == "Interrupted" else "failed"
+    return SimulationError(
+        f"simulation {what} at t = {time_s:.9g} s: {error.get('message', kind)}",
+        result=result,
+        kind=kind,
+        time_s=time_s,
+    )
+
+
+@contextmanager
+def _core_errors() -> Iterator[None]:
+    # the core validates again and raises ValueError; keep the one exception hierarchy
+    try:
+        yield
+    except ValueError as err:
+        raise ConfigError(f"the core refused the parameters: {err}") from None
+
+
+@contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """A temporary path next to `path`, renamed onto it when the block succeeds, removed when
+    it fails: a failed write never leaves half a file."""
+    # a fresh name rather than mkstemp, so that the file gets the usual (umask) permissions
+    tmp = path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def jsonable(value: Any) -> Any:
+    """Strict JSON: non-finite floats become None, NumPy scalars Python numbers."""
+    if isinstance(value, Mapping):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value

@@ -1,0 +1,233 @@
+"""What every command shares: the --preset/--config/--set options, the one-line error report,
+units read from column names, and the summary table."""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any, NoReturn, TypeVar
+
+import click
+from rich.console import Console
+from rich.table import Table
+from rich.text import Text
+
+from ..api import jsonable
+from ..config import DEFAULT_PRESET, PRESETS, Params, load_params, parse_assignments
+from ..errors import CiliahopError
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+EXIT_BAD_INPUT = 2
+EXIT_FAILED = 2
+EXIT_INTERRUPTED = 130
+
+
+def config_options(command: F) -> F:
+    """Add --preset, --config and --set (in that order in the help) to a command. The command
+    receives `preset`, `config` and `sets`; pass them to `load_from_options`."""
+    command = click.option(
+        "--set",
+        "sets",
+        multiple=True,
+        metavar="KEY=VALUE",
+        help=(
+            "Override one parameter, e.g. --set motor.duty=0.5, --set "
+            "contact.friction_law=smooth, --set 'cilia.root_x_m=[0.03,0.01,-0.01,-0.03]'. "
+            "The value is read as TOML (a bare word is a string). Repeatable; applied after "
+            "--config. `ciliahop params` lists the keys and their units."
+        ),
+    )(command)
+    command = click.option(
+        "--config",
+        "config",
+        type=click.Path(dir_okay=False, path_type=Path),
+        metavar="FILE.toml",
+        help=(
+            "TOML config file with [body], [environment], [cilia], [motor], [contact] and "
+            "[solver] sections; its keys replace the preset's (`ciliahop params --toml` "
+            "writes a complete one)."
+        ),
+    )(command)
+    command = click.option(
+        "--preset",
+        type=click.Choice(PRESETS),
+        default=DEFAULT_PRESET,
+        show_default=True,
+        help=(
+            "Base parameter set: table1 is Table I of the paper starting at the equilibrium "
+            "height, table1-printed starts at the printed Z_G0 = 0.0345 m."
+        ),
+    )(command)
+    return command
+
+
+def load_from_options(preset: str, config: Path | None, sets: Sequence[str]) -> Params:
+    """Resolve the parameters of --preset, --config and --set (raises ConfigError)."""
+    return load_params(preset=preset, config=config, overrides=parse_assignments(sets))
+
+
+def reports_errors(command: F) -> F:
+    """Turn ciliahop's errors (and unwritable files) into one line on stderr and exit code 2:
+    the user sees what to fix, never a traceback."""
+
+    @functools.wraps(command)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return command(*args, **kwargs)
+        except CiliahopError as err:
+            fail(str(err))
+        except OSError as err:
+            where = f"{err.filename}: " if err.filename else ""
+            fail(f"{where}{err.strerror or err}")
+
+    return wrapper  # type: ignore[return-value]
+
+
+def fail(message: str, code: int = EXIT_BAD_INPUT) -> NoReturn:
+    """Print "error: message" on one line of stderr and exit."""
+    click.echo("error: " + " ".join(str(message).split()), err=True)
+    sys.exit(code)
+
+
+def positive_finite(ctx: click.Context, param: click.Parameter, value: float) -> float:
+    """click callback: a finite number > 0."""
+    if value is None or not (math.isfinite(value) and value > 0.0):
+        raise click.BadParameter(f"{value} is not a finite number > 0")
+    return value
+
+
+def check_output_path(path: Path | None, option: str, suffixes: Sequence[str]) -> str | None:
+    """Refuse, before any work, an output path whose extension is not one of `suffixes` or
+    whose directory does not exist. Returns the extension (lower case)."""
+    if path is None:
+        return None
+    suffix = path.suffix.lower()
+    if suffix not in suffixes:
+        valid = " or ".join(suffixes)
+        shown = f'"{path.suffix}"' if path.suffix else "no extension"
+        fail(f"{option} {path}: {shown} is not a known format; use {valid}")
+    parent = path.parent
+    if not parent.is_dir():
+        fail(f"{option} {path}: the directory {parent} does not exist")
+    return suffix
+
+
+def stdout_console() -> Console:
+    # created per call, so that click's test runner (which swaps sys.stdout) sees the output
+    return Console(file=sys.stdout, highlight=False, soft_wrap=False)
+
+
+def stderr_console() -> Console:
+    return Console(file=sys.stderr, highlight=False)
+
+
+# Units by name suffix, longest first (names carry their units: `mean_speed_m_s`).
+_SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
+    ("_kg_m2", "kg·m²"),
+    ("_rad_s2", "rad/s²"),
+    ("_m_s2", "m/s²"),
+    ("_rad_s", "rad/s"),
+    ("_m_s", "m/s"),
+    ("_n_m", "N·m"),
+    ("_rad", "rad"),
+    ("_deg", "deg"),
+    ("_kg", "kg"),
+    ("_hz", "Hz"),
+    ("_m", "m"),
+    ("_s", "s"),
+    ("_j", "J"),
+    ("_w", "W"),
+    ("_n", "N"),
+    ("_v", "V"),
+    ("_a", "A"),
+)
+
+
+def unit_of(name: str) -> str:
+    """The unit a column or summary name ends with ("x_final_m" → "m"), or ""."""
+    lowered = name.lower().split("[")[0]
+    for suffix, unit in _SUFFIX_UNITS:
+        if lowered.endswith(suffix):
+            return unit
+    return ""
+
+
+def format_number(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return f"{value:,}"
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+def summary_table(title: str, groups: Mapping[str, Mapping[str, Any]]) -> Table:
+    """A quantity / value / unit table, one section per group (a summary or stats dict)."""
+    table = Table(title=title, title_justify="left")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    table.add_column("unit")
+    for i, values in enumerate(groups.values()):
+        if i:
+            table.add_section()
+        for name, value in values.items():
+            table.add_row(Text(name), Text(format_number(value)), Text(unit_of(name)))
+    return table
+
+
+def print_json(payload: Mapping[str, Any]) -> None:
+    click.echo(json.dumps(jsonable(payload), indent=2, allow_nan=False))
+
+
+class ProgressBar:
+    """A rich progress bar on stderr, fed by the core's progress callback (simulated time).
+
+    It appears only once a run has taken `delay_s` of wall time, and only on a terminal, so
+    that short runs and redirected output stay clean."""
+
+    def __init__(self, duration_s: float, *, delay_s: float = 1.0) -> None:
+        self.duration_s = duration_s
+        self.delay_s = delay_s
+        self.console = stderr_console()
+        self.started = time.perf_counter()
+        self._progress: Any = None
+        self._task: Any = None
+
+    def __call__(self, t_s: float) -> None:
+        if self._progress is None:
+            if not self.console.is_terminal or time.perf_counter() - self.started < self.delay_s:
+                return
+            from rich.progress import (
+                BarColumn,
+                Progress,
+                TaskProgressColumn,
+                TextColumn,
+                TimeRemainingColumn,
+            )
+
+            self._progress = Progress(
+                TextColumn("simulating"),
+                BarColumn(),
+                TaskProgressColumn(),
+                TextColumn("t = {task.completed:.2f} of {task.total:g} s"),
+                TimeRemainingColumn(),
+                console=self.console,
+                transient=True,
+            )
+            self._progress.start()
+            self._task = self._progress.add_task("simulate", total=self.duration_s)
+        self._progress.update(self._task, completed=min(t_s, self.duration_s))
+
+    def __enter__(self) -> ProgressBar:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._progress is not None:
+            self._progress.stop()

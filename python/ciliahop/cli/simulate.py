@@ -1,0 +1,170 @@
+"""`ciliahop simulate`: one run, written to CSV or Parquet, plotted, summarised."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import click
+
+from .. import api
+from ..errors import SimulationError
+from ._common import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    ProgressBar,
+    check_output_path,
+    config_options,
+    fail,
+    load_from_options,
+    positive_finite,
+    print_json,
+    reports_errors,
+    stdout_console,
+    summary_table,
+)
+
+OUTPUT_SUFFIXES = (".csv", ".parquet")
+
+
+@click.command("simulate")
+@config_options
+@click.option(
+    "--duration",
+    "duration_s",
+    type=float,
+    default=10.0,
+    show_default=True,
+    callback=positive_finite,
+    metavar="SECONDS",
+    help="Simulated time (s).",
+)
+@click.option(
+    "--rate",
+    "rate_hz",
+    type=float,
+    default=1000.0,
+    show_default=True,
+    callback=positive_finite,
+    metavar="HZ",
+    help="Sampling rate of the recorded columns (Hz); samples at t = k / rate, from t = 0.",
+)
+@click.option(
+    "--output",
+    "-o",
+    "output",
+    type=click.Path(dir_okay=False, path_type=Path),
+    metavar="FILE.csv|FILE.parquet",
+    help=(
+        "Write the recorded columns (time in s, positions in m, angles in rad, rates in /s; "
+        "each name ends in its unit). The extension chooses the format; Parquet also stores "
+        "the parameters and the summary as metadata. A failed run writes what was computed."
+    ),
+)
+@click.option(
+    "--forces",
+    is_flag=True,
+    help="Also record the contact forces of every cilium (N), one column per cilium.",
+)
+@click.option(
+    "--plot",
+    "plot",
+    type=click.Path(dir_okay=False, path_type=Path),
+    metavar="FILE.png",
+    help="Plot X (mm, as the paper's Fig. 9), Z (mm), θ (rad) and ω (rad/s) against time (s).",
+)
+@click.option(
+    "--json",
+    "as_json",
+    is_flag=True,
+    help=(
+        "Print the status, error, start height, summary and solver statistics as JSON on "
+        "stdout instead of the table (non-finite numbers as null)."
+    ),
+)
+@reports_errors
+def simulate(
+    preset: str,
+    config: Path | None,
+    sets: tuple[str, ...],
+    duration_s: float,
+    rate_hz: float,
+    output: Path | None,
+    forces: bool,
+    plot: Path | None,
+    as_json: bool,
+) -> None:
+    """Simulate the robot and print a summary of the run.
+
+    Parameters come from --preset, then --config, then each --set. Bad input is refused
+    before the run with one line on stderr and exit code 2; a numerical failure writes what
+    was computed to --output, reports the time and the quantity that failed, and exits with
+    code 2 (130 if interrupted with Ctrl-C).
+
+    \b
+    Examples:
+      ciliahop simulate --duration 20 --set motor.duty=0.6 --output run.parquet
+      ciliahop simulate --config robot.toml --plot run.png --json
+    """
+    fmt = check_output_path(output, "--output", OUTPUT_SUFFIXES)
+    check_output_path(plot, "--plot", (".png",))
+    params = load_from_options(preset, config, sets)
+
+    started = time.perf_counter()
+    failure: SimulationError | None = None
+    with ProgressBar(duration_s) as progress:
+        try:
+            result = api.simulate(
+                duration_s,
+                preset=None,
+                config=params,
+                rate_hz=rate_hz,
+                record_forces=forces,
+                progress=progress,
+            )
+        except SimulationError as err:
+            failure, result = err, err.result
+    wall_s = time.perf_counter() - started
+
+    if output is not None:
+        if fmt == ".parquet":
+            result.to_parquet(output)
+        else:
+            result.to_csv(output)
+    if plot is not None and len(result) > 0:
+        from ..plotting import plot_run
+
+        plot_run(result, plot)
+
+    if as_json:
+        print_json(
+            {
+                "status": result.status,
+                "error": result.error,
+                "z0_m": result.z0_m,
+                "duration_s": duration_s,
+                "samples": len(result),
+                "wall_time_s": wall_s,
+                "summary": result.summary,
+                "stats": result.stats,
+            }
+        )
+    else:
+        console = stdout_console()
+        run = {
+            "status": result.status,
+            "z0_m": result.z0_m,
+            "samples": len(result),
+            "wall_time_s": wall_s,
+        }
+        groups = {"run": run, "summary": result.summary, "solver": result.stats}
+        console.print(summary_table(f"Simulated {duration_s:g} s", groups))
+        if output is not None:
+            console.print(f"wrote {len(result)} samples to {output}")
+        if plot is not None and len(result) > 0:
+            console.print(f"wrote the plot to {plot}")
+
+    if failure is not None:
+        code = EXIT_INTERRUPTED if failure.kind == "Interrupted" else EXIT_FAILED
+        saved = f" ({len(result)} samples written to {output})" if output is not None else ""
+        fail(f"{failure}{saved}", code=code)

@@ -1,0 +1,76 @@
+"""Plots of a run, drawn with matplotlib's Agg backend (no display needed).
+
+The figure is built on a `matplotlib.figure.Figure` with an Agg canvas rather than through
+pyplot, so that plotting never changes the backend of the caller's own session.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from .api import Result, atomic_path
+
+__all__ = ["plot_run"]
+
+# (column, axis label, scale to the plotted unit)
+_PANELS: tuple[tuple[str, str, float], ...] = (
+    ("x_m", r"$X_G$ (mm)", 1e3),
+    ("z_m", r"$Z_G$ (mm)", 1e3),
+    ("theta_rad", r"$\theta$ (rad)", 1.0),
+    ("omega_rad_s", r"$\omega$ (rad/s)", 1.0),
+)
+
+
+def plot_run(result: Result, path: str | os.PathLike[str], *, title: str | None = None) -> Path:
+    """Write a PNG of a run: X(t) of the centre of mass on top, as in the paper's Fig. 9 (in mm
+    here, the paper plots m), with the height Z(t) (mm), the pitch θ(t) (rad) and the motor
+    speed ω(t) (rad/s) beneath on a shared time axis (s).
+
+    Args:
+        result: a `Result` with the columns t_s, x_m, z_m, theta_rad and omega_rad_s.
+        path: the PNG to write (written under a temporary name, then renamed).
+        title: the figure title; by default the run's duration, duty, supply voltage and status.
+
+    Returns:
+        The path written.
+    """
+    missing = [name for name in ("t_s", *(p[0] for p in _PANELS)) if name not in result]
+    if missing:
+        raise KeyError(f"plot_run needs the columns {missing}; the result has {list(result.columns)}")
+    t = np.asarray(result["t_s"])
+    figure = Figure(figsize=(8.0, 9.0), dpi=120, layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = figure.subplots(len(_PANELS), 1, sharex=True)
+    for ax, (name, label, scale) in zip(axes, _PANELS, strict=True):
+        ax.plot(t, np.asarray(result[name]) * scale, linewidth=0.8, color="C0")
+        ax.set_ylabel(label)
+        ax.grid(True, linewidth=0.3)
+    axes[-1].set_xlabel(r"$t$ (s)")
+    if len(t):
+        axes[-1].set_xlim(float(t[0]), float(t[-1]))
+    if result.error is not None:
+        # mark where the integration stopped
+        for ax in axes:
+            ax.axvline(float(result.error["time_s"]), color="C3", linewidth=0.8, linestyle="--")
+    figure.suptitle(title if title is not None else _default_title(result), fontsize=10)
+    target = Path(path)
+    with atomic_path(target) as tmp:
+        figure.savefig(tmp, format="png")
+    return target
+
+
+def _default_title(result: Result) -> str:
+    motor = result.params.motor
+    duty = f"{motor.duty:g}" if isinstance(motor.duty, float) else "scheduled"
+    text = (
+        f"{result.duration_s:g} s at duty {duty}, supply {motor.supply_voltage_v:g} V, "
+        f"$Z_{{G0}}$ = {result.z0_m * 1e3:.4g} mm"
+    )
+    if result.error is not None:
+        text += f" — {result.error['kind']} at t = {result.error['time_s']:.6g} s"
+    return text
