@@ -648,7 +648,9 @@ class _Simulation:
                         self.locate(watch[k], dense, t0, u_start[k], t1, u_end[k])
                         for k in fired
                     )
-                    t_end, y_end = t_event, dense(t_event)
+                    # At the step's end its own state: the crossing was seen there.
+                    t_end = t_event
+                    y_end = y1 if t_event == t1 else dense(t_event)
                 else:
                     t_end, y_end = t1, y1
 

@@ -257,10 +257,14 @@ def simulate_batch(
         raws = _core.simulate_batch(
             [p.to_core_dict() for p in params_list], duration_s, rate_hz, bool(record_forces)
         )
-    return [
+    results = [
         Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
         for raw, params in zip(raws, params_list, strict=True)
     ]
+    for i, result in enumerate(results):
+        if result.error is not None and result.error.get("kind") == "InvalidParameter":
+            raise ConfigError(f"overrides[{i}]: the core refused the parameters: {result.error['message']}")
+    return results
 
 
 def _check_run_arguments(duration_s: Any, rate_hz: Any) -> tuple[float, float]:
@@ -287,17 +291,19 @@ def _positive_finite(name: str, value: Any, unit: str) -> float:
     return x
 
 
-def _failure(result: Result) -> SimulationError:
-    error = result.error or {"kind": "Unknown", "message": "the core reported a failure", "time_s": math.nan}
+def _failure(result: Result) -> SimulationError | ConfigError:
+    """The exception for a failed run; the core's message names the time and the quantity."""
+    error = result.error or {}
     time_s = float(error.get("time_s", math.nan))
     kind = str(error.get("kind", "Unknown"))
-    what = "interrupted" if kind == "Interrupted" else "failed"
-    return SimulationError(
-        f"simulation {what} at t = {time_s:.9g} s: {error.get('message', kind)}",
-        result=result,
-        kind=kind,
-        time_s=time_s,
-    )
+    message = str(error.get("message", kind))
+    if kind == "InvalidParameter":
+        # the core's own validation, behind ciliahop.config's: a config error, not a failure
+        return ConfigError(f"the core refused the parameters: {message}")
+    if "t = " not in message:
+        message += f" (at t = {time_s:.9g} s)"
+    text = f"simulation {message}" if kind == "Interrupted" else f"simulation failed: {message}"
+    return SimulationError(text, result=result, kind=kind, time_s=time_s)
 
 
 @contextmanager

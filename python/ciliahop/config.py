@@ -371,9 +371,9 @@ class MotorSection(_Section):
     eccentric_radius_m: NonNegative = _field(0.003, "m", "r_e")
     """Eccentricity r_e of the mass (m). Not in Table I: 3 mm assumed (MODEL.md)."""
 
-    shaft_offset_m: Positive = _field(0.003, "m", "r_m")
+    shaft_offset_m: NonNegative = _field(0.003, "m", "r_m")
     """Distance r_m from the centre of mass to the motor shaft (m). Table I: 0.003 m. Used only
-    by reaction_torque = "paper"."""
+    by reaction_torque = "paper", which needs it > 0."""
 
     force_point_x_m: Finite = _field(0.0, "m", "g_mx")
     """x of the point where the centrifugal force acts, body frame (m). Table I: 0."""
@@ -381,10 +381,10 @@ class MotorSection(_Section):
     force_point_z_m: Finite = _field(0.0, "m", "g_mz")
     """z of the point where the centrifugal force acts, body frame (m). Table I: 0."""
 
-    back_emf_v_s_rad: Positive = _field(3.39e-3, "V·s/rad", "K_E")
+    back_emf_v_s_rad: NonNegative = _field(3.39e-3, "V·s/rad", "K_E")
     """Back-EMF constant K_E (V·s/rad). Table I: 3.39e-3."""
 
-    torque_constant_n_m_a: Positive = _field(3.39e-3, "N·m/A", "K_τ")
+    torque_constant_n_m_a: NonNegative = _field(3.39e-3, "N·m/A", "K_τ")
     """Torque constant K_τ (N·m/A). Not in Table I: equal to K_E in SI units."""
 
     resistance_ohm: Positive = _field(11.0, "Ω", "R_M")
@@ -409,7 +409,8 @@ class MotorSection(_Section):
 
     duty: Annotated[float | DutySchedule, _check(_Duty())] = _field(1.0, "–", "")
     """PWM duty cycle in [0, 1]: a constant, or a schedule [[t_s, duty], ...] of points with
-    times ≥ 0 s strictly increasing. Default 1.0 (the paper's experiment)."""
+    times ≥ 0 s strictly increasing, linear between points and held at the first and last
+    duty outside them. Default 1.0 (the paper's experiment)."""
 
     reaction_torque: Annotated[
         Literal["physical", "paper", "off"], _check(_Choice("physical", "paper", "off"))
@@ -442,15 +443,16 @@ class ContactSection(_Section):
 class SolverSection(_Section):
     """The integrator (docs/numerics.md)."""
 
-    method: Annotated[Literal["dopri5", "rk4"], _check(_Choice("dopri5", "rk4"))] = _field(
-        "dopri5", "–", ""
-    )
-    """Integrator: "dopri5" (Dormand-Prince 5(4), adaptive) or "rk4" (classical, fixed step)."""
+    method: Annotated[
+        Literal["dopri5", "dop853", "rk4"], _check(_Choice("dopri5", "dop853", "rk4"))
+    ] = _field("dopri5", "–", "")
+    """Integrator: "dopri5" (Dormand-Prince 5(4), adaptive), "dop853" (Dormand-Prince 8(5,3),
+    adaptive) or "rk4" (classical, fixed step of fixed_step_s, a reference)."""
 
-    rtol: NonNegative = _field(1.0e-8, "–", "")
+    rtol: Positive = _field(1.0e-8, "–", "")
     """Relative tolerance of the adaptive step control."""
 
-    atol: Positive = _field(1.0e-11, "state units", "")
+    atol: NonNegative = _field(1.0e-11, "state units", "")
     """Absolute tolerance of the adaptive step control (in each state's unit: m, rad, m/s,
     rad/s, A)."""
 
@@ -773,7 +775,8 @@ def _translate(exc: ValidationError) -> ConfigError:
 
 
 def _check_consistency(params: Params, origin: Mapping[str, _Layer]) -> None:
-    """Checks across keys: per-cilium list lengths, and eq. 7's μ0·|tan φ| < 1."""
+    """Checks across keys: per-cilium list lengths, r_m > 0 for the paper's reaction torque,
+    and eq. 7's μ0·|tan φ| < 1."""
     cilia = params.cilia
     n = cilia.count
     for name in PER_CILIUM_FIELDS:
@@ -786,6 +789,14 @@ def _check_consistency(params: Params, origin: Mapping[str, _Layer]) -> None:
                 key=key,
                 value=list(value),
             )
+
+    if params.motor.reaction_torque == "paper" and not params.motor.shaft_offset_m > 0.0:
+        raise ConfigError(
+            f"`motor.shaft_offset_m` = {format_value(params.motor.shaft_offset_m)}: must be > 0 "
+            'with `motor.reaction_torque` = "paper", which divides the torque by it (m)',
+            key="motor.shaft_offset_m",
+            value=params.motor.shaft_offset_m,
+        )
 
     def rank(key: str) -> int:
         layer = origin.get(key)

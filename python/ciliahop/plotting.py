@@ -22,7 +22,7 @@ _PANELS: tuple[tuple[str, str, float], ...] = (
     ("x_m", r"$X_G$ (mm)", 1e3),
     ("z_m", r"$Z_G$ (mm)", 1e3),
     ("theta_rad", r"$\theta$ (rad)", 1.0),
-    ("omega_rad_s", r"$\omega$ (rad/s)", 1.0),
+    ("motor_speed_rad_s", r"motor $\omega$ (rad/s)", 1.0),
 )
 
 
@@ -32,7 +32,7 @@ def plot_run(result: Result, path: str | os.PathLike[str], *, title: str | None 
     speed ω(t) (rad/s) beneath on a shared time axis (s).
 
     Args:
-        result: a `Result` with the columns t_s, x_m, z_m, theta_rad and omega_rad_s.
+        result: a `Result` with the columns t_s, x_m, z_m, theta_rad and motor_speed_rad_s.
         path: the PNG to write (written under a temporary name, then renamed).
         title: the figure title; by default the run's duration, duty, supply voltage and status.
 
@@ -69,7 +69,7 @@ def _default_title(result: Result) -> str:
     duty = f"{motor.duty:g}" if isinstance(motor.duty, float) else "scheduled"
     text = (
         f"{result.duration_s:g} s at duty {duty}, supply {motor.supply_voltage_v:g} V, "
-        f"$Z_{{G0}}$ = {result.z0_m * 1e3:.4g} mm"
+        f"$Z_{{G0}}$ = {result.z0_m * 1e3:.3f} mm"
     )
     if result.error is not None:
         text += f" — {result.error['kind']} at t = {result.error['time_s']:.6g} s"

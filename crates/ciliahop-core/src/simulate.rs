@@ -83,9 +83,19 @@ pub struct Stats {
     pub event_counts: EventCounts,
 }
 
+/// One mode change: when, which cilium (None for the stick group's bounds), and what crossed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EventRecord {
+    pub t_s: f64,
+    pub cilium: Option<usize>,
+    pub kind: EventKind,
+}
+
 /// A finished (or failed) run.
 #[derive(Clone, Debug)]
 pub struct Run {
+    /// Every mode change, in order.
+    pub event_log: Vec<EventRecord>,
     pub recording: Recording,
     pub summary: Summary,
     pub stats: Stats,
@@ -123,6 +133,7 @@ pub fn simulate(params: &Params, options: &RunOptions, progress: &mut dyn FnMut(
 
 fn failed_before_start(params: &Params, error: SimulationError) -> Run {
     Run {
+        event_log: Vec::new(),
         recording: Recording::new(0, params.cilia.len(), false),
         summary: Summary::default(),
         stats: Stats::default(),
@@ -144,6 +155,7 @@ struct Driver<'a, S: Stepper<N>> {
     stats: Stats,
     hop_count: u64,
     contact_time_s: f64,
+    event_log: Vec<EventRecord>,
 }
 
 impl<'a, S: Stepper<N>> Driver<'a, S> {
@@ -169,6 +181,7 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
             stats: Stats::default(),
             hop_count: 0,
             contact_time_s: 0.0,
+            event_log: Vec::new(),
         }
     }
 
@@ -373,7 +386,10 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
                     fired[k] = events::crossed(g_start[k], self.model.diag.events[k]);
                     if fired[k] {
                         let c = &mut self.stats.event_counts;
-                        match events::kind_of(k, params.cilia.len()) {
+                        let kind = events::kind_of(k, params.cilia.len());
+                        let cilium = if kind == EventKind::Stick { None } else { Some(k / 3) };
+                        self.event_log.push(EventRecord { t_s: t_event, cilium, kind });
+                        match kind {
                             EventKind::Contact => c.contact += 1,
                             EventKind::Load => c.load += 1,
                             EventKind::Slip => c.slip += 1,
@@ -416,6 +432,7 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
         self.stats.rhs_evaluations = self.model.rhs_evaluations;
         let summary = Summary::from_run(&self.recording, &y0, &y, t, self.hop_count, self.contact_time_s);
         Run {
+            event_log: self.event_log,
             recording: self.recording,
             summary,
             stats: self.stats,

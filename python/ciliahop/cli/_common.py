@@ -6,6 +6,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import re
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -130,6 +131,7 @@ def stderr_console() -> Console:
 # Units by name suffix, longest first (names carry their units: `mean_speed_m_s`).
 _SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
     ("_kg_m2", "kg·m²"),
+    ("_j_m", "J/m"),
     ("_rad_s2", "rad/s²"),
     ("_m_s2", "m/s²"),
     ("_rad_s", "rad/s"),
@@ -151,7 +153,8 @@ _SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
 
 def unit_of(name: str) -> str:
     """The unit a column or summary name ends with ("x_final_m" → "m"), or ""."""
-    lowered = name.lower().split("[")[0]
+    # per-cilium columns end in their index: normal_force_n_3, fz_n[3]
+    lowered = re.sub(r"(_\d+|\[\d+\])$", "", name.lower())
     for suffix, unit in _SUFFIX_UNITS:
         if lowered.endswith(suffix):
             return unit

@@ -1,0 +1,305 @@
+//! Problems with exact answers: the motor step response (eq. 12), free flight, the motor-off
+//! creep, exact rest, the drop, mirror symmetry, and agreement of the integrators.
+
+use ciliahop_core::events::EventKind;
+use ciliahop_core::model::{self, cilia, idx, motor, Model};
+use ciliahop_core::params::{Cilium, InitialHeight, Method, Params};
+use ciliahop_core::{simulate, simulate_batch, Run, RunOptions};
+
+fn run(p: &Params, duration_s: f64, rate_hz: f64) -> Run {
+    let r = simulate(p, &RunOptions { duration_s, rate_hz, record_forces: false }, &mut |_| true);
+    assert!(r.error.is_none(), "{:?}", r.error);
+    r
+}
+
+fn col<'a>(r: &'a Run, name: &str) -> &'a [f64] {
+    r.recording.column(name).unwrap()
+}
+
+/// The robot 1 m above the surface: no cilium can touch within the run.
+fn free_flight() -> Params {
+    let mut p = Params::table1();
+    p.body.z0 = InitialHeight::Fixed(1.0);
+    p
+}
+
+#[test]
+fn motor_speed_follows_eq12_over_a_whole_run() {
+    let p = Params::table1();
+    let r = run(&p, 5.0, 1000.0);
+    let mut worst: f64 = 0.0;
+    for (t, w) in r.recording.t_s.iter().zip(col(&r, "motor_speed_rad_s")).skip(1) {
+        let (exact, _) = motor::step_response(&p.motor, 3.0, *t);
+        worst = worst.max((w - exact).abs() / exact);
+    }
+    assert!(worst <= 1e-8, "relative error of ω {worst:e}");
+    // The torque column is eq. 12's τ too.
+    let (_, tau) = motor::step_response(&p.motor, 3.0, 0.01);
+    let k = 10;
+    assert!((r.recording.motor_torque_n_m[k] - tau).abs() <= 1e-8 * tau);
+}
+
+#[test]
+fn free_flight_conserves_angular_momentum_and_follows_the_quadrature() {
+    let mut p = free_flight();
+    p.solver.rtol = 1e-11;
+    p.solver.atol = 1e-14;
+    let duration = 1.0;
+    let r = run(&p, duration, 100.0);
+    let m = &p.motor;
+    // J θ̇ + J_M ω = 0: a linear invariant, kept by any Runge–Kutta method to round-off.
+    let momentum_scale = m.rotor_inertia_kg_m2 * 885.0;
+    let drift = col(&r, "theta_dot_rad_s")
+        .iter()
+        .zip(col(&r, "motor_speed_rad_s"))
+        .map(|(td, w)| (p.body.inertia_kg_m2 * td + m.rotor_inertia_kg_m2 * w).abs() / momentum_scale)
+        .fold(0.0, f64::max);
+    assert!(drift <= 1e-13, "relative drift of the angular momentum {drift:e}");
+    // ω, Ω and θ in closed form; X and Z by Gauss–Legendre quadrature of
+    // X(t) = X0 + ∫ (t − s) a(s) ds with a = F_m/M (eq. 8) and gravity.
+    let tau = motor::time_constant_s(m);
+    let w_inf = m.supply_voltage_v / m.back_emf_v_s_rad;
+    let accel = |s: f64| {
+        let w = w_inf * -(-s / tau).exp_m1();
+        let big_omega = w_inf * (s + tau * (-s / tau).exp_m1());
+        let theta = -m.rotor_inertia_kg_m2 / p.body.inertia_kg_m2 * big_omega;
+        let f = m.eccentric_mass_kg * m.eccentric_radius_m * w * w / p.body.mass_kg;
+        (f * (big_omega + theta).cos(), f * (big_omega + theta).sin() - p.gravity_m_s2)
+    };
+    let nodes = [
+        (-0.9602898564975363, 0.1012285362903763),
+        (-0.7966664774136267, 0.2223810344533745),
+        (-0.5255324099163290, 0.3137066458778873),
+        (-0.1834346424956498, 0.3626837833783620),
+        (0.1834346424956498, 0.3626837833783620),
+        (0.5255324099163290, 0.3137066458778873),
+        (0.7966664774136267, 0.2223810344533745),
+        (0.9602898564975363, 0.1012285362903763),
+    ];
+    let sub = 20_000; // intervals per second: 35 per vibration period
+    let h = 1.0 / sub as f64;
+    let (mut ax0, mut ax1, mut az0, mut az1) = (0.0, 0.0, 0.0, 0.0);
+    let mut worst: f64 = 0.0;
+    let z0 = 1.0;
+    for k in 0..(duration * sub as f64) as usize {
+        let mid = (k as f64 + 0.5) * h;
+        for &(x, w) in &nodes {
+            let s = mid + 0.5 * h * x;
+            let (a_x, a_z) = accel(s);
+            ax0 += 0.5 * h * w * a_x;
+            ax1 += 0.5 * h * w * s * a_x;
+            az0 += 0.5 * h * w * a_z;
+            az1 += 0.5 * h * w * s * a_z;
+        }
+        if (k + 1) % (sub / 100) == 0 {
+            let t = (k + 1) as f64 * h;
+            let sample = (t * 100.0).round() as usize;
+            let x = p.body.x0_m + t * ax0 - ax1;
+            let z = z0 + t * az0 - az1;
+            worst = worst.max((col(&r, "x_m")[sample] - x).abs()).max((col(&r, "z_m")[sample] - z).abs());
+        }
+    }
+    assert!(worst < 2e-12, "position error {worst:e} m");
+}
+
+#[test]
+fn motor_energy_balance_in_free_flight() {
+    // V I = R I² + ω J_M ω̇: the energy drawn is the copper loss plus the rotor's kinetic energy.
+    let p = free_flight();
+    let r = run(&p, 1.0, 10.0);
+    let last = r.recording.len() - 1;
+    let w = col(&r, "motor_speed_rad_s")[last];
+    let drawn = col(&r, "energy_drawn_j")[last];
+    let lost = col(&r, "energy_dissipated_j")[last];
+    let kinetic = 0.5 * p.motor.rotor_inertia_kg_m2 * w * w;
+    assert!((drawn - lost - kinetic).abs() <= 1e-9 * drawn, "{drawn} vs {lost} + {kinetic}");
+}
+
+#[test]
+fn motor_off_creep_is_uniformly_accelerated() {
+    let mut p = Params::table1();
+    p.motor.supply_voltage_v = 0.0;
+    let z0 = model::equilibrium_height_m(&p);
+    // The closed form of MODEL.md: a = (Σ F_ix − μ+ Σ F_iz) / M from the static forces.
+    let pose = cilia::Pose { x_m: 0.0, z_m: z0, sin_theta: 0.0, cos_theta: 1.0, vx_m_s: 0.0, vz_m_s: 0.0, theta_dot_rad_s: 0.0 };
+    let (mut fx, mut fz) = (0.0, 0.0);
+    for c in &p.cilia {
+        let tip = cilia::tip(c, &pose);
+        let f = cilia::contact_force(c, &pose, &tip);
+        fx += f.fx_n;
+        fz += f.fz_n;
+    }
+    let a = (fx - p.cilia[0].mu_forward * fz) / p.body.mass_kg;
+    assert!((a - 1.115e-4).abs() < 1e-3 * 1.115e-4, "a = {a:e}");
+    let r = run(&p, 2.0, 10.0);
+    for (t, x) in r.recording.t_s.iter().zip(col(&r, "x_m")).skip(1) {
+        let creep = x - p.body.x0_m;
+        let exact = 0.5 * a * t * t;
+        assert!((creep - exact).abs() <= 1e-3 * exact, "t = {t}: {creep:e} vs {exact:e}");
+    }
+    assert_eq!(r.stats.event_counts.stick, 0);
+}
+
+#[test]
+fn exact_rest_with_motor_off_no_gravity_and_cilia_touching() {
+    let mut p = Params::table1();
+    p.motor.supply_voltage_v = 0.0;
+    p.gravity_m_s2 = 0.0;
+    let r = run(&p, 1.0, 100.0);
+    let y0 = ciliahop_core::simulate::initial_state(&p);
+    assert_eq!(r.final_state, y0, "the robot moved");
+    assert!(r.recording.contacts.iter().all(|&c| c == 8));
+}
+
+#[test]
+fn drop_contact_time_matches_free_fall() {
+    let mut p = Params::table1();
+    p.motor.supply_voltage_v = 0.0;
+    let mut touching = p.clone();
+    touching.gravity_m_s2 = 0.0;
+    let drop_m = 1e-3;
+    p.body.z0 = InitialHeight::Fixed(model::equilibrium_height_m(&touching) + drop_m);
+    let r = run(&p, 2.5, 100.0);
+    let first = r.event_log.iter().find(|e| e.kind == EventKind::Contact).expect("no contact");
+    let exact = (2.0 * drop_m / p.gravity_m_s2).sqrt();
+    assert!((first.t_s - exact).abs() <= 2e-12, "contact at {} s, free fall {} s", first.t_s, exact);
+}
+
+/// MODEL.md's mirror: 180° − φ, root_x → −root_x, g_mx → −g_mx, x0 → −x0, θ0 → −θ0, V → −V, Ω0 → π − Ω0.
+fn mirrored(p: &Params) -> Params {
+    let mut m = p.clone();
+    m.cilia = p
+        .cilia
+        .iter()
+        .map(|c| {
+            Cilium::new(
+                c.length_m,
+                180.0 - c.angle_rad.to_degrees(),
+                -c.root_x_m,
+                c.root_z_m,
+                c.stiffness_n_m,
+                c.damping_n_s_m,
+                c.rot_stiffness_n_m_rad,
+                c.rot_damping_n_m_s_rad,
+                c.friction_mu0,
+            )
+        })
+        .collect();
+    m.motor.force_point_x_m = -p.motor.force_point_x_m;
+    m.body.x0_m = -p.body.x0_m;
+    m.body.theta0_rad = -p.body.theta0_rad;
+    m.motor.supply_voltage_v = -p.motor.supply_voltage_v;
+    m.motor.initial_angle_rad = std::f64::consts::PI - p.motor.initial_angle_rad;
+    m
+}
+
+#[test]
+fn mirrored_robot_follows_the_mirrored_trajectory() {
+    let p = Params::table1();
+    let a = run(&p, 3.0, 1000.0);
+    let b = run(&mirrored(&p), 3.0, 1000.0);
+    assert!(a.stats.events > 20, "the run should switch contacts");
+    let pairs: [(&str, f64, f64); 5] = [
+        ("x_m", -1.0, 0.0),
+        ("z_m", 1.0, 0.0),
+        ("theta_rad", -1.0, 0.0),
+        ("motor_angle_rad", -1.0, std::f64::consts::PI),
+        ("motor_speed_rad_s", -1.0, 0.0),
+    ];
+    for (name, sign, offset) in pairs {
+        let worst = col(&a, name)
+            .iter()
+            .zip(col(&b, name))
+            .map(|(u, v)| (offset + sign * u - v).abs() / u.abs().max(1e-3))
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-9, "{name}: relative mismatch {worst:e}");
+    }
+    assert_eq!(a.stats.events, b.stats.events);
+}
+
+#[test]
+fn rk4_at_a_small_step_agrees_with_the_adaptive_methods() {
+    let p = Params::table1();
+    let adaptive = run(&p, 1.0, 100.0);
+    let mut q = p.clone();
+    q.solver.method = Method::Rk4;
+    q.solver.fixed_step_s = 2e-6;
+    let fixed = run(&q, 1.0, 100.0);
+    let mut d = p.clone();
+    d.solver.method = Method::Dopri5;
+    let dopri = run(&d, 1.0, 100.0);
+    for other in [&fixed, &dopri] {
+        for name in ["x_m", "z_m"] {
+            let worst = col(&adaptive, name).iter().zip(col(other, name)).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
+            assert!(worst < 1e-7, "{name}: {worst:e} m");
+        }
+    }
+}
+
+#[test]
+fn rk4_converges_at_fourth_order_on_the_model_in_free_flight() {
+    let mut reference = free_flight();
+    reference.solver.rtol = 1e-12;
+    reference.solver.atol = 1e-15;
+    let exact = run(&reference, 0.2, 10.0);
+    let x_exact = *col(&exact, "x_m").last().unwrap();
+    let errors: Vec<f64> = [4e-4, 2e-4, 1e-4]
+        .iter()
+        .map(|&h| {
+            let mut p = free_flight();
+            p.solver.method = Method::Rk4;
+            p.solver.fixed_step_s = h;
+            (col(&run(&p, 0.2, 10.0), "x_m").last().unwrap() - x_exact).abs()
+        })
+        .collect();
+    for w in errors.windows(2) {
+        let order = (w[0] / w[1]).log2();
+        assert!((order - 4.0).abs() < 0.3, "observed order {order} from {errors:?}");
+    }
+}
+
+#[test]
+fn identical_runs_are_bitwise_identical_and_batches_equal_single_runs() {
+    let p = Params::table1();
+    let mut q = p.clone();
+    q.cilia = p.cilia.iter().map(|c| Cilium::new(c.length_m, 60.0, c.root_x_m, c.root_z_m, c.stiffness_n_m, c.damping_n_s_m, c.rot_stiffness_n_m_rad, c.rot_damping_n_m_s_rad, c.friction_mu0)).collect();
+    let options = RunOptions { duration_s: 1.0, rate_hz: 1000.0, record_forces: true };
+    let a = simulate(&p, &options, &mut |_| true);
+    let b = simulate(&p, &options, &mut |_| true);
+    assert_eq!(a.recording, b.recording);
+    assert_eq!(a.stats, b.stats);
+    let batch = simulate_batch(&[p.clone(), q.clone(), p.clone()], &options);
+    let single_q = simulate(&q, &options, &mut |_| true);
+    assert_eq!(batch[0].recording, a.recording);
+    assert_eq!(batch[1].recording, single_q.recording);
+    assert_eq!(batch[2].recording, a.recording);
+    assert_ne!(batch[0].recording, batch[1].recording);
+}
+
+#[test]
+fn equilibrium_height_carries_the_weight_to_the_last_bit() {
+    let p = Params::table1();
+    let z = model::equilibrium_height_m(&p);
+    let weight = p.body.mass_kg * p.gravity_m_s2;
+    let force = Model::static_normal_force_n(&p, z, 0.0);
+    // Adjacent floating-point heights bracket the weight.
+    let below = Model::static_normal_force_n(&p, f64::from_bits(z.to_bits() - 1), 0.0);
+    let above = Model::static_normal_force_n(&p, f64::from_bits(z.to_bits() + 1), 0.0);
+    assert!((force - weight).abs() <= (below - force).abs().max((above - force).abs()));
+    // MODEL.md: Z ≈ 0.035 m just touches; the weight presses in by ≈ 2.5 µm.
+    assert!((z - 0.034997444682).abs() < 1e-11, "{z}");
+}
+
+#[test]
+fn failure_keeps_the_samples_and_names_time_and_quantity() {
+    let mut p = Params::table1();
+    p.solver.max_steps = 500;
+    let r = simulate(&p, &RunOptions { duration_s: 5.0, rate_hz: 1000.0, record_forces: false }, &mut |_| true);
+    let e = r.error.expect("should fail");
+    assert_eq!(e.kind(), "TooManySteps");
+    assert!(e.time_s() > 0.0 && e.time_s() < 5.0);
+    let last = *r.recording.t_s.last().unwrap();
+    assert!(last <= e.time_s() && last > e.time_s() - 0.002, "samples up to {last}, failed at {}", e.time_s());
+    assert!(e.to_string().contains("max_steps"));
+    let _ = idx::X;
+}
