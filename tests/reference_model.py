@@ -82,8 +82,9 @@ def default_params():
             "count": n,
             "length_m": [0.01596] * n,
             "angle_deg": [70.0] * n,
-            # Erratum: i = 0..n-1, symmetric about the COM.
-            "root_x_m": [0.035 - 0.01 * i for i in range(n)],
+            # Erratum: i = 0..n-1, symmetric about the COM. In millimetres, so that each value
+            # is the double nearest its decimal and the set is exactly symmetric.
+            "root_x_m": [(35 - 10 * i) / 1000 for i in range(n)],
             # Erratum: the roots are below the COM.
             "root_z_m": [-0.02] * n,
             "stiffness_n_m": [2e3] * n,
@@ -266,14 +267,14 @@ class _Robot:
 
     # -- the whole robot ------------------------------------------------------------------
 
-    def evaluate(self, t, y, modes, omega_offset):
+    def evaluate(self, t, y, modes):
         """Right-hand side for the given cilium modes.
 
         Returns (dy/dt as a list, rho), rho being the stick group's friction ratio (0 when the
-        group is empty or carries no load). y[IOM] holds Omega - omega_offset.
+        group is empty or carries no load).
         """
         X, Z, th, vx, vz, thd = y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY]
-        Om = omega_offset + y[IOM]
+        Om = y[IOM]
         w = y[IW]
         M, J = self.M, self.J
 
@@ -427,7 +428,6 @@ class _Simulation:
         self.first_step = float(solver.get("first_step_s", 0.0))
         self.max_steps = int(solver.get("max_steps", 100_000_000))
         self.modes = [AIR] * robot.n
-        self.omega_offset = robot.Omega0
         self.rhs_evaluations = 0
         self.steps = 0
         self.event_times = []
@@ -436,21 +436,22 @@ class _Simulation:
         # Error norm of numerics.md: RMS over the mechanical and motor states only. The energy
         # quadratures (and the current slot when it is algebraic) get an infinite scale; the
         # tolerances are scaled so that SciPy's RMS over all slots equals the RMS over the
-        # controlled ones. Omega's scale is atol + rtol*pi: its slot is reset at every restart
-        # (the offset is kept outside), so its tiny relative part never matters.
+        # controlled ones. Omega's scale is atol + rtol*pi: its relative tolerance is zero,
+        # set on each solver after construction (SciPy's validation would raise it to 100 eps).
         controlled = [IX, IZ, ITH, IVX, IVZ, IW_BODY, IOM, IW] + ([II] if robot.L > 0 else [])
         k = math.sqrt(len(controlled) / N_STATE)
         self.rtol = np.full(N_STATE, rtol * k)
         self.atol = np.full(N_STATE, math.inf)
         self.atol[controlled] = atol * k
-        self.rtol[IOM] = 100 * _EPS
+        self.rtol[IOM] = 0.0
         self.atol[IOM] = (atol + rtol * math.pi) * k
+        self.rtol_validated = np.maximum(self.rtol, 100 * _EPS)
 
     # -- right-hand side and watched functions -------------------------------------------
 
     def rhs(self, t, y):
         self.rhs_evaluations += 1
-        dydt, _ = self.robot.evaluate(t, y, self.modes, self.omega_offset)
+        dydt, _ = self.robot.evaluate(t, y, self.modes)
         return dydt
 
     def stick_group(self, modes):
@@ -485,7 +486,7 @@ class _Simulation:
             pz, Fz, vpx = self.robot.cilium_state(i, y)
             value = {"pz": pz, "fz": Fz, "slip": vpx}[kind]
         else:
-            _, rho = self.robot.evaluate(t, y, self.modes, self.omega_offset)
+            _, rho = self.robot.evaluate(t, y, self.modes)
             group = self.stick_group(self.modes)
             if kind == "rho_lo":
                 value = rho + min(self.robot.mu_plus[j] for j in group)
@@ -554,7 +555,7 @@ class _Simulation:
             group = self.stick_group(modes)
             if not group:
                 break
-            _, rho = robot.evaluate(t, y, modes, self.omega_offset)
+            _, rho = robot.evaluate(t, y, modes)
             worst, worst_violation = -1, 0.0
             for j in group:                                   # index order: ties keep lowest
                 violation = max(-rho - robot.mu_plus[j], rho - robot.mu_minus[j])
@@ -580,7 +581,7 @@ class _Simulation:
         y[IX] = float(body["x0_m"])
         y[IZ] = float(z0)
         y[ITH] = float(body["theta0_rad"])
-        y[IOM] = 0.0                                        # Omega0 is in omega_offset
+        y[IOM] = robot.Omega0
         y[II] = 0.0 if robot.L > 0 else robot.current(0.0, y)
         return y
 
@@ -589,7 +590,7 @@ class _Simulation:
         contacts = sum(1 for i in range(robot.n) if robot.cilium_state(i, y)[0] <= 0.0)
         return (
             t, y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY],
-            self.omega_offset + y[IOM], y[IW], robot.current(t, y), robot.voltage(t),
+            y[IOM], y[IW], robot.current(t, y), robot.voltage(t),
             contacts, y[IED], y[IEX],
         )
 
@@ -612,17 +613,15 @@ class _Simulation:
 
         while t < T:
             t_bound = next((b for b in breakpoints if b > t), T)
-            # Restart: keep the motor angle's slot near zero (see the tolerance note above).
-            self.omega_offset += y[IOM]
             y = y.copy()
-            y[IOM] = 0.0
             if robot.L == 0.0:
                 y[II] = robot.current(t, y)
             first = None if h_next is None else min(h_next, t_bound - t)
             solver = self.method(
-                self.rhs, t, y, t_bound, max_step=self.max_step, rtol=self.rtol,
+                self.rhs, t, y, t_bound, max_step=self.max_step, rtol=self.rtol_validated,
                 atol=self.atol, first_step=first,
             )
+            solver.rtol = self.rtol                         # Omega: no relative part
             watch = self.watch_list(self.modes)
             u_start = self.watched_values(watch, t, y)
             while True:

@@ -39,8 +39,7 @@ def _free_flight(params, z0=1.0):
 def test_default_params_table1():
     p = rm.default_params()
     assert p["cilia"]["count"] == 8
-    assert p["cilia"]["root_x_m"][0] == 0.035
-    assert p["cilia"]["root_x_m"][7] == pytest.approx(-0.035, abs=1e-15)
+    assert p["cilia"]["root_x_m"] == [0.035, 0.025, 0.015, 0.005, -0.005, -0.015, -0.025, -0.035]
     assert all(z == -0.02 for z in p["cilia"]["root_z_m"])
     assert p["motor"]["duty"] == [[0.0, 1.0]]
     assert p["body"]["z0_m"] == "equilibrium"
@@ -213,8 +212,9 @@ def test_motor_off_creep_from_equilibrium():
     t = r["t_s"][1:]
     dx = r["x_m"][1:] - p["body"]["x0_m"]
     rel = np.abs(dx / (0.5 * a * t**2) - 1.0)
-    assert rel[-1] < 1e-3
-    assert np.max(rel[t >= 0.5]) < 2e-3
+    # MODEL.md bounds the effect of the theta wobble by about 1e-3; it is 6e-7 at 2 s.
+    assert rel[-1] < 1e-4
+    assert np.max(rel[t >= 0.5]) < 1e-4
     assert np.max(np.abs(r["theta_rad"])) < 2e-6                       # small wobble
 
 
@@ -288,17 +288,20 @@ def test_mirror_symmetry_options(variant):
     p["motor"]["force_point_x_m"] = 0.002
     p["motor"]["force_point_z_m"] = 0.001
     if variant == "options":
-        p["motor"]["supply_voltage_v"] = 0.1                             # slow: sticks
-        p["motor"]["inductance_h"] = 0.05
+        p["motor"]["supply_voltage_v"] = 0.3                             # weak: sticks
+        p["motor"]["inductance_h"] = 1e-3
         p["motor"]["viscous_damping_n_m_s_rad"] = 1e-7
         p["motor"]["gravity_load_torque"] = True
-        p["motor"]["duty"] = [[0.0, 0.2], [0.1, 1.0]]
+        p["motor"]["duty"] = [[0.0, 1.0], [0.1, 0.5]]
     else:
         p["contact"]["friction_law"] = "smooth"
         p["contact"]["unilateral"] = False
         p["motor"]["reaction_torque"] = "paper"
         p["motor"]["supply_voltage_v"] = 1.0
-    a = rm.simulate_reference(p, 0.3)
+    info = {}
+    a = rm.simulate_reference(p, 0.3, info=info)
     b = rm.simulate_reference(rm.mirror_params(p), 0.3)
+    if variant == "options":
+        assert any("stick" in modes for _, modes in info["mode_log"])
     assert np.max(np.abs(a["x_m"] - p["body"]["x0_m"])) > 1e-7
     _assert_mirrored(a, b, 1e-9)

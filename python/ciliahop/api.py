@@ -193,10 +193,26 @@ def simulate(
     if progress is not None and not callable(progress):
         raise ConfigError("`progress` must be callable (it is called with t_s)", key="progress")
     params = load_params(preset, config, overrides)
+    raised: list[BaseException] = []
+
+    def report(t_s: float) -> None:
+        # the core stops the run when the callback raises; keep the exception to re-raise it
+        try:
+            progress(t_s)  # type: ignore[misc]
+        except BaseException as err:
+            raised.append(err)
+            raise
+
     with _core_errors():
         raw = _core.simulate(
-            params.to_core_dict(), duration_s, rate_hz, bool(record_forces), progress
+            params.to_core_dict(),
+            duration_s,
+            rate_hz,
+            bool(record_forces),
+            None if progress is None else report,
         )
+    if raised:
+        raise raised[0]
     result = Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
     if result.status != "ok":
         raise _failure(result)

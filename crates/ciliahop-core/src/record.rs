@@ -17,6 +17,8 @@ pub struct Recording {
     /// Per cilium, when asked for: transmitted F_iz and F_ix + f_i (N).
     pub normal_force_n: Vec<Vec<f64>>,
     pub tangential_force_n: Vec<Vec<f64>>,
+    /// Per cilium, when asked for: the friction f_i alone (N).
+    pub friction_force_n: Vec<Vec<f64>>,
 }
 
 impl Recording {
@@ -31,6 +33,7 @@ impl Recording {
             clearance_m: Vec::with_capacity(capacity),
             normal_force_n: (0..f).map(|_| Vec::with_capacity(capacity)).collect(),
             tangential_force_n: (0..f).map(|_| Vec::with_capacity(capacity)).collect(),
+            friction_force_n: (0..f).map(|_| Vec::with_capacity(capacity)).collect(),
         }
     }
 
@@ -78,6 +81,7 @@ impl Recording {
             for i in 0..p.cilia.len() {
                 self.normal_force_n[i].push(model.diag.normal_n[i]);
                 self.tangential_force_n[i].push(model.diag.tangential_n[i]);
+                self.friction_force_n[i].push(model.diag.friction_n[i]);
             }
         }
     }

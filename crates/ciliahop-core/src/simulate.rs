@@ -284,8 +284,12 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
                 h_try = t_stop - t;
             }
             let model = &mut self.model;
+            // The stages sample the event functions inside the step: a function that dips below
+            // zero and returns within one step shows there.
+            model.stage_minima_start();
             self.stepper
                 .attempt(&mut |tt, yy, dd| model.derivatives(tt, yy, dd), t, &y, &f, h_try, &mut y1, &mut f1);
+            model.stage_minima_stop();
             let non_finite = y1.iter().position(|v| !v.is_finite());
 
             if S::ADAPTIVE {
@@ -330,17 +334,18 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
 
             // Events: the earliest crossing among the functions that crossed in this step.
             let mut theta_event = f64::INFINITY;
-            if (0..n_events).any(|k| events::crossed(g_start[k], g_end[k])) {
+            let suspect = |k: usize| g_start[k] >= 0.0 && (g_end[k] < 0.0 || self.model.stage_minima[k] < 0.0);
+            if (0..n_events).any(suspect) {
                 let model = &mut self.model;
                 self.stepper.prepare_dense(&mut |tt, yy, dd| model.derivatives(tt, yy, dd));
             }
             let width = (solver.event_tolerance_s.max(4.0 * f64::EPSILON * t.abs())) / h_try;
             for k in 0..n_events {
-                if !events::crossed(g_start[k], g_end[k]) {
+                if !(g_start[k] >= 0.0 && (g_end[k] < 0.0 || self.model.stage_minima[k] < 0.0)) {
                     continue;
                 }
-                let hi = theta_event.min(1.0);
-                let g_hi = if hi < 1.0 {
+                let mut hi = theta_event.min(1.0);
+                let mut g_hi = if hi < 1.0 {
                     self.stepper.dense(hi, &mut y_dense);
                     self.model.derivatives(t + hi * h_try, &y_dense, &mut dy);
                     self.model.diag.events[k]
@@ -348,7 +353,23 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
                     g_end[k]
                 };
                 if !events::crossed(g_start[k], g_hi) {
-                    continue;
+                    // Only a stage went below zero: look for the dip on the dense output.
+                    const PROBES: usize = 16;
+                    let mut found = false;
+                    for j in 1..PROBES {
+                        let theta = hi * j as f64 / PROBES as f64;
+                        self.stepper.dense(theta, &mut y_dense);
+                        self.model.derivatives(t + theta * h_try, &y_dense, &mut dy);
+                        if events::crossed(g_start[k], self.model.diag.events[k]) {
+                            hi = theta;
+                            g_hi = self.model.diag.events[k];
+                            found = true;
+                            break;
+                        }
+                    }
+                    if !found {
+                        continue;
+                    }
                 }
                 let stepper = &self.stepper;
                 let model = &mut self.model;

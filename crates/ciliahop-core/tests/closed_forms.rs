@@ -303,3 +303,54 @@ fn failure_keeps_the_samples_and_names_time_and_quantity() {
     assert!(e.to_string().contains("max_steps"));
     let _ = idx::X;
 }
+
+/// Earth gravity keeps the robot on the ground, and cilia slanted alternately forward and back
+/// (70°, 110°) cancel each other's push, so the tips stick whenever the motor's horizontal force
+/// is within the friction cone and slide when it is not: several stick phases per revolution.
+fn sticking_robot() -> Params {
+    let mut p = Params::table1();
+    p.gravity_m_s2 = 9.81;
+    p.cilia = p
+        .cilia
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let angle = if i % 2 == 0 { 70.0 } else { 110.0 };
+            Cilium::new(c.length_m, angle, c.root_x_m, c.root_z_m, c.stiffness_n_m, c.damping_n_s_m, c.rot_stiffness_n_m_rad, c.rot_damping_n_m_s_rad, c.friction_mu0)
+        })
+        .collect();
+    p
+}
+
+#[test]
+fn stick_phases_neither_chatter_nor_crawl() {
+    let p = sticking_robot();
+    let r = simulate(&p, &RunOptions { duration_s: 1.0, rate_hz: 20_000.0, record_forces: true }, &mut |_| true);
+    assert!(r.error.is_none(), "{:?}", r.error);
+    let revolutions = col(&r, "motor_angle_rad").last().unwrap() / std::f64::consts::TAU;
+    let c = r.stats.event_counts;
+    assert!(c.stick as f64 > 2.0 * revolutions, "{c:?} over {revolutions} revolutions");
+    assert!((r.stats.events as f64) < 30.0 * revolutions, "{} events over {revolutions} revolutions", r.stats.events);
+    assert!(r.stats.steps < 10_000, "{} steps: the solver crawls", r.stats.steps);
+    // Every friction force lies in its cone [−μ+ F_iz, μ− F_iz], stuck or sliding.
+    for (i, cilium) in p.cilia.iter().enumerate() {
+        for (k, (f, fz)) in r.recording.friction_force_n[i].iter().zip(&r.recording.normal_force_n[i]).enumerate() {
+            let ratio = f / fz;
+            assert!(
+                ratio >= -cilium.mu_forward * (1.0 + 1e-12) && ratio <= cilium.mu_backward * (1.0 + 1e-12),
+                "cilium {i} at t = {}: f/F = {ratio}, cone [{}, {}]",
+                r.recording.t_s[k],
+                -cilium.mu_forward,
+                cilium.mu_backward
+            );
+        }
+    }
+    // While stuck the tips do not slip: the mean tip slip Ẋ − θ̇ b̄ is at round-off a good part of the time.
+    let b_mean = -0.02 - 0.01596 * 70f64.to_radians().sin();
+    let stuck = col(&r, "vx_m_s")
+        .iter()
+        .zip(col(&r, "theta_dot_rad_s"))
+        .filter(|(vx, w)| (*vx - *w * b_mean).abs() < 1e-9)
+        .count();
+    assert!(stuck as f64 > 0.2 * r.recording.len() as f64, "{stuck} of {} samples stuck", r.recording.len());
+}

@@ -201,6 +201,9 @@ fn to_python<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> {
     for (i, v) in rec.tangential_force_n.into_iter().enumerate() {
         columns.set_item(format!("tangential_force_n_{i}"), v.into_pyarray(py))?;
     }
+    for (i, v) in rec.friction_force_n.into_iter().enumerate() {
+        columns.set_item(format!("friction_force_n_{i}"), v.into_pyarray(py))?;
+    }
     out.set_item("columns", columns)?;
 
     let s = &run.summary;

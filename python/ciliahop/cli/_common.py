@@ -225,7 +225,7 @@ class ProgressBar:
                 transient=True,
             )
             self._progress.start()
-            self._task = self._progress.add_task("simulate", total=self.duration_s)
+            self._task = self._progress.add_task("simulate", total=self.duration_s, completed=t_s)
         self._progress.update(self._task, completed=min(t_s, self.duration_s))
 
     def __enter__(self) -> ProgressBar:

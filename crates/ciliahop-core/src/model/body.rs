@@ -34,6 +34,9 @@ pub struct Model<'a> {
     pub modes: Vec<Mode>,
     pub diag: Diagnostics,
     pub rhs_evaluations: u64,
+    /// Least value of each event function over the evaluations since `stage_minima_start`.
+    pub stage_minima: Vec<f64>,
+    tracking_minima: bool,
 }
 
 impl<'a> Model<'a> {
@@ -54,7 +57,18 @@ impl<'a> Model<'a> {
                 events: vec![f64::INFINITY; 3 * n + 2],
             },
             rhs_evaluations: 0,
+            stage_minima: vec![f64::INFINITY; 3 * n + 2],
+            tracking_minima: false,
         }
+    }
+
+    pub fn stage_minima_start(&mut self) {
+        self.stage_minima.fill(f64::INFINITY);
+        self.tracking_minima = true;
+    }
+
+    pub fn stage_minima_stop(&mut self) {
+        self.tracking_minima = false;
     }
 
     pub fn event_count(&self) -> usize {
@@ -184,6 +198,11 @@ impl<'a> Model<'a> {
         }
         d.stick_group = group;
         d.motor = mo;
+        if self.tracking_minima {
+            for (m, e) in self.stage_minima.iter_mut().zip(&d.events) {
+                *m = m.min(*e);
+            }
+        }
 
         dy[idx::X] = y[idx::VX];
         dy[idx::Z] = y[idx::VZ];
