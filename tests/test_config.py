@@ -146,10 +146,12 @@ def test_core_dict_is_a_copy():
 
 
 def test_params_are_immutable():
+    from pydantic import ValidationError
+
     params = load_params()
-    with pytest.raises(Exception):
+    with pytest.raises(ValidationError, match="frozen"):
         params.body.mass_kg = 2.0  # type: ignore[misc]
-    with pytest.raises(Exception):
+    with pytest.raises(ValidationError, match="frozen"):
         params.body = params.body  # type: ignore[misc]
     listed = load_params(overrides={"cilia.angle_deg": [70.0] * 8})
     assert isinstance(listed.cilia.angle_deg, tuple)
@@ -159,14 +161,18 @@ def test_the_core_accepts_the_resolved_dict():
     from ciliahop import _core
 
     _core.validate(load_params().to_core_dict())
-    _core.validate(load_params("table1-printed", overrides={"motor.duty": [[0, 0.5], [1, 1]]}).to_core_dict())
+    _core.validate(
+        load_params("table1-printed", overrides={"motor.duty": [[0, 0.5], [1, 1]]}).to_core_dict()
+    )
 
 
 # --- layering and overrides -------------------------------------------------------------------
 
 
 def test_precedence_preset_then_config_then_overrides(tmp_path):
-    config = write(tmp_path, "[body]\nmass_kg = 2.0\ninertia_kg_m2 = 0.03\n[cilia]\nangle_deg = 60\n")
+    config = write(
+        tmp_path, "[body]\nmass_kg = 2.0\ninertia_kg_m2 = 0.03\n[cilia]\nangle_deg = 60\n"
+    )
     params = load_params("table1-printed", config=config, overrides={"body.mass_kg": 3.0})
     assert params.body.mass_kg == 3.0  # override over config
     assert params.body.inertia_kg_m2 == 0.03  # config over preset
@@ -271,8 +277,18 @@ BAD = [
     ({"solver.max_steps": 0}, "solver.max_steps", "0", "integer ≥ 1"),
     ({"solver.fixed_step_s": 0}, "solver.fixed_step_s", "0", "> 0 (s)"),
     ({"solver.method": "rk45"}, "solver.method", '"rk45"', '"dopri5", "dop853", "rk4"'),
-    ({"motor.reaction_torque": "on"}, "motor.reaction_torque", '"on"', '"physical", "paper", "off"'),
-    ({"contact.friction_law": "viscous"}, "contact.friction_law", '"viscous"', '"coulomb", "smooth"'),
+    (
+        {"motor.reaction_torque": "on"},
+        "motor.reaction_torque",
+        '"on"',
+        '"physical", "paper", "off"',
+    ),
+    (
+        {"contact.friction_law": "viscous"},
+        "contact.friction_law",
+        '"viscous"',
+        '"coulomb", "smooth"',
+    ),
     ({"contact.unilateral": 1}, "contact.unilateral", "1", "true or false"),
     ({"motor.gravity_load_torque": "no"}, "motor.gravity_load_torque", '"no"', "true or false"),
     ({"body.mass_kg": "heavy"}, "body.mass_kg", '"heavy"', "finite number"),
@@ -370,7 +386,9 @@ def test_the_key_set_last_is_blamed(tmp_path):
     config = write(tmp_path, "[cilia]\nangle_deg = 70\n")
     err = refusal(config=config, overrides={"cilia.friction_mu0": 0.5})
     assert err.key == "cilia.friction_mu0"
-    assert "`cilia.friction_mu0` = 0.5 makes μ0·|tanφ| = 1.37 ≥ 1 at `cilia.angle_deg` = 70" in str(err)
+    assert "`cilia.friction_mu0` = 0.5 makes μ0·|tanφ| = 1.37 ≥ 1 at `cilia.angle_deg` = 70" in str(
+        err
+    )
     assert "μ0 < 0.364" in str(err)
 
 
@@ -381,16 +399,36 @@ def test_the_key_set_last_is_blamed(tmp_path):
     ("text", "line", "key", "fragment"),
     [
         ("[body]\nmass_kg = 1.4\nmass_kg = = 2\n", 3, None, "invalid TOML"),
-        ("[body]\nmass_kg = 1.4\n\n[cilia]\nangle = 60\n", 5, "cilia.angle", "did you mean `cilia.angle_deg`"),
-        ("[body]\nmass_kg = 1.4\n\n[cilia]\ncount = 8\nangle_deg = 80   # steep\n", 6, "cilia.angle_deg", "= 80 makes"),
+        (
+            "[body]\nmass_kg = 1.4\n\n[cilia]\nangle = 60\n",
+            5,
+            "cilia.angle",
+            "did you mean `cilia.angle_deg`",
+        ),
+        (
+            "[body]\nmass_kg = 1.4\n\n[cilia]\ncount = 8\nangle_deg = 80   # steep\n",
+            6,
+            "cilia.angle_deg",
+            "= 80 makes",
+        ),
         ("# robot\ncilia.angle_deg = 80\n", 2, "cilia.angle_deg", "= 80 makes"),
         ("cilia = { angle_deg = 80 }\n", 1, "cilia.angle_deg", "= 80 makes"),
         ("[body]\nx0_m = 0.0\nmass_kg = -2.0\n", 3, "body.mass_kg", "`body.mass_kg` = -2.0"),
-        ("[cilia]\nlength_m = [0.01, 0.01, -0.01, 0.01, 0.01, 0.01, 0.01, 0.01]\n", 2, "cilia.length_m[2]", "= -0.01"),
-        ("[cilia]\ncount = 8\nangle_deg = [70, 70,\n  70, 70]\n", 3, "cilia.angle_deg", "has 4 values"),
+        (
+            "[cilia]\nlength_m = [0.01, 0.01, -0.01, 0.01, 0.01, 0.01, 0.01, 0.01]\n",
+            2,
+            "cilia.length_m[2]",
+            "= -0.01",
+        ),
+        (
+            "[cilia]\ncount = 8\nangle_deg = [70, 70,\n  70, 70]\n",
+            3,
+            "cilia.angle_deg",
+            "has 4 values",
+        ),
         ("\n[bodyy]\nmass_kg = 2.0\n", 2, "bodyy", "did you mean `body`"),
         ("[motor]\nduty = [\n  [0.0, 0.5],\n  [1.0, 1.5],\n]\n", 2, "motor.duty[1]", "[0, 1]"),
-        ("[solver]\nmethod = \"rk45\"\n", 2, "solver.method", '"dopri5", "dop853", "rk4"'),
+        ('[solver]\nmethod = "rk45"\n', 2, "solver.method", '"dopri5", "dop853", "rk4"'),
         ('[body]\nz0_m = "high"\n', 2, "body.z0_m", '"equilibrium"'),
     ],
 )
@@ -488,7 +526,13 @@ def test_config_error_survives_pickling():
 
     err = ConfigError("bad", key="body.mass_kg", value=-1, file="robot.toml", line=3)
     copy = pickle.loads(pickle.dumps(err))
-    assert (str(copy), copy.key, copy.value, copy.file, copy.line) == (str(err), "body.mass_kg", -1, "robot.toml", 3)
+    assert (str(copy), copy.key, copy.value, copy.file, copy.line) == (
+        str(err),
+        "body.mass_kg",
+        -1,
+        "robot.toml",
+        3,
+    )
 
 
 @pytest.mark.parametrize(

@@ -98,7 +98,11 @@ class Result:
         return 0 if first is None else int(first.shape[0])
 
     def __repr__(self) -> str:
-        tail = f", error={self.error['kind']} at t = {self.error['time_s']:.6g} s" if self.error else ""
+        tail = (
+            f", error={self.error['kind']} at t = {self.error['time_s']:.6g} s"
+            if self.error
+            else ""
+        )
         return (
             f"<Result {self.status}: {len(self)} samples at {self.rate_hz:g} Hz over "
             f"{self.duration_s:g} s, columns {list(self._columns)}{tail}>"
@@ -279,7 +283,9 @@ def simulate_batch(
     ]
     for i, result in enumerate(results):
         if result.error is not None and result.error.get("kind") == "InvalidParameter":
-            raise ConfigError(f"overrides[{i}]: the core refused the parameters: {result.error['message']}")
+            raise ConfigError(
+                f"overrides[{i}]: the core refused the parameters: {result.error['message']}"
+            )
     return results
 
 

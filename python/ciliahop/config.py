@@ -236,7 +236,9 @@ class _Duty:
                 or len(point) != 2
                 or not all(_is_number(p) for p in point)
             ):
-                raise _Invalid("each schedule point must be a pair [t_s, duty]", index=i, value=point)
+                raise _Invalid(
+                    "each schedule point must be a pair [t_s, duty]", index=i, value=point
+                )
             t, d = float(point[0]), float(point[1])
             if not (math.isfinite(t) and t >= 0.0):
                 raise _Invalid("a schedule time must be finite and ≥ 0 s", index=i, value=point)
@@ -426,9 +428,9 @@ class MotorSection(_Section):
 class ContactSection(_Section):
     """Contact and friction options (eqs. 5-7)."""
 
-    friction_law: Annotated[
-        Literal["coulomb", "smooth"], _check(_Choice("coulomb", "smooth"))
-    ] = _field("coulomb", "–", "")
+    friction_law: Annotated[Literal["coulomb", "smooth"], _check(_Choice("coulomb", "smooth"))] = (
+        _field("coulomb", "–", "")
+    )
     """Friction law: "coulomb" uses sgn(ṗ_ix) as printed (with stick at zero slip), "smooth"
     uses tanh(ṗ_ix / smooth_velocity_m_s)."""
 
@@ -456,9 +458,7 @@ class SolverSection(_Section):
     """Absolute tolerance of the adaptive step control (in each state's unit: m, rad, m/s,
     rad/s, A)."""
 
-    max_step_s: Annotated[float, _check(_Real(gt=0.0, allow_inf=True))] = _field(
-        math.inf, "s", ""
-    )
+    max_step_s: Annotated[float, _check(_Real(gt=0.0, allow_inf=True))] = _field(math.inf, "s", "")
     """Largest step (s); inf for no bound. Bounds the step where two crossings of one event
     within a step would go unseen."""
 
@@ -514,7 +514,9 @@ def key_info(key: str) -> KeyInfo:
     field = SECTIONS[section].model_fields[name]
     extra = field.json_schema_extra if isinstance(field.json_schema_extra, dict) else {}
     doc = " ".join((field.description or "").split())
-    return KeyInfo(key, str(extra.get("unit", "")), str(extra.get("symbol", "")), doc, field.default)
+    return KeyInfo(
+        key, str(extra.get("unit", "")), str(extra.get("symbol", "")), doc, field.default
+    )
 
 
 # ---------------------------------------------------------------------------------------------

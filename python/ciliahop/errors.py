@@ -65,7 +65,11 @@ class ConfigError(CiliahopError, ValueError):
     def prefixed(self, prefix: str) -> ConfigError:
         """A copy whose message starts with `prefix` (e.g. the index of a batch entry)."""
         return ConfigError(
-            f"{prefix}{self.message}", key=self.key, value=self.value, file=self.file, line=self.line
+            f"{prefix}{self.message}",
+            key=self.key,
+            value=self.value,
+            file=self.file,
+            line=self.line,
         )
 
 

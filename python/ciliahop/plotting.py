@@ -41,7 +41,9 @@ def plot_run(result: Result, path: str | os.PathLike[str], *, title: str | None 
     """
     missing = [name for name in ("t_s", *(p[0] for p in _PANELS)) if name not in result]
     if missing:
-        raise KeyError(f"plot_run needs the columns {missing}; the result has {list(result.columns)}")
+        raise KeyError(
+            f"plot_run needs the columns {missing}; the result has {list(result.columns)}"
+        )
     t = np.asarray(result["t_s"])
     figure = Figure(figsize=(8.0, 9.0), dpi=120, layout="constrained")
     FigureCanvasAgg(figure)

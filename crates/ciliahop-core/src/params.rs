@@ -238,7 +238,8 @@ impl Params {
     pub fn table1() -> Self {
         let cilia = (0..8)
             .map(|i| {
-                Cilium::new(0.01596, 70.0, 0.035 - 0.01 * i as f64, -0.02, 2e3, 0.1, 1e-5, 1e-5, 0.23)
+                // (35 − 10 i) / 1000: exact decimals, an exactly symmetric set.
+                Cilium::new(0.01596, 70.0, (35.0 - 10.0 * i as f64) / 1000.0, -0.02, 2e3, 0.1, 1e-5, 1e-5, 0.23)
             })
             .collect();
         Params {

@@ -98,7 +98,9 @@ def bench(
     if as_json:
         print_json(report)
         return
-    table = Table(title=f"Benchmark: {duration_s:g} s simulated, best of {repeat}", title_justify="left")
+    table = Table(
+        title=f"Benchmark: {duration_s:g} s simulated, best of {repeat}", title_justify="left"
+    )
     table.add_column("quantity")
     table.add_column("value", justify="right")
     table.add_column("unit")

@@ -1,0 +1,27 @@
+# `make run`: install into .venv and simulate the paper's robot (preset table1) for 30 s.
+# `make test`: install with the test extras and run the Rust and Python test suites.
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+SOURCES := pyproject.toml Cargo.toml $(shell find crates python -type f -not -path '*/__pycache__/*' 2>/dev/null)
+
+.PHONY: run test bench clean
+
+$(VENV)/.installed: $(SOURCES)
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet ".[test]"
+	touch $@
+
+run: $(VENV)/.installed
+	$(BIN)/ciliahop simulate --preset table1 --duration 30 --output out/table1.parquet --plot out/table1.png
+
+test: $(VENV)/.installed
+	cargo test --release -p ciliahop-core
+	$(BIN)/python -m pytest -q
+
+bench: $(VENV)/.installed
+	$(BIN)/python benchmarks/bench_vs_scipy.py
+
+clean:
+	rm -rf $(VENV) target out
