@@ -84,16 +84,24 @@ def assert_refused(result, *fragments: str) -> str:
             ['error: --output run.txt: ".txt" is not a known format', ".csv or .parquet"],
         ),
         (["--output", "run"], ["no extension"]),
-        (["--output", "missing-dir/run.csv"], ["does not exist"]),
+        (["--output", "run.csv/run.csv"], ["run.csv is a file"]),
         (["--plot", "run.jpg"], ["error: --plot run.jpg", ".png"]),
         (["--config", "absent.toml"], ["error: absent.toml: no such config file"]),
     ],
 )
 def test_simulate_refuses_bad_input_in_one_line(args, fragments, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
+    (tmp_path / "run.csv").write_text("")
     stderr = assert_refused(invoke("simulate", "--duration", "0.01", *args), *fragments)
     assert stderr.count("\n") == 1 and stderr.startswith("error: ")
-    assert list(tmp_path.iterdir()) == []  # nothing written
+    assert [p.name for p in tmp_path.iterdir()] == ["run.csv"]  # nothing written
+    assert (tmp_path / "run.csv").read_text() == ""
+
+
+def test_simulate_creates_the_output_directory(tmp_path):
+    out = tmp_path / "out" / "run.parquet"
+    assert invoke("simulate", "--duration", "0.1", "-o", str(out)).exit_code == 0
+    assert out.exists()
 
 
 def test_bad_config_file_names_file_and_line(tmp_path):

@@ -68,9 +68,9 @@ def plot_run(result: Result, path: str | os.PathLike[str], *, title: str | None 
 
 def _default_title(result: Result) -> str:
     motor = result.params.motor
-    duty = f"{motor.duty:g}" if isinstance(motor.duty, float) else "scheduled"
+    duty = f"duty {motor.duty:g}" if isinstance(motor.duty, float) else "scheduled duty"
     text = (
-        f"{result.duration_s:g} s at duty {duty}, supply {motor.supply_voltage_v:g} V, "
+        f"{result.duration_s:g} s at {duty}, supply {motor.supply_voltage_v:g} V, "
         f"$Z_{{G0}}$ = {result.z0_m * 1e3:.3f} mm"
     )
     if result.error is not None:

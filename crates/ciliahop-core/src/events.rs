@@ -98,11 +98,11 @@ pub fn decide_modes(model: &mut Model, t_s: f64, y: &State, fired: &[bool], init
     let mut candidate = vec![false; n];
     let stick_fired = fired.len() > 3 * n && (fired[3 * n] || fired[3 * n + 1]);
     for i in 0..n {
-        let tip = model.diag.tips[i];
+        let (height, slip) = (model.diag.tip_height_m[i], model.diag.tip_slip_m_s[i]);
         let normal = model.diag.normal_raw_n[i];
         let was = old[i];
         let touching = if initial {
-            tip.pz_m <= 0.0
+            height <= 0.0
         } else if fired[3 * i] {
             !was.in_contact()
         } else {
@@ -140,7 +140,6 @@ pub fn decide_modes(model: &mut Model, t_s: f64, y: &State, fired: &[bool], init
             }
             _ => {
                 // New to the load: the slip decides; exactly zero slip may stick.
-                let slip = tip.vx_m_s;
                 if slip > 0.0 {
                     Mode::Forward
                 } else if slip < 0.0 {

@@ -12,6 +12,7 @@ pub mod model;
 pub mod params;
 pub mod record;
 pub mod simulate;
+pub mod trig;
 
 pub use batch::simulate_batch;
 pub use params::Params;

@@ -105,9 +105,10 @@ impl DutySchedule {
         DutySchedule { points: vec![(0.0, duty)] }
     }
 
+    #[inline]
     pub fn at(&self, t_s: f64) -> f64 {
         let p = &self.points;
-        if t_s <= p[0].0 {
+        if p.len() == 1 || t_s <= p[0].0 {
             return p[0].1;
         }
         let last = p[p.len() - 1];

@@ -199,20 +199,17 @@ fn mirrored_robot_follows_the_mirrored_trajectory() {
     let a = run(&p, 3.0, 1000.0);
     let b = run(&mirrored(&p), 3.0, 1000.0);
     assert!(a.stats.events > 20, "the run should switch contacts");
-    let pairs: [(&str, f64, f64); 5] = [
-        ("x_m", -1.0, 0.0),
-        ("z_m", 1.0, 0.0),
-        ("theta_rad", -1.0, 0.0),
-        ("motor_angle_rad", -1.0, std::f64::consts::PI),
-        ("motor_speed_rad_s", -1.0, 0.0),
+    // (column, sign, offset, tolerance): round-off grown over thousands of steps.
+    let pairs: [(&str, f64, f64, f64); 5] = [
+        ("x_m", -1.0, 0.0, 1e-11),
+        ("z_m", 1.0, 0.0, 1e-11),
+        ("theta_rad", -1.0, 0.0, 1e-10),
+        ("motor_angle_rad", -1.0, std::f64::consts::PI, 1e-9),
+        ("motor_speed_rad_s", -1.0, 0.0, 1e-9),
     ];
-    for (name, sign, offset) in pairs {
-        let worst = col(&a, name)
-            .iter()
-            .zip(col(&b, name))
-            .map(|(u, v)| (offset + sign * u - v).abs() / u.abs().max(1e-3))
-            .fold(0.0, f64::max);
-        assert!(worst < 1e-9, "{name}: relative mismatch {worst:e}");
+    for (name, sign, offset, tolerance) in pairs {
+        let worst = col(&a, name).iter().zip(col(&b, name)).map(|(u, v)| (offset + sign * u - v).abs()).fold(0.0, f64::max);
+        assert!(worst < tolerance, "{name}: mismatch {worst:e}");
     }
     assert_eq!(a.stats.events, b.stats.events);
 }

@@ -105,7 +105,7 @@ def positive_finite(ctx: click.Context, param: click.Parameter, value: float) ->
 
 def check_output_path(path: Path | None, option: str, suffixes: Sequence[str]) -> str | None:
     """Refuse, before any work, an output path whose extension is not one of `suffixes` or
-    whose directory does not exist. Returns the extension (lower case)."""
+    that cannot be a file (a directory, or under a file). Returns the extension (lower case)."""
     if path is None:
         return None
     suffix = path.suffix.lower()
@@ -113,10 +113,18 @@ def check_output_path(path: Path | None, option: str, suffixes: Sequence[str]) -
         valid = " or ".join(suffixes)
         shown = f'"{path.suffix}"' if path.suffix else "no extension"
         fail(f"{option} {path}: {shown} is not a known format; use {valid}")
-    parent = path.parent
-    if not parent.is_dir():
-        fail(f"{option} {path}: the directory {parent} does not exist")
+    if path.is_dir():
+        fail(f"{option} {path}: is a directory")
+    for parent in path.parents:
+        if parent.exists() and not parent.is_dir():
+            fail(f"{option} {path}: {parent} is a file, not a directory")
     return suffix
+
+
+def make_parent(path: Path | None) -> None:
+    """Create the directory of an output file (`--output out/run.parquet`)."""
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
 
 
 def stdout_console() -> Console:

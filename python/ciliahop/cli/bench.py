@@ -113,7 +113,8 @@ def bench(
         ("evaluations per wall second", report["rhs_evaluations_per_wall_second"], "1/s"),
         ("evaluations per simulated second", report["rhs_evaluations_per_simulated_second"], "1/s"),
     ]
-    rows += [(f"stats.{name}", value, "") for name, value in result.stats.items()]
+    shown = {*_STEP_KEYS, *_RHS_KEYS}
+    rows += [(name, value, "") for name, value in result.stats.items() if name not in shown]
     for name, value, unit in rows:
         table.add_row(name, "–" if value is None else format_number(value), unit)
     stdout_console().print(table)

@@ -17,6 +17,7 @@ from ._common import (
     config_options,
     fail,
     load_from_options,
+    make_parent,
     positive_finite,
     print_json,
     reports_errors,
@@ -56,9 +57,9 @@ OUTPUT_SUFFIXES = (".csv", ".parquet")
     type=click.Path(dir_okay=False, path_type=Path),
     metavar="FILE.csv|FILE.parquet",
     help=(
-        "Write the recorded columns (time in s, positions in m, angles in rad, rates in /s; "
-        "each name ends in its unit). The extension chooses the format; Parquet also stores "
-        "the parameters and the summary as metadata. A failed run writes what was computed."
+        "Write the recorded columns, each name ending in its unit (t_s, x_m, z_m, theta_rad, "
+        "motor_speed_rad_s, ...). The extension chooses the format; Parquet also stores the "
+        "parameters and the summary as metadata. A failed run writes what was computed."
     ),
 )
 @click.option(
@@ -71,7 +72,7 @@ OUTPUT_SUFFIXES = (".csv", ".parquet")
     "plot",
     type=click.Path(dir_okay=False, path_type=Path),
     metavar="FILE.png",
-    help="Plot X (mm, as the paper's Fig. 9), Z (mm), θ (rad) and ω (rad/s) against time (s).",
+    help="Plot X (mm; the paper's Fig. 9), Z (mm), θ (rad) and motor ω (rad/s) against time (s).",
 )
 @click.option(
     "--json",
@@ -109,6 +110,8 @@ def simulate(
     fmt = check_output_path(output, "--output", OUTPUT_SUFFIXES)
     check_output_path(plot, "--plot", (".png",))
     params = load_from_options(preset, config, sets)
+    make_parent(output)
+    make_parent(plot)
 
     started = time.perf_counter()
     failure: SimulationError | None = None

@@ -211,17 +211,20 @@ impl<const N: usize> Dop853<N> {
     }
 
     fn stage<F: FnMut(f64, &[f64; N], &mut [f64; N])>(&mut self, rhs: &mut F, i: usize) {
-        let mut y = self.y0;
-        for (j, aij) in self.a[i][..i].iter().enumerate() {
-            if *aij != 0.0 {
+        let mut sum = [0.0; N];
+        for (j, &aij) in self.a[i][..i].iter().enumerate() {
+            if aij != 0.0 {
+                let k = &self.k[j];
                 for n in 0..N {
-                    y[n] += self.h * aij * self.k[j][n];
+                    sum[n] += aij * k[n];
                 }
             }
         }
-        let mut k = [0.0; N];
-        rhs(self.t + C[i] * self.h, &y, &mut k);
-        self.k[i] = k;
+        let mut y = self.y0;
+        for n in 0..N {
+            y[n] += self.h * sum[n];
+        }
+        rhs(self.t + C[i] * self.h, &y, &mut self.k[i]);
     }
 }
 
@@ -275,24 +278,29 @@ impl<const N: usize> Stepper<N> for Dop853<N> {
 
     /// Hairer's combination of the 5th- and 3rd-order estimates (DOP853's `err`).
     fn error(&self, rtol: f64, atol: f64, scale: &[ErrorScale; N]) -> f64 {
+        // Component-wise sums over the stages, vectorised along the state.
+        let (mut err5, mut err3) = ([0.0; N], [0.0; N]);
+        for j in 0..STAGES {
+            let (e5, b) = (E5[j], self.a[STAGES][j]);
+            let k = &self.k[j];
+            for n in 0..N {
+                err5[n] += e5 * k[n];
+                err3[n] += b * k[n];
+            }
+        }
+        for &(j, v) in &BHH {
+            for n in 0..N {
+                err3[n] -= v * self.k[j][n];
+            }
+        }
         let (mut e5, mut e3) = (0.0, 0.0);
         let mut count = 0usize;
         for n in 0..N {
-            let Some(sc) = tolerance_scale(self.y0[n], self.y1[n], rtol, atol, scale[n]) else {
-                continue;
-            };
-            count += 1;
-            let mut err5 = 0.0;
-            let mut err3 = 0.0;
-            for j in 0..STAGES {
-                err5 += E5[j] * self.k[j][n];
-                err3 += self.a[STAGES][j] * self.k[j][n];
+            if let Some(sc) = tolerance_scale(self.y0[n], self.y1[n], rtol, atol, scale[n]) {
+                count += 1;
+                e5 += (err5[n] / sc).powi(2);
+                e3 += (err3[n] / sc).powi(2);
             }
-            for &(j, v) in &BHH {
-                err3 -= v * self.k[j][n];
-            }
-            e5 += (err5 / sc).powi(2);
-            e3 += (err3 / sc).powi(2);
         }
         if e5 == 0.0 && e3 == 0.0 {
             return 0.0;
@@ -314,12 +322,19 @@ impl<const N: usize> Stepper<N> for Dop853<N> {
             self.terms[0][n] = dy;
             self.terms[1][n] = bspl;
             self.terms[2][n] = dy - h * self.k[STAGES][n] - bspl;
-            for (row, d) in D.iter().enumerate() {
-                let mut acc = 0.0;
-                for j in 0..EXTENDED {
-                    acc += d[j] * self.k[j][n];
+        }
+        for (row, d) in D.iter().enumerate() {
+            let mut acc = [0.0; N];
+            for (j, &dj) in d.iter().enumerate() {
+                if dj != 0.0 {
+                    let k = &self.k[j];
+                    for n in 0..N {
+                        acc[n] += dj * k[n];
+                    }
                 }
-                self.terms[3 + row][n] = h * acc;
+            }
+            for n in 0..N {
+                self.terms[3 + row][n] = h * acc[n];
             }
         }
         self.dense_ready = true;

@@ -1,16 +1,18 @@
 //! The rigid body, eqs. 1-3: the right-hand side that sums the force terms of the cilia, the
 //! friction, the eccentric motor and gravity, plus the event functions of docs/numerics.md.
 
-use super::cilia::{self, Pose, Tip};
+use super::cilia::{self, Pose};
 use super::friction::{self, Mode, StickGroup};
-use super::motor::{self, MotorOutput};
+use super::motor;
 use super::{idx, State};
 use crate::params::{FrictionLaw, Params};
 
 /// Everything a right-hand-side evaluation leaves behind, per cilium and for the body.
 #[derive(Clone, Debug)]
 pub struct Diagnostics {
-    pub tips: Vec<Tip>,
+    /// p_iz (m) and ṗ_ix (m/s) of each undeformed tip (eq. 4).
+    pub tip_height_m: Vec<f64>,
+    pub tip_slip_m_s: Vec<f64>,
     /// F_iz of eq. 6 before the unilateral rule (N); 0 in the air.
     pub normal_raw_n: Vec<f64>,
     /// Transmitted normal force F_iz (N).
@@ -22,7 +24,6 @@ pub struct Diagnostics {
     /// ρ of the stuck group (friction per unit load); 0 without a group.
     pub stick_ratio: f64,
     pub stick_group: StickGroup,
-    pub motor: MotorOutput,
     /// Event functions: each is ≥ 0 while the current mode holds (docs/numerics.md).
     /// Slots 3i, 3i+1, 3i+2: contact, load, slip of cilium i; 3n, 3n+1: the stick bounds.
     pub events: Vec<f64>,
@@ -46,14 +47,14 @@ impl<'a> Model<'a> {
             params,
             modes: vec![Mode::Air; n],
             diag: Diagnostics {
-                tips: vec![Tip::default(); n],
+                tip_height_m: vec![0.0; n],
+                tip_slip_m_s: vec![0.0; n],
                 normal_raw_n: vec![0.0; n],
                 normal_n: vec![0.0; n],
                 tangential_n: vec![0.0; n],
                 friction_n: vec![0.0; n],
                 stick_ratio: 0.0,
                 stick_group: StickGroup::default(),
-                motor: MotorOutput::default(),
                 events: vec![f64::INFINITY; 3 * n + 2],
             },
             rhs_evaluations: 0,
@@ -76,7 +77,7 @@ impl<'a> Model<'a> {
     }
 
     pub fn pose(y: &State) -> Pose {
-        let (sin_theta, cos_theta) = y[idx::THETA].sin_cos();
+        let (sin_theta, cos_theta) = crate::trig::sin_cos(y[idx::THETA]);
         Pose {
             x_m: y[idx::X],
             z_m: y[idx::Z],
@@ -88,6 +89,7 @@ impl<'a> Model<'a> {
         }
     }
 
+    #[inline]
     pub fn voltage_v(&self, t_s: f64) -> f64 {
         self.params.motor.duty.at(t_s) * self.params.motor.supply_voltage_v
     }
@@ -100,11 +102,12 @@ impl<'a> Model<'a> {
         let pose = Self::pose(y);
         let unilateral = p.contact.unilateral;
         let n = p.cilia.len();
+        let voltage_v = self.voltage_v(t_s);
         let d = &mut self.diag;
 
         let mo = motor::evaluate(
             &p.motor,
-            p.motor.duty.at(t_s) * p.motor.supply_voltage_v,
+            voltage_v,
             y[idx::MOTOR_ANGLE],
             y[idx::MOTOR_SPEED],
             y[idx::CURRENT],
@@ -120,27 +123,43 @@ impl<'a> Model<'a> {
         let mut dissipation = mo.loss_power_w;
         let mut group = StickGroup::default();
 
-        for (i, c) in p.cilia.iter().enumerate() {
+        let per_cilium = p
+            .cilia
+            .iter()
+            .zip(self.modes.iter())
+            .zip(d.events.chunks_exact_mut(3))
+            .zip(d.tip_height_m.iter_mut().zip(d.tip_slip_m_s.iter_mut()))
+            .zip(d.normal_raw_n.iter_mut().zip(d.normal_n.iter_mut()))
+            .zip(d.tangential_n.iter_mut().zip(d.friction_n.iter_mut()));
+        for (((((c, &mode), e), (height, slip)), (raw, normal)), (tangential_out, friction_out)) in per_cilium {
             let tip = cilia::tip(c, &pose);
-            d.tips[i] = tip;
-            let mode = self.modes[i];
-            let e = &mut d.events[3 * i..3 * i + 3];
-            e[0] = if mode.in_contact() { -tip.pz_m } else { tip.pz_m };
-            e[1] = f64::INFINITY;
-            e[2] = f64::INFINITY;
-            d.normal_raw_n[i] = 0.0;
-            d.normal_n[i] = 0.0;
-            d.tangential_n[i] = 0.0;
-            d.friction_n[i] = 0.0;
+            *height = tip.pz_m;
+            *slip = tip.vx_m_s;
             if !mode.in_contact() {
+                e[0] = tip.pz_m;
+                e[1] = f64::INFINITY;
+                e[2] = f64::INFINITY;
+                *raw = 0.0;
+                *normal = 0.0;
+                *tangential_out = 0.0;
+                *friction_out = 0.0;
                 continue;
             }
+            e[0] = -tip.pz_m;
+            e[2] = f64::INFINITY;
             let cf = cilia::contact_force(c, &pose, &tip);
-            d.normal_raw_n[i] = cf.fz_n;
-            if unilateral {
-                e[1] = if mode.loaded() { cf.fz_n } else { -cf.fz_n };
-            }
+            *raw = cf.fz_n;
+            e[1] = if !unilateral {
+                f64::INFINITY
+            } else if mode.loaded() {
+                cf.fz_n
+            } else {
+                -cf.fz_n
+            };
             if !mode.loaded() {
+                *normal = 0.0;
+                *tangential_out = 0.0;
+                *friction_out = 0.0;
                 continue;
             }
             let friction = match mode {
@@ -165,9 +184,9 @@ impl<'a> Model<'a> {
             }
             dissipation += cf.damper_power_w;
             let tangential = cf.fx_n + friction;
-            d.normal_n[i] = cf.fz_n;
-            d.tangential_n[i] = tangential;
-            d.friction_n[i] = friction;
+            *normal = cf.fz_n;
+            *tangential_out = tangential;
+            *friction_out = friction;
             force_x += tangential;
             force_z += cf.fz_n;
             torque += tip.a_m * cf.fz_n - tip.b_m * tangential;
@@ -197,7 +216,6 @@ impl<'a> Model<'a> {
             d.stick_ratio = 0.0;
         }
         d.stick_group = group;
-        d.motor = mo;
         if self.tracking_minima {
             for (m, e) in self.stage_minima.iter_mut().zip(&d.events) {
                 *m = m.min(*e);

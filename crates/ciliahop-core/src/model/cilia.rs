@@ -74,7 +74,7 @@ pub fn contact_force(c: &Cilium, pose: &Pose, tip: &Tip) -> ContactForce {
     let f_h = -c.stiffness_n_m * p * s - c.damping_n_s_m * h_star_dot;
     let f_phi = (-c.rot_stiffness_n_m_rad * phi_shift - c.rot_damping_n_m_s_rad * phi_star_dot) / h_star;
     // Direction θ + φ*: rotate (θ + φ) by the small shift.
-    let (sd, cd) = phi_shift.sin_cos();
+    let (sd, cd) = crate::trig::sin_cos(phi_shift);
     let sin_dir = s * cd + co * sd;
     let cos_dir = co * cd - s * sd;
     ContactForce {

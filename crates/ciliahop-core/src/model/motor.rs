@@ -49,7 +49,7 @@ pub fn evaluate(
         0.0
     };
     let torque_n_m = m.torque_constant_n_m_a * current_a;
-    let (sin_phase, cos_phase) = (angle_rad + theta_rad).sin_cos();
+    let (sin_phase, cos_phase) = crate::trig::sin_cos(angle_rad + theta_rad);
     let load_n_m = if m.gravity_load_torque {
         m.eccentric_mass_kg * gravity_m_s2 * m.eccentric_radius_m * cos_phase
     } else {

@@ -1,0 +1,86 @@
+//! sin and cos together, for the three angles of every right-hand-side evaluation (the pitch θ,
+//! the small shift φ* − φ, and the motor phase Ω + θ). `f64::sin_cos` calls libm twice; this
+//! reduces the argument once (Cody–Waite with the fdlibm split of π/2) and evaluates Taylor
+//! polynomials on [−π/4, π/4], accurate to about one ulp. Arguments beyond 1e6 rad, where the
+//! two-part reduction loses digits, fall back to libm.
+
+
+const TWO_OVER_PI: f64 = std::f64::consts::FRAC_2_PI;
+/// π/2 = PIO2_HI + PIO2_LO, PIO2_HI with 33 significant bits so that n·PIO2_HI is exact.
+const PIO2_HI: f64 = 1.570_796_326_734_125_614_17;
+const PIO2_LO: f64 = 6.077_100_506_506_192_249_32e-11;
+
+/// sin and cos of r ∈ [−π/4, π/4]: Taylor to x^15 and x^16, truncation below 5e-17.
+#[inline]
+fn kernel(r: f64) -> (f64, f64) {
+    let z = r * r;
+    let s = r
+        + r * z
+            * (-1.0 / 6.0
+                + z * (1.0 / 120.0
+                    + z * (-1.0 / 5040.0
+                        + z * (1.0 / 362_880.0
+                            + z * (-1.0 / 39_916_800.0 + z * (1.0 / 6_227_020_800.0 + z * (-1.0 / 1_307_674_368_000.0)))))));
+    let c = 1.0
+        + z * (-0.5
+            + z * (1.0 / 24.0
+                + z * (-1.0 / 720.0
+                    + z * (1.0 / 40_320.0
+                        + z * (-1.0 / 3_628_800.0
+                            + z * (1.0 / 479_001_600.0 + z * (-1.0 / 87_178_291_200.0 + z * (1.0 / 20_922_789_888_000.0))))))));
+    (s, c)
+}
+
+/// (sin x, cos x).
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() <= std::f64::consts::FRAC_PI_4 {
+        return kernel(x);
+    }
+    if !(x.abs() < 1e6) {
+        return x.sin_cos();
+    }
+    let n = (x * TWO_OVER_PI).round();
+    let r = (x - n * PIO2_HI) - n * PIO2_LO;
+    let (s, c) = kernel(r);
+    match (n as i64).rem_euclid(4) {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn agrees_with_libm_to_about_an_ulp() {
+        let mut worst: f64 = 0.0;
+        // A deterministic sweep over small angles, whole turns and the motor's range.
+        let mut x = 1e-9f64;
+        while x < 9.0e5 {
+            for v in [x, -x, x + std::f64::consts::FRAC_PI_2, x * 0.999_7] {
+                let (s, c) = sin_cos(v);
+                let (s0, c0) = v.sin_cos();
+                worst = worst.max((s - s0).abs()).max((c - c0).abs());
+            }
+            x *= 1.000_37;
+        }
+        // n·ulp(π/2)-sized reduction error grows with |x|: below 1e-15 absolute up to 9e5 rad.
+        assert!(worst < 1e-15, "worst absolute difference {worst:e}");
+        let (s, c) = sin_cos(0.3);
+        assert!((s - 0.3f64.sin()).abs() <= 2.0 * f64::EPSILON * 0.3 && (c - 0.3f64.cos()).abs() <= 2.0 * f64::EPSILON);
+    }
+
+    #[test]
+    fn is_odd_and_even_exactly_for_the_mirror() {
+        for x in [1e-7, 0.2, 0.78, 2.0, 1234.5, 8.0e5] {
+            let (s, c) = sin_cos(x);
+            let (sm, cm) = sin_cos(-x);
+            assert_eq!(s, -sm);
+            assert_eq!(c, cm);
+        }
+    }
+}
