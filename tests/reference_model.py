@@ -117,7 +117,7 @@ def default_params():
             "unilateral": True,
         },
         "solver": {
-            "method": "dopri5",
+            "method": "dop853",
             "rtol": 1e-8,
             "atol": 1e-11,
             "max_step_s": math.inf,

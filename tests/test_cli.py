@@ -181,9 +181,11 @@ def test_simulate_writes_parquet_with_forces_and_metadata(tmp_path):
     )
     assert result.exit_code == 0, result.output
     table = pq.read_table(out)
-    forces = [f"normal_force_n_{i}" for i in range(8)] + [
-        f"tangential_force_n_{i}" for i in range(8)
-    ]
+    forces = (
+        [f"normal_force_n_{i}" for i in range(8)]
+        + [f"tangential_force_n_{i}" for i in range(8)]
+        + [f"friction_force_n_{i}" for i in range(8)]
+    )
     assert table.column_names == DOCUMENTED_COLUMNS + forces
     assert table.num_rows == 201
     meta = table.schema.metadata

@@ -51,7 +51,7 @@ TABLE_1 = {
     "contact.friction_law": "coulomb",
     "contact.smooth_velocity_m_s": 1.0e-4,
     "contact.unilateral": True,
-    "solver.method": "dopri5",
+    "solver.method": "dop853",
     "solver.rtol": 1e-8,
     "solver.atol": 1e-11,
     "solver.max_step_s": math.inf,

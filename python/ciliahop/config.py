@@ -447,9 +447,10 @@ class SolverSection(_Section):
 
     method: Annotated[
         Literal["dopri5", "dop853", "rk4"], _check(_Choice("dopri5", "dop853", "rk4"))
-    ] = _field("dopri5", "–", "")
-    """Integrator: "dopri5" (Dormand-Prince 5(4), adaptive), "dop853" (Dormand-Prince 8(5,3),
-    adaptive) or "rk4" (classical, fixed step of fixed_step_s, a reference)."""
+    ] = _field("dop853", "–", "")
+    """Integrator: "dop853" (Dormand-Prince 8(5,3), adaptive, 7th-order dense output; the
+    default), "dopri5" (Dormand-Prince 5(4), adaptive) or "rk4" (classical, fixed step of
+    fixed_step_s, a reference)."""
 
     rtol: Positive = _field(1.0e-8, "–", "")
     """Relative tolerance of the adaptive step control."""
