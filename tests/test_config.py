@@ -22,6 +22,7 @@ TABLE_1 = {
     "body.z0_m": "equilibrium",
     "body.theta0_rad": 0.0,
     "environment.gravity_m_s2": 5.0e-4,
+    "environment.slope_deg": 0.0,
     "cilia.count": 8,
     "cilia.length_m": 0.01596,
     "cilia.angle_deg": 70.0,

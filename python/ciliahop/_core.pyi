@@ -6,7 +6,8 @@ constant duty is `[[0.0, d]]`), and a `solver` section. `ciliahop.config` builds
 `ciliahop.simulate`, not this module.
 """
 
-from typing import Any, Callable, Literal, TypedDict
+from collections.abc import Callable
+from typing import Any, Literal, TypedDict
 
 import numpy as np
 import numpy.typing as npt
@@ -14,13 +15,24 @@ import numpy.typing as npt
 __version__: str
 
 class RunError(TypedDict):
-    kind: Literal["NonFinite", "StepSizeTooSmall", "TooManySteps", "Interrupted"]
+    kind: Literal["InvalidParameter", "NonFinite", "StepSizeTooSmall", "TooManySteps", "Interrupted"]
     message: str
     time_s: float
 
 class RawResult(TypedDict):
+    # t_s, x_m, z_m, theta_rad, vx_m_s, vz_m_s, theta_dot_rad_s, motor_angle_rad,
+    # motor_speed_rad_s, motor_current_a, energy_drawn_j, energy_dissipated_j,
+    # motor_torque_n_m, voltage_v, contacts (int32), clearance_m; with record_forces
+    # normal_force_n_{i}, tangential_force_n_{i}, friction_force_n_{i} for each cilium i;
+    # with record_accelerations ax_m_s2, az_m_s2, theta_ddot_rad_s2. Empty arrays when
+    # keep_samples is false.
     columns: dict[str, npt.NDArray[np.float64] | npt.NDArray[np.int32]]
+    # duration_s, mean_velocity_m_s, displacement_m, hop_count, max_hop_height_m,
+    # contact_fraction, energy_drawn_j, energy_dissipated_j, energy_per_metre_j_m,
+    # max_abs_pitch_rad, mean_motor_speed_rad_s (docs/results.md)
     summary: dict[str, float | int]
+    # steps, rejected_steps, rhs_evaluations, events, contact_events, load_events,
+    # slip_events, stick_events
     stats: dict[str, int]
     status: Literal["ok", "failed"]
     error: RunError | None
@@ -38,6 +50,9 @@ def simulate(
     rate_hz: float,
     record_forces: bool = False,
     progress: Callable[[float], object] | None = None,
+    *,
+    keep_samples: bool = True,
+    record_accelerations: bool = False,
 ) -> RawResult:
     """One run with the GIL released. `progress(t_s)` is called about ten times a second of
     wall time; Ctrl-C stops the run with error kind "Interrupted" and keeps the samples."""
@@ -47,6 +62,9 @@ def simulate_batch(
     duration_s: float,
     rate_hz: float,
     record_forces: bool = False,
+    *,
+    keep_samples: bool = True,
+    record_accelerations: bool = False,
 ) -> list[RawResult]:
     """Many runs in parallel on the rayon pool (RAYON_NUM_THREADS respected), GIL released;
     each result equals that of `simulate` with the same parameters, bit for bit."""

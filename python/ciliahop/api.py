@@ -170,6 +170,7 @@ def simulate(
     overrides: Mapping[str, Any] | None = None,
     rate_hz: float = 1000.0,
     record_forces: bool = False,
+    record_accelerations: bool = False,
     progress: Callable[[float], object] | None = None,
 ) -> Result:
     """Simulate one robot for `duration_s` seconds.
@@ -181,7 +182,10 @@ def simulate(
         overrides: dotted keys applied last (``{"motor.duty": 0.5}``).
         rate_hz: sampling rate of the recorded columns (Hz), finite and > 0; samples are taken
             at t = k / rate_hz, including t = 0.
-        record_forces: also record the per-cilium contact forces.
+        record_forces: also record the per-cilium contact forces (``normal_force_n_{i}``,
+            ``tangential_force_n_{i}``, ``friction_force_n_{i}``, N).
+        record_accelerations: also record the body's accelerations (``ax_m_s2``, ``az_m_s2``,
+            ``theta_ddot_rad_s2``), evaluated from the model at each sample.
         progress: called with the simulated time t_s about ten times a second of wall time.
 
     Returns:
@@ -214,6 +218,7 @@ def simulate(
             rate_hz,
             bool(record_forces),
             None if progress is None else report,
+            record_accelerations=bool(record_accelerations),
         )
     if raised:
         raise raised[0]
@@ -231,6 +236,8 @@ def simulate_batch(
     config: ConfigArg = None,
     rate_hz: float = 1000.0,
     record_forces: bool = False,
+    record_accelerations: bool = False,
+    keep_samples: bool = True,
 ) -> list[Result]:
     """Simulate many variants of one robot in parallel (on the core's thread pool; set
     RAYON_NUM_THREADS to bound it).
@@ -243,6 +250,9 @@ def simulate_batch(
     Unlike `simulate`, a run that fails numerically does not raise: its result is returned
     with ``status == "failed"``, its `error` set and the samples recorded up to the failure,
     so that one bad point does not discard a whole sweep. Check `Result.ok`.
+
+    With ``keep_samples=False`` no columns are kept (each result has zero rows) but the summary
+    and statistics are those of a full run, sampled at `rate_hz`: the form for large sweeps.
 
     Raises:
         ConfigError: for an invalid entry (the message starts with its index, "overrides[3]:")
@@ -275,7 +285,12 @@ def simulate_batch(
         return []
     with _core_errors():
         raws = _core.simulate_batch(
-            [p.to_core_dict() for p in params_list], duration_s, rate_hz, bool(record_forces)
+            [p.to_core_dict() for p in params_list],
+            duration_s,
+            rate_hz,
+            bool(record_forces),
+            keep_samples=bool(keep_samples),
+            record_accelerations=bool(record_accelerations),
         )
     results = [
         Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)

@@ -113,10 +113,13 @@ class _Real:
         gt: float | None = None,
         ge: float | None = None,
         le: float | None = None,
+        lt: float | None = None,
         allow_inf: bool = False,
     ) -> None:
-        self.gt, self.ge, self.le, self.allow_inf = gt, ge, le, allow_inf
-        if ge is not None and le is not None:
+        self.gt, self.ge, self.le, self.lt, self.allow_inf = gt, ge, le, lt, allow_inf
+        if gt is not None and lt is not None:
+            bounds = f" strictly between {gt:g} and {lt:g}"
+        elif ge is not None and le is not None:
             bounds = f" in [{ge:g}, {le:g}]"
         elif gt is not None:
             bounds = f" > {gt:g}"
@@ -139,6 +142,7 @@ class _Real:
             (self.gt is None or x > self.gt)
             and (self.ge is None or x >= self.ge)
             and (self.le is None or x <= self.le)
+            and (self.lt is None or x < self.lt)
         )
         if not (finite and in_bounds):
             raise _Invalid(self.requirement)
@@ -312,6 +316,11 @@ class EnvironmentSection(_Section):
     gravity_m_s2: NonNegative = _field(5.0e-4, "m/s²", "g")
     """Gravitational acceleration g towards the surface (m/s²). Table I: 5.0e-4, the in-plane
     component of the tilted air-floating test bed."""
+
+    slope_deg: Annotated[float, _check(_Real(gt=-90.0, lt=90.0))] = _field(0.0, "deg", "α")
+    """Tilt α of the surface (deg): gravity is (g sin α, −g cos α) in the surface frame, so a
+    positive slope runs downhill toward +X. 0 is the paper's flat surface; the slope test of
+    Fig. 8 raises it."""
 
 
 class CiliaSection(_Section):

@@ -16,7 +16,7 @@ fn main() {
     if let Some(a) = std::env::args().nth(4).and_then(|s| s.parse().ok()) {
         params.solver.atol = a;
     }
-    let options = RunOptions { duration_s, rate_hz: 1000.0, record_forces: false };
+    let options = RunOptions::new(duration_s, 1000.0);
     let start = std::time::Instant::now();
     let run = simulate(&params, &options, &mut |_| true);
     let wall = start.elapsed().as_secs_f64();

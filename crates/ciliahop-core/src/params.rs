@@ -212,6 +212,9 @@ impl Default for SolverOptions {
 pub struct Params {
     pub body: Body,
     pub gravity_m_s2: f64,
+    /// Tilt of the surface (rad): gravity is (g sin α, −g cos α) in the surface frame, so a
+    /// positive slope runs downhill toward +X (the slope test of the paper's Fig. 8).
+    pub slope_rad: f64,
     pub cilia: Vec<Cilium>,
     pub motor: Motor,
     pub contact: Contact,
@@ -252,6 +255,7 @@ impl Params {
                 theta0_rad: 0.0,
             },
             gravity_m_s2: 5.0e-4,
+            slope_rad: 0.0,
             cilia,
             motor: Motor {
                 eccentric_mass_kg: 0.0012,
@@ -311,6 +315,12 @@ impl Params {
             finite("body.z0_m", z)?;
         }
         non_negative("environment.gravity_m_s2", self.gravity_m_s2)?;
+        if !(self.slope_rad.abs() < std::f64::consts::FRAC_PI_2) {
+            return bad(
+                "environment.slope_deg",
+                format!("= {}: must lie strictly between −90 and 90", self.slope_rad.to_degrees()),
+            );
+        }
         if self.cilia.is_empty() {
             return bad("cilia.count", "= 0: must be an integer ≥ 1".into());
         }

@@ -19,12 +19,32 @@ pub struct Recording {
     pub tangential_force_n: Vec<Vec<f64>>,
     /// Per cilium, when asked for: the friction f_i alone (N).
     pub friction_force_n: Vec<Vec<f64>>,
+    /// When asked for: Ẍ_G, Z̈_G (m/s²) and θ̈ (rad/s²).
+    pub acceleration: Vec<Vec<f64>>,
+    /// Running figures over every sample, kept or not.
+    pub stats: SampleStats,
+    keep: bool,
+}
+
+/// Figures of the summary that come from the samples (so that a run that keeps none has them).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SampleStats {
+    pub count: u64,
+    pub max_flight_clearance_m: f64,
+    pub max_abs_pitch_rad: f64,
+    pub sum_motor_speed_rad_s: f64,
 }
 
 impl Recording {
-    pub fn new(capacity: usize, cilia: usize, forces: bool) -> Self {
-        let f = if forces { cilia } else { 0 };
+    pub fn new(capacity: usize, cilia: usize, options: &crate::simulate::RunOptions) -> Self {
+        let keep = options.keep_samples;
+        let capacity = if keep { capacity } else { 0 };
+        let f = if keep && options.record_forces { cilia } else { 0 };
+        let a = if keep && options.record_accelerations { 3 } else { 0 };
         Recording {
+            keep,
+            stats: SampleStats::default(),
+            acceleration: (0..a).map(|_| Vec::with_capacity(capacity)).collect(),
             t_s: Vec::with_capacity(capacity),
             state: (0..crate::model::N).map(|_| Vec::with_capacity(capacity)).collect(),
             motor_torque_n_m: Vec::with_capacity(capacity),
@@ -52,6 +72,23 @@ impl Recording {
     /// Record the state at t_s in the model's current modes.
     pub fn push(&mut self, model: &mut Model, t_s: f64, y: &State) {
         let p = model.params;
+        let pose = Model::pose(y);
+        let clearance = p
+            .cilia
+            .iter()
+            .map(|c| crate::model::cilia::tip(c, &pose).pz_m)
+            .fold(f64::INFINITY, f64::min);
+        let in_contact = model.modes.iter().filter(|m| m.in_contact()).count();
+        let st = &mut self.stats;
+        st.count += 1;
+        if in_contact == 0 {
+            st.max_flight_clearance_m = st.max_flight_clearance_m.max(clearance);
+        }
+        st.max_abs_pitch_rad = st.max_abs_pitch_rad.max(y[idx::THETA].abs());
+        st.sum_motor_speed_rad_s += y[idx::MOTOR_SPEED];
+        if !self.keep {
+            return;
+        }
         let mo = motor::evaluate(
             &p.motor,
             model.voltage_v(t_s),
@@ -60,6 +97,7 @@ impl Recording {
             y[idx::CURRENT],
             y[idx::THETA],
             p.gravity_m_s2,
+            p.slope_rad,
         );
         self.t_s.push(t_s);
         for (k, column) in self.state.iter_mut().enumerate() {
@@ -67,18 +105,17 @@ impl Recording {
         }
         self.motor_torque_n_m.push(mo.torque_n_m);
         self.voltage_v.push(mo.voltage_v);
-        self.contacts.push(model.modes.iter().filter(|m| m.in_contact()).count() as i32);
-        let pose = Model::pose(y);
-        let clearance = p
-            .cilia
-            .iter()
-            .map(|c| crate::model::cilia::tip(c, &pose).pz_m)
-            .fold(f64::INFINITY, f64::min);
+        self.contacts.push(in_contact as i32);
         self.clearance_m.push(clearance);
-        if !self.normal_force_n.is_empty() {
+        if !self.normal_force_n.is_empty() || !self.acceleration.is_empty() {
             let mut dy = [0.0; crate::model::N];
             model.derivatives(t_s, y, &mut dy);
-            for i in 0..p.cilia.len() {
+            if !self.acceleration.is_empty() {
+                self.acceleration[0].push(dy[idx::VX]);
+                self.acceleration[1].push(dy[idx::VZ]);
+                self.acceleration[2].push(dy[idx::THETA_DOT]);
+            }
+            for i in 0..self.normal_force_n.len() {
                 self.normal_force_n[i].push(model.diag.normal_n[i]);
                 self.tangential_force_n[i].push(model.diag.tangential_n[i]);
                 self.friction_force_n[i].push(model.diag.friction_n[i]);
@@ -116,27 +153,19 @@ impl Summary {
     pub fn from_run(rec: &Recording, y0: &State, y_end: &State, t_end: f64, hop_count: u64, contact_time_s: f64) -> Self {
         let displacement = y_end[idx::X] - y0[idx::X];
         let energy = y_end[idx::ENERGY_DRAWN];
-        let max_hop = rec
-            .clearance_m
-            .iter()
-            .zip(&rec.contacts)
-            .filter(|(_, &c)| c == 0)
-            .map(|(&h, _)| h)
-            .fold(0.0, f64::max);
-        let theta = &rec.state[idx::THETA];
-        let speed = &rec.state[idx::MOTOR_SPEED];
+        let st = &rec.stats;
         Summary {
             duration_s: t_end,
             displacement_m: displacement,
             mean_velocity_m_s: if t_end > 0.0 { displacement / t_end } else { 0.0 },
             hop_count,
-            max_hop_height_m: max_hop,
+            max_hop_height_m: st.max_flight_clearance_m,
             contact_fraction: if t_end > 0.0 { contact_time_s / t_end } else { 0.0 },
             energy_drawn_j: energy,
             energy_dissipated_j: y_end[idx::ENERGY_DISSIPATED],
             energy_per_metre_j_m: if displacement != 0.0 { energy / displacement.abs() } else { f64::NAN },
-            max_abs_pitch_rad: theta.iter().fold(0.0, |m: f64, v| m.max(v.abs())),
-            mean_motor_speed_rad_s: if speed.is_empty() { 0.0 } else { speed.iter().sum::<f64>() / speed.len() as f64 },
+            max_abs_pitch_rad: st.max_abs_pitch_rad,
+            mean_motor_speed_rad_s: if st.count == 0 { 0.0 } else { st.sum_motor_speed_rad_s / st.count as f64 },
         }
     }
 }

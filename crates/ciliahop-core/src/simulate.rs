@@ -12,10 +12,22 @@ use crate::record::{any_contact, Recording, Summary};
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RunOptions {
     pub duration_s: f64,
-    /// Output samples per second, at t = k / rate_hz.
+    /// Output samples per second, at t = k / rate_hz. The summary's sampled figures use them
+    /// whether or not they are kept.
     pub rate_hz: f64,
-    /// Record per-cilium normal and tangential forces.
+    /// Keep the sampled columns (false: summary and statistics only, for sweeps).
+    pub keep_samples: bool,
+    /// Record per-cilium normal, tangential and friction forces.
     pub record_forces: bool,
+    /// Record the body's accelerations Ẍ, Z̈, θ̈.
+    pub record_accelerations: bool,
+}
+
+impl RunOptions {
+    /// Samples kept, no forces, no accelerations.
+    pub fn new(duration_s: f64, rate_hz: f64) -> Self {
+        RunOptions { duration_s, rate_hz, keep_samples: true, record_forces: false, record_accelerations: false }
+    }
 }
 
 /// Why a run stopped early. The samples up to `t_s` are kept.
@@ -134,7 +146,7 @@ pub fn simulate(params: &Params, options: &RunOptions, progress: &mut dyn FnMut(
 fn failed_before_start(params: &Params, error: SimulationError) -> Run {
     Run {
         event_log: Vec::new(),
-        recording: Recording::new(0, params.cilia.len(), false),
+        recording: Recording::new(0, params.cilia.len(), &RunOptions::new(0.0, 1.0)),
         summary: Summary::default(),
         stats: Stats::default(),
         error: Some(error),
@@ -175,7 +187,7 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
             model: Model::new(params),
             stepper,
             scale,
-            recording: Recording::new(last_sample as usize + 1, params.cilia.len(), options.record_forces),
+            recording: Recording::new(last_sample as usize + 1, params.cilia.len(), options),
             next_sample: 0,
             last_sample,
             stats: Stats::default(),

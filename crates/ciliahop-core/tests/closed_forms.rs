@@ -7,7 +7,7 @@ use ciliahop_core::params::{Cilium, InitialHeight, Method, Params};
 use ciliahop_core::{simulate, simulate_batch, Run, RunOptions};
 
 fn run(p: &Params, duration_s: f64, rate_hz: f64) -> Run {
-    let r = simulate(p, &RunOptions { duration_s, rate_hz, record_forces: false }, &mut |_| true);
+    let r = simulate(p, &RunOptions::new(duration_s, rate_hz), &mut |_| true);
     assert!(r.error.is_none(), "{:?}", r.error);
     r
 }
@@ -260,7 +260,7 @@ fn identical_runs_are_bitwise_identical_and_batches_equal_single_runs() {
     let p = Params::table1();
     let mut q = p.clone();
     q.cilia = p.cilia.iter().map(|c| Cilium::new(c.length_m, 60.0, c.root_x_m, c.root_z_m, c.stiffness_n_m, c.damping_n_s_m, c.rot_stiffness_n_m_rad, c.rot_damping_n_m_s_rad, c.friction_mu0)).collect();
-    let options = RunOptions { duration_s: 1.0, rate_hz: 1000.0, record_forces: true };
+    let options = RunOptions { record_forces: true, ..RunOptions::new(1.0, 1000.0) };
     let a = simulate(&p, &options, &mut |_| true);
     let b = simulate(&p, &options, &mut |_| true);
     assert_eq!(a.recording, b.recording);
@@ -291,7 +291,7 @@ fn equilibrium_height_carries_the_weight_to_the_last_bit() {
 fn failure_keeps_the_samples_and_names_time_and_quantity() {
     let mut p = Params::table1();
     p.solver.max_steps = 500;
-    let r = simulate(&p, &RunOptions { duration_s: 5.0, rate_hz: 1000.0, record_forces: false }, &mut |_| true);
+    let r = simulate(&p, &RunOptions::new(5.0, 1000.0), &mut |_| true);
     let e = r.error.expect("should fail");
     assert_eq!(e.kind(), "TooManySteps");
     assert!(e.time_s() > 0.0 && e.time_s() < 5.0);
@@ -322,7 +322,7 @@ fn sticking_robot() -> Params {
 #[test]
 fn stick_phases_neither_chatter_nor_crawl() {
     let p = sticking_robot();
-    let r = simulate(&p, &RunOptions { duration_s: 1.0, rate_hz: 20_000.0, record_forces: true }, &mut |_| true);
+    let r = simulate(&p, &RunOptions { record_forces: true, ..RunOptions::new(1.0, 20_000.0) }, &mut |_| true);
     assert!(r.error.is_none(), "{:?}", r.error);
     let revolutions = col(&r, "motor_angle_rad").last().unwrap() / std::f64::consts::TAU;
     let c = r.stats.event_counts;
@@ -350,4 +350,30 @@ fn stick_phases_neither_chatter_nor_crawl() {
         .filter(|(vx, w)| (*vx - *w * b_mean).abs() < 1e-9)
         .count();
     assert!(stuck as f64 > 0.2 * r.recording.len() as f64, "{stuck} of {} samples stuck", r.recording.len());
+}
+
+#[test]
+fn a_run_without_kept_samples_has_the_same_summary() {
+    let p = Params::table1();
+    let kept = simulate(&p, &RunOptions::new(3.0, 1000.0), &mut |_| true);
+    let bare = simulate(&p, &RunOptions { keep_samples: false, ..RunOptions::new(3.0, 1000.0) }, &mut |_| true);
+    assert_eq!(kept.summary, bare.summary);
+    assert_eq!(kept.stats, bare.stats);
+    assert!(bare.recording.is_empty());
+    assert!(kept.summary.max_hop_height_m > 1e-5, "{:?}", kept.summary);
+}
+
+#[test]
+fn accelerations_are_the_derivatives_of_the_velocities() {
+    let p = free_flight();
+    let r = simulate(&p, &RunOptions { record_accelerations: true, ..RunOptions::new(0.5, 100_000.0) }, &mut |_| true);
+    let (vx, ax) = (col(&r, "vx_m_s"), &r.recording.acceleration[0]);
+    let dt = 1e-5;
+    // Central differences of the sampled velocity: error O(dt²·x⁗) ≈ 1e-6 of the amplitude.
+    let mut worst: f64 = 0.0;
+    for k in 1..vx.len() - 1 {
+        worst = worst.max(((vx[k + 1] - vx[k - 1]) / (2.0 * dt) - ax[k]).abs());
+    }
+    let amplitude = ax.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+    assert!(worst < 1e-4 * amplitude, "{worst:e} of {amplitude:e}");
 }

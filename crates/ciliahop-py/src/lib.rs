@@ -161,6 +161,7 @@ fn to_params(params: &Bound<'_, PyDict>) -> PyResult<Params> {
     let p = Params {
         body,
         gravity_m_s2: float(&env, "environment", "gravity_m_s2")?,
+        slope_rad: float(&env, "environment", "slope_deg")?.to_radians(),
         cilia,
         motor,
         contact,
@@ -170,14 +171,20 @@ fn to_params(params: &Bound<'_, PyDict>) -> PyResult<Params> {
     Ok(p)
 }
 
-fn run_options(duration_s: f64, rate_hz: f64, record_forces: bool) -> PyResult<RunOptions> {
+fn run_options(
+    duration_s: f64,
+    rate_hz: f64,
+    keep_samples: bool,
+    record_forces: bool,
+    record_accelerations: bool,
+) -> PyResult<RunOptions> {
     if !(duration_s.is_finite() && duration_s > 0.0) {
         return Err(PyValueError::new_err(format!("duration_s = {duration_s}: must be a finite number > 0")));
     }
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
         return Err(PyValueError::new_err(format!("rate_hz = {rate_hz}: must be a finite number > 0")));
     }
-    Ok(RunOptions { duration_s, rate_hz, record_forces })
+    Ok(RunOptions { duration_s, rate_hz, keep_samples, record_forces, record_accelerations })
 }
 
 /// A finished run as the dict of `_core.pyi`'s RawResult; the column vectors move into NumPy
@@ -203,6 +210,9 @@ fn to_python<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> {
     }
     for (i, v) in rec.friction_force_n.into_iter().enumerate() {
         columns.set_item(format!("friction_force_n_{i}"), v.into_pyarray(py))?;
+    }
+    for (name, v) in ["ax_m_s2", "az_m_s2", "theta_ddot_rad_s2"].iter().zip(rec.acceleration) {
+        columns.set_item(*name, v.into_pyarray(py))?;
     }
     out.set_item("columns", columns)?;
 
@@ -265,7 +275,8 @@ fn equilibrium_height(params: &Bound<'_, PyDict>) -> PyResult<f64> {
 
 /// One run with the GIL released; `progress(t_s)` about ten times a second of wall time.
 #[pyfunction]
-#[pyo3(signature = (params, duration_s, rate_hz, record_forces = false, progress = None))]
+#[pyo3(signature = (params, duration_s, rate_hz, record_forces = false, progress = None, *, keep_samples = true, record_accelerations = false))]
+#[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
     params: &Bound<'py, PyDict>,
@@ -273,9 +284,11 @@ fn simulate<'py>(
     rate_hz: f64,
     record_forces: bool,
     progress: Option<Py<PyAny>>,
+    keep_samples: bool,
+    record_accelerations: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = to_params(params)?;
-    let options = run_options(duration_s, rate_hz, record_forces)?;
+    let options = run_options(duration_s, rate_hz, keep_samples, record_forces, record_accelerations)?;
     let run = py.detach(|| {
         let mut last_report = Instant::now();
         let mut report = |t_s: f64| -> bool {
@@ -301,13 +314,15 @@ fn simulate<'py>(
 
 /// Many runs in parallel on the rayon pool, GIL released.
 #[pyfunction]
-#[pyo3(signature = (params_list, duration_s, rate_hz, record_forces = false))]
+#[pyo3(signature = (params_list, duration_s, rate_hz, record_forces = false, *, keep_samples = true, record_accelerations = false))]
 fn simulate_batch<'py>(
     py: Python<'py>,
     params_list: &Bound<'py, PyList>,
     duration_s: f64,
     rate_hz: f64,
     record_forces: bool,
+    keep_samples: bool,
+    record_accelerations: bool,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
     let all: Vec<Params> = params_list
         .iter()
@@ -317,7 +332,7 @@ fn simulate_batch<'py>(
             to_params(&d).map_err(|e| PyValueError::new_err(format!("params_list[{i}]: {e}")))
         })
         .collect::<PyResult<_>>()?;
-    let options = run_options(duration_s, rate_hz, record_forces)?;
+    let options = run_options(duration_s, rate_hz, keep_samples, record_forces, record_accelerations)?;
     let runs = py.detach(|| ciliahop_core::simulate_batch(&all, &options));
     runs.into_iter().map(|r| to_python(py, r)).collect()
 }

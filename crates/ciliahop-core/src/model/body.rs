@@ -38,6 +38,8 @@ pub struct Model<'a> {
     /// Least value of each event function over the evaluations since `stage_minima_start`.
     pub stage_minima: Vec<f64>,
     tracking_minima: bool,
+    /// Gravity in the surface frame (m/s²): (g sin α, −g cos α).
+    gravity_m_s2: [f64; 2],
 }
 
 impl<'a> Model<'a> {
@@ -60,6 +62,7 @@ impl<'a> Model<'a> {
             rhs_evaluations: 0,
             stage_minima: vec![f64::INFINITY; 3 * n + 2],
             tracking_minima: false,
+            gravity_m_s2: [params.gravity_m_s2 * params.slope_rad.sin(), -params.gravity_m_s2 * params.slope_rad.cos()],
         }
     }
 
@@ -113,12 +116,13 @@ impl<'a> Model<'a> {
             y[idx::CURRENT],
             y[idx::THETA],
             p.gravity_m_s2,
+            p.slope_rad,
         );
         let (st, ct) = (pose.sin_theta, pose.cos_theta);
         let (gx, gz) = (p.motor.force_point_x_m, p.motor.force_point_z_m);
         // Eqs. 1-3 without the stick group's friction; the motor arm rotated with the body.
-        let mut force_x = mo.force_x_n;
-        let mut force_z = mo.force_z_n - body.mass_kg * p.gravity_m_s2;
+        let mut force_x = mo.force_x_n + body.mass_kg * self.gravity_m_s2[0];
+        let mut force_z = mo.force_z_n + body.mass_kg * self.gravity_m_s2[1];
         let mut torque = (gx * ct - gz * st) * mo.force_z_n - (gx * st + gz * ct) * mo.force_x_n - mo.reaction_n_m;
         let mut dissipation = mo.loss_power_w;
         let mut group = StickGroup::default();
@@ -260,6 +264,7 @@ impl<'a> Model<'a> {
 
 /// The height at which the cilia carry the weight at rest (`body.z0_m = "equilibrium"`),
 /// found by bisection to adjacent floating-point numbers. With g = 0, the lowest tip touches.
+/// On a slope the cilia carry the normal part of the weight, M g cos α.
 pub fn equilibrium_height_m(params: &Params) -> f64 {
     let theta = params.body.theta0_rad;
     let (st, ct) = theta.sin_cos();
@@ -272,7 +277,7 @@ pub fn equilibrium_height_m(params: &Params) -> f64 {
             -(c.root_x_m * st + c.root_z_m * ct - c.length_m * tilt)
         })
         .fold(f64::NEG_INFINITY, f64::max);
-    let weight = params.body.mass_kg * params.gravity_m_s2;
+    let weight = params.body.mass_kg * params.gravity_m_s2 * params.slope_rad.cos();
     if weight <= 0.0 {
         return touch;
     }

@@ -36,6 +36,7 @@ pub fn evaluate(
     current_state_a: f64,
     theta_rad: f64,
     gravity_m_s2: f64,
+    slope_rad: f64,
 ) -> MotorOutput {
     let current_a = if m.inductance_h > 0.0 {
         current_state_a
@@ -51,7 +52,10 @@ pub fn evaluate(
     let torque_n_m = m.torque_constant_n_m_a * current_a;
     let (sin_phase, cos_phase) = crate::trig::sin_cos(angle_rad + theta_rad);
     let load_n_m = if m.gravity_load_torque {
-        m.eccentric_mass_kg * gravity_m_s2 * m.eccentric_radius_m * cos_phase
+        // The eccentric mass under gravity: m g r_e cos(Ω + θ) on a level surface, the phase
+        // measured from the tilted vertical on a slope.
+        let cos_load = if slope_rad == 0.0 { cos_phase } else { (angle_rad + theta_rad - slope_rad).cos() };
+        m.eccentric_mass_kg * gravity_m_s2 * m.eccentric_radius_m * cos_load
     } else {
         0.0
     };
@@ -101,7 +105,7 @@ mod tests {
         assert!((time_constant_s(&m) - 0.0293).abs() < 1e-4);
         let (w_inf, _) = step_response(&m, 3.0, 10.0);
         assert!((w_inf - 884.96).abs() < 0.01);
-        let out = evaluate(&m, 3.0, 0.0, w_inf, 0.0, 0.0, 0.0);
+        let out = evaluate(&m, 3.0, 0.0, w_inf, 0.0, 0.0, 0.0, 0.0);
         assert!((out.force_x_n - 2.82).abs() < 0.01, "{}", out.force_x_n);
         assert!(out.current_a.abs() < 1e-9);
     }
