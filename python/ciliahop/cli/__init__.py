@@ -1,4 +1,5 @@
-"""The `ciliahop` command line: `ciliahop simulate`, `ciliahop params`, `ciliahop bench`.
+"""The `ciliahop` command line: `simulate`, `params`, `bench`, and the commands of the
+experiments, design and visual modules.
 
 Each command lives in its own module; `_common` holds the shared --preset/--config/--set
 options and the one-line error report.
@@ -9,6 +10,7 @@ from __future__ import annotations
 import click
 
 from .._core import __version__
+from . import design, experiments, visual
 from .bench import bench
 from .params import params
 from .simulate import simulate
@@ -30,3 +32,5 @@ def main() -> None:
 main.add_command(simulate)
 main.add_command(params)
 main.add_command(bench)
+for _command in experiments.COMMANDS + design.COMMANDS + visual.COMMANDS:
+    main.add_command(_command)
