@@ -497,6 +497,26 @@ class _Simulation:
     def watched_values(self, watch, t, y):
         return [self.watched_value(item, t, y) for item in watch]
 
+    def stage_dips(self, watch, solver, u_start, fired):
+        """Watched functions that entered their exit region at one of the step's stage
+        states y0 + h Σ a_sj k_j (s = 1…11) although not at its end."""
+        candidates = [
+            k for k, item in enumerate(watch)
+            if k not in fired and not _in_exit(u_start[k], item[3])
+        ]
+        if not candidates:
+            return []
+        h = solver.t - solver.t_old
+        K = solver.K
+        dipped = set()
+        for s in range(1, solver.n_stages):
+            y_s = solver.y_old + h * (solver.A[s, :s] @ K[:s])
+            t_s = solver.t_old + solver.C[s] * h
+            for k in candidates:
+                if k not in dipped and _in_exit(self.watched_value(watch[k], t_s, y_s), watch[k][3]):
+                    dipped.add(k)
+        return sorted(dipped)
+
     def locate(self, item, dense, t_lo, u_lo, t_hi, u_hi):
         """Illinois method; returns the far side (new mode) of the final bracket."""
         closed = item[3]
@@ -640,11 +660,26 @@ class _Simulation:
                     k for k, item in enumerate(watch)
                     if not _in_exit(u_start[k], item[3]) and _in_exit(u_end[k], item[3])
                 ]
+                brackets = {k: (t1, u_end[k]) for k in fired}
                 dense = None
-                if fired:
+                # A function back on its side at the step's end may have dipped inside the
+                # step: numerics.md looks at the stage states, then at 15 interior points.
+                dipped = self.stage_dips(watch, solver, u_start, fired)
+                if dipped:
                     dense = solver.dense_output()
+                for k in dipped:
+                    for j in range(1, 16):
+                        t_probe = t0 + (t1 - t0) * j / 16.0
+                        u_probe = self.watched_value(watch[k], t_probe, dense(t_probe))
+                        if _in_exit(u_probe, watch[k][3]):
+                            brackets[k] = (t_probe, u_probe)
+                            break
+                if brackets:
+                    fired = sorted(brackets)
+                    if dense is None:
+                        dense = solver.dense_output()
                     t_event = min(
-                        self.locate(watch[k], dense, t0, u_start[k], t1, u_end[k])
+                        self.locate(watch[k], dense, t0, u_start[k], *brackets[k])
                         for k in fired
                     )
                     # At the step's end its own state: the crossing was seen there.

@@ -19,6 +19,13 @@ class RunError(TypedDict):
     message: str
     time_s: float
 
+class EventLog(TypedDict):
+    # One entry per function that crossed: time (s), cilium index (-1 for the stick group's
+    # bounds) and what crossed ("contact", "load", "slip", "stick").
+    t_s: npt.NDArray[np.float64]
+    cilium: npt.NDArray[np.int32]
+    kind: list[str]
+
 class RawResult(TypedDict):
     # t_s, x_m, z_m, theta_rad, vx_m_s, vz_m_s, theta_dot_rad_s, motor_angle_rad,
     # motor_speed_rad_s, motor_current_a, energy_drawn_j, energy_dissipated_j,
@@ -34,6 +41,7 @@ class RawResult(TypedDict):
     # steps, rejected_steps, rhs_evaluations, events, contact_events, load_events,
     # slip_events, stick_events
     stats: dict[str, int]
+    events: EventLog
     status: Literal["ok", "failed"]
     error: RunError | None
     z0_m: float

@@ -46,6 +46,9 @@ class Result:
         params: the resolved `Params` of the run.
         status: "ok", or "failed" when the integration stopped early.
         error: None, or a dict with `kind`, `message` and `time_s` of the failure.
+        events: the mode changes located during the run, a `pandas.DataFrame`-ready dict of
+            arrays: ``t_s`` (s), ``cilium`` (index, -1 for the stick group's bounds) and
+            ``kind`` ("contact", "load", "slip" or "stick": what crossed, docs/numerics.md).
         z0_m: the initial height actually used (m); the solved one for "equilibrium".
         duration_s: the requested duration (s).
         rate_hz: the requested sampling rate (Hz).
@@ -64,6 +67,12 @@ class Result:
         self.status: str = raw["status"]
         self.error: dict[str, Any] | None = None if raw["error"] is None else dict(raw["error"])
         self.z0_m: float = float(raw["z0_m"])
+        log = raw.get("events") or {"t_s": [], "cilium": [], "kind": []}
+        self.events: dict[str, np.ndarray] = {
+            "t_s": np.asarray(log["t_s"], dtype=float),
+            "cilium": np.asarray(log["cilium"], dtype=np.int32),
+            "kind": np.asarray(log["kind"], dtype=str),
+        }
         self.params = params
         self.duration_s = duration_s
         self.rate_hz = rate_hz

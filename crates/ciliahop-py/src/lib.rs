@@ -4,6 +4,7 @@
 
 use std::time::{Duration, Instant};
 
+use ciliahop_core::events::EventKind;
 use ciliahop_core::model::idx;
 use ciliahop_core::params::{
     Body, Cilium, Contact, DutySchedule, FrictionLaw, InitialHeight, Method, Motor, Params, ReactionTorque,
@@ -191,6 +192,24 @@ fn run_options(
 /// without a copy.
 fn to_python<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
+    let events = PyDict::new(py);
+    let log = &run.event_log;
+    events.set_item("t_s", log.iter().map(|e| e.t_s).collect::<Vec<f64>>().into_pyarray(py))?;
+    events.set_item(
+        "cilium",
+        log.iter().map(|e| e.cilium.map_or(-1, |i| i as i32)).collect::<Vec<i32>>().into_pyarray(py),
+    )?;
+    let kinds: Vec<&str> = log
+        .iter()
+        .map(|e| match e.kind {
+            EventKind::Contact => "contact",
+            EventKind::Load => "load",
+            EventKind::Slip => "slip",
+            EventKind::Stick => "stick",
+        })
+        .collect();
+    events.set_item("kind", kinds)?;
+    out.set_item("events", events)?;
     let columns = PyDict::new(py);
     let rec = run.recording;
     columns.set_item("t_s", rec.t_s.into_pyarray(py))?;

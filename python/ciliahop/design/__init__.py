@@ -1,0 +1,1 @@
+"""Design exploration: sweeps, optimisation and sensitivity analysis over any config keys."""

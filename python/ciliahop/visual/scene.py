@@ -1,0 +1,305 @@
+"""The geometry of one animation frame, from the robot's parameters and one state: pure functions
+of NumPy arrays, with no drawing in them, so that every point drawn can be tested against the
+paper's equations.
+
+World frame (MODEL.md): X along the surface, Z its outward normal, the surface at Z = 0, θ the
+body pitch counter-clockwise. All lengths in m, angles in rad, forces in N.
+
+Hops are micrometres against a body of centimetres, so a frame may exaggerate vertical motion:
+every drawn point P is moved to ``z_rest(P) + factor · (z(P) − z_rest(P))``, where z_rest(P) is
+the height of the same material point with the robot at rest (θ = 0, the lowest undeformed tip
+just touching the surface) and x is left at true scale. One factor thus scales the hop, the
+pitch (which appears as a shear of the body) and the cilia deflections alike, and a tip that
+touches the surface is still drawn on it. With ``factor = 1`` the frame is the true geometry.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from ..api import Result
+    from ..config import Params
+
+__all__ = [
+    "Robot",
+    "Scene",
+    "State",
+    "deflections",
+    "exaggerate",
+    "roots",
+    "scene",
+    "tip_offsets",
+]
+
+Array = npt.NDArray[np.float64]
+
+# The paper gives no body shape; the outline is a box this far beyond the first and last roots.
+_BODY_OVERHANG_M = 0.01
+
+
+@dataclass(frozen=True)
+class Robot:
+    """The body-frame geometry of a robot (paper Fig. 5), arrays of one value per cilium.
+
+    Attributes:
+        root_x_m, root_z_m: root offsets r_ix, r_iz from the COM, body frame (m).
+        length_m: free cilia lengths h_i (m).
+        angle_rad: cilia angles φ_i (rad).
+        outline_m: the schematic body outline, (k, 2) polygon in the body frame (m).
+        shaft_m: the motor shaft (g_mx, g_mz), where the centrifugal force acts, body frame (m).
+        eccentric_radius_m: r_e, radius of the eccentric mass's circle (m).
+        rest_height_m: Z_G at rest: θ = 0 and the lowest undeformed tip on the surface (m).
+    """
+
+    root_x_m: Array
+    root_z_m: Array
+    length_m: Array
+    angle_rad: Array
+    outline_m: Array
+    shaft_m: Array
+    eccentric_radius_m: float
+    rest_height_m: float
+
+    @property
+    def count(self) -> int:
+        return int(self.root_x_m.shape[0])
+
+    @classmethod
+    def from_params(cls, params: Params) -> Robot:
+        """The geometry of resolved parameters (per-cilium values from `to_core_dict`)."""
+        core = params.to_core_dict()
+        cilia, motor = core["cilia"], core["motor"]
+        rx = np.asarray(cilia["root_x_m"], dtype=float)
+        rz = np.asarray(cilia["root_z_m"], dtype=float)
+        h = np.asarray(cilia["length_m"], dtype=float)
+        phi = np.radians(np.asarray(cilia["angle_deg"], dtype=float))
+        shaft = np.array([motor["force_point_x_m"], motor["force_point_z_m"]], dtype=float)
+        r_e = float(motor["eccentric_radius_m"])
+        return cls(
+            root_x_m=rx,
+            root_z_m=rz,
+            length_m=h,
+            angle_rad=phi,
+            outline_m=_outline(rx, rz, shaft, r_e),
+            shaft_m=shaft,
+            eccentric_radius_m=r_e,
+            # eq. 4 at θ = 0: p_iz = Z_G + r_iz − h_i sin φ_i; the lowest tip at 0
+            rest_height_m=float(np.max(h * np.sin(phi) - rz)),
+        )
+
+
+def _outline(rx: Array, rz: Array, shaft: Array, r_e: float) -> Array:
+    """A box spanning the roots, symmetric in height about the COM, holding the motor."""
+    left = min(float(rx.min()), shaft[0] - r_e) - _BODY_OVERHANG_M
+    right = max(float(rx.max()), shaft[0] + r_e) + _BODY_OVERHANG_M
+    bottom = min(float(rz.min()), shaft[1] - 2 * r_e, -0.005)
+    top = max(-bottom, shaft[1] + 2 * r_e)
+    return np.array([[left, bottom], [right, bottom], [right, top], [left, top]])
+
+
+@dataclass(frozen=True)
+class State:
+    """One instant of a run, the columns of a `Result` at one sample.
+
+    Attributes:
+        t_s: time (s). x_m, z_m: COM position X_G, Z_G (m). theta_rad: pitch θ (rad).
+        motor_angle_rad: Ω (rad). motor_speed_rad_s: ω (rad/s).
+        force_x_n, force_z_n: the force of each cilium on the robot, horizontal
+            (F_ix + f_i, the ``tangential_force_n_{i}`` columns) and normal (F_iz,
+            ``normal_force_n_{i}``), N; None when the run did not record forces.
+    """
+
+    t_s: float
+    x_m: float
+    z_m: float
+    theta_rad: float
+    motor_angle_rad: float = 0.0
+    motor_speed_rad_s: float = 0.0
+    force_x_n: Array | None = None
+    force_z_n: Array | None = None
+
+    @classmethod
+    def from_result(cls, result: Result, index: int) -> State:
+        """The state of sample `index` of a run."""
+        forces = force_columns(result)
+
+        def at(name: str) -> float:
+            return float(result[name][index]) if name in result else 0.0
+
+        return cls(
+            t_s=at("t_s"),
+            x_m=at("x_m"),
+            z_m=at("z_m"),
+            theta_rad=at("theta_rad"),
+            motor_angle_rad=at("motor_angle_rad"),
+            motor_speed_rad_s=at("motor_speed_rad_s"),
+            force_x_n=None if forces is None else forces[0][index],
+            force_z_n=None if forces is None else forces[1][index],
+        )
+
+
+def force_columns(result: Result) -> tuple[Array, Array] | None:
+    """The per-cilium forces on the robot, (samples, n) arrays: horizontal F_ix + f_i and normal
+    F_iz (N); None when the run did not record them (`simulate --forces`)."""
+    n = int(result.params.cilia.count)
+    names_x = [f"tangential_force_n_{i}" for i in range(n)]
+    names_z = [f"normal_force_n_{i}" for i in range(n)]
+    if not all(name in result for name in names_x + names_z):
+        return None
+    fx = np.column_stack([np.asarray(result[name], dtype=float) for name in names_x])
+    fz = np.column_stack([np.asarray(result[name], dtype=float) for name in names_z])
+    return fx, fz
+
+
+def roots(robot: Robot, x_m: float, z_m: float, theta_rad: float) -> Array:
+    """World positions of the cilia roots, (n, 2) (m): the COM plus the rotated r_i."""
+    c, s = np.cos(theta_rad), np.sin(theta_rad)
+    rx, rz = robot.root_x_m, robot.root_z_m
+    return np.column_stack([x_m + rx * c - rz * s, z_m + rx * s + rz * c])
+
+
+def tip_offsets(robot: Robot, theta_rad: float) -> tuple[Array, Array]:
+    """Eq. 4: the offsets (a_i, b_i) of the undeformed tips from the COM (m), so that the tip
+    is at (X_G + a_i, Z_G + b_i)."""
+    c, s = np.cos(theta_rad), np.sin(theta_rad)
+    rx, rz, h, phi = robot.root_x_m, robot.root_z_m, robot.length_m, robot.angle_rad
+    a = rx * c - rz * s - h * np.cos(theta_rad + phi)
+    b = rx * s + rz * c - h * np.sin(theta_rad + phi)
+    return a, b
+
+
+def deflections(robot: Robot, z_m: float, theta_rad: float) -> tuple[Array, Array, Array]:
+    """The undeformed tip heights p_iz (eq. 4) and the deflected lengths h*_i and angles φ*_i
+    of MODEL.md (eq. 6's equivalent deformation): for p_iz ≤ 0, h* = h + p_iz sin(θ+φ) and
+    φ* = φ + p_iz cos(θ+φ)/h; a cilium in the air keeps h and φ.
+
+    Returns:
+        (p_z_m, h_star_m, phi_star_rad), each (n,).
+    """
+    _, b = tip_offsets(robot, theta_rad)
+    p_z = z_m + b
+    tilt = theta_rad + robot.angle_rad
+    pressed = np.minimum(p_z, 0.0)  # zero in the air: no deflection
+    h_star = robot.length_m + pressed * np.sin(tilt)
+    phi_star = robot.angle_rad + pressed * np.cos(tilt) / robot.length_m
+    return p_z, h_star, phi_star
+
+
+def exaggerate(points_m: Array, rest_z_m: Array | float, factor: float) -> Array:
+    """Scale the vertical displacement of world points from their rest heights by `factor`,
+    leaving x at true scale: (x, z) → (x, z_rest + factor (z − z_rest)). `points_m` is (..., 2);
+    `rest_z_m` broadcasts against its leading shape."""
+    out = np.array(points_m, dtype=float, copy=True)
+    rest = np.asarray(rest_z_m, dtype=float)
+    out[..., 1] = rest + factor * (out[..., 1] - rest)
+    return out
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Everything a frame draws, in world coordinates after the vertical exaggeration (m).
+
+    Attributes:
+        t_s: the state's time (s).
+        factor: the vertical exaggeration applied.
+        outline: the body outline, closed polygon (k, 2).
+        com: the centre of mass (2,).
+        roots: the cilia roots (n, 2).
+        tips: the drawn tips (n, 2): eq. 4's undeformed tip in the air, the deflected tip
+            root − h* (cos(θ+φ*), sin(θ+φ*)) in contact.
+        in_contact: (n,) bool, p_iz ≤ 0.
+        p_z_m: eq. 4's undeformed tip heights, true scale (n,).
+        h_star_m, phi_star_rad: deflected lengths and angles, true scale (n,).
+        shaft: the motor shaft (2,); mass: the eccentric mass, at the world angle Ω + θ of
+            eq. 8, a true-scale r_e from the shaft (2,).
+        force_n: force of each cilium on the robot (n, 2) (N), zero in the air; None when not
+            recorded. It acts at the tip (eq. 3's arm).
+    """
+
+    t_s: float
+    factor: float
+    outline: Array
+    com: Array
+    roots: Array
+    tips: Array
+    in_contact: npt.NDArray[np.bool_]
+    p_z_m: Array
+    h_star_m: Array
+    phi_star_rad: Array
+    shaft: Array
+    mass: Array
+    force_n: Array | None
+
+
+def scene(robot: Robot, state: State, factor: float = 1.0) -> Scene:
+    """The geometry of one frame: body, roots, deflected cilia, eccentric mass and forces, with
+    vertical displacements from rest scaled by `factor` (see the module's doc)."""
+    x, z, theta = state.x_m, state.z_m, state.theta_rad
+    z_rest = robot.rest_height_m
+    c, s = np.cos(theta), np.sin(theta)
+
+    def body_points(local: Array) -> tuple[Array, Array]:
+        world = np.column_stack(
+            [x + local[:, 0] * c - local[:, 1] * s, z + local[:, 0] * s + local[:, 1] * c]
+        )
+        return world, z_rest + local[:, 1]
+
+    outline, outline_rest = body_points(robot.outline_m)
+    (com, shaft), (com_rest, shaft_rest) = body_points(np.vstack([[0.0, 0.0], robot.shaft_m]))
+
+    root = roots(robot, x, z, theta)
+    root_rest = z_rest + robot.root_z_m
+    p_z, h_star, phi_star = deflections(robot, z, theta)
+    tilt = theta + phi_star
+    tips = root - h_star[:, None] * np.column_stack([np.cos(tilt), np.sin(tilt)])
+    tip_rest = root_rest - robot.length_m * np.sin(robot.angle_rad)
+
+    shaft_drawn = exaggerate(shaft, shaft_rest, factor)
+    angle = state.motor_angle_rad + theta  # eq. 8: the force, and the mass, at Ω + θ
+    mass = shaft_drawn + robot.eccentric_radius_m * np.array([np.cos(angle), np.sin(angle)])
+
+    force = None
+    if state.force_x_n is not None and state.force_z_n is not None:
+        force = np.column_stack([state.force_x_n, state.force_z_n]).astype(float)
+
+    return Scene(
+        t_s=float(state.t_s),
+        factor=float(factor),
+        outline=exaggerate(outline, outline_rest, factor),
+        com=exaggerate(com, com_rest, factor),
+        roots=exaggerate(root, root_rest, factor),
+        tips=exaggerate(tips, tip_rest, factor),
+        in_contact=p_z <= 0.0,
+        p_z_m=p_z,
+        h_star_m=h_star,
+        phi_star_rad=phi_star,
+        shaft=shaft_drawn,
+        mass=mass,
+        force_n=force,
+    )
+
+
+def vertical_excursion_m(robot: Robot, z_m: Array, theta_rad: Array) -> float:
+    """The largest vertical displacement from rest of any body corner or undeformed tip over
+    the given states (m): what the exaggeration has to make visible."""
+    z = np.asarray(z_m, dtype=float)[:, None]
+    theta = np.asarray(theta_rad, dtype=float)[:, None]
+    c, s = np.cos(theta), np.sin(theta)
+    local = np.vstack([robot.outline_m, np.column_stack([robot.root_x_m, robot.root_z_m])])
+    body = z + local[None, :, 0] * s + local[None, :, 1] * c - (robot.rest_height_m + local[:, 1])
+    tilt = theta + robot.angle_rad[None, :]
+    tip = (
+        z
+        + robot.root_x_m * s
+        + robot.root_z_m * c
+        - robot.length_m * np.sin(tilt)
+        - (robot.rest_height_m + robot.root_z_m - robot.length_m * np.sin(robot.angle_rad))
+    )
+    if z.size == 0:
+        return 0.0
+    return float(max(np.max(np.abs(body)), np.max(np.abs(tip))))
