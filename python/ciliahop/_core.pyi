@@ -21,10 +21,11 @@ class RunError(TypedDict):
 
 class EventLog(TypedDict):
     # One entry per function that crossed: time (s), cilium index (-1 for the stick group's
-    # bounds) and what crossed ("contact", "load", "slip", "stick").
+    # bounds) and what crossed, as a code into kind_names ("contact", "load", "slip", "stick").
     t_s: npt.NDArray[np.float64]
     cilium: npt.NDArray[np.int32]
-    kind: list[str]
+    kind_code: npt.NDArray[np.uint8]
+    kind_names: list[str]
 
 class RawResult(TypedDict):
     # t_s, x_m, z_m, theta_rad, vx_m_s, vz_m_s, theta_dot_rad_s, motor_angle_rad,

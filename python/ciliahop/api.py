@@ -67,15 +67,25 @@ class Result:
         self.status: str = raw["status"]
         self.error: dict[str, Any] | None = None if raw["error"] is None else dict(raw["error"])
         self.z0_m: float = float(raw["z0_m"])
-        log = raw.get("events") or {"t_s": [], "cilium": [], "kind": []}
-        self.events: dict[str, np.ndarray] = {
-            "t_s": np.asarray(log["t_s"], dtype=float),
-            "cilium": np.asarray(log["cilium"], dtype=np.int32),
-            "kind": np.asarray(log["kind"], dtype=str),
-        }
+        self._events = raw.get("events")
         self.params = params
         self.duration_s = duration_s
         self.rate_hz = rate_hz
+
+    @property
+    def events(self) -> dict[str, np.ndarray]:
+        """The located mode changes: ``t_s`` (s), ``cilium`` (-1 for the stick group's bounds)
+        and ``kind`` ("contact", "load", "slip" or "stick"), built on first access (a long
+        run logs hundreds of thousands)."""
+        log = self._events
+        if log is None:
+            return {"t_s": np.zeros(0), "cilium": np.zeros(0, np.int32), "kind": np.zeros(0, str)}
+        names = np.asarray(log["kind_names"], dtype=str)
+        return {
+            "t_s": np.asarray(log["t_s"]),
+            "cilium": np.asarray(log["cilium"]),
+            "kind": names[np.asarray(log["kind_code"], dtype=np.intp)],
+        }
 
     @property
     def columns(self) -> tuple[str, ...]:

@@ -1009,3 +1009,29 @@ def _find_line(text: str, key: str) -> int | None:
 
 def _unquote(dotted: str) -> str:
     return ".".join(part.strip().strip("\"'") for part in dotted.split("."))
+
+
+def reference_markdown() -> str:
+    """The config reference of docs/config.md: every key with its symbol, default, unit and
+    meaning, generated from the models above so that the document cannot drift."""
+    lines = [
+        "# Config reference",
+        "",
+        "Every key of a TOML config (`[section]` then `key = value`) and of `--set section.key=value`.",
+        "Values are SI; an angle is in degrees only where its key ends in `_deg`. Per-cilium keys",
+        "take one number for all bundles or a list of `cilia.count` numbers. This page is generated",
+        "from `ciliahop.config` (`ciliahop.config.reference_markdown()`); a test keeps it current.",
+        "",
+    ]
+    for section, model in SECTIONS.items():
+        lines += [f"## [{section}]", "", " ".join((model.__doc__ or "").split()), ""]
+        lines += ["| key | symbol | default | unit | meaning |", "|---|---|---|---|---|"]
+        for name in model.model_fields:
+            info = key_info(f"{section}.{name}")
+            default = "computed" if info.default is None else format_value(info.default)
+            doc = info.doc.replace("|", "\\|")
+            lines.append(
+                f"| `{section}.{name}` | {info.symbol} | `{default}` | {info.unit} | {doc} |"
+            )
+        lines.append("")
+    return "\n".join(lines)

@@ -10,13 +10,18 @@ pub fn crossed(start: f64, now: f64) -> bool {
     start >= 0.0 && now < 0.0
 }
 
-/// What a slot of the event vector watches.
+/// What a slot of the event vector watches (the discriminant is the code in the output).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
 pub enum EventKind {
-    Contact,
-    Load,
-    Slip,
-    Stick,
+    Contact = 0,
+    Load = 1,
+    Slip = 2,
+    Stick = 3,
+}
+
+impl EventKind {
+    pub const NAMES: [&'static str; 4] = ["contact", "load", "slip", "stick"];
 }
 
 pub fn kind_of(slot: usize, cilia: usize) -> EventKind {

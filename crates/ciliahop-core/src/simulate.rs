@@ -95,11 +95,12 @@ pub struct Stats {
     pub event_counts: EventCounts,
 }
 
-/// One mode change: when, which cilium (None for the stick group's bounds), and what crossed.
+/// One mode change: when, which cilium (−1 for the stick group's bounds), and what crossed.
+/// Kept small: a long run logs hundreds of thousands.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EventRecord {
     pub t_s: f64,
-    pub cilium: Option<usize>,
+    pub cilium: i32,
     pub kind: EventKind,
 }
 
@@ -420,7 +421,7 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
                     if fired[k] {
                         let c = &mut self.stats.event_counts;
                         let kind = events::kind_of(k, params.cilia.len());
-                        let cilium = if kind == EventKind::Stick { None } else { Some(k / 3) };
+                        let cilium = if kind == EventKind::Stick { -1 } else { (k / 3) as i32 };
                         self.event_log.push(EventRecord { t_s: t_event, cilium, kind });
                         match kind {
                             EventKind::Contact => c.contact += 1,

@@ -195,20 +195,9 @@ fn to_python<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> {
     let events = PyDict::new(py);
     let log = &run.event_log;
     events.set_item("t_s", log.iter().map(|e| e.t_s).collect::<Vec<f64>>().into_pyarray(py))?;
-    events.set_item(
-        "cilium",
-        log.iter().map(|e| e.cilium.map_or(-1, |i| i as i32)).collect::<Vec<i32>>().into_pyarray(py),
-    )?;
-    let kinds: Vec<&str> = log
-        .iter()
-        .map(|e| match e.kind {
-            EventKind::Contact => "contact",
-            EventKind::Load => "load",
-            EventKind::Slip => "slip",
-            EventKind::Stick => "stick",
-        })
-        .collect();
-    events.set_item("kind", kinds)?;
+    events.set_item("cilium", log.iter().map(|e| e.cilium).collect::<Vec<i32>>().into_pyarray(py))?;
+    events.set_item("kind_code", log.iter().map(|e| e.kind as u8).collect::<Vec<u8>>().into_pyarray(py))?;
+    events.set_item("kind_names", EventKind::NAMES.to_vec())?;
     out.set_item("events", events)?;
     let columns = PyDict::new(py);
     let rec = run.recording;

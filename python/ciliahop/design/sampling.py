@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 import warnings
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
@@ -17,7 +18,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.stats import qmc
 
-from ..config import Params
+from ..config import Params, format_value
 from ..errors import ConfigError
 from .spec import ANGLE_KEY, MU0_KEY, Axis, DesignSpec, canonical_value
 
@@ -147,8 +148,10 @@ def check_values(spec: DesignSpec, base: Params) -> None:
                 if key in (ANGLE_KEY, MU0_KEY) and _only_eq7(base, key, value):
                     continue
                 field = where.split("[")[0]
+                # "`key` = value: requirement" → the requirement, after the spec's own name
+                requirement = re.sub(r"^`[^`]+` = .*?: ", "", err.message, count=1)
                 raise spec.error(
-                    f'parameters."{key}".{where}: {err.message}',
+                    f'parameters."{key}".{where} = {format_value(value)}: {requirement}',
                     "parameters",
                     key,
                     field,

@@ -194,8 +194,9 @@ class OptimizeSection(_Strict):
 
     objectives: list[Objective] = Field(min_length=1)
     constraints: list[Constraint] = []
-    algorithm: Literal["auto", "cmaes", "nsga2"] = "auto"
-    """"auto" chooses CMA-ES for one objective and NSGA-II for more."""
+    algorithm: Literal["auto", "cmaes", "nsga2", "random"] = "auto"
+    """"auto" chooses CMA-ES for one objective and NSGA-II for more; "random" is uniform
+    random search (a baseline)."""
     evaluations: int = Field(200, ge=2)
     """Budget of simulations, rounded down to whole generations."""
     population: int = Field(16, ge=2)

@@ -189,10 +189,9 @@ def _done_ids(out: Path) -> set[str]:
     return done
 
 
-def _prepare_directory(
-    out: Path, manifest: dict[str, Any], *, resume: bool
-) -> set[str]:
-    """Create or check the output directory; returns the run ids already written."""
+def check_directory(out: Path, manifest: Mapping[str, Any], *, resume: bool) -> set[str]:
+    """Check, without writing, that `out` can take the sweep `manifest` describes; returns the
+    run ids its parts already hold."""
     if out.exists() and not out.is_dir():
         raise SweepDirectoryError(f"--out {out}: is a file, not a directory", key="out")
     if out.is_dir() and (out / MANIFEST).exists():
@@ -220,10 +219,17 @@ def _prepare_directory(
                 f"{visible[0]!r}): choose a new or empty directory",
                 key="out",
             )
-    out.mkdir(parents=True, exist_ok=True)
-    with atomic_path(out / MANIFEST) as tmp:
-        tmp.write_text(json.dumps(jsonable(manifest), indent=2) + "\n", encoding="utf-8")
     return set()
+
+
+def _prepare_directory(out: Path, manifest: Mapping[str, Any], *, resume: bool) -> set[str]:
+    """`check_directory`, then create the directory and its manifest if new."""
+    done = check_directory(out, manifest, resume=resume)
+    if not (out / MANIFEST).exists():
+        out.mkdir(parents=True, exist_ok=True)
+        with atomic_path(out / MANIFEST) as tmp:
+            tmp.write_text(json.dumps(jsonable(manifest), indent=2) + "\n", encoding="utf-8")
+    return done
 
 
 def _write_part(out: Path, index: int, table: pa.Table) -> Path:
@@ -436,7 +442,3 @@ def describe_counts(report: SweepReport) -> str:
     if report.invalid:
         parts.append(f"{report.invalid} invalid")
     return ", ".join(parts)
-
-
-def parameter_columns(frame: pd.DataFrame, keys: Sequence[str]) -> list[str]:
-    return [k for k in keys if k in frame.columns]

@@ -16,7 +16,7 @@ import json
 import math
 import os
 import tomllib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -34,9 +34,11 @@ __all__ = [
     "MAX_FRAMES",
     "AnimationInfo",
     "FrameRenderer",
+    "check_animation",
     "frame_times",
     "open_writer",
     "read_run",
+    "run_span_s",
     "sampling_rate_hz",
     "write_animation",
 ]
@@ -87,7 +89,10 @@ def read_run(path: str | os.PathLike[str]) -> Result:
     except (pa.ArrowException, OSError) as err:
         first = str(err).splitlines()[0] if str(err) else type(err).__name__
         raise ConfigError(f"cannot read it as Parquet ({first})", file=file) from None
-    meta = {k.decode(errors="replace"): v.decode(errors="replace") for k, v in (schema.metadata or {}).items()}
+    meta = {
+        k.decode(errors="replace"): v.decode(errors="replace")
+        for k, v in (schema.metadata or {}).items()
+    }
     if "ciliahop.params" not in meta:
         raise ConfigError(
             "has no `ciliahop.params` metadata: not a run written by "
@@ -267,6 +272,13 @@ class FrameRenderer:
         self._i0 = i0
         self._x, self._z = np.asarray(result["x_m"], float), np.asarray(result["z_m"], float)
         self._theta = np.asarray(result["theta_rad"], float)
+        self._motor_angle = np.asarray(result["motor_angle_rad"], float)
+        zeros = np.zeros_like(self.t)
+        self._motor_speed = (
+            np.asarray(result["motor_speed_rad_s"], float)
+            if "motor_speed_rad_s" in result
+            else zeros
+        )
         self._forces = force_columns(result)
         excursion = vertical_excursion_m(self.robot, self._z[i0:i1], self._theta[i0:i1])
         body_height = float(np.ptp(self.robot.outline_m[:, 1]))
@@ -312,19 +324,20 @@ class FrameRenderer:
         top_rest = robot.rest_height_m + float(robot.outline_m[:, 1].max())
         drawn_top = top_rest + self.factor * excursion
         ground = 0.12 * top_rest
-        needed_h = ground + drawn_top * 1.12
+        needed_h = ground + 1.12 * drawn_top
+        # a robot thrown far off the surface is followed rather than shrunk to a dot
+        shown_h = min(needed_h, 2.5 * (ground + 1.12 * top_rest))
         span_x = float(np.ptp(self._x[i0:i1])) + length
-        view_w = max(1.5 * length, needed_h * w_px / h_px)
+        view_w = max(1.5 * length, shown_h * w_px / h_px)
         self.follow_x = span_x + 0.2 * length > view_w * 1.6
         if not self.follow_x:
             view_w = max(view_w, span_x + 0.3 * length)
         view_h = view_w * h_px / w_px
         self.view = (view_w, view_h)
         self._robot_centre = 0.5 * (left + right)
-        x_mid = float(self._x[i0:i1].min() + self._x[i0:i1].max()) / 2 + self._robot_centre
-        self._x_fixed = x_mid
-        self._bottom = -ground if view_h >= needed_h else -0.1 * view_h
-        self.follow_z = drawn_top > self._bottom + 0.95 * view_h
+        self._x_fixed = float(self._x[i0:i1].min() + self._x[i0:i1].max()) / 2 + self._robot_centre
+        self._bottom = -ground
+        self.follow_z = needed_h > view_h * (1 + 1e-9)
 
         ax.set_aspect("equal", adjustable="box")
         ax.set_anchor("C")
@@ -340,25 +353,46 @@ class FrameRenderer:
         self.trail = Line2D([], [], color=TRAIL_COLOUR, linewidth=1.4, zorder=9)
         ax.add_line(self.trail)
         self.body = Polygon(
-            robot.outline_m, closed=True, facecolor=BODY_COLOUR, edgecolor="#34495e",
-            linewidth=1.2, zorder=3,
+            robot.outline_m,
+            closed=True,
+            facecolor=BODY_COLOUR,
+            edgecolor="#34495e",
+            linewidth=1.2,
+            zorder=3,
         )
         ax.add_patch(self.body)
         self.cilia = LineCollection(np.zeros((n, 2, 2)), linewidths=2.2, zorder=4, capstyle="round")
         ax.add_collection(self.cilia)
-        self.root_dots = Line2D([], [], linestyle="none", marker="o", markersize=font * 0.35,
-                                color="#34495e", zorder=5)
+        self.root_dots = Line2D(
+            [], [], linestyle="none", marker="o", markersize=font * 0.35, color="#34495e", zorder=5
+        )
         ax.add_line(self.root_dots)
-        self.orbit = Circle((0, 0), robot.eccentric_radius_m, fill=False, edgecolor="#5d6d7e",
-                            linewidth=0.8, linestyle=(0, (2, 2)), zorder=6)
+        self.orbit = Circle(
+            (0, 0),
+            robot.eccentric_radius_m,
+            fill=False,
+            edgecolor="#5d6d7e",
+            linewidth=0.8,
+            linestyle=(0, (2, 2)),
+            zorder=6,
+        )
         ax.add_patch(self.orbit)
         self.arm = Line2D([], [], color="black", linewidth=1.2, zorder=7)
-        self.mass = Line2D([], [], linestyle="none", marker="o", markersize=font * 0.7,
-                           color="black", zorder=8)
+        self.mass = Line2D(
+            [], [], linestyle="none", marker="o", markersize=font * 0.7, color="black", zorder=8
+        )
         ax.add_line(self.arm)
         ax.add_line(self.mass)
-        self.com = Line2D([], [], linestyle="none", marker="+", markersize=font * 0.9,
-                          markeredgewidth=1.2, color="#34495e", zorder=8)
+        self.com = Line2D(
+            [],
+            [],
+            linestyle="none",
+            marker="+",
+            markersize=font * 0.9,
+            markeredgewidth=1.2,
+            color="#34495e",
+            zorder=8,
+        )
         ax.add_line(self.com)
 
         # Forces: one scale for the whole window, so that arrows compare across frames.
@@ -366,7 +400,13 @@ class FrameRenderer:
         self.quiver = None
         handles = [
             Line2D([], [], color=FREE_COLOUR, linewidth=2.2, label="cilium in the air"),
-            Line2D([], [], color=CONTACT_COLOUR, linewidth=2.2, label="cilium in contact (p$_{iz}$ ≤ 0)"),
+            Line2D(
+                [],
+                [],
+                color=CONTACT_COLOUR,
+                linewidth=2.2,
+                label="cilium in contact (p$_{iz}$ ≤ 0)",
+            ),
         ]
         if self._forces is not None:
             fx, fz = self._forces
@@ -376,49 +416,135 @@ class FrameRenderer:
                 self.metres_per_newton = 0.22 * view_h / magnitude
                 self.force_reference_n = reference
                 self.quiver = ax.quiver(
-                    np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), angles="xy",
-                    scale_units="xy", scale=1.0 / self.metres_per_newton, color=FORCE_COLOUR,
-                    width=0.0035, headwidth=3.5, headlength=4.0, minlength=0.0, zorder=9,
+                    np.zeros(n),
+                    np.zeros(n),
+                    np.zeros(n),
+                    np.zeros(n),
+                    angles="xy",
+                    scale_units="xy",
+                    scale=1.0 / self.metres_per_newton,
+                    color=FORCE_COLOUR,
+                    width=0.0035,
+                    headwidth=3.5,
+                    headlength=4.0,
+                    minlength=0.0,
+                    zorder=9,
                 )
-                handles.append(Line2D([], [], color=FORCE_COLOUR, linewidth=2.0, marker=">",
-                                      markersize=font * 0.5, label="contact force on the robot"))
+                handles.append(
+                    Line2D(
+                        [],
+                        [],
+                        color=FORCE_COLOUR,
+                        linewidth=2.0,
+                        marker=">",
+                        markersize=font * 0.5,
+                        label="contact force on the robot",
+                    )
+                )
         handles += [
             Line2D([], [], color=TRAIL_COLOUR, linewidth=1.0, label="path of the COM +"),
-            Line2D([], [], linestyle="none", marker="o", color="black", markersize=font * 0.6,
-                   label="eccentric mass, angle Ω+θ"),
+            Line2D(
+                [],
+                [],
+                linestyle="none",
+                marker="o",
+                color="black",
+                markersize=font * 0.6,
+                label="eccentric mass, angle Ω+θ",
+            ),
         ]
-        fig.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.935), ncol=len(handles),
-                   fontsize=font * 0.75, frameon=False, handlelength=1.6, columnspacing=1.2)
+        fig.legend(
+            handles=handles,
+            loc="upper center",
+            bbox_to_anchor=(0.5, 0.935),
+            ncol=len(handles),
+            fontsize=font * 0.75,
+            frameon=False,
+            handlelength=1.6,
+            columnspacing=1.2,
+        )
 
-        # Scale bars in the scene's top-right corner (axes fraction in x, data in z).
-        self.scale_lines: list[Any] = []
+        # Scale bars, placed in the view's top-right corner at each frame.
         bar_true = _nice(0.14 * view_h / self.factor)
         self.bar_true_m = bar_true
-        self.scale_text = ax.text(0, 0, f"{_length_text(bar_true)}\nvertical\nmotion", fontsize=font * 0.7,
-                                  ha="right", va="center", zorder=10)
+        self.scale_text = ax.text(
+            0,
+            0,
+            f"{_length_text(bar_true)}\nvertical\nmotion",
+            fontsize=font * 0.7,
+            ha="right",
+            va="center",
+            zorder=10,
+        )
         self.scale_bar = Line2D([], [], color="black", linewidth=1.5, zorder=10)
         ax.add_line(self.scale_bar)
         self.force_bar = None
         if self.quiver is not None:
             self.force_bar = Line2D([], [], color=FORCE_COLOUR, linewidth=2.0, zorder=10)
             ax.add_line(self.force_bar)
-            self.force_text = ax.text(0, 0, _force_text(self.force_reference_n) + "\nforce", fontsize=font * 0.7,
-                                      color=FORCE_COLOUR, ha="right", va="center", zorder=10)
+            self.force_text = ax.text(
+                0,
+                0,
+                _force_text(self.force_reference_n) + "\nforce",
+                fontsize=font * 0.7,
+                color=FORCE_COLOUR,
+                ha="right",
+                va="center",
+                zorder=10,
+            )
         elif self._forces is None:
-            ax.text(0.99, 0.02, "forces not recorded", transform=ax.transAxes, ha="right",
-                    va="bottom", fontsize=font * 0.7, color="#555555")
+            ax.text(
+                0.99,
+                0.02,
+                "forces not recorded",
+                transform=ax.transAxes,
+                ha="right",
+                va="bottom",
+                fontsize=font * 0.7,
+                color="#555555",
+            )
 
         # Captions: the clock, the playback, the exaggeration.
         step = self.speed / self.fps
         self._digits = min(9, max(2, 1 - math.floor(math.log10(step)))) if step > 0 else 3
-        self.clock = fig.text(0.015, 0.975, "", fontsize=font * 1.35, weight="bold",
-                              va="top", ha="left", family="monospace")
-        fig.text(0.30, 0.975, f"playback {self.speed:g}× real time, {self.fps:g} frames/s",
-                 fontsize=font * 0.85, va="top", ha="left")
-        fig.text(0.985, 0.975, f"vertical motion and deflection ×{self.factor:g}",
-                 fontsize=font * 0.95, va="top", ha="right", weight="bold", color="#8e44ad")
-        self.motor_text = ax.text(0.01, 0.02, "", transform=ax.transAxes, ha="left", va="bottom",
-                                  fontsize=font * 0.7, color="#555555")
+        self.clock = fig.text(
+            0.015,
+            0.975,
+            "",
+            fontsize=font * 1.35,
+            weight="bold",
+            va="top",
+            ha="left",
+            family="monospace",
+        )
+        fig.text(
+            0.30,
+            0.975,
+            f"playback {self.speed:g}× real time, {self.fps:g} frames/s",
+            fontsize=font * 0.85,
+            va="top",
+            ha="left",
+        )
+        fig.text(
+            0.985,
+            0.975,
+            f"vertical motion and deflection ×{self.factor:g}",
+            fontsize=font * 0.95,
+            va="top",
+            ha="right",
+            weight="bold",
+            color="#8e44ad",
+        )
+        self.motor_text = ax.text(
+            0.01,
+            0.02,
+            "",
+            transform=ax.transAxes,
+            ha="left",
+            va="bottom",
+            fontsize=font * 0.7,
+            color="#555555",
+        )
 
         # The strip chart: true height of the lowest tip, contact shaded, a cursor at t.
         t = self.t[i0:i1]
@@ -427,16 +553,25 @@ class FrameRenderer:
         else:
             clearance = np.array([self._lowest_tip(i) for i in range(i0, i1)])
         stride = max(1, len(t) // 20000)
-        strip.plot(t[::stride], clearance[::stride] * 1e6, color=TRAIL_COLOUR, linewidth=0.8)
+        scale, unit = (1e3, "mm") if float(np.max(np.abs(clearance))) > 5e-3 else (1e6, "µm")
+        strip.plot(t[::stride], clearance[::stride] * scale, color=TRAIL_COLOUR, linewidth=0.8)
         strip.axhline(0.0, color="#6b5a3a", linewidth=0.8)
         if "contacts" in self.result:
             touching = np.asarray(self.result["contacts"])[i0:i1] > 0
-            low = min(0.0, float(clearance.min()) * 1e6)
-            high = max(float(clearance.max()) * 1e6, 1e-3)
-            strip.fill_between(t, low, high, where=touching, color=CONTACT_COLOUR, alpha=0.25,
-                               linewidth=0, step="mid")
+            low = min(0.0, float(clearance.min()) * scale)
+            high = max(float(clearance.max()) * scale, 1e-3)
+            strip.fill_between(
+                t,
+                low,
+                high,
+                where=touching,
+                color=CONTACT_COLOUR,
+                alpha=0.25,
+                linewidth=0,
+                step="mid",
+            )
         strip.set_xlim(float(t[0]), float(t[-1]) if t[-1] > t[0] else float(t[0]) + 1e-9)
-        strip.set_ylabel("lowest tip\n(µm, true)", fontsize=font * 0.7)
+        strip.set_ylabel(f"lowest tip\n({unit}, true)", fontsize=font * 0.7)
         strip.set_xlabel("t (s); shaded: in contact", fontsize=font * 0.7, labelpad=1)
         strip.tick_params(labelsize=font * 0.7)
         strip.grid(True, linewidth=0.3)
@@ -475,19 +610,28 @@ class FrameRenderer:
         self.cilia.set_colors([CONTACT_COLOUR if c else FREE_COLOUR for c in geometry.in_contact])
         self.root_dots.set_data(geometry.roots[:, 0], geometry.roots[:, 1])
         self.orbit.set_center(tuple(geometry.shaft))
-        self.arm.set_data([geometry.shaft[0], geometry.mass[0]], [geometry.shaft[1], geometry.mass[1]])
+        self.arm.set_data(
+            [geometry.shaft[0], geometry.mass[0]], [geometry.shaft[1], geometry.mass[1]]
+        )
         self.mass.set_data([geometry.mass[0]], [geometry.mass[1]])
         self.com.set_data([geometry.com[0]], [geometry.com[1]])
-        if self.quiver is not None and geometry.force_n is not None:
+        if self.quiver is not None:
+            force = (
+                geometry.force_n
+                if geometry.force_n is not None
+                else np.zeros((self.robot.count, 2))
+            )
             self.quiver.set_offsets(geometry.tips)
-            self.quiver.set_UVC(geometry.force_n[:, 0], geometry.force_n[:, 1])
+            self.quiver.set_UVC(force[:, 0], force[:, 1])
 
         # the COM's drawn path up to now
         i = self.index_at(state.t_s)
         j0 = self._i0
         stride = max(1, (i + 1 - j0) // 4000)
         xs = self._x[j0 : i + 1 : stride]
-        zs = self.robot.rest_height_m + self.factor * (self._z[j0 : i + 1 : stride] - self.robot.rest_height_m)
+        zs = self.robot.rest_height_m + self.factor * (
+            self._z[j0 : i + 1 : stride] - self.robot.rest_height_m
+        )
         self.trail.set_data(np.append(xs, state.x_m), np.append(zs, geometry.com[1]))
 
         # scale bars, pinned to the view's top-right corner
@@ -515,8 +659,17 @@ class FrameRenderer:
 
     def _moving(self) -> list[Any]:
         moving = [
-            self.trail, self.body, self.cilia, self.root_dots, self.orbit,
-            self.arm, self.mass, self.com, self.scale_bar, self.scale_text, self.motor_text,
+            self.trail,
+            self.body,
+            self.cilia,
+            self.root_dots,
+            self.orbit,
+            self.arm,
+            self.mass,
+            self.com,
+            self.scale_bar,
+            self.scale_text,
+            self.motor_text,
         ]
         if self.quiver is not None:
             moving.append(self.quiver)
@@ -548,9 +701,22 @@ class FrameRenderer:
         """The last drawn frame, (height, width, 3) uint8 RGB."""
         return np.asarray(self.canvas.buffer_rgba())[..., :3].copy()
 
+    def state(self, index: int) -> State:
+        """The state of sample `index` (from arrays held once, not per frame)."""
+        return State(
+            t_s=float(self.t[index]),
+            x_m=float(self._x[index]),
+            z_m=float(self._z[index]),
+            theta_rad=float(self._theta[index]),
+            motor_angle_rad=float(self._motor_angle[index]),
+            motor_speed_rad_s=float(self._motor_speed[index]),
+            force_x_n=None if self._forces is None else self._forces[0][index],
+            force_z_n=None if self._forces is None else self._forces[1][index],
+        )
+
     def render(self, index: int) -> npt.NDArray[np.uint8]:
         """Draw sample `index` and return its pixels."""
-        self.draw(State.from_result(self.result, index))
+        self.draw(self.state(index))
         return self.pixels()
 
     def frames(self, times_s: npt.NDArray[np.float64]) -> Iterator[npt.NDArray[np.uint8]]:
@@ -702,7 +868,6 @@ def open_writer(path: Path, fmt: str, size_px: tuple[int, int], fps: float) -> F
 
 
 def check_animation(
-    result: Result,
     *,
     fmt: str,
     speed: float,
@@ -710,14 +875,20 @@ def check_animation(
     size_px: tuple[int, int],
     start_s: float | None,
     end_s: float | None,
+    run_s: tuple[float, float],
 ) -> tuple[float, float, int]:
-    """Refuse, before any rendering, arguments that cannot make a sensible animation; returns
-    the window (start_s, end_s) and the number of frames."""
+    """Refuse, before any simulation or rendering, arguments that cannot make a sensible
+    animation of a run spanning `run_s` = (first, last sample time); returns the window
+    (start_s, end_s) and the number of frames."""
     for name, value, unit in (("speed", speed, "simulated s per s"), ("fps", fps, "frames/s")):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ConfigError(f"`{name}` = {value!r}: must be a finite number > 0 ({unit})", key=name)
+            raise ConfigError(
+                f"`{name}` = {value!r}: must be a finite number > 0 ({unit})", key=name
+            )
     if fmt not in FORMATS:
-        raise ConfigError(f'"{fmt}" is not an animation format; use {" or ".join(FORMATS)}', key="format")
+        raise ConfigError(
+            f'`format` = "{fmt}": not an animation format; use {" or ".join(FORMATS)}', key="format"
+        )
     if fmt == ".gif" and fps > GIF_MAX_FPS:
         raise ConfigError(
             f"`fps` = {fps:g}: a GIF plays at most {GIF_MAX_FPS:g} frames/s (its delays are whole "
@@ -726,34 +897,41 @@ def check_animation(
         )
     width, height = size_px
     if not (16 <= width <= 4096 and 16 <= height <= 4096):
-        raise ConfigError(f"size {width}x{height}: each side must be 16 to 4096 pixels", key="size")
+        raise ConfigError(
+            f"`size` = {width}x{height}: each side must be 16 to 4096 pixels", key="size"
+        )
     if fmt == ".mp4" and (width % 2 or height % 2):
         raise ConfigError(
-            f"size {width}x{height}: an MP4 (yuv420p) needs even width and height", key="size"
+            f"`size` = {width}x{height}: an MP4 (yuv420p) needs even width and height", key="size"
         )
-    if len(result) == 0:
-        raise ConfigError("the run has no samples to animate")
-    t = result["t_s"]
-    first, last = float(t[0]), float(t[-1])
+    first, last = run_s
     start = first if start_s is None else float(start_s)
     end = last if end_s is None else float(end_s)
     for name, value in (("start_s", start), ("end_s", end)):
         if not (math.isfinite(value) and first - 1e-12 <= value <= last + 1e-12):
             raise ConfigError(
-                f"`{name}` = {value:g} s: must lie within the run, {first:g} to {last:g} s", key=name
+                f"`{name}` = {value:g}: must lie within the run, {first:g} to {last:g} s", key=name
             )
     if end < start:
-        raise ConfigError(f"`end_s` = {end:g} s is before `start_s` = {start:g} s", key="end_s")
+        raise ConfigError(f"`end_s` = {end:g}: before `start_s` = {start:g} s", key="end_s")
     count = len(frame_times(start, end, speed, fps))
     if count > MAX_FRAMES:
         minutes = count / fps / 60
         raise ConfigError(
-            f"{end - start:g} s of the run at `speed` = {speed:g} and {fps:g} frames/s makes "
-            f"{count:,} frames ({minutes:.1f} min of video), more than {MAX_FRAMES:,}: raise the "
+            f"`speed` = {speed:g}: {end - start:g} s of the run at {fps:g} frames/s makes "
+            f"{count:,} frames ({minutes:.1f} min of video), more than {MAX_FRAMES:,}; raise the "
             "speed or animate a shorter window",
             key="speed",
         )
     return start, end, count
+
+
+def run_span_s(result: Result) -> tuple[float, float]:
+    """The times of a run's first and last samples (s)."""
+    if len(result) == 0:
+        raise ConfigError("the run has no samples to animate")
+    t = result["t_s"]
+    return float(t[0]), float(t[-1])
 
 
 def write_animation(
@@ -766,6 +944,7 @@ def write_animation(
     factor: float | None = None,
     start_s: float | None = None,
     end_s: float | None = None,
+    progress: Callable[[int, int], object] | None = None,
 ) -> AnimationInfo:
     """Write an animation of a run, GIF or MP4 by the extension of `path`, rendering each frame
     as it is written. The file appears only once complete (written under a temporary name).
@@ -778,14 +957,21 @@ def write_animation(
         size_px: (width, height) of the frames (even for MP4).
         factor: vertical exaggeration (see `scene`); None picks one from the motion.
         start_s, end_s: the simulated window to animate (s); None for the run's ends.
+        progress: called with (frames written, total) after each frame.
 
     Returns:
         An `AnimationInfo`: the frame count, size, exaggeration and window.
     """
     target = Path(path)
     fmt = target.suffix.lower()
-    start, end, _ = check_animation(
-        result, fmt=fmt, speed=speed, fps=fps, size_px=size_px, start_s=start_s, end_s=end_s
+    start, end, total = check_animation(
+        fmt=fmt,
+        speed=speed,
+        fps=fps,
+        size_px=size_px,
+        start_s=start_s,
+        end_s=end_s,
+        run_s=run_span_s(result),
     )
     if factor is not None and not (math.isfinite(factor) and factor >= 1):
         raise ConfigError(f"`factor` = {factor!r}: must be a finite number ≥ 1", key="factor")
@@ -800,6 +986,8 @@ def write_animation(
             for frame in renderer.frames(times):
                 writer.write(frame)
                 count += 1
+                if progress is not None:
+                    progress(count, total)
         finally:
             writer.close()
     rate = result.rate_hz if result.rate_hz > 0 else 1.0

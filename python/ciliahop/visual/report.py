@@ -13,7 +13,7 @@ import html
 import math
 import os
 import tempfile
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import IO, Any
 
@@ -25,7 +25,7 @@ from .. import _core
 from ..api import Result, atomic_path
 from ..config import format_value
 from ..errors import ConfigError
-from .animate import AnimationInfo, check_animation, write_animation
+from .animate import AnimationInfo, check_animation, run_span_s, write_animation
 from .scene import force_columns
 
 __all__ = ["plot_energy", "plot_forces", "write_report"]
@@ -72,13 +72,20 @@ def plot_forces(result: Result, path: str | os.PathLike[str]) -> Path | None:
     figure, axes = _figure(3, 7.5)
     colours = [_viridis(i / max(n - 1, 1)) for i in range(n)]
     for i in range(n):
-        axes[0].plot(t, fz[:, i] * 1e3, linewidth=0.7, color=colours[i],
-                     label=f"{i}: $r_{{ix}}$ = {rx[i] * 1e3:g} mm")
+        axes[0].plot(
+            t,
+            fz[:, i] * 1e3,
+            linewidth=0.7,
+            color=colours[i],
+            label=f"{i}: $r_{{ix}}$ = {rx[i] * 1e3:g} mm",
+        )
     axes[0].set_ylabel(r"normal $F_{iz}$ (mN)")
     axes[0].legend(fontsize=7, ncol=min(n, 4), loc="upper right", title="cilium", title_fontsize=7)
-    friction = np.column_stack(
-        [np.asarray(result[f"friction_force_n_{i}"]) for i in range(n)]
-    ).sum(axis=1) if all(f"friction_force_n_{i}" in result for i in range(n)) else None
+    friction = (
+        np.column_stack([np.asarray(result[f"friction_force_n_{i}"]) for i in range(n)]).sum(axis=1)
+        if all(f"friction_force_n_{i}" in result for i in range(n))
+        else None
+    )
     axes[1].plot(t, fx.sum(axis=1) * 1e3, linewidth=0.8, color="C0", label=r"$\Sigma(F_{ix}+f_i)$")
     if friction is not None:
         axes[1].plot(t, friction * 1e3, linewidth=0.8, color="C3", label=r"friction $\Sigma f_i$")
@@ -109,7 +116,9 @@ def plot_energy(result: Result, path: str | os.PathLike[str]) -> Path:
     axes[0].legend(fontsize=7, loc="upper left")
     if "motor_speed_rad_s" in result:
         omega = np.asarray(result["motor_speed_rad_s"])
-        axes[1].plot(t, 0.5 * p.motor.rotor_inertia_kg_m2 * omega**2 * 1e3, linewidth=0.9, color="C1")
+        axes[1].plot(
+            t, 0.5 * p.motor.rotor_inertia_kg_m2 * omega**2 * 1e3, linewidth=0.9, color="C1"
+        )
     axes[1].set_ylabel("rotor ½$J_M\\omega^2$ (mJ)")
     if all(name in result for name in ("vx_m_s", "vz_m_s", "theta_dot_rad_s")):
         m, j = p.body.mass_kg, p.body.inertia_kg_m2
@@ -152,7 +161,9 @@ th, td { padding: 0.18em 0.7em; text-align: left; vertical-align: top; }
 th { background: #eef2f5; }
 tr:nth-child(even) td { background: #f8f9fa; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
-td.doc { color: #555; font-size: 0.92em; }
+td.doc { color: #555; font-size: 0.92em; min-width: 18em; }
+td.val { text-align: right; max-width: 18em; overflow-wrap: anywhere; }
+table.params { width: 100%; }
 .grid { display: flex; flex-wrap: wrap; gap: 2em; }
 .note { color: #666; font-style: italic; }
 code { font-size: 0.95em; }
@@ -160,8 +171,16 @@ code { font-size: 0.95em; }
 
 # Units by name suffix, longest first (summary and column names end in their unit).
 _SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
-    ("_j_m", "J/m"), ("_rad_s2", "rad/s²"), ("_m_s2", "m/s²"), ("_rad_s", "rad/s"),
-    ("_m_s", "m/s"), ("_rad", "rad"), ("_hz", "Hz"), ("_m", "m"), ("_s", "s"), ("_j", "J"),
+    ("_j_m", "J/m"),
+    ("_rad_s2", "rad/s²"),
+    ("_m_s2", "m/s²"),
+    ("_rad_s", "rad/s"),
+    ("_m_s", "m/s"),
+    ("_rad", "rad"),
+    ("_hz", "Hz"),
+    ("_m", "m"),
+    ("_s", "s"),
+    ("_j", "J"),
 )
 
 
@@ -189,7 +208,9 @@ def _rows(rows: Iterable[Iterable[tuple[str, str]]]) -> str:
     out = []
     for row in rows:
         cells = "".join(
-            f'<td class="{cls}">{html.escape(text)}</td>' if cls else f"<td>{html.escape(text)}</td>"
+            f'<td class="{cls}">{html.escape(text)}</td>'
+            if cls
+            else f"<td>{html.escape(text)}</td>"
             for text, cls in row
         )
         out.append(f"<tr>{cells}</tr>")
@@ -215,9 +236,9 @@ def _params_table(result: Result) -> str:
         else:
             shown = format_value(value)
         doc = info.doc.split(". ")[0].rstrip(".")
-        rows.append([(key, ""), (info.symbol, ""), (shown, "num"), (info.unit, ""), (doc, "doc")])
+        rows.append([(key, ""), (info.symbol, ""), (shown, "val"), (info.unit, ""), (doc, "doc")])
     head = "<tr><th>key</th><th>symbol</th><th>value</th><th>unit</th><th>meaning</th></tr>"
-    return f"<table>{head}\n{_rows(rows)}</table>"
+    return f'<table class="params">{head}\n{_rows(rows)}</table>'
 
 
 def _run_table(result: Result, source: str) -> str:
@@ -231,10 +252,9 @@ def _run_table(result: Result, source: str) -> str:
         ("ciliahop version", _core.__version__),
     ]
     if result.error:
-        run.append(
-            ("error", f"{result.error.get('kind')}: {result.error.get('message')} "
-                      f"(t = {result.error.get('time_s')} s)")
-        )
+        error = result.error
+        where = f"t = {error.get('time_s')} s"
+        run.append(("error", f"{error.get('kind')}: {error.get('message')} ({where})"))
     rows = [f'<tr><td>status</td><td class="status-{status}">{status}</td></tr>']
     rows.append(_rows([[(k, ""), (v, "")] for k, v in run]))
     return "<table>" + "\n".join(rows) + "</table>"
@@ -261,6 +281,7 @@ def write_report(
     start_s: float | None = None,
     end_s: float | None = None,
     title: str | None = None,
+    progress: Callable[[int, int], object] | None = None,
 ) -> tuple[Path, AnimationInfo | None]:
     """Write a self-contained HTML report of a run (written under a temporary name, then
     renamed).
@@ -273,6 +294,7 @@ def write_report(
         speed, fps, size_px, factor, start_s, end_s: the animation's options, as in
             `write_animation`.
         title: the page's title; by default one naming the duration and the drive.
+        progress: called with (frames written, total) while the animation is rendered.
 
     Returns:
         The path written and the animation's `AnimationInfo` (None without an animation).
@@ -283,8 +305,15 @@ def write_report(
             key="animation",
         )
     if animation != "none":
-        check_animation(result, fmt=f".{animation}", speed=speed, fps=fps, size_px=size_px,
-                        start_s=start_s, end_s=end_s)
+        check_animation(
+            fmt=f".{animation}",
+            speed=speed,
+            fps=fps,
+            size_px=size_px,
+            start_s=start_s,
+            end_s=end_s,
+            run_s=run_span_s(result),
+        )
     if len(result) == 0:
         raise ConfigError("the run has no samples to report")
     from ..plotting import plot_run
@@ -303,12 +332,19 @@ def write_report(
         plot_energy(result, folder / "energy.png")
         if animation != "none":
             info = write_animation(
-                result, folder / f"robot.{animation}", speed=speed, fps=fps, size_px=size_px,
-                factor=factor, start_s=start_s, end_s=end_s,
+                result,
+                folder / f"robot.{animation}",
+                speed=speed,
+                fps=fps,
+                size_px=size_px,
+                factor=factor,
+                start_s=start_s,
+                end_s=end_s,
+                progress=progress,
             )
         with atomic_path(target) as tmp, open(tmp, "w", encoding="utf-8") as out:
             out.write(
-                "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+                '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
                 f"<title>{html.escape(heading)}</title>\n<style>{_CSS}</style>\n</head>\n<body>\n"
                 f"<h1>{html.escape(heading)}</h1>\n"
                 '<p class="sub">Ciliary micro-hopping robot (Nagaoka &amp; Yoshida, IROS 2013), '
@@ -321,14 +357,18 @@ def write_report(
             else:
                 movie = folder / f"robot.{animation}"
                 if animation == "gif":
-                    out.write(f'<img id="animation-media" width="{info.size_px[0]}" '
-                              f'height="{info.size_px[1]}" alt="animation of the robot" src="')
+                    out.write(
+                        f'<img id="animation-media" width="{info.size_px[0]}" '
+                        f'height="{info.size_px[1]}" alt="animation of the robot" src="'
+                    )
                     _write_data_uri(out, movie)
                     out.write('">\n')
                 else:
-                    out.write(f'<video id="animation-media" width="{info.size_px[0]}" '
-                              f'height="{info.size_px[1]}" controls autoplay loop muted '
-                              'playsinline src="')
+                    out.write(
+                        f'<video id="animation-media" width="{info.size_px[0]}" '
+                        f'height="{info.size_px[1]}" controls autoplay loop muted '
+                        'playsinline src="'
+                    )
                     _write_data_uri(out, movie)
                     out.write('"></video>\n')
                 out.write(
@@ -346,14 +386,27 @@ def write_report(
                 )
             out.write("</figure>\n")
             figures = [
-                ("motion", folder / "motion.png",
-                 "X_G (mm), Z_G (mm), pitch θ (rad) and motor speed ω (rad/s) against time."),
-                ("forces", forces,
-                 "Normal force of each cilium, the horizontal force on the robot with its "
-                 "friction part, and the number of cilia in contact."),
-                ("energy", folder / "energy.png",
-                 "Energy drawn from the supply and dissipated, the rotor's kinetic energy and "
-                 "the body's mechanical energy."),
+                (
+                    "motion",
+                    folder / "motion.png",
+                    "X_G (mm), Z_G (mm), pitch θ (rad) and motor speed ω (rad/s) against time.",
+                ),
+                (
+                    "forces",
+                    forces,
+                    (
+                        "Normal force of each cilium, the horizontal force on the robot with its "
+                        "friction part, and the number of cilia in contact."
+                    ),
+                ),
+                (
+                    "energy",
+                    folder / "energy.png",
+                    (
+                        "Energy drawn from the supply and dissipated, the rotor's kinetic energy and "
+                        "the body's mechanical energy."
+                    ),
+                ),
             ]
             out.write("<h2>Figures</h2>\n")
             for name, png, caption in figures:

@@ -1,0 +1,90 @@
+"""Speed and memory of the core on the default robot (preset table1).
+
+    python benchmarks/bench_core.py [--duration 30] [--repeat 5] [--batch 16] [--long 1000]
+
+Prints: wall time per simulated second of one run (best of --repeat); the speed-up of
+`simulate_batch` on 2 threads over 1 (RAYON_NUM_THREADS, each in a fresh process since the
+thread pool is sized once); and the peak resident memory of a --long second run at 1 kHz.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+_CHILD = r"""
+import json, resource, sys, time
+import ciliahop
+mode, duration, count = sys.argv[1], float(sys.argv[2]), int(sys.argv[3])
+if mode == "batch":
+    variants = [{"motor.supply_voltage_v": 2.0 + 2.0 * k / count} for k in range(count)]
+    ciliahop.simulate_batch(variants[:2], 0.1, keep_samples=False)  # warm-up
+    start = time.perf_counter()
+    ciliahop.simulate_batch(variants, duration, keep_samples=False)
+    print(json.dumps({"wall_s": time.perf_counter() - start}))
+else:
+    result = ciliahop.simulate(duration, rate_hz=1000.0)
+    rss_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    print(json.dumps({"rss_mib": rss_mib, "rows": len(result), "columns": len(result.columns)}))
+"""
+
+
+def _child(mode: str, duration_s: float, count: int, threads: int | None = None) -> dict:
+    env = dict(os.environ)
+    if threads is not None:
+        env["RAYON_NUM_THREADS"] = str(threads)
+    out = subprocess.run(
+        [sys.executable, "-c", _CHILD, mode, str(duration_s), str(count)],
+        env=env,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=30.0, help="simulated time of one run (s)")
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--batch", type=int, default=16, help="runs in the batch test")
+    parser.add_argument("--batch-duration", type=float, default=10.0, help="each batch run (s)")
+    parser.add_argument("--long", type=float, default=1000.0, help="the memory run (s)")
+    args = parser.parse_args(argv)
+
+    import ciliahop
+
+    ciliahop.simulate(0.1)  # load the extension before timing
+    walls = []
+    for _ in range(args.repeat):
+        start = time.perf_counter()
+        result = ciliahop.simulate(args.duration)
+        walls.append(time.perf_counter() - start)
+    best = min(walls)
+    stats = result.stats
+    print(f"one run, {args.duration:g} s simulated at 1 kHz output (best of {args.repeat}):")
+    print(f"  {best:.4f} s wall = {1e3 * best / args.duration:.3f} ms per simulated second")
+    print(
+        f"  {stats['steps']} steps, {stats['rhs_evaluations']} right-hand-side evaluations "
+        f"({stats['rhs_evaluations'] / args.duration:.0f} per simulated second, "
+        f"{1e9 * best / stats['rhs_evaluations']:.0f} ns each all included), {stats['events']} events"
+    )
+
+    one = _child("batch", args.batch_duration, args.batch, threads=1)["wall_s"]
+    two = _child("batch", args.batch_duration, args.batch, threads=2)["wall_s"]
+    print(f"simulate_batch, {args.batch} runs of {args.batch_duration:g} s (summary only):")
+    print(f"  1 thread {one:.3f} s, 2 threads {two:.3f} s: speed-up {one / two:.2f}")
+
+    memory = _child("long", args.long, 0)
+    print(
+        f"one {args.long:g} s run at 1 kHz ({memory['rows']} rows x {memory['columns']} columns): "
+        f"peak resident memory {memory['rss_mib']:.0f} MiB"
+    )
+
+
+if __name__ == "__main__":
+    main()

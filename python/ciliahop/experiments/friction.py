@@ -1,0 +1,789 @@
+"""Friction identification from a slope test, the paper's Fig. 8, and the same test in the model.
+
+The paper places a cilia unit on an acrylic plate, tilts the plate until the unit starts to
+slide, and takes the tilt as the angle of friction, tan α = μ, in eq. 7. Sliding toward +X
+(forward) gives μ+ = μ0 / (1 + μ0 tan φ), toward −X (backward) μ− = μ0 / (1 − μ0 tan φ), so
+each measured angle inverts to a μ0:
+
+    forward:  μ0 = tan α / (1 − tan α tan φ)      (needs tan α · tan φ < 1)
+    backward: μ0 = tan α / (1 + tan α tan φ)
+
+The model itself does not slide at tan α = μ±: at rest the slanted cilia springs push the body
+forward by κ ≈ cot φ of their load (eq. 6), so the simulated unit slides forward when
+tan α > μ+ − κ and backward when tan α < −(μ− + κ), with α the tilt downhill toward +X
+(docs/experiments.md derives it). `predicted_onset` evaluates that from the static balance of
+eqs. 1-3; `slope_test` runs the test in the simulator.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from scipy import optimize, stats
+
+from ..api import atomic_path, simulate_batch
+from ..config import Params, format_value
+from ..errors import CiliahopError, ConfigError, SimulationError
+from ._io import read_table
+
+__all__ = [
+    "DIRECTIONS",
+    "Estimate",
+    "FrictionIdentification",
+    "OnsetPrediction",
+    "RestState",
+    "SlopeAngles",
+    "SlopeTest",
+    "angle_from_mu0",
+    "apparent_friction",
+    "cilia_angle_deg",
+    "identify_mu0",
+    "mu0_from_angle",
+    "plot_friction",
+    "predicted_onset",
+    "read_slope_angles",
+    "rest_state",
+    "slope_test",
+]
+
+DIRECTIONS: tuple[str, ...] = ("forward", "backward")
+"""Sliding directions: forward is toward +X (μ+ of eq. 7 applies), backward toward −X (μ−)."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Eq. 7 and its inverse.
+
+
+def apparent_friction(mu0: npt.ArrayLike, phi_deg: float) -> tuple[Any, Any]:
+    """The apparent friction coefficients (μ+, μ−) of eq. 7 at cilia angle φ:
+    μ0 / (1 + μ0 tan φ) for sliding toward +X, μ0 / (1 − μ0 tan φ) toward −X."""
+    mu0 = np.asarray(mu0, dtype=np.float64)
+    t = math.tan(math.radians(phi_deg))
+    return mu0 / (1.0 + mu0 * t), mu0 / (1.0 - mu0 * t)
+
+
+def angle_from_mu0(mu0: npt.ArrayLike, direction: str, phi_deg: float) -> Any:
+    """The slope angle (deg) at which eq. 7 with tan α = μ± says a unit starts to slide."""
+    plus, minus = apparent_friction(mu0, phi_deg)
+    mu = plus if _direction(direction) == "forward" else minus
+    return np.degrees(np.arctan(mu))
+
+
+def mu0_from_angle(angle_deg: npt.ArrayLike, direction: str | Sequence[str], phi_deg: float) -> Any:
+    """Invert eq. 7 with tan α = μ±: the μ0 that makes a unit at cilia angle φ slide at tilt α.
+
+    forward: μ0 = tan α / (1 − tan α tan φ); backward: μ0 = tan α / (1 + tan α tan φ).
+    A forward angle with tan α · tan φ ≥ 1 has no μ0 (NaN): eq. 7 caps μ+ below 1 / tan φ.
+    """
+    mu = np.tan(np.radians(np.asarray(angle_deg, dtype=np.float64)))
+    t = math.tan(math.radians(phi_deg))
+    directions = np.broadcast_to(
+        np.asarray(
+            [_direction(direction)] if isinstance(direction, str) else
+            [_direction(d) for d in direction]
+        ),
+        mu.shape if mu.ndim else (1,),
+    )
+    forward = directions == "forward"
+    denominator = np.where(forward, 1.0 - mu * t, 1.0 + mu * t)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        result = np.where(denominator > 0.0, mu / denominator, np.nan)
+    return result if np.ndim(angle_deg) else float(np.ravel(result)[0])
+
+
+def _direction(text: str) -> str:
+    name = text.strip().lower()
+    if name not in DIRECTIONS:
+        raise ConfigError(
+            f'direction "{text}": must be "forward" (sliding toward +X) or "backward"',
+            key="direction", value=text,
+        )
+    return name
+
+
+def cilia_angle_deg(params: Params) -> float:
+    """The one cilia angle φ of the configuration (deg); refused if the bundles differ."""
+    angles = params.cilia.values("angle_deg")
+    if max(angles) != min(angles):
+        raise ConfigError(
+            f"`cilia.angle_deg` = {format_value(list(angles))}: the slope test inverts eq. 7 at "
+            "one cilia angle; give a single value (--set cilia.angle_deg=...)",
+            key="cilia.angle_deg", value=list(angles),
+        )
+    return float(angles[0])
+
+
+# ---------------------------------------------------------------------------------------------
+# Measured angles.
+
+
+@dataclass(frozen=True)
+class SlopeAngles:
+    """Slope-test angles, one per trial: `trial` labels, `direction` ("forward"/"backward"),
+    `angle_deg` (the plate's tilt at the onset of sliding, in (0°, 90°)), and the line of each
+    in `path`."""
+
+    path: Path | None
+    trial: tuple[str, ...]
+    direction: tuple[str, ...]
+    angle_deg: npt.NDArray[np.float64]
+    lines: npt.NDArray[np.int64]
+
+
+def read_slope_angles(path: str | os.PathLike[str]) -> SlopeAngles:
+    """Read a CSV with the columns `trial`, `direction` (forward or backward) and `angle_deg`.
+
+    Raises:
+        MeasurementError: naming the file, line, column and value of the first problem.
+    """
+    table = read_table(path, ("trial", "direction", "angle_deg"), what="slope-test angle file")
+    directions = []
+    for row, raw in enumerate(table.text["direction"]):
+        name = raw.strip().lower()
+        if name not in DIRECTIONS:
+            raise table.error(
+                f'column `direction` = "{raw}": must be "forward" (sliding toward +X, μ+) or '
+                '"backward" (toward −X, μ−)',
+                row=row, column="direction", value=raw,
+            )
+        directions.append(name)
+    angles = table.numbers("angle_deg", unit="deg")
+    for row, a in enumerate(angles):
+        if not 0.0 < a < 90.0:
+            raise table.error(
+                f"column `angle_deg` = {format_value(float(a))}: a slope angle must be strictly "
+                "between 0° and 90°",
+                row=row, column="angle_deg", value=float(a),
+            )
+    return SlopeAngles(
+        table.path, tuple(table.text["trial"]), tuple(directions), angles, table.lines
+    )
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The mean of per-trial μ0 values with its spread.
+
+    Attributes:
+        mean: the mean μ0.
+        std: the sample standard deviation (ddof = 1; NaN for one trial).
+        n: the number of trials.
+        ci95: the 95 % confidence interval of the mean, mean ± t(0.975, n−1)·std/√n (Student;
+            NaN bounds for one trial).
+    """
+
+    mean: float
+    std: float
+    n: int
+    ci95: tuple[float, float]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"mu0": self.mean, "std": self.std, "n": self.n, "ci95": list(self.ci95)}
+
+
+def _estimate(values: npt.NDArray[np.float64], confidence: float) -> Estimate | None:
+    n = int(values.shape[0])
+    if n == 0:
+        return None
+    mean = float(values.mean())
+    if n < 2:
+        return Estimate(mean, math.nan, n, (math.nan, math.nan))
+    std = float(values.std(ddof=1))
+    half = float(stats.t.ppf(0.5 + confidence / 2.0, n - 1)) * std / math.sqrt(n)
+    return Estimate(mean, std, n, (mean - half, mean + half))
+
+
+@dataclass(frozen=True)
+class FrictionIdentification:
+    """μ0 from slope-test angles by eq. 7 (the paper's Fig. 8).
+
+    Attributes:
+        angles: the trials.
+        phi_deg: the cilia angle φ used to invert eq. 7 (deg).
+        mu_apparent: tan α of each trial: μ+ for forward, μ− for backward trials.
+        mu0: μ0 of each trial.
+        forward, backward: the estimates of each direction (None when it has no trial).
+        pooled: the estimate over all trials.
+    """
+
+    angles: SlopeAngles
+    phi_deg: float
+    mu_apparent: npt.NDArray[np.float64]
+    mu0: npt.NDArray[np.float64]
+    forward: Estimate | None
+    backward: Estimate | None
+    pooled: Estimate
+
+    def table(self) -> dict[str, Any]:
+        """The per-trial output table."""
+        return {
+            "trial": list(self.angles.trial),
+            "direction": list(self.angles.direction),
+            "angle_deg": self.angles.angle_deg,
+            "mu_apparent": self.mu_apparent,
+            "mu0": self.mu0,
+        }
+
+
+def identify_mu0(angles: SlopeAngles, phi_deg: float) -> FrictionIdentification:
+    """Invert eq. 7 for every trial and summarise per direction and pooled (Fig. 8).
+
+    Raises:
+        MeasurementError: for a forward angle with tan α · tan φ ≥ 1, which no μ0 explains.
+    """
+    mu = np.tan(np.radians(angles.angle_deg))
+    mu0 = np.asarray(mu0_from_angle(angles.angle_deg, angles.direction, phi_deg), dtype=float)
+    limit = math.degrees(math.atan(1.0 / math.tan(math.radians(phi_deg))))
+    for row, value in enumerate(mu0):
+        if not math.isfinite(value):
+            from ._io import MeasurementError
+
+            raise MeasurementError(
+                f"column `angle_deg` = {format_value(float(angles.angle_deg[row]))} (forward): "
+                f"eq. 7 caps μ+ = tan α below 1/tan φ, so a forward angle must be below "
+                f"{limit:.4g}° at the cilia angle φ = {phi_deg:g}°",
+                key="angle_deg", value=float(angles.angle_deg[row]), file=angles.path,
+                line=int(angles.lines[row]) if angles.path is not None else None,
+            )
+    forward = np.asarray([d == "forward" for d in angles.direction])
+    pooled = _estimate(mu0, 0.95)
+    assert pooled is not None
+    return FrictionIdentification(
+        angles=angles,
+        phi_deg=phi_deg,
+        mu_apparent=mu,
+        mu0=mu0,
+        forward=_estimate(mu0[forward], 0.95),
+        backward=_estimate(mu0[~forward], 0.95),
+        pooled=pooled,
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# The model at rest on a tilted surface.
+
+
+@dataclass(frozen=True)
+class _Cilia:
+    """Per-cilium arrays of the resolved parameters (all shape (n,))."""
+
+    root_x: npt.NDArray[np.float64]
+    root_z: npt.NDArray[np.float64]
+    length: npt.NDArray[np.float64]
+    phi: npt.NDArray[np.float64]
+    k_h: npt.NDArray[np.float64]
+    k_phi: npt.NDArray[np.float64]
+    mu_plus: npt.NDArray[np.float64]
+    mu_minus: npt.NDArray[np.float64]
+    unilateral: bool
+
+    @classmethod
+    def of(cls, params: Params) -> _Cilia:
+        c = params.cilia
+        phi = np.radians(c.values("angle_deg"))
+        mu0 = np.asarray(c.values("friction_mu0"))
+        t = np.tan(phi)
+        return cls(
+            root_x=np.asarray(c.values("root_x_m")),
+            root_z=np.asarray(c.values("root_z_m")),
+            length=np.asarray(c.values("length_m")),
+            phi=phi,
+            k_h=np.asarray(c.values("stiffness_n_m")),
+            k_phi=np.asarray(c.values("rot_stiffness_n_m_rad")),
+            mu_plus=mu0 / (1.0 + mu0 * t),  # eq. 7, sliding toward +X
+            mu_minus=mu0 / (1.0 - mu0 * t),  # eq. 7, toward −X
+            unilateral=params.contact.unilateral,
+        )
+
+    def static_forces(self, z_m: float, theta: float) -> tuple[npt.NDArray[np.float64], ...]:
+        """Tip offsets (a_i, b_i) of eq. 4 and the root forces (F_ix, F_iz) of eq. 6 with all
+        rates zero (the dampers carry nothing at rest)."""
+        a = self.root_x * math.cos(theta) - self.root_z * math.sin(theta) - self.length * np.cos(
+            theta + self.phi
+        )
+        b = self.root_x * math.sin(theta) + self.root_z * math.cos(theta) - self.length * np.sin(
+            theta + self.phi
+        )
+        pz = z_m + b
+        s, c = np.sin(theta + self.phi), np.cos(theta + self.phi)
+        h_star = self.length + pz * s
+        phi_star = self.phi + pz * c / self.length
+        f_h = self.k_h * (self.length - h_star)
+        f_phi = self.k_phi * (self.phi - phi_star) / h_star
+        fx = f_h * np.cos(theta + phi_star) - f_phi * np.sin(theta + phi_star)
+        fz = f_h * np.sin(theta + phi_star) + f_phi * np.cos(theta + phi_star)
+        off = pz > 0.0  # eq. 5: in the air
+        if self.unilateral:
+            off |= fz < 0.0
+        return a, b, np.where(off, 0.0, fx), np.where(off, 0.0, fz)
+
+
+@dataclass(frozen=True)
+class RestState:
+    """The robot at rest on a surface tilted by α, motor off.
+
+    Attributes:
+        slope_deg: α, downhill toward +X (deg).
+        z_m, theta_rad: the height and pitch at which eqs. 2 and 3 balance (m, rad).
+        normal_load_n: Σ F_iz = M g cos α (N).
+        spring_push_n: Σ F_ix, the x-component of the slanted cilia forces (N).
+        kappa: Σ F_ix / Σ F_iz (≈ cot φ).
+        friction_ratio: ρ = −(M g sin α + Σ F_ix) / Σ F_iz, the friction per unit load needed
+            to hold the robot still; it slides forward below −min μ+, backward above min μ−.
+        sliding: "forward", "backward" or None (held).
+    """
+
+    slope_deg: float
+    z_m: float
+    theta_rad: float
+    normal_load_n: float
+    spring_push_n: float
+    kappa: float
+    friction_ratio: float
+    sliding: str | None
+
+
+def rest_state(params: Params, slope_deg: float) -> RestState:
+    """Solve the static balance of eqs. 2 and 3 (all rates zero, motor off) on tilt α.
+
+    With ω = 0 and V_M = 0 the motor exerts nothing (eqs. 8, 11). The friction is the stick
+    rule's (docs/numerics.md): f_i = ρ F_iz with ρ = −(M g sin α + Σ F_ix) / Σ F_iz, clipped
+    to its bounds [−min μ+, min μ−] when the robot slides, in which case each cilium carries
+    its own −μ+ F_iz or +μ− F_iz. The unknowns (Z_G, θ) are found by Powell's hybrid method on
+    the height of the lowest tip and the pitch, scaled by the static depth M g cos α / Σ k_h
+    sin²φ.
+
+    Raises:
+        ConfigError: when gravity is zero (nothing loads the cilia).
+    """
+    body = params.body
+    g = params.environment.gravity_m_s2
+    if not g > 0.0:
+        raise ConfigError(
+            "`environment.gravity_m_s2` = 0: the slope test needs gravity to load the cilia",
+            key="environment.gravity_m_s2", value=g,
+        )
+    cilia = _Cilia.of(params)
+    alpha = math.radians(slope_deg)
+    weight_n = body.mass_kg * g
+    load_n = weight_n * math.cos(alpha)
+    depth_scale = load_n / float(np.sum(cilia.k_h * np.sin(cilia.phi) ** 2))
+    a0, *_ = cilia.static_forces(0.0, 0.0)
+    arm_m = float(np.max(np.abs(a0)))
+    pitch_scale = depth_scale / arm_m
+
+    def touch_height(theta: float) -> float:
+        _, b, _, _ = cilia.static_forces(0.0, theta)
+        return float(-np.min(b))
+
+    def balance(z_m: float, theta: float) -> tuple[float, float, float, float, float]:
+        a, b, fx, fz = cilia.static_forces(z_m, theta)
+        w = float(fz.sum())
+        push = float(fx.sum())
+        rho = -(weight_n * math.sin(alpha) + push) / w if w > 0.0 else 0.0
+        if rho < -float(cilia.mu_plus.min()):
+            friction = -cilia.mu_plus * fz
+        elif rho > float(cilia.mu_minus.min()):
+            friction = cilia.mu_minus * fz
+        else:
+            friction = rho * fz
+        torque = float(np.sum(a * fz - b * (fx + friction)))  # eq. 3, motor terms zero
+        return w - load_n, torque, w, push, rho  # eq. 2 at rest: Σ F_iz = M g cos α
+
+    def residual(u: npt.NDArray[np.float64]) -> list[float]:
+        theta = u[1] * pitch_scale
+        z_m = touch_height(theta) - u[0] * depth_scale
+        force, torque, *_ = balance(z_m, theta)
+        return [force / load_n, torque / (load_n * arm_m)]
+
+    solution = optimize.root(residual, [1.0, 0.0], method="hybr", options={"xtol": 1e-13})
+    theta = float(solution.x[1] * pitch_scale)
+    z_m = touch_height(theta) - float(solution.x[0]) * depth_scale
+    force, torque, w, push, rho = balance(z_m, theta)
+    if not (abs(force) < 1e-6 * load_n and abs(torque) < 1e-6 * load_n * arm_m):
+        raise CiliahopError(
+            f"no rest state found on a tilt of {slope_deg:g}°: the static balance of eqs. 2-3 "
+            f"left a force of {force:.3g} N and a torque of {torque:.3g} N·m"
+        )
+    sliding = (
+        "forward" if rho < -float(cilia.mu_plus.min())
+        else "backward" if rho > float(cilia.mu_minus.min())
+        else None
+    )
+    return RestState(
+        slope_deg=float(slope_deg),
+        z_m=z_m,
+        theta_rad=theta,
+        normal_load_n=w,
+        spring_push_n=push,
+        kappa=push / w,
+        friction_ratio=rho,
+        sliding=sliding,
+    )
+
+
+@dataclass(frozen=True)
+class OnsetPrediction:
+    """Where the model starts to slide, from its static balance, as tilts in the sliding
+    direction (deg; the convention of the angle file): forward = α, backward = −α.
+
+    Attributes:
+        forward_deg, backward_deg: from the exact static balance (`rest_state`): the roots of
+            tan α + κ(α) = min μ+ and tan α + κ(α) = −min μ−.
+        forward_closed_deg, backward_closed_deg: the closed form with κ = cot φ for identical
+            cilia: tan α_f = −cot φ / (1 + μ0 tan φ), tan α_b = cot φ / (1 − μ0 tan φ)
+            (NaN when the cilia differ).
+        paper_forward_deg, paper_backward_deg: atan μ+ and atan μ−, the paper's reading.
+        kappa: Σ F_ix / Σ F_iz at rest on the flat surface.
+        mu_plus, mu_minus: the apparent coefficients of eq. 7 (the smallest over the cilia).
+    """
+
+    forward_deg: float
+    backward_deg: float
+    forward_closed_deg: float
+    backward_closed_deg: float
+    paper_forward_deg: float
+    paper_backward_deg: float
+    kappa: float
+    mu_plus: float
+    mu_minus: float
+
+    def as_dict(self) -> dict[str, float]:
+        return dict(self.__dict__)
+
+
+def predicted_onset(params: Params) -> OnsetPrediction:
+    """The tilts at which the model, at rest with the motor off, starts to slide each way.
+
+    At rest Σ F_iz = M g cos α (eq. 2) and the friction must cancel M g sin α + Σ F_ix (eq. 1),
+    so the robot is held while −min μ− ≤ tan α + κ ≤ min μ+ with κ = Σ F_ix / Σ F_iz; both
+    sides scale with cos α, which is why the slope enters through tan α. κ depends on α only
+    through the cilia's depth and the pitch of the rest state, solved by `rest_state`.
+    """
+    cilia = _Cilia.of(params)
+    mu_plus, mu_minus = float(cilia.mu_plus.min()), float(cilia.mu_minus.min())
+
+    def excess(alpha_deg: float, bound: float) -> float:
+        state = rest_state(params, alpha_deg)
+        return math.tan(math.radians(alpha_deg)) + state.kappa - bound
+
+    limit = 89.0
+    forward = optimize.brentq(excess, -limit, limit, args=(mu_plus,), xtol=1e-12)
+    backward = optimize.brentq(excess, -limit, limit, args=(-mu_minus,), xtol=1e-12)
+    uniform = all(
+        np.ptp(v) == 0.0 for v in (cilia.phi, cilia.mu_plus, cilia.length, cilia.root_z)
+    )
+    if uniform:
+        phi = float(cilia.phi[0])
+        mu0 = float(np.asarray(params.cilia.values("friction_mu0"))[0])
+        cot, tan = 1.0 / math.tan(phi), math.tan(phi)
+        forward_closed = math.degrees(math.atan(-cot / (1.0 + mu0 * tan)))
+        backward_closed = math.degrees(math.atan(cot / (1.0 - mu0 * tan)))
+    else:
+        forward_closed = backward_closed = math.nan
+    return OnsetPrediction(
+        forward_deg=forward,
+        backward_deg=-backward,
+        forward_closed_deg=forward_closed,
+        backward_closed_deg=backward_closed,
+        paper_forward_deg=math.degrees(math.atan(mu_plus)),
+        paper_backward_deg=math.degrees(math.atan(mu_minus)),
+        kappa=rest_state(params, 0.0).kappa,
+        mu_plus=mu_plus,
+        mu_minus=mu_minus,
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# The slope test in the simulator.
+
+
+@dataclass
+class SlopeTest:
+    """The simulated slope test: the robot, motor off, on a tilt raised step by step.
+
+    Attributes:
+        tilt_deg: every tilt α run, downhill toward +X (deg), sorted.
+        displacement_m: X_G(hold) − X_G(0) at each tilt (m).
+        motion: +1 slid forward, −1 slid backward, 0 held, at each tilt.
+        onset_forward_deg: the smallest tilt toward +X at which it slides forward (deg).
+        onset_backward_deg: the smallest tilt toward −X at which it slides backward (deg; the
+            angle file's convention, i.e. −α). NaN when the scan found no onset.
+        step_deg, tolerance_deg, hold_s: the scan: grid step, refined bracket width, run length.
+        mu0: the μ0 of the runs.
+    """
+
+    tilt_deg: npt.NDArray[np.float64]
+    displacement_m: npt.NDArray[np.float64]
+    motion: npt.NDArray[np.int64]
+    onset_forward_deg: float
+    onset_backward_deg: float
+    step_deg: float
+    tolerance_deg: float
+    hold_s: float
+    mu0: float
+    runs: int = 0
+    _extra: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "onset_forward_deg": self.onset_forward_deg,
+            "onset_backward_deg": self.onset_backward_deg,
+            "mu0": self.mu0,
+            "step_deg": self.step_deg,
+            "tolerance_deg": self.tolerance_deg,
+            "hold_s": self.hold_s,
+            "runs": self.runs,
+        }
+
+
+def slope_test(
+    params: Params,
+    *,
+    step_deg: float = 0.5,
+    tolerance_deg: float = 1e-3,
+    hold_s: float = 1.0,
+    max_tilt_deg: float = 89.0,
+) -> SlopeTest:
+    """Run the slope test in the simulator, both ways.
+
+    The tilt α is raised in steps of `step_deg` from −max_tilt_deg to +max_tilt_deg (gravity
+    (g sin α, −g cos α) in the surface frame, `environment.slope_deg`). At each step the robot
+    starts at rest in its static balance on that tilt (`rest_state`), as on a plate tilted so
+    slowly that it is always at rest before it slides, with the motor off (`motor.duty` = 0);
+    it is run for `hold_s` and counts as sliding when it moved more than 1e-6 of g·hold²/2.
+    The step where the motion changes is then bisected, eight points at a time, until its
+    bracket is narrower than `tolerance_deg`.
+
+    Args:
+        params: the robot (its duty and start state are replaced).
+        step_deg: the tilt step of the scan (deg).
+        tolerance_deg: the width to which each onset is bracketed (deg).
+        hold_s: how long each tilt is held (s).
+        max_tilt_deg: the scan's largest tilt either way (deg), below 90.
+
+    Returns:
+        The `SlopeTest`; each onset is the first sliding tilt of its final bracket.
+    """
+    for name, value in (("step_deg", step_deg), ("tolerance_deg", tolerance_deg),
+                        ("hold_s", hold_s)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise ConfigError(f"`{name}` = {value!r}: must be a finite number > 0", key=name)
+    if not 0.0 < max_tilt_deg < 90.0:
+        raise ConfigError(
+            f"`max_tilt_deg` = {max_tilt_deg!r}: must be strictly between 0 and 90",
+            key="max_tilt_deg",
+        )
+    base = params.with_overrides({"motor.duty": 0.0})
+    g = base.environment.gravity_m_s2
+    threshold_m = 1e-6 * 0.5 * g * hold_s**2
+    done: dict[float, tuple[float, int]] = {}
+
+    def run(tilts: Sequence[float]) -> None:
+        todo = [float(a) for a in tilts if float(a) not in done]
+        if not todo:
+            return
+        entries = []
+        for alpha in todo:
+            state = rest_state(base, alpha)
+            entries.append(
+                {
+                    "environment.slope_deg": alpha,
+                    "body.z0_m": state.z_m,
+                    "body.theta0_rad": state.theta_rad,
+                }
+            )
+        results = simulate_batch(entries, hold_s, preset=None, config=base, rate_hz=4.0 / hold_s)
+        for alpha, result in zip(todo, results, strict=True):
+            if not result.ok:
+                raise SimulationError(
+                    f"the slope test at α = {alpha:g}° failed: {(result.error or {}).get('message')}",
+                    result=result,
+                    kind=str((result.error or {}).get("kind", "Unknown")),
+                    time_s=float((result.error or {}).get("time_s", math.nan)),
+                )
+            x = np.asarray(result["x_m"])
+            moved = float(x[-1] - x[0])
+            done[alpha] = (moved, int(np.sign(moved)) if abs(moved) > threshold_m else 0)
+
+    count = int(math.floor(2 * max_tilt_deg / step_deg + 1e-9))
+    grid = [-max_tilt_deg + k * step_deg for k in range(count + 1)]
+    run(grid)
+
+    def bisect(held: float, slid: float, direction: int) -> float:
+        """Narrow the bracket between a tilt where the robot is not sliding `direction` and
+        one where it is; returns the sliding end."""
+        while abs(slid - held) > tolerance_deg:
+            points = [float(a) for a in np.linspace(held, slid, 9)[1:-1]]
+            run(points)
+            values = [held, *points, slid]
+            for near, far in zip(values[:-1], values[1:], strict=True):
+                if done[near][1] != direction and done[far][1] == direction:
+                    held, slid = near, far
+                    break
+            else:  # not monotone within the bracket: keep it as it is
+                break
+        return slid
+
+    ordered = sorted(done)
+    motions = [done[a][1] for a in ordered]
+    # forward: the first tilt from which every steeper tilt toward +X slides forward
+    k = len(ordered)
+    while k > 0 and motions[k - 1] == 1:
+        k -= 1
+    onset_forward = bisect(ordered[k - 1], ordered[k], 1) if 0 < k < len(ordered) else math.nan
+    # backward: the same toward −X, reported as a tilt in the sliding direction (−α)
+    k = 0
+    while k < len(ordered) and motions[k] == -1:
+        k += 1
+    onset_backward = (
+        -bisect(ordered[k], ordered[k - 1], -1) if 0 < k < len(ordered) else math.nan
+    )
+    tilts = np.asarray(sorted(done))
+    return SlopeTest(
+        tilt_deg=tilts,
+        displacement_m=np.asarray([done[a][0] for a in tilts]),
+        motion=np.asarray([done[a][1] for a in tilts], dtype=np.int64),
+        onset_forward_deg=float(onset_forward),
+        onset_backward_deg=float(onset_backward),
+        step_deg=float(step_deg),
+        tolerance_deg=float(tolerance_deg),
+        hold_s=float(hold_s),
+        mu0=float(np.mean(base.cilia.values("friction_mu0"))),
+        runs=len(done),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Fig. 8.
+
+
+def plot_friction(
+    identification: FrictionIdentification,
+    path: str | os.PathLike[str],
+    *,
+    test: SlopeTest | None = None,
+    prediction: OnsetPrediction | None = None,
+) -> Path:
+    """Write Fig. 8 as a PNG: the measured slope angles per trial with the angles eq. 7 gives
+    at the pooled μ0 (left), and μ0 per trial with the means and 95 % intervals (right). With a
+    simulated slope test, a lower panel shows the friction per unit load the robot needs to
+    stay at rest, −(tan α + κ), against the tilt, with the bounds μ+ and μ− of eq. 7, the runs
+    that held or slid, and the onsets: the model's and the paper's tan α = μ±."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    rows = 2 if test is not None else 1
+    figure = Figure(figsize=(9.0, 4.2 * rows), dpi=100, layout="constrained")
+    FigureCanvasAgg(figure)
+    grid = figure.add_gridspec(rows, 2)
+    ax_angle = figure.add_subplot(grid[0, 0])
+    ax_mu = figure.add_subplot(grid[0, 1])
+    angles = identification.angles
+    colours = {"forward": "C0", "backward": "C3"}
+    pooled = identification.pooled
+    phi = identification.phi_deg
+    position = np.arange(len(angles.trial))
+    for name in DIRECTIONS:
+        chosen = np.asarray([d == name for d in angles.direction])
+        if not chosen.any():
+            continue
+        ax_angle.plot(
+            position[chosen], angles.angle_deg[chosen], "o", color=colours[name],
+            label=f"{name} (toward {'+' if name == 'forward' else '−'}X)",
+        )
+        ax_angle.axhline(
+            float(angle_from_mu0(pooled.mean, name, phi)), color=colours[name], linewidth=0.8,
+            linestyle="--",
+        )
+        ax_mu.plot(position[chosen], identification.mu0[chosen], "o", color=colours[name],
+                   label=name)
+        estimate = identification.forward if name == "forward" else identification.backward
+        if estimate is not None and math.isfinite(estimate.ci95[0]):
+            x = float(position[chosen].mean())
+            ax_mu.errorbar(
+                x, estimate.mean,
+                yerr=[[estimate.mean - estimate.ci95[0]], [estimate.ci95[1] - estimate.mean]],
+                fmt="D", color=colours[name], markerfacecolor="white", capsize=4,
+                label=f"{name} mean {estimate.mean:.4f}, 95 % CI",
+            )
+    ax_angle.set_xticks(position, list(angles.trial), fontsize=7)
+    ax_angle.set_xlabel("trial")
+    ax_angle.set_ylabel("slope angle at the onset of sliding (deg)")
+    ax_angle.set_title(f"measured angles; dashed: eq. 7 at the pooled μ0, φ = {phi:g}°",
+                       fontsize=9)
+    ax_angle.grid(True, linewidth=0.3)
+    ax_angle.legend(fontsize=8)
+    if math.isfinite(pooled.ci95[0]):
+        ax_mu.axhspan(pooled.ci95[0], pooled.ci95[1], color="0.85", zorder=0,
+                      label="pooled 95 % CI")
+    ax_mu.axhline(pooled.mean, color="k", linewidth=1.0, label=f"pooled μ0 = {pooled.mean:.4f}")
+    ax_mu.set_xticks(position, list(angles.trial), fontsize=7)
+    ax_mu.set_xlabel("trial")
+    ax_mu.set_ylabel("μ0 (eq. 7 inverted)")
+    ax_mu.set_title("identified friction coefficient μ0 (Fig. 8)", fontsize=9)
+    ax_mu.grid(True, linewidth=0.3)
+    ax_mu.legend(fontsize=7)
+
+    if test is not None:
+        ax = figure.add_subplot(grid[1, :])
+        pred = prediction
+        kappa = pred.kappa if pred is not None else 1.0 / math.tan(math.radians(phi))
+        mu_plus = pred.mu_plus if pred is not None else float(apparent_friction(test.mu0, phi)[0])
+        mu_minus = pred.mu_minus if pred is not None else float(apparent_friction(test.mu0, phi)[1])
+        lo = min(-60.0, -test.onset_backward_deg - 10 if math.isfinite(test.onset_backward_deg)
+                 else -60.0)
+        hi = 30.0
+        alpha = np.linspace(lo, hi, 400)
+        needed = -(np.tan(np.radians(alpha)) + kappa)
+        ax.plot(alpha, needed, color="k", linewidth=1.0,
+                label="friction needed to stay at rest, −(tan α + κ), κ = %.4f" % kappa)
+        ax.axhline(-mu_plus, color="C0", linewidth=0.8, label=f"−μ+ = {-mu_plus:.4f}")
+        ax.axhline(mu_minus, color="C3", linewidth=0.8, label=f"μ− = {mu_minus:.4f}")
+        shown = (test.tilt_deg >= lo) & (test.tilt_deg <= hi)
+        for value, colour, label in ((0, "0.5", "simulated: held"),
+                                     (1, "C0", "simulated: slid forward"),
+                                     (-1, "C3", "simulated: slid backward")):
+            chosen = shown & (test.motion == value)
+            ax.plot(test.tilt_deg[chosen],
+                    -(np.tan(np.radians(test.tilt_deg[chosen])) + kappa), ".",
+                    color=colour, markersize=4, label=label)
+        if math.isfinite(test.onset_forward_deg):
+            ax.axvline(test.onset_forward_deg, color="C0", linewidth=1.2)
+            ax.annotate(f"model forward onset\nα = {test.onset_forward_deg:.3f}°",
+                        (test.onset_forward_deg, 0.9), fontsize=7, color="C0",
+                        xytext=(4, 0), textcoords="offset points")
+        if math.isfinite(test.onset_backward_deg):
+            ax.axvline(-test.onset_backward_deg, color="C3", linewidth=1.2)
+            ax.annotate(f"model backward onset\nα = {-test.onset_backward_deg:.3f}°",
+                        (-test.onset_backward_deg, 0.9), fontsize=7, color="C3",
+                        xytext=(4, 0), textcoords="offset points")
+        paper_f = math.degrees(math.atan(mu_plus))
+        paper_b = math.degrees(math.atan(mu_minus))
+        ax.axvline(paper_f, color="C0", linewidth=0.8, linestyle=":")
+        ax.axvline(-paper_b, color="C3", linewidth=0.8, linestyle=":")
+        ax.annotate(f"tan α = μ+\n{paper_f:.2f}°", (paper_f, -1.1), fontsize=7, color="C0",
+                    xytext=(4, 0), textcoords="offset points")
+        ax.annotate(f"tan α = −μ−\n{-paper_b:.2f}°", (-paper_b, -1.1), fontsize=7, color="C3",
+                    xytext=(4, 0), textcoords="offset points")
+        ax.set_xlim(lo, hi)
+        ax.set_ylim(-1.3, 1.3)
+        ax.set_xlabel("tilt α of the surface, downhill toward +X (deg)")
+        ax.set_ylabel("friction / normal load")
+        ax.set_title(
+            f"simulated slope test, motor off, μ0 = {test.mu0:.4f}: held where the needed "
+            "friction lies between −μ+ and μ−", fontsize=9,
+        )
+        ax.grid(True, linewidth=0.3)
+        ax.legend(fontsize=7, loc="lower left")
+    target = Path(path)
+    with atomic_path(target) as tmp:
+        figure.savefig(tmp, format="png")
+    return target
