@@ -404,7 +404,13 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
             }
 
             if theta_event.is_finite() {
-                let t_event = if theta_event >= 1.0 { t + h_try } else { t + theta_event * h_try };
+                let t_event = if theta_event < 1.0 {
+                    t + theta_event * h_try
+                } else if lands_on_stop {
+                    t_stop
+                } else {
+                    t + h_try
+                };
                 if theta_event >= 1.0 {
                     y_dense = y1;
                 } else {
@@ -440,6 +446,9 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
                 touching = now_touching;
                 t = t_event;
                 y = y_dense;
+                if t >= t_stop {
+                    stop_index = (stop_index + 1).min(stops.len() - 1);
+                }
                 self.model.derivatives(t, &y, &mut f);
                 g_start.copy_from_slice(&self.model.diag.events);
                 if !S::ADAPTIVE {

@@ -377,3 +377,18 @@ fn accelerations_are_the_derivatives_of_the_velocities() {
     let amplitude = ax.iter().fold(0.0f64, |m, a| m.max(a.abs()));
     assert!(worst < 1e-4 * amplitude, "{worst:e} of {amplitude:e}");
 }
+
+#[test]
+fn default_tolerances_are_within_the_documented_accuracy_over_ten_seconds() {
+    // X, Z within 1e-6 m and θ within 1e-5 rad of a converged solution (docs/numerics.md).
+    let p = Params::table1();
+    let mut converged = p.clone();
+    converged.solver.rtol = 1e-12;
+    converged.solver.atol = 1e-15;
+    let (a, b) = (run(&p, 10.0, 100.0), run(&converged, 10.0, 100.0));
+    for (name, tolerance) in [("x_m", 1e-6), ("z_m", 1e-6), ("theta_rad", 1e-5)] {
+        let worst = col(&a, name).iter().zip(col(&b, name)).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
+        assert!(worst < tolerance, "{name}: {worst:e}");
+    }
+    assert!(a.summary.hop_count > 40, "{:?}", a.summary);
+}

@@ -234,6 +234,16 @@ def _span(result: Any) -> tuple[float, float]:
         fail(str(err))
 
 
+def _clip_window(opts: dict[str, Any], result: Any, failure: str) -> None:
+    """After a numerical failure, animate what was computed: the window ends at the last
+    sample."""
+    last = float(result["t_s"][-1])
+    if opts["start_s"] is not None and opts["start_s"] > last:
+        fail(f"{failure} (nothing computed after --start {opts['start_s']:g} s)")
+    if opts["end_s"] is not None:
+        opts["end_s"] = min(opts["end_s"], last)
+
+
 def _frame_progress(label: str) -> Callable[[int, int], None]:
     """A rich progress bar of frames on stderr, on a terminal only."""
     console = stderr_console()
@@ -382,14 +392,15 @@ def animate(
         fps=opts["fps"],
         check=_checker(fmt or "", opts),
     )
-    if failure is not None and opts["end_s"] is not None:
-        opts["end_s"] = min(opts["end_s"], float(result["t_s"][-1]))
+    if failure is not None:
+        _clip_window(opts, result, failure)
     if source is not None:
         _rate_note(result, opts["speed"], opts["fps"])
     make_parent(output)
     info = write_animation(result, output, progress=_frame_progress("rendering"), **opts)
+    frames = f"{info.frames} frame{'s' if info.frames != 1 else ''}"
     stdout_console().print(
-        f"wrote {info.frames} frames ({info.size_px[0]}x{info.size_px[1]}, {info.fps:g} frames/s, "
+        f"wrote {frames} ({info.size_px[0]}x{info.size_px[1]}, {info.fps:g} frames/s, "
         f"{info.frames / info.fps:.1f} s of video) of t = {info.start_s:g} to {info.end_s:g} s "
         f"at {info.speed:g}× real time, vertical ×{info.factor:g}, to {output}"
     )
@@ -461,8 +472,8 @@ def report(
         fps=opts["fps"],
         check=check,
     )
-    if failure is not None and opts["end_s"] is not None:
-        opts["end_s"] = min(opts["end_s"], float(result["t_s"][-1]))
+    if failure is not None:
+        _clip_window(opts, result, failure)
     if source is not None and animation != "none":
         _rate_note(result, opts["speed"], opts["fps"])
     make_parent(output)

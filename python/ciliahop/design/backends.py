@@ -190,6 +190,7 @@ class DaskBackend(Backend):
         self.address = address
         if client is not None:
             self.client = client
+            self.address = client.scheduler.address
         elif cluster is not None:
             if cluster != "local":
                 raise BackendError(f'unknown cluster "{cluster}" (valid: "local")')
@@ -275,20 +276,60 @@ class DaskBackend(Backend):
 def _connect(address: str, timeout_s: float) -> Any:
     from distributed import Client
 
+    _check_scheduler(address, timeout_s)
     try:
         return Client(address, timeout=timeout_s, set_as_default=False)
-    except (OSError, TimeoutError) as err:
+    except Exception as err:
         raise BackendError(
-            f"cannot reach the Dask scheduler at {address} within {timeout_s:g} s ({_reason(err)}); "
-            "check the address, or start one with `dask scheduler` (or use --cluster local)"
+            f"cannot connect to the Dask scheduler at {address} ({_reason(err)})"
         ) from None
+
+
+def _check_scheduler(address: str, timeout_s: float) -> None:
+    """Ask `address` who it is, within `timeout_s`: an unreachable or foreign server is a
+    clear error here rather than a hang (or a half-made Client) later."""
+    import asyncio
+
+    from distributed.comm import parse_address
+    from distributed.comm.addressing import parse_host_port
+    from distributed.core import rpc
+
+    try:
+        scheme, location = parse_address(address)
+        if scheme in ("tcp", "tls"):
+            parse_host_port(location)
     except (ValueError, TypeError) as err:
         raise BackendError(
-            f'"{address}" is not a scheduler address ({err}); give tcp://HOST:PORT'
+            f'"{address}" is not a scheduler address ({_reason(err)}); give tcp://HOST:PORT'
         ) from None
+
+    async def identity() -> Any:
+        remote = rpc(address, timeout=timeout_s)
+        try:
+            return await asyncio.wait_for(remote.identity(), timeout_s)
+        finally:
+            await remote.close_rpc()
+
+    unreachable = (
+        f"cannot reach the Dask scheduler at {address} within {timeout_s:g} s"
+    )
+    hint = "check the address, or start one with `dask scheduler` (or use --cluster local)"
+    try:
+        info = asyncio.run(identity())
+    except (OSError, TimeoutError, asyncio.TimeoutError) as err:
+        raise BackendError(f"{unreachable} ({_reason(err)}); {hint}") from None
+    except Exception as err:
+        raise BackendError(
+            f"{address} answered but not as a Dask scheduler ({type(err).__name__}); {hint}"
+        ) from None
+    if not isinstance(info, dict) or info.get("type") != "Scheduler":
+        kind = info.get("type") if isinstance(info, dict) else type(info).__name__
+        raise BackendError(f"{address} is a Dask {kind}, not a scheduler; {hint}")
 
 
 def _reason(err: BaseException) -> str:
+    if isinstance(err, TimeoutError) and not str(err):
+        return "no answer"
     text = " ".join(str(err).split())
     return text[:200] if text else type(err).__name__
 

@@ -185,7 +185,7 @@ def _sweep_heat(
     xv = data[x].to_numpy(dtype=float)
     yv = data[y].to_numpy(dtype=float)
     zv = data[metric].to_numpy(dtype=float)
-    bins = int(np.clip(round(math.sqrt(max(len(zv), 1) / 2)), 6, 30))
+    bins = int(np.clip(round(math.sqrt(max(len(zv), 1) / 4)), 5, 30))  # ~4 runs a cell
     x_levels, y_levels = _levels(xv), _levels(yv)
     x_edges = _edges(xv, x_levels, bins, log_x)
     y_edges = _edges(yv, y_levels, bins, log_y)

@@ -51,8 +51,14 @@ class Table:
     def has(self, name: str) -> bool:
         return name in self.text
 
-    def error(self, message: str, *, row: int | None = None, column: str | None = None,
-              value: object = None) -> MeasurementError:
+    def error(
+        self,
+        message: str,
+        *,
+        row: int | None = None,
+        column: str | None = None,
+        value: object = None,
+    ) -> MeasurementError:
         """An error pointing at data row `row` (0-based) of this file."""
         line = None if row is None else int(self.lines[row])
         return MeasurementError(message, key=column, value=value, file=self.path, line=line)
@@ -68,12 +74,16 @@ class Table:
                 shown = f'"{raw}"' if raw else "an empty field"
                 raise self.error(
                     f"column `{name}`: {shown} is not a number{shown_unit}",
-                    row=row, column=name, value=raw,
+                    row=row,
+                    column=name,
+                    value=raw,
                 ) from None
             if not math.isfinite(x):
                 raise self.error(
                     f"column `{name}` = {format_value(x)}: must be a finite number{shown_unit}",
-                    row=row, column=name, value=x,
+                    row=row,
+                    column=name,
+                    value=x,
                 )
             values[row] = x
         return values
@@ -148,7 +158,9 @@ def read_table(
             raise MeasurementError(
                 f"missing column `{name}`{hint} (the header has: {', '.join(header)}; "
                 f"a {what} needs {', '.join(required)})",
-                key=name, file=file, line=header_line,
+                key=name,
+                file=file,
+                line=header_line,
             )
 
     wanted = [n for n in (*required, *optional) if n in header]
@@ -158,9 +170,9 @@ def read_table(
     for number, fields in rows[1:]:
         if len(fields) != len(header):
             raise MeasurementError(
-                f"{len(fields)} fields, but the header has {len(header)} "
-                f"({', '.join(header)})",
-                file=file, line=number,
+                f"{len(fields)} fields, but the header has {len(header)} ({', '.join(header)})",
+                file=file,
+                line=number,
             )
         for name in wanted:
             table.text[name].append(fields[index[name]])

@@ -131,6 +131,7 @@ def trajectory(
 ) -> Trajectory:
     """A `Trajectory` from arrays, checked as `read_trajectory` checks a file (the error names
     the sample index)."""
+
     def array(name: str, values: npt.ArrayLike | None) -> npt.NDArray[np.float64] | None:
         if values is None:
             return None
@@ -158,8 +159,9 @@ def trajectory(
         )
 
     def where(row: int, message: str, value: float) -> MeasurementError:
-        return MeasurementError(message.replace("column `t_s`", f"t_s[{row}]"), key="t_s",
-                                value=value)
+        return MeasurementError(
+            message.replace("column `t_s`", f"t_s[{row}]"), key="t_s", value=value
+        )
 
     _check_times(t, where)
     return Trajectory(t, x, columns["z_m"], columns["theta_rad"])
@@ -197,12 +199,13 @@ def lowpass(
         raise ConfigError(
             f"cutoff {format_value(float(cutoff_hz))} Hz: must be > 0 and below the Nyquist "
             f"frequency {0.5 * rate:.6g} Hz of the {rate:.6g} Hz samples",
-            key="cutoff_hz", value=cutoff_hz,
+            key="cutoff_hz",
+            value=cutoff_hz,
         )
     grid = t if even else np.arange(t[0], t[-1] + 0.5 * step, step)
     x_grid = x if even else np.interp(grid, t, x)
     sos = signal.butter(order, cutoff_hz, btype="low", fs=rate, output="sos")
-    padlen = min(grid.shape[0] - 1, int(math.ceil(3.0 * rate / cutoff_hz)))
+    padlen = min(grid.shape[0] - 1, math.ceil(3.0 * rate / cutoff_hz))
     filtered = signal.sosfiltfilt(sos, x_grid, padtype="odd", padlen=padlen)
     return filtered if even else np.interp(t, grid, filtered)
 
@@ -224,7 +227,11 @@ def _simulation_rate(measured: Trajectory) -> float:
     even, step = _even_grid(measured.t_s)
     # on an even grid the simulation samples at the measured instants; otherwise finely
     # enough that linear interpolation between its samples is exact to well below a micron
-    return 1.0 / step if even else min(20_000.0, max(1000.0, 4.0 / float(np.min(np.diff(measured.t_s)))))
+    return (
+        1.0 / step
+        if even
+        else min(20_000.0, max(1000.0, 4.0 / float(np.min(np.diff(measured.t_s)))))
+    )
 
 
 def simulate_at(
@@ -243,14 +250,17 @@ def simulate_at(
             continue
         t = np.asarray(result["t_s"])
         out.append(
-            {name: np.interp(t_rel, t, np.asarray(result[name]))
-             for name in ("x_m", "z_m", "theta_rad")}
+            {
+                name: np.interp(t_rel, t, np.asarray(result[name]))
+                for name in ("x_m", "z_m", "theta_rad")
+            }
         )
     return out
 
 
-def _offset(simulated: npt.NDArray[np.float64], measured: npt.NDArray[np.float64],
-            align: str) -> float:
+def _offset(
+    simulated: npt.NDArray[np.float64], measured: npt.NDArray[np.float64], align: str
+) -> float:
     if align == "first":
         return float(measured[0] - simulated[0])
     return float(np.mean(measured - simulated))
@@ -332,7 +342,8 @@ def _check_align(align: str) -> None:
     if align not in ALIGN_MODES:
         raise ConfigError(
             f'align "{align}": must be one of ' + ", ".join(f'"{m}"' for m in ALIGN_MODES),
-            key="align", value=align,
+            key="align",
+            value=align,
         )
 
 
@@ -360,7 +371,8 @@ def compare_with_params(
             result = _failed_run(measured, params)
             raise SimulationError(
                 f"the simulation failed: {(result.error or {}).get('message')}",
-                result=result, kind=str((result.error or {}).get("kind", "Unknown")),
+                result=result,
+                kind=str((result.error or {}).get("kind", "Unknown")),
                 time_s=float((result.error or {}).get("time_s", math.nan)),
             )
     x_offset = _offset(simulated["x_m"], measured.x_m, align)
@@ -402,8 +414,9 @@ def compare_with_params(
 
 def _failed_run(measured: Trajectory, params: Params) -> Result:
     rate = _simulation_rate(measured)
-    (result,) = simulate_batch([params], measured.duration_s + 1.0 / rate, preset=None,
-                               rate_hz=rate)
+    (result,) = simulate_batch(
+        [params], measured.duration_s + 1.0 / rate, preset=None, rate_hz=rate
+    )
     return result
 
 
@@ -453,27 +466,38 @@ def plot_comparison(
     t = first.t_s
     figure = Figure(figsize=(8.0, 8.0), dpi=100, layout="constrained")
     FigureCanvasAgg(figure)
-    ax_x, ax_v, ax_r = figure.subplots(3, 1, sharex=True,
-                                       gridspec_kw={"height_ratios": [3, 2, 1.5]})
+    ax_x, ax_v, ax_r = figure.subplots(
+        3, 1, sharex=True, gridspec_kw={"height_ratios": [3, 2, 1.5]}
+    )
     ax_x.plot(t, 1e3 * first.x_measured_m, ".", color="0.55", markersize=2.0, label="measured")
     ax_v.plot(t, 1e3 * first.vx_measured_m_s, color="0.35", linewidth=1.2, label="measured")
     styles = ("C0", "C3", "C2", "C1")
     for i, (label, comparison) in enumerate(comparisons):
         colour = styles[i % len(styles)]
         rmse = comparison.rmse_x_m * 1e3
-        ax_x.plot(t, 1e3 * comparison.x_simulated_m, color=colour, linewidth=1.2,
-                  label=f"{label} (RMSE {rmse:.3g} mm)")
-        ax_v.plot(t, 1e3 * comparison.vx_simulated_m_s, color=colour, linewidth=1.0,
-                  label=label)
-        ax_r.plot(t, 1e3 * (comparison.x_simulated_m - comparison.x_measured_m), color=colour,
-                  linewidth=0.8, label=label)
+        ax_x.plot(
+            t,
+            1e3 * comparison.x_simulated_m,
+            color=colour,
+            linewidth=1.2,
+            label=f"{label} (RMSE {rmse:.3g} mm)",
+        )
+        ax_v.plot(t, 1e3 * comparison.vx_simulated_m_s, color=colour, linewidth=1.0, label=label)
+        ax_r.plot(
+            t,
+            1e3 * (comparison.x_simulated_m - comparison.x_measured_m),
+            color=colour,
+            linewidth=0.8,
+            label=label,
+        )
     ax_x.set_ylabel(r"$X_G$ (mm)")
     ax_x.legend(fontsize=8, loc="upper left")
     ax_v.set_ylabel(r"$\dot X_G$ (mm/s)")
     ax_v.legend(fontsize=8, loc="upper left")
     ax_v.set_title(
         f"velocity: zero-phase 3rd-order Butterworth low-pass at {first.cutoff_hz:g} Hz "
-        "(Fig. 4b), measured and simulated alike", fontsize=8,
+        "(Fig. 4b), measured and simulated alike",
+        fontsize=8,
     )
     ax_r.axhline(0.0, color="k", linewidth=0.5)
     ax_r.set_ylabel("simulated −\nmeasured X (mm)")
@@ -482,8 +506,10 @@ def plot_comparison(
         ax.grid(True, linewidth=0.3)
     ax_r.set_xlim(float(t[0]), float(t[-1]))
     figure.suptitle(
-        title if title is not None else f"{first.measured.name}: measured and simulated X(t) "
-        "(Fig. 9)", fontsize=10,
+        title
+        if title is not None
+        else f"{first.measured.name}: measured and simulated X(t) (Fig. 9)",
+        fontsize=10,
     )
     target = Path(path)
     with atomic_path(target) as tmp:

@@ -141,8 +141,13 @@ def motor_time_constant_s(params: Params) -> float:
     """The motor's time constant (s): mechanical J_M R_M / (K_τ K_E + ν_M R_M) from eq. 11,
     plus the electrical L_M / R_M of eq. 10 when an inductance is given."""
     m = params.motor
-    mechanical = m.rotor_inertia_kg_m2 * m.resistance_ohm / (
-        m.torque_constant_n_m_a * m.back_emf_v_s_rad + m.viscous_damping_n_m_s_rad * m.resistance_ohm
+    mechanical = (
+        m.rotor_inertia_kg_m2
+        * m.resistance_ohm
+        / (
+            m.torque_constant_n_m_a * m.back_emf_v_s_rad
+            + m.viscous_damping_n_m_s_rad * m.resistance_ohm
+        )
     )
     return mechanical + m.inductance_h / m.resistance_ohm
 
@@ -151,7 +156,8 @@ def _hz_per_volt(params: Params) -> float:
     # steady state of eq. 11 with ω̇ = 0: ω = K_τ V_M / (K_τ K_E + ν_M R_M)
     m = params.motor
     gain = m.torque_constant_n_m_a / (
-        m.torque_constant_n_m_a * m.back_emf_v_s_rad + m.viscous_damping_n_m_s_rad * m.resistance_ohm
+        m.torque_constant_n_m_a * m.back_emf_v_s_rad
+        + m.viscous_damping_n_m_s_rad * m.resistance_ohm
     )
     return gain / (2.0 * math.pi)
 
@@ -268,18 +274,23 @@ def read_frequency_measurements(path: str | os.PathLike[str]) -> FrequencyMeasur
             raise table.error(
                 f"column `duty` = {format_value(float(d))}: a PWM duty must be in [0, 1] "
                 "(a fraction, not a percentage)",
-                row=row, column="duty", value=float(d),
+                row=row,
+                column="duty",
+                value=float(d),
             )
     for row, f in enumerate(freq):
         if f < 0.0:
             raise table.error(
                 f"column `frequency_hz` = {format_value(float(f))}: must be ≥ 0 (Hz)",
-                row=row, column="frequency_hz", value=float(f),
+                row=row,
+                column="frequency_hz",
+                value=float(f),
             )
     if not np.any(duty > 0.0):
         raise MeasurementError(
             "every measurement is at duty 0: no supply voltage can explain them",
-            key="duty", file=table.path,
+            key="duty",
+            file=table.path,
         )
     return FrequencyMeasurements(table.path, duty, freq)
 
@@ -332,7 +343,8 @@ def _check_duties(duties: Sequence[float]) -> npt.NDArray[np.float64]:
         if not (math.isfinite(d) and 0.0 <= d <= 1.0):
             raise ConfigError(
                 f"duty {format_value(float(d))}: a PWM duty must be in [0, 1]",
-                key="duties", value=float(d),
+                key="duties",
+                value=float(d),
             )
     return values
 
@@ -389,7 +401,8 @@ def frequency_sweep(
         raise ConfigError(
             f"a sensor rate of {rate_hz:g} Hz is too low for the motor's {highest:.4g} Hz at duty "
             f"{values.max():g}: give a rate of at least {math.ceil(2.5 * highest):d} Hz",
-            key="rate_hz", value=rate_hz,
+            key="rate_hz",
+            value=rate_hz,
         )
     if sensor_point_m is None:
         cilia = params.cilia
@@ -398,12 +411,13 @@ def frequency_sweep(
             float(np.mean(cilia.values("root_z_m"))),
         )
 
-    samples = int(round(window_s * rate_hz))
+    samples = round(window_s * rate_hz)
     if samples < 8:
         raise ConfigError(
             f"a window of {window_s:g} s at {rate_hz:g} Hz holds {samples} samples; "
             "the FFT needs at least 8",
-            key="window_s", value=window_s,
+            key="window_s",
+            value=window_s,
         )
     duration = settle_s + window_s
     runs = simulate_batch(
@@ -422,7 +436,8 @@ def frequency_sweep(
             error = run.error or {}
             raise ConfigError(
                 f"the run at duty {values[i]:g} failed: {error.get('message', 'unknown error')}",
-                key="duties", value=float(values[i]),
+                key="duties",
+                value=float(values[i]),
             )
         signal = sensor_signal(run, sensor_point_m, axis)[-samples:]
         peak = dominant_frequency(signal, rate_hz)
@@ -467,28 +482,47 @@ def plot_frequency(
         hi = max(hi, float(np.max(measured.duty)))
     line = np.linspace(0.0, hi, 50)
     ax.plot(
-        100 * line, no_load_frequency_hz(sweep.params, line), color="0.45", linestyle="--",
-        linewidth=1.0, label=f"no load, duty·V/(2π$K_E$), V = {volts:g} V",
+        100 * line,
+        no_load_frequency_hz(sweep.params, line),
+        color="0.45",
+        linestyle="--",
+        linewidth=1.0,
+        label=f"no load, duty·V/(2π$K_E$), V = {volts:g} V",
     )
     fit = sweep.fit
     if math.isfinite(fit.slope_hz):
         ax.plot(
-            100 * line, fit.slope_hz * line + fit.intercept_hz, color="C0", linewidth=1.0,
+            100 * line,
+            fit.slope_hz * line + fit.intercept_hz,
+            color="C0",
+            linewidth=1.0,
             label=f"fit: {fit.slope_hz:.2f}·duty {fit.intercept_hz:+.2f} Hz",
         )
     ax.plot(
-        100 * sweep.duty, sweep.frequency_hz, "o", color="C0", markersize=5,
+        100 * sweep.duty,
+        sweep.frequency_hz,
+        "o",
+        color="C0",
+        markersize=5,
         label="simulated sensor, FFT",
     )
     if measured is not None:
         ax.plot(
-            100 * measured.duty, measured.frequency_hz, "s", color="C3", markersize=5,
-            markerfacecolor="none", label="measured",
+            100 * measured.duty,
+            measured.frequency_hz,
+            "s",
+            color="C3",
+            markersize=5,
+            markerfacecolor="none",
+            label="measured",
         )
         if voltage is not None:
             model = voltage.supply_voltage_v * _hz_per_volt(sweep.params) * line
             ax.plot(
-                100 * line, model, color="C3", linewidth=1.0,
+                100 * line,
+                model,
+                color="C3",
+                linewidth=1.0,
                 label=f"model at the estimated V = {voltage.supply_voltage_v:.3f} V",
             )
     ax.set_xlabel("PWM duty (%)")

@@ -17,6 +17,7 @@ eqs. 1-3; `slope_test` runs the test in the simulator.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 from collections.abc import Sequence
@@ -86,8 +87,9 @@ def mu0_from_angle(angle_deg: npt.ArrayLike, direction: str | Sequence[str], phi
     t = math.tan(math.radians(phi_deg))
     directions = np.broadcast_to(
         np.asarray(
-            [_direction(direction)] if isinstance(direction, str) else
-            [_direction(d) for d in direction]
+            [_direction(direction)]
+            if isinstance(direction, str)
+            else [_direction(d) for d in direction]
         ),
         mu.shape if mu.ndim else (1,),
     )
@@ -103,7 +105,8 @@ def _direction(text: str) -> str:
     if name not in DIRECTIONS:
         raise ConfigError(
             f'direction "{text}": must be "forward" (sliding toward +X) or "backward"',
-            key="direction", value=text,
+            key="direction",
+            value=text,
         )
     return name
 
@@ -115,7 +118,8 @@ def cilia_angle_deg(params: Params) -> float:
         raise ConfigError(
             f"`cilia.angle_deg` = {format_value(list(angles))}: the slope test inverts eq. 7 at "
             "one cilia angle; give a single value (--set cilia.angle_deg=...)",
-            key="cilia.angle_deg", value=list(angles),
+            key="cilia.angle_deg",
+            value=list(angles),
         )
     return float(angles[0])
 
@@ -151,7 +155,9 @@ def read_slope_angles(path: str | os.PathLike[str]) -> SlopeAngles:
             raise table.error(
                 f'column `direction` = "{raw}": must be "forward" (sliding toward +X, μ+) or '
                 '"backward" (toward −X, μ−)',
-                row=row, column="direction", value=raw,
+                row=row,
+                column="direction",
+                value=raw,
             )
         directions.append(name)
     angles = table.numbers("angle_deg", unit="deg")
@@ -160,7 +166,9 @@ def read_slope_angles(path: str | os.PathLike[str]) -> SlopeAngles:
             raise table.error(
                 f"column `angle_deg` = {format_value(float(a))}: a slope angle must be strictly "
                 "between 0° and 90°",
-                row=row, column="angle_deg", value=float(a),
+                row=row,
+                column="angle_deg",
+                value=float(a),
             )
     return SlopeAngles(
         table.path, tuple(table.text["trial"]), tuple(directions), angles, table.lines
@@ -249,7 +257,9 @@ def identify_mu0(angles: SlopeAngles, phi_deg: float) -> FrictionIdentification:
                 f"column `angle_deg` = {format_value(float(angles.angle_deg[row]))} (forward): "
                 f"eq. 7 caps μ+ = tan α below 1/tan φ, so a forward angle must be below "
                 f"{limit:.4g}° at the cilia angle φ = {phi_deg:g}°",
-                key="angle_deg", value=float(angles.angle_deg[row]), file=angles.path,
+                key="angle_deg",
+                value=float(angles.angle_deg[row]),
+                file=angles.path,
                 line=int(angles.lines[row]) if angles.path is not None else None,
             )
     forward = np.asarray([d == "forward" for d in angles.direction])
@@ -305,11 +315,15 @@ class _Cilia:
     def static_forces(self, z_m: float, theta: float) -> tuple[npt.NDArray[np.float64], ...]:
         """Tip offsets (a_i, b_i) of eq. 4 and the root forces (F_ix, F_iz) of eq. 6 with all
         rates zero (the dampers carry nothing at rest)."""
-        a = self.root_x * math.cos(theta) - self.root_z * math.sin(theta) - self.length * np.cos(
-            theta + self.phi
+        a = (
+            self.root_x * math.cos(theta)
+            - self.root_z * math.sin(theta)
+            - self.length * np.cos(theta + self.phi)
         )
-        b = self.root_x * math.sin(theta) + self.root_z * math.cos(theta) - self.length * np.sin(
-            theta + self.phi
+        b = (
+            self.root_x * math.sin(theta)
+            + self.root_z * math.cos(theta)
+            - self.length * np.sin(theta + self.phi)
         )
         pz = z_m + b
         s, c = np.sin(theta + self.phi), np.cos(theta + self.phi)
@@ -368,7 +382,8 @@ def rest_state(params: Params, slope_deg: float) -> RestState:
     if not g > 0.0:
         raise ConfigError(
             "`environment.gravity_m_s2` = 0: the slope test needs gravity to load the cilia",
-            key="environment.gravity_m_s2", value=g,
+            key="environment.gravity_m_s2",
+            value=g,
         )
     cilia = _Cilia.of(params)
     alpha = math.radians(slope_deg)
@@ -403,9 +418,38 @@ def rest_state(params: Params, slope_deg: float) -> RestState:
         force, torque, *_ = balance(z_m, theta)
         return [force / load_n, torque / (load_n * arm_m)]
 
+    def converged(z_m: float, theta: float) -> bool:
+        force, torque, *_ = balance(z_m, theta)
+        return abs(force) < 1e-9 * load_n and abs(torque) < 1e-9 * load_n * arm_m
+
     solution = optimize.root(residual, [1.0, 0.0], method="hybr", options={"xtol": 1e-13})
     theta = float(solution.x[1] * pitch_scale)
     z_m = touch_height(theta) - float(solution.x[0]) * depth_scale
+    if not converged(z_m, theta):
+        # Powell's method can stall where cilia lift off (the balance is only piecewise
+        # smooth); fall back to nested bracketing: the depth carrying the load at each pitch
+        # (Σ F_iz grows with depth), then the pitch where the torque vanishes
+        def height(theta: float) -> float:
+            top = touch_height(theta)
+
+            def excess(depth: float) -> float:
+                return balance(top - depth * depth_scale, theta)[0] / load_n
+
+            deep = 2.0
+            while excess(deep) < 0.0:
+                deep *= 2.0
+            return top - optimize.brentq(excess, 0.0, deep, xtol=1e-15) * depth_scale
+
+        def torque_at(u: float) -> float:
+            theta = u * pitch_scale
+            return balance(height(theta), theta)[1] / (load_n * arm_m)
+
+        lo, hi = -1.0, 1.0
+        while torque_at(lo) * torque_at(hi) > 0.0 and hi < 1e6:
+            lo, hi = 2.0 * lo, 2.0 * hi
+        u = optimize.brentq(torque_at, lo, hi, xtol=1e-14)
+        theta = u * pitch_scale
+        z_m = height(theta)
     force, torque, w, push, rho = balance(z_m, theta)
     if not (abs(force) < 1e-6 * load_n and abs(torque) < 1e-6 * load_n * arm_m):
         raise CiliahopError(
@@ -413,8 +457,10 @@ def rest_state(params: Params, slope_deg: float) -> RestState:
             f"left a force of {force:.3g} N and a torque of {torque:.3g} N·m"
         )
     sliding = (
-        "forward" if rho < -float(cilia.mu_plus.min())
-        else "backward" if rho > float(cilia.mu_minus.min())
+        "forward"
+        if rho < -float(cilia.mu_plus.min())
+        else "backward"
+        if rho > float(cilia.mu_minus.min())
         else None
     )
     return RestState(
@@ -477,9 +523,7 @@ def predicted_onset(params: Params) -> OnsetPrediction:
     limit = 89.0
     forward = optimize.brentq(excess, -limit, limit, args=(mu_plus,), xtol=1e-12)
     backward = optimize.brentq(excess, -limit, limit, args=(-mu_minus,), xtol=1e-12)
-    uniform = all(
-        np.ptp(v) == 0.0 for v in (cilia.phi, cilia.mu_plus, cilia.length, cilia.root_z)
-    )
+    uniform = all(np.ptp(v) == 0.0 for v in (cilia.phi, cilia.mu_plus, cilia.length, cilia.root_z))
     if uniform:
         phi = float(cilia.phi[0])
         mu0 = float(np.asarray(params.cilia.values("friction_mu0"))[0])
@@ -572,8 +616,11 @@ def slope_test(
     Returns:
         The `SlopeTest`; each onset is the first sliding tilt of its final bracket.
     """
-    for name, value in (("step_deg", step_deg), ("tolerance_deg", tolerance_deg),
-                        ("hold_s", hold_s)):
+    for name, value in (
+        ("step_deg", step_deg),
+        ("tolerance_deg", tolerance_deg),
+        ("hold_s", hold_s),
+    ):
         if not (math.isfinite(value) and value > 0.0):
             raise ConfigError(f"`{name}` = {value!r}: must be a finite number > 0", key=name)
     if not 0.0 < max_tilt_deg < 90.0:
@@ -613,7 +660,7 @@ def slope_test(
             moved = float(x[-1] - x[0])
             done[alpha] = (moved, int(np.sign(moved)) if abs(moved) > threshold_m else 0)
 
-    count = int(math.floor(2 * max_tilt_deg / step_deg + 1e-9))
+    count = math.floor(2 * max_tilt_deg / step_deg + 1e-9)
     grid = [-max_tilt_deg + k * step_deg for k in range(count + 1)]
     run(grid)
 
@@ -624,7 +671,7 @@ def slope_test(
             points = [float(a) for a in np.linspace(held, slid, 9)[1:-1]]
             run(points)
             values = [held, *points, slid]
-            for near, far in zip(values[:-1], values[1:], strict=True):
+            for near, far in itertools.pairwise(values):
                 if done[near][1] != direction and done[far][1] == direction:
                     held, slid = near, far
                     break
@@ -643,9 +690,7 @@ def slope_test(
     k = 0
     while k < len(ordered) and motions[k] == -1:
         k += 1
-    onset_backward = (
-        -bisect(ordered[k], ordered[k - 1], -1) if 0 < k < len(ordered) else math.nan
-    )
+    onset_backward = -bisect(ordered[k], ordered[k - 1], -1) if 0 < k < len(ordered) else math.nan
     tilts = np.asarray(sorted(done))
     return SlopeTest(
         tilt_deg=tilts,
@@ -696,34 +741,44 @@ def plot_friction(
         if not chosen.any():
             continue
         ax_angle.plot(
-            position[chosen], angles.angle_deg[chosen], "o", color=colours[name],
+            position[chosen],
+            angles.angle_deg[chosen],
+            "o",
+            color=colours[name],
             label=f"{name} (toward {'+' if name == 'forward' else '−'}X)",
         )
         ax_angle.axhline(
-            float(angle_from_mu0(pooled.mean, name, phi)), color=colours[name], linewidth=0.8,
+            float(angle_from_mu0(pooled.mean, name, phi)),
+            color=colours[name],
+            linewidth=0.8,
             linestyle="--",
         )
-        ax_mu.plot(position[chosen], identification.mu0[chosen], "o", color=colours[name],
-                   label=name)
+        ax_mu.plot(
+            position[chosen], identification.mu0[chosen], "o", color=colours[name], label=name
+        )
         estimate = identification.forward if name == "forward" else identification.backward
         if estimate is not None and math.isfinite(estimate.ci95[0]):
             x = float(position[chosen].mean())
             ax_mu.errorbar(
-                x, estimate.mean,
+                x,
+                estimate.mean,
                 yerr=[[estimate.mean - estimate.ci95[0]], [estimate.ci95[1] - estimate.mean]],
-                fmt="D", color=colours[name], markerfacecolor="white", capsize=4,
+                fmt="D",
+                color=colours[name],
+                markerfacecolor="white",
+                capsize=4,
                 label=f"{name} mean {estimate.mean:.4f}, 95 % CI",
             )
     ax_angle.set_xticks(position, list(angles.trial), fontsize=7)
     ax_angle.set_xlabel("trial")
     ax_angle.set_ylabel("slope angle at the onset of sliding (deg)")
-    ax_angle.set_title(f"measured angles; dashed: eq. 7 at the pooled μ0, φ = {phi:g}°",
-                       fontsize=9)
+    ax_angle.set_title(f"measured angles; dashed: eq. 7 at the pooled μ0, φ = {phi:g}°", fontsize=9)
     ax_angle.grid(True, linewidth=0.3)
     ax_angle.legend(fontsize=8)
     if math.isfinite(pooled.ci95[0]):
-        ax_mu.axhspan(pooled.ci95[0], pooled.ci95[1], color="0.85", zorder=0,
-                      label="pooled 95 % CI")
+        ax_mu.axhspan(
+            pooled.ci95[0], pooled.ci95[1], color="0.85", zorder=0, label="pooled 95 % CI"
+        )
     ax_mu.axhline(pooled.mean, color="k", linewidth=1.0, label=f"pooled μ0 = {pooled.mean:.4f}")
     ax_mu.set_xticks(position, list(angles.trial), fontsize=7)
     ax_mu.set_xlabel("trial")
@@ -738,48 +793,85 @@ def plot_friction(
         kappa = pred.kappa if pred is not None else 1.0 / math.tan(math.radians(phi))
         mu_plus = pred.mu_plus if pred is not None else float(apparent_friction(test.mu0, phi)[0])
         mu_minus = pred.mu_minus if pred is not None else float(apparent_friction(test.mu0, phi)[1])
-        lo = min(-60.0, -test.onset_backward_deg - 10 if math.isfinite(test.onset_backward_deg)
-                 else -60.0)
+        lo = min(
+            -60.0,
+            -test.onset_backward_deg - 10 if math.isfinite(test.onset_backward_deg) else -60.0,
+        )
         hi = 30.0
         alpha = np.linspace(lo, hi, 400)
         needed = -(np.tan(np.radians(alpha)) + kappa)
-        ax.plot(alpha, needed, color="k", linewidth=1.0,
-                label="friction needed to stay at rest, −(tan α + κ), κ = %.4f" % kappa)
+        ax.plot(
+            alpha,
+            needed,
+            color="k",
+            linewidth=1.0,
+            label=f"friction needed to stay at rest, −(tan α + κ), κ = {kappa:.4f}",
+        )
         ax.axhline(-mu_plus, color="C0", linewidth=0.8, label=f"−μ+ = {-mu_plus:.4f}")
         ax.axhline(mu_minus, color="C3", linewidth=0.8, label=f"μ− = {mu_minus:.4f}")
         shown = (test.tilt_deg >= lo) & (test.tilt_deg <= hi)
-        for value, colour, label in ((0, "0.5", "simulated: held"),
-                                     (1, "C0", "simulated: slid forward"),
-                                     (-1, "C3", "simulated: slid backward")):
+        for value, colour, label in (
+            (0, "0.5", "simulated: held"),
+            (1, "C0", "simulated: slid forward"),
+            (-1, "C3", "simulated: slid backward"),
+        ):
             chosen = shown & (test.motion == value)
-            ax.plot(test.tilt_deg[chosen],
-                    -(np.tan(np.radians(test.tilt_deg[chosen])) + kappa), ".",
-                    color=colour, markersize=4, label=label)
+            ax.plot(
+                test.tilt_deg[chosen],
+                -(np.tan(np.radians(test.tilt_deg[chosen])) + kappa),
+                ".",
+                color=colour,
+                markersize=4,
+                label=label,
+            )
         if math.isfinite(test.onset_forward_deg):
             ax.axvline(test.onset_forward_deg, color="C0", linewidth=1.2)
-            ax.annotate(f"model forward onset\nα = {test.onset_forward_deg:.3f}°",
-                        (test.onset_forward_deg, 0.9), fontsize=7, color="C0",
-                        xytext=(4, 0), textcoords="offset points")
+            ax.annotate(
+                f"model forward onset\nα = {test.onset_forward_deg:.3f}°",
+                (test.onset_forward_deg, 0.9),
+                fontsize=7,
+                color="C0",
+                xytext=(4, 0),
+                textcoords="offset points",
+            )
         if math.isfinite(test.onset_backward_deg):
             ax.axvline(-test.onset_backward_deg, color="C3", linewidth=1.2)
-            ax.annotate(f"model backward onset\nα = {-test.onset_backward_deg:.3f}°",
-                        (-test.onset_backward_deg, 0.9), fontsize=7, color="C3",
-                        xytext=(4, 0), textcoords="offset points")
+            ax.annotate(
+                f"model backward onset\nα = {-test.onset_backward_deg:.3f}°",
+                (-test.onset_backward_deg, 0.9),
+                fontsize=7,
+                color="C3",
+                xytext=(4, 0),
+                textcoords="offset points",
+            )
         paper_f = math.degrees(math.atan(mu_plus))
         paper_b = math.degrees(math.atan(mu_minus))
         ax.axvline(paper_f, color="C0", linewidth=0.8, linestyle=":")
         ax.axvline(-paper_b, color="C3", linewidth=0.8, linestyle=":")
-        ax.annotate(f"tan α = μ+\n{paper_f:.2f}°", (paper_f, -1.1), fontsize=7, color="C0",
-                    xytext=(4, 0), textcoords="offset points")
-        ax.annotate(f"tan α = −μ−\n{-paper_b:.2f}°", (-paper_b, -1.1), fontsize=7, color="C3",
-                    xytext=(4, 0), textcoords="offset points")
+        ax.annotate(
+            f"tan α = μ+\n{paper_f:.2f}°",
+            (paper_f, -1.1),
+            fontsize=7,
+            color="C0",
+            xytext=(4, 0),
+            textcoords="offset points",
+        )
+        ax.annotate(
+            f"tan α = −μ−\n{-paper_b:.2f}°",
+            (-paper_b, -1.1),
+            fontsize=7,
+            color="C3",
+            xytext=(4, 0),
+            textcoords="offset points",
+        )
         ax.set_xlim(lo, hi)
         ax.set_ylim(-1.3, 1.3)
         ax.set_xlabel("tilt α of the surface, downhill toward +X (deg)")
         ax.set_ylabel("friction / normal load")
         ax.set_title(
             f"simulated slope test, motor off, μ0 = {test.mu0:.4f}: held where the needed "
-            "friction lies between −μ+ and μ−", fontsize=9,
+            "friction lies between −μ+ and μ−",
+            fontsize=9,
         )
         ax.grid(True, linewidth=0.3)
         ax.legend(fontsize=7, loc="lower left")

@@ -6,6 +6,7 @@
 """
 
 from .animate import AnimationInfo, FrameRenderer, read_run, write_animation
+from .report import write_report
 from .scene import Robot, Scene, State, scene
 
 __all__ = [
@@ -17,4 +18,5 @@ __all__ = [
     "read_run",
     "scene",
     "write_animation",
+    "write_report",
 ]

@@ -118,7 +118,10 @@ def read_run(path: str | os.PathLike[str]) -> Result:
     columns: dict[str, np.ndarray] = {}
     per_cilium: dict[str, dict[int, np.ndarray]] = {}
     for name in table.column_names:
-        array = table.column(name).to_numpy()
+        try:
+            array = table.column(name).to_numpy()
+        except pa.ArrowException as err:
+            raise ConfigError(f"cannot read its column {name} ({err})", file=file) from None
         if not np.issubdtype(array.dtype, np.number):
             raise ConfigError(f"column {name} is not numeric ({array.dtype})", file=file)
         base, bracket, index = name.partition("[")
@@ -342,7 +345,7 @@ class FrameRenderer:
         ax.set_aspect("equal", adjustable="box")
         ax.set_anchor("C")
         ax.tick_params(labelsize=font * 0.8, left=False, labelleft=False)
-        ax.xaxis.set_major_formatter(_MillimetreFormatter())
+        ax.xaxis.set_major_formatter(_millimetre_ticks())
         ax.set_xlabel("X (mm, true scale)", fontsize=font * 0.8, labelpad=1)
         for side in ("top", "right", "left"):
             ax.spines[side].set_visible(False)
@@ -561,10 +564,10 @@ class FrameRenderer:
             low = min(0.0, float(clearance.min()) * scale)
             high = max(float(clearance.max()) * scale, 1e-3)
             strip.fill_between(
-                t,
+                t[::stride],
                 low,
                 high,
-                where=touching,
+                where=touching[::stride],
                 color=CONTACT_COLOUR,
                 alpha=0.25,
                 linewidth=0,
@@ -730,13 +733,11 @@ class FrameRenderer:
         return float(col), float(self.size_px[1] - row_up)
 
 
-class _MillimetreFormatter:
+def _millimetre_ticks() -> Any:
     """Axis ticks of metres shown in mm."""
+    from matplotlib.ticker import FuncFormatter
 
-    def __new__(cls) -> Any:
-        from matplotlib.ticker import FuncFormatter
-
-        return FuncFormatter(lambda value, _pos: f"{value * 1e3:g}")
+    return FuncFormatter(lambda value, _pos: f"{value * 1e3:g}")
 
 
 # ---------------------------------------------------------------------------------------------

@@ -9,6 +9,7 @@ statistics and every resolved parameter with its unit.
 from __future__ import annotations
 
 import base64
+import dataclasses
 import html
 import math
 import os
@@ -297,7 +298,8 @@ def write_report(
         progress: called with (frames written, total) while the animation is rendered.
 
     Returns:
-        The path written and the animation's `AnimationInfo` (None without an animation).
+        The path written and the animation's `AnimationInfo`, its path that of the report it
+        is embedded in (None without an animation).
     """
     if animation not in ANIMATION_FORMATS:
         raise ConfigError(
@@ -426,4 +428,4 @@ def write_report(
                 f"{_quantity_table(result.stats, units=False)}\n</div></div>\n"
                 f"<h2>Parameters</h2>\n{_params_table(result)}\n</body>\n</html>\n"
             )
-    return target, info
+    return target, None if info is None else dataclasses.replace(info, path=target)

@@ -31,9 +31,11 @@ __all__ = [
     "State",
     "deflections",
     "exaggerate",
+    "force_columns",
     "roots",
     "scene",
     "tip_offsets",
+    "vertical_excursion_m",
 ]
 
 Array = npt.NDArray[np.float64]
@@ -287,19 +289,22 @@ def scene(robot: Robot, state: State, factor: float = 1.0) -> Scene:
 def vertical_excursion_m(robot: Robot, z_m: Array, theta_rad: Array) -> float:
     """The largest vertical displacement from rest of any body corner or undeformed tip over
     the given states (m): what the exaggeration has to make visible."""
-    z = np.asarray(z_m, dtype=float)[:, None]
-    theta = np.asarray(theta_rad, dtype=float)[:, None]
-    c, s = np.cos(theta), np.sin(theta)
+    z_all, theta_all = np.asarray(z_m, dtype=float), np.asarray(theta_rad, dtype=float)
     local = np.vstack([robot.outline_m, np.column_stack([robot.root_x_m, robot.root_z_m])])
-    body = z + local[None, :, 0] * s + local[None, :, 1] * c - (robot.rest_height_m + local[:, 1])
-    tilt = theta + robot.angle_rad[None, :]
-    tip = (
-        z
-        + robot.root_x_m * s
-        + robot.root_z_m * c
-        - robot.length_m * np.sin(tilt)
-        - (robot.rest_height_m + robot.root_z_m - robot.length_m * np.sin(robot.angle_rad))
-    )
-    if z.size == 0:
-        return 0.0
-    return float(max(np.max(np.abs(body)), np.max(np.abs(tip))))
+    tip_rest = robot.rest_height_m + robot.root_z_m - robot.length_m * np.sin(robot.angle_rad)
+    largest = 0.0
+    chunk = 65536  # bounded temporaries on long runs
+    for k in range(0, z_all.size, chunk):
+        z = z_all[k : k + chunk, None]
+        theta = theta_all[k : k + chunk, None]
+        c, s = np.cos(theta), np.sin(theta)
+        body = z + local[:, 0] * s + local[:, 1] * c - (robot.rest_height_m + local[:, 1])
+        tip = (
+            z
+            + robot.root_x_m * s
+            + robot.root_z_m * c
+            - robot.length_m * np.sin(theta + robot.angle_rad)
+            - tip_rest
+        )
+        largest = max(largest, float(np.max(np.abs(body))), float(np.max(np.abs(tip))))
+    return largest

@@ -1,0 +1,432 @@
+"""Parameter tuning to a measured trajectory, the "reasonable parameter tuning" the paper
+proposes for the remaining difference of Fig. 9.
+
+The chosen config keys are tuned within their bounds to minimise the RMS difference between
+simulated and measured X(t) (aligned as in `compare`): first globally by CMA-ES (Hansen's
+`cma`; each generation is one `simulate_batch`), then locally by trust-region least squares
+(`scipy.optimize.least_squares`) on the residuals. The standard errors are those of the
+linearised least-squares problem at the optimum, cov = s² (JᵀJ)⁻¹ with s² the residual
+variance and J the Jacobian of the residuals, which assumes independent measurement noise of
+equal variance.
+
+The Jacobian is taken by central differences over a finite step (1 % of each value by
+default), not an infinitesimal one: X(t) of the model carries small wiggles in its parameters
+(the timing of each landing shifts the phase of the next hop), of a few micrometres on the
+default robot, and the data constrain the trend through them, not their local slope.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ..api import ConfigArg, atomic_path
+from ..config import DEFAULT_PRESET, KEYS, Params, format_value, load_params
+from ..errors import ConfigError
+from .compare import (
+    Comparison,
+    Trajectory,
+    _check_align,
+    compare_with_params,
+    read_trajectory,
+    simulate_at,
+)
+
+__all__ = ["FitResult", "FreeParameter", "fit_trajectory", "parse_free", "write_tuned_config"]
+
+_FREE = re.compile(r"^\s*([^=\s]+)\s*=\s*([^:]+?)\s*:\s*(.+?)\s*$")
+
+
+@dataclass(frozen=True)
+class FreeParameter:
+    """A config key tuned within [lo, hi]."""
+
+    key: str
+    lo: float
+    hi: float
+
+    def to_unit(self, value: float) -> float:
+        return (value - self.lo) / (self.hi - self.lo)
+
+    def from_unit(self, u: float) -> float:
+        return self.lo + float(u) * (self.hi - self.lo)
+
+
+def parse_free(texts: Sequence[str], params: Params | None = None) -> list[FreeParameter]:
+    """Parse "KEY=LO:HI" strings and check them against `params` (default Table I).
+
+    Each key must be a numeric config key, named once, with LO < HI, and both bounds must be
+    valid values of the key.
+
+    Raises:
+        ConfigError: naming the offending text, key or bound.
+    """
+    if not texts:
+        raise ConfigError(
+            "no free parameter: give at least one --free KEY=LO:HI "
+            "(e.g. --free cilia.friction_mu0=0.1:0.4)",
+            key="free",
+        )
+    base = params if params is not None else load_params()
+    free: list[FreeParameter] = []
+    for text in texts:
+        match = _FREE.match(text)
+        if not match:
+            raise ConfigError(
+                f'--free "{text}": must be KEY=LO:HI, e.g. cilia.friction_mu0=0.1:0.4',
+                key="free",
+                value=text,
+            )
+        key, lo_text, hi_text = match.groups()
+        if key not in KEYS:
+            # the config's own message names the closest key
+            try:
+                base.get(key)
+            except ConfigError as err:
+                raise ConfigError(f"--free {text}: {err.message}", key=key) from None
+        bounds = []
+        for label, raw in (("LO", lo_text), ("HI", hi_text)):
+            try:
+                value = float(raw)
+            except ValueError:
+                raise ConfigError(
+                    f'--free {text}: {label} "{raw}" is not a number', key=key, value=raw
+                ) from None
+            if not math.isfinite(value):
+                raise ConfigError(f"--free {text}: {label} must be finite", key=key, value=raw)
+            bounds.append(value)
+        lo, hi = bounds
+        if not lo < hi:
+            raise ConfigError(
+                f"--free {text}: LO = {format_value(lo)} must be below HI = {format_value(hi)}",
+                key=key,
+                value=(lo, hi),
+            )
+        current = base.get(key)
+        if isinstance(current, bool) or not isinstance(current, (int, float)):
+            shown = format_value(current) if current is not None else "unset (a per-cilium list)"
+            raise ConfigError(
+                f"--free {text}: `{key}` = {shown} is not a single number that can be tuned",
+                key=key,
+                value=current,
+            )
+        if isinstance(current, int):
+            raise ConfigError(
+                f"--free {text}: `{key}` is an integer; only real-valued keys can be tuned",
+                key=key,
+                value=current,
+            )
+        if any(f.key == key for f in free):
+            raise ConfigError(f"--free names `{key}` twice", key=key)
+        for value in (lo, hi):
+            try:
+                base.with_overrides({key: value})
+            except ConfigError as err:
+                raise ConfigError(
+                    f"--free {text}: bound {format_value(value)}: {err.message}",
+                    key=key,
+                    value=value,
+                ) from None
+        free.append(FreeParameter(key, lo, hi))
+    return free
+
+
+@dataclass
+class FitResult:
+    """The outcome of `fit_trajectory`.
+
+    Attributes:
+        free: the tuned keys and their bounds.
+        initial: the starting value of each key (the configured one, or the middle of its
+            bounds when the configured one lies outside them).
+        values: the fitted values.
+        stderr: their standard errors (NaN when the Jacobian is singular).
+        correlation: the correlation matrix of the estimates.
+        at_bound: whether each value ended at a bound (its standard error is then a guess).
+        before, after: the comparisons with the configured and the tuned parameters.
+        tuned: the tuned parameters.
+        evaluations: simulations run (global stage, polish and Jacobian).
+        history: the best RMS X difference (m) after each CMA-ES generation.
+        residual_std_m: s, the residual standard deviation at the optimum (m).
+    """
+
+    free: list[FreeParameter]
+    initial: npt.NDArray[np.float64]
+    values: npt.NDArray[np.float64]
+    stderr: npt.NDArray[np.float64]
+    correlation: npt.NDArray[np.float64]
+    at_bound: list[bool]
+    before: Comparison
+    after: Comparison
+    tuned: Params
+    evaluations: int
+    history: list[float] = field(default_factory=list)
+    residual_std_m: float = math.nan
+
+    def params_dict(self) -> dict[str, dict[str, Any]]:
+        """{key: {"value", "stderr", "initial", "lo", "hi", "at_bound"}}."""
+        return {
+            f.key: {
+                "value": float(v),
+                "stderr": float(s),
+                "initial": float(i),
+                "lo": f.lo,
+                "hi": f.hi,
+                "at_bound": bool(b),
+            }
+            for f, v, s, i, b in zip(
+                self.free, self.values, self.stderr, self.initial, self.at_bound, strict=True
+            )
+        }
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "params": self.params_dict(),
+            "rmse_x_m": self.after.rmse_x_m,
+            "before": self.before.metrics(),
+            "after": self.after.metrics(),
+            "correlation": self.correlation.tolist(),
+            "residual_std_m": self.residual_std_m,
+            "evaluations": self.evaluations,
+            "generations": len(self.history),
+        }
+
+
+class _Objective:
+    """Residuals of simulated minus measured X at unit-scaled parameters u ∈ [0, 1]^p."""
+
+    def __init__(
+        self, measured: Trajectory, base: Params, free: list[FreeParameter], align: str
+    ) -> None:
+        self.measured = measured
+        self.base = base
+        self.free = free
+        self.align = align
+        self.evaluations = 0
+
+    def params(self, u: npt.ArrayLike) -> Params:
+        values = {f.key: f.from_unit(x) for f, x in zip(self.free, np.ravel(u), strict=True)}
+        return self.base.with_overrides(values)
+
+    def residuals(self, points: Sequence[npt.ArrayLike]) -> list[npt.NDArray[np.float64] | None]:
+        """The aligned residual vectors of several points, simulated in one batch; the offset
+        of the alignment is profiled out (removed), as in `compare`."""
+        runs = simulate_at(self.measured, [self.params(u) for u in points])
+        self.evaluations += len(points)
+        out: list[npt.NDArray[np.float64] | None] = []
+        for run in runs:
+            if run is None:
+                out.append(None)
+                continue
+            d = run["x_m"] - self.measured.x_m
+            out.append(d - (d[0] if self.align == "first" else d.mean()))
+        return out
+
+    def jacobian(self, u: npt.NDArray[np.float64], step: float) -> npt.NDArray[np.float64]:
+        """Central differences over ±`step` of each value (clipped to the bounds), in unit
+        coordinates; one batch of 2p runs."""
+        points, widths = [], []
+        for j, f in enumerate(self.free):
+            value = f.from_unit(u[j])
+            h = step * max(abs(value), 1e-3 * (f.hi - f.lo)) / (f.hi - f.lo)
+            up, down = u.copy(), u.copy()
+            up[j] = min(1.0, u[j] + h)
+            down[j] = max(0.0, u[j] - h)
+            points += [up, down]
+            widths.append(up[j] - down[j])
+        runs = self.residuals(points)
+        columns = []
+        for j in range(len(self.free)):
+            plus, minus = runs[2 * j], runs[2 * j + 1]
+            if plus is None or minus is None:
+                raise ConfigError(
+                    f"the simulation failed next to `{self.free[j].key}` = "
+                    f"{format_value(self.free[j].from_unit(u[j]))} while taking the Jacobian",
+                    key=self.free[j].key,
+                )
+            columns.append((plus - minus) / widths[j])
+        return np.column_stack(columns)
+
+
+def fit_trajectory(
+    measured: Trajectory | str | os.PathLike[str],
+    free: Sequence[FreeParameter] | Sequence[str],
+    *,
+    preset: str | None = DEFAULT_PRESET,
+    config: ConfigArg = None,
+    overrides: Mapping[str, Any] | None = None,
+    popsize: int = 8,
+    generations: int = 20,
+    sigma0: float = 0.25,
+    seed: int = 1,
+    polish: bool = True,
+    jacobian_step: float = 0.01,
+    cutoff_hz: float = 5.0,
+    align: str = "fit",
+) -> FitResult:
+    """Tune config keys within bounds to a measured X(t).
+
+    Args:
+        measured: a `Trajectory` or a CSV file for `read_trajectory`.
+        free: `FreeParameter`s or "KEY=LO:HI" strings.
+        preset, config, overrides: the robot to start from, as for `ciliahop.simulate`.
+        popsize: CMA-ES population (simulations per generation).
+        generations: CMA-ES generations (the global stage's budget is popsize × generations).
+        sigma0: CMA-ES initial step, as a fraction of each bound interval.
+        seed: CMA-ES random seed (the fit is deterministic for a given seed).
+        polish: run the local least-squares stage after CMA-ES.
+        jacobian_step: the central-difference step, as a fraction of each value.
+        cutoff_hz: the Butterworth cutoff of the velocity metrics (Hz).
+        align: "fit" or "first" (see `compare.ALIGN_MODES`).
+
+    Returns:
+        The `FitResult`.
+
+    Raises:
+        ConfigError: for a bad free parameter, budget or option.
+    """
+    import cma
+    from scipy import optimize
+
+    _check_align(align)
+    if not isinstance(measured, Trajectory):
+        measured = read_trajectory(measured)
+    base = load_params(preset, config, overrides)
+    free_list = (
+        parse_free(list(free), base)  # type: ignore[arg-type]
+        if not free or isinstance(free[0], str)
+        else list(free)  # type: ignore[arg-type]
+    )
+    for name, value in (("popsize", popsize), ("generations", generations)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ConfigError(f"`{name}` = {value!r}: must be an integer ≥ 1", key=name)
+    if popsize < 2:
+        raise ConfigError(f"`popsize` = {popsize}: CMA-ES needs at least 2", key="popsize")
+    if not (math.isfinite(jacobian_step) and 0.0 < jacobian_step < 0.5):
+        raise ConfigError(
+            f"`jacobian_step` = {jacobian_step!r}: must be in (0, 0.5)", key="jacobian_step"
+        )
+    before = compare_with_params(measured, base, cutoff_hz=cutoff_hz, align=align)
+    objective = _Objective(measured, base, free_list, align)
+
+    initial = []
+    for f in free_list:
+        value = float(base.get(f.key))
+        initial.append(value if f.lo <= value <= f.hi else 0.5 * (f.lo + f.hi))
+    u0 = np.asarray([f.to_unit(v) for f, v in zip(free_list, initial, strict=True)])
+
+    # global stage: CMA-ES in unit coordinates, each generation one batch
+    p = len(free_list)
+    strategy = cma.CMAEvolutionStrategy(
+        u0.tolist(),
+        sigma0,
+        {
+            "bounds": [[0.0] * p, [1.0] * p],
+            "popsize": popsize,
+            "seed": seed,
+            "maxiter": generations,
+            "verbose": -9,
+        },
+    )
+    best_u, best_cost = u0.copy(), math.inf
+    history: list[float] = []
+    while not strategy.stop():
+        population = strategy.ask()
+        residuals = objective.residuals(population)
+        costs = [math.sqrt(float(np.mean(r**2))) if r is not None else math.inf for r in residuals]
+        finite = [c for c in costs if math.isfinite(c)]
+        # a failed run is penalised above every run that worked
+        penalty = 10.0 * max(finite) if finite else 1.0
+        strategy.tell(population, [c if math.isfinite(c) else penalty for c in costs])
+        k = int(np.argmin(costs))
+        if costs[k] < best_cost:
+            best_cost, best_u = costs[k], np.asarray(population[k], dtype=float)
+        history.append(best_cost)
+    if not math.isfinite(best_cost):
+        raise ConfigError(
+            "every simulation of the global stage failed; narrow the bounds", key="free"
+        )
+
+    # local stage: Gauss-Newton (trust region) on the residuals from the CMA-ES best
+    u_best = np.clip(best_u, 0.0, 1.0)
+    if polish:
+
+        def fun(u: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+            (r,) = objective.residuals([u])
+            if r is None:
+                return np.full(measured.x_m.shape, 1e3 * best_cost)
+            return r
+
+        solution = optimize.least_squares(
+            fun,
+            u_best,
+            jac=lambda u: objective.jacobian(np.asarray(u, float), jacobian_step),
+            bounds=(0.0, 1.0),
+            method="trf",
+            x_scale=1.0,
+            max_nfev=30,
+            xtol=1e-8,
+            ftol=1e-10,
+        )
+        cost = math.sqrt(float(np.mean(solution.fun**2)))
+        if cost <= best_cost:
+            u_best, best_cost = np.asarray(solution.x, dtype=float), cost
+
+    values = np.asarray([f.from_unit(x) for f, x in zip(free_list, u_best, strict=True)])
+    tuned = objective.params(u_best)
+    (r,) = objective.residuals([u_best])
+    assert r is not None
+    jacobian = objective.jacobian(u_best, jacobian_step)
+    scale = np.asarray([f.hi - f.lo for f in free_list])
+    jacobian_physical = jacobian / scale  # d residual / d value
+    dof = max(1, r.shape[0] - p - 1)  # one more for the profiled offset
+    variance = float(r @ r) / dof
+    try:
+        cov = variance * np.linalg.inv(jacobian_physical.T @ jacobian_physical)
+        stderr = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            correlation = cov / np.outer(stderr, stderr)
+    except np.linalg.LinAlgError:
+        stderr = np.full(p, math.nan)
+        correlation = np.full((p, p), math.nan)
+    at_bound = [bool(x <= 1e-6 or x >= 1.0 - 1e-6) for x in u_best]
+    after = compare_with_params(measured, tuned, cutoff_hz=cutoff_hz, align=align)
+    return FitResult(
+        free=free_list,
+        initial=np.asarray(initial),
+        values=values,
+        stderr=stderr,
+        correlation=correlation,
+        at_bound=at_bound,
+        before=before,
+        after=after,
+        tuned=tuned,
+        evaluations=objective.evaluations,
+        history=history,
+        residual_std_m=math.sqrt(variance),
+    )
+
+
+def write_tuned_config(fit: FitResult, path: str | os.PathLike[str]) -> Path:
+    """Write the tuned parameters as a complete TOML config (`--config` reads it back), headed
+    by the fitted values with their standard errors."""
+    lines = ["# Tuned by `ciliahop fit` to " + fit.before.measured.name + ":"]
+    for f, value, se in zip(fit.free, fit.values, fit.stderr, strict=True):
+        lines.append(f"#   {f.key} = {value:.8g} ± {se:.2g} (bounds {f.lo:g} to {f.hi:g})")
+    lines.append(
+        f"#   RMS X difference {fit.before.rmse_x_m * 1e3:.4g} mm before, "
+        f"{fit.after.rmse_x_m * 1e3:.4g} mm after"
+    )
+    text = "\n".join(lines) + "\n" + fit.tuned.to_toml()
+    target = Path(path)
+    with atomic_path(target) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return target
