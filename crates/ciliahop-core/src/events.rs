@@ -103,8 +103,8 @@ pub fn decide_modes(model: &mut Model, t_s: f64, y: &State, fired: &[bool], init
     let mut candidate = vec![false; n];
     let stick_fired = fired.len() > 3 * n && (fired[3 * n] || fired[3 * n + 1]);
     for i in 0..n {
-        let (height, slip) = (model.diag.tip_height_m[i], model.diag.tip_slip_m_s[i]);
-        let normal = model.diag.normal_raw_n[i];
+        let c = model.diag.cilia[i];
+        let (height, slip, normal) = (c.tip_height_m, c.tip_slip_m_s, c.normal_raw_n);
         let was = old[i];
         let touching = if initial {
             height <= 0.0

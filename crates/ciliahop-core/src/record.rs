@@ -76,7 +76,7 @@ impl Recording {
         let clearance = p
             .cilia
             .iter()
-            .map(|c| crate::model::cilia::tip(c, &pose).pz_m)
+            .map(|c| crate::model::cilia::tip_height(c, &pose))
             .fold(f64::INFINITY, f64::min);
         let in_contact = model.modes.iter().filter(|m| m.in_contact()).count();
         let st = &mut self.stats;
@@ -116,9 +116,10 @@ impl Recording {
                 self.acceleration[2].push(dy[idx::THETA_DOT]);
             }
             for i in 0..self.normal_force_n.len() {
-                self.normal_force_n[i].push(model.diag.normal_n[i]);
-                self.tangential_force_n[i].push(model.diag.tangential_n[i]);
-                self.friction_force_n[i].push(model.diag.friction_n[i]);
+                let c = &model.diag.cilia[i];
+                self.normal_force_n[i].push(c.normal_n);
+                self.tangential_force_n[i].push(c.tangential_n);
+                self.friction_force_n[i].push(c.friction_n);
             }
         }
     }

@@ -239,28 +239,28 @@ class DaskBackend(Backend):
         source = iter(tasks)
         tags: dict[str, str] = {}
         futures: dict[str, Any] = {}
-        stream = as_completed()
 
-        def submit() -> bool:
+        def submit() -> Any:
             for tag, args in source:
-                key = f"ciliahop-{tag}"
-                future = self.client.submit(fn, *args, key=key, pure=False)
+                future = self.client.submit(fn, *args, key=f"ciliahop-{tag}", pure=False)
                 tags[future.key] = tag
                 futures[future.key] = future
-                stream.add(future)
-                return True
-            return False
+                return future
+            return None
 
+        first = [f for f in (submit() for _ in range(window)) if f is not None]
+        if not first:
+            return
+        stream = as_completed(first)
         try:
-            for _ in range(window):
-                if not submit():
-                    break
             for future in stream:
                 tag = tags.pop(future.key)
                 futures.pop(future.key, None)
                 result = _result(future)
                 future.release()
-                submit()
+                following = submit()
+                if following is not None:
+                    stream.add(following)
                 yield tag, result
         finally:
             if futures:

@@ -352,6 +352,9 @@ class RestState:
         friction_ratio: ρ = −(M g sin α + Σ F_ix) / Σ F_iz, the friction per unit load needed
             to hold the robot still; it slides forward below −min μ+, backward above min μ−.
         sliding: "forward", "backward" or None (held).
+        balanced: False when no pitch balances eq. 3: the friction of a steep slide tips the
+            robot onto one cilium whatever its pitch; the state is then level (θ = 0) with the
+            height balancing eq. 2, and the robot starts to rotate as it slides.
     """
 
     slope_deg: float
@@ -362,6 +365,7 @@ class RestState:
     kappa: float
     friction_ratio: float
     sliding: str | None
+    balanced: bool = True
 
 
 def rest_state(params: Params, slope_deg: float) -> RestState:
@@ -425,6 +429,7 @@ def rest_state(params: Params, slope_deg: float) -> RestState:
     solution = optimize.root(residual, [1.0, 0.0], method="hybr", options={"xtol": 1e-13})
     theta = float(solution.x[1] * pitch_scale)
     z_m = touch_height(theta) - float(solution.x[0]) * depth_scale
+    balanced = True
     if not converged(z_m, theta):
         # Powell's method can stall where cilia lift off (the balance is only piecewise
         # smooth); fall back to nested bracketing: the depth carrying the load at each pitch
@@ -444,14 +449,21 @@ def rest_state(params: Params, slope_deg: float) -> RestState:
             theta = u * pitch_scale
             return balance(height(theta), theta)[1] / (load_n * arm_m)
 
-        lo, hi = -1.0, 1.0
-        while torque_at(lo) * torque_at(hi) > 0.0 and hi < 1e6:
-            lo, hi = 2.0 * lo, 2.0 * hi
-        u = optimize.brentq(torque_at, lo, hi, xtol=1e-14)
-        theta = u * pitch_scale
+        # widen a bracket about level until the torque changes sign: the balance nearest to
+        # level is the stable one (further out, the rotation about the last loaded tip
+        # reverses the torque again). If none is found by the pitch that unloads all but one
+        # cilium many times over, the tilt tips the robot: start level.
+        span, theta = 1.0, math.nan
+        while span <= 1e4:
+            if torque_at(-span) * torque_at(span) <= 0.0:
+                theta = optimize.brentq(torque_at, -span, span, xtol=1e-14) * pitch_scale
+                break
+            span *= 2.0
+        if not math.isfinite(theta):
+            balanced, theta = False, 0.0
         z_m = height(theta)
     force, torque, w, push, rho = balance(z_m, theta)
-    if not (abs(force) < 1e-6 * load_n and abs(torque) < 1e-6 * load_n * arm_m):
+    if not (abs(force) < 1e-6 * load_n and (abs(torque) < 1e-6 * load_n * arm_m or not balanced)):
         raise CiliahopError(
             f"no rest state found on a tilt of {slope_deg:g}°: the static balance of eqs. 2-3 "
             f"left a force of {force:.3g} N and a torque of {torque:.3g} N·m"
@@ -472,6 +484,7 @@ def rest_state(params: Params, slope_deg: float) -> RestState:
         kappa=push / w,
         friction_ratio=rho,
         sliding=sliding,
+        balanced=balanced,
     )
 
 

@@ -313,12 +313,13 @@ class FrameRenderer:
 
         fig, robot, font = self.figure, self.robot, self._font
         fig.patch.set_facecolor("white")
-        ax = fig.add_axes((0.04, 0.30, 0.92, 0.56))
-        strip = fig.add_axes((0.08, 0.085, 0.88, 0.15))
+        scene_box = (0.04, 0.315, 0.92, 0.545)  # left, bottom, width, height (figure fraction)
+        ax = fig.add_axes(scene_box)
+        strip = fig.add_axes((0.08, 0.08, 0.88, 0.14))
         self.ax, self.strip = ax, strip
 
         # The scene's window: the same scale in x and z (the exaggeration is in the points).
-        w_px, h_px = self.size_px[0] * 0.92, self.size_px[1] * 0.56
+        w_px, h_px = self.size_px[0] * scene_box[2], self.size_px[1] * scene_box[3]
         outline_x = robot.outline_m[:, 0]
         tips_x = robot.root_x_m - robot.length_m * np.cos(robot.angle_rad)
         left = min(float(outline_x.min()), float(tips_x.min()))

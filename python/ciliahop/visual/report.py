@@ -13,6 +13,7 @@ import dataclasses
 import html
 import math
 import os
+import re
 import tempfile
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
@@ -163,7 +164,7 @@ th { background: #eef2f5; }
 tr:nth-child(even) td { background: #f8f9fa; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
 td.doc { color: #555; font-size: 0.92em; min-width: 18em; }
-td.val { text-align: right; max-width: 18em; overflow-wrap: anywhere; }
+td.val { text-align: right; min-width: 8em; max-width: 20em; }
 table.params { width: 100%; }
 .grid { display: flex; flex-wrap: wrap; gap: 2em; }
 .note { color: #666; font-style: italic; }
@@ -236,7 +237,8 @@ def _params_table(result: Result) -> str:
             shown = format_value(result.params.cilia.values("root_x_m")) + " (default)"
         else:
             shown = format_value(value)
-        doc = info.doc.split(". ")[0].rstrip(".")
+        # the first sentence: "eq. 7" and "i = 0…n−1." do not end one, ". Table I" does
+        doc = re.split(r"\.\s+(?=[A-Z])", info.doc, maxsplit=1)[0].rstrip(".")
         rows.append([(key, ""), (info.symbol, ""), (shown, "val"), (info.unit, ""), (doc, "doc")])
     head = "<tr><th>key</th><th>symbol</th><th>value</th><th>unit</th><th>meaning</th></tr>"
     return f'<table class="params">{head}\n{_rows(rows)}</table>'

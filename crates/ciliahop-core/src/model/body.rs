@@ -7,20 +7,27 @@ use super::motor;
 use super::{idx, State};
 use crate::params::{FrictionLaw, Params};
 
+/// What one evaluation leaves behind for one cilium.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CiliumForces {
+    /// p_iz of the undeformed tip (m, eq. 4).
+    pub tip_height_m: f64,
+    /// ṗ_ix (m/s); not computed in the air, where nothing depends on it.
+    pub tip_slip_m_s: f64,
+    /// F_iz of eq. 6 before the unilateral rule (N); 0 in the air.
+    pub normal_raw_n: f64,
+    /// Transmitted normal force F_iz (N).
+    pub normal_n: f64,
+    /// Transmitted tangential force F_ix + f_i (N).
+    pub tangential_n: f64,
+    /// f_i (N).
+    pub friction_n: f64,
+}
+
 /// Everything a right-hand-side evaluation leaves behind, per cilium and for the body.
 #[derive(Clone, Debug)]
 pub struct Diagnostics {
-    /// p_iz (m) and ṗ_ix (m/s) of each undeformed tip (eq. 4).
-    pub tip_height_m: Vec<f64>,
-    pub tip_slip_m_s: Vec<f64>,
-    /// F_iz of eq. 6 before the unilateral rule (N); 0 in the air.
-    pub normal_raw_n: Vec<f64>,
-    /// Transmitted normal force F_iz (N).
-    pub normal_n: Vec<f64>,
-    /// Transmitted tangential force F_ix + f_i (N).
-    pub tangential_n: Vec<f64>,
-    /// f_i (N).
-    pub friction_n: Vec<f64>,
+    pub cilia: Vec<CiliumForces>,
     /// ρ of the stuck group (friction per unit load); 0 without a group.
     pub stick_ratio: f64,
     pub stick_group: StickGroup,
@@ -49,12 +56,7 @@ impl<'a> Model<'a> {
             params,
             modes: vec![Mode::Air; n],
             diag: Diagnostics {
-                tip_height_m: vec![0.0; n],
-                tip_slip_m_s: vec![0.0; n],
-                normal_raw_n: vec![0.0; n],
-                normal_n: vec![0.0; n],
-                tangential_n: vec![0.0; n],
-                friction_n: vec![0.0; n],
+                cilia: vec![CiliumForces::default(); n],
                 stick_ratio: 0.0,
                 stick_group: StickGroup::default(),
                 events: vec![f64::INFINITY; 3 * n + 2],
@@ -127,32 +129,28 @@ impl<'a> Model<'a> {
         let mut dissipation = mo.loss_power_w;
         let mut group = StickGroup::default();
 
-        let per_cilium = p
-            .cilia
-            .iter()
-            .zip(self.modes.iter())
-            .zip(d.events.chunks_exact_mut(3))
-            .zip(d.tip_height_m.iter_mut().zip(d.tip_slip_m_s.iter_mut()))
-            .zip(d.normal_raw_n.iter_mut().zip(d.normal_n.iter_mut()))
-            .zip(d.tangential_n.iter_mut().zip(d.friction_n.iter_mut()));
-        for (((((c, &mode), e), (height, slip)), (raw, normal)), (tangential_out, friction_out)) in per_cilium {
-            let tip = cilia::tip(c, &pose);
-            *height = tip.pz_m;
-            *slip = tip.vx_m_s;
+        for (((c, &mode), e), out) in
+            p.cilia.iter().zip(self.modes.iter()).zip(d.events.chunks_exact_mut(3)).zip(d.cilia.iter_mut())
+        {
             if !mode.in_contact() {
-                e[0] = tip.pz_m;
+                // Only the height matters in the air (the touch-down event).
+                let height = cilia::tip_height(c, &pose);
+                e[0] = height;
                 e[1] = f64::INFINITY;
                 e[2] = f64::INFINITY;
-                *raw = 0.0;
-                *normal = 0.0;
-                *tangential_out = 0.0;
-                *friction_out = 0.0;
+                *out = CiliumForces { tip_height_m: height, ..CiliumForces::default() };
                 continue;
             }
+            let tip = cilia::tip(c, &pose);
             e[0] = -tip.pz_m;
             e[2] = f64::INFINITY;
             let cf = cilia::contact_force(c, &pose, &tip);
-            *raw = cf.fz_n;
+            *out = CiliumForces {
+                tip_height_m: tip.pz_m,
+                tip_slip_m_s: tip.vx_m_s,
+                normal_raw_n: cf.fz_n,
+                ..CiliumForces::default()
+            };
             e[1] = if !unilateral {
                 f64::INFINITY
             } else if mode.loaded() {
@@ -161,9 +159,6 @@ impl<'a> Model<'a> {
                 -cf.fz_n
             };
             if !mode.loaded() {
-                *normal = 0.0;
-                *tangential_out = 0.0;
-                *friction_out = 0.0;
                 continue;
             }
             let friction = match mode {
@@ -188,9 +183,9 @@ impl<'a> Model<'a> {
             }
             dissipation += cf.damper_power_w;
             let tangential = cf.fx_n + friction;
-            *normal = cf.fz_n;
-            *tangential_out = tangential;
-            *friction_out = friction;
+            out.normal_n = cf.fz_n;
+            out.tangential_n = tangential;
+            out.friction_n = friction;
             force_x += tangential;
             force_z += cf.fz_n;
             torque += tip.a_m * cf.fz_n - tip.b_m * tangential;
@@ -206,11 +201,11 @@ impl<'a> Model<'a> {
             if group.load_n > 0.0 {
                 force_x += rho * group.load_n;
                 torque -= rho * group.load_b_n_m;
-                for i in 0..n {
-                    if self.modes[i] == Mode::Stick {
-                        let f = rho * d.normal_n[i];
-                        d.friction_n[i] = f;
-                        d.tangential_n[i] += f;
+                for (out, &mode) in d.cilia.iter_mut().zip(self.modes.iter()) {
+                    if mode == Mode::Stick {
+                        let f = rho * out.normal_n;
+                        out.friction_n = f;
+                        out.tangential_n += f;
                     }
                 }
             }

@@ -32,6 +32,13 @@ pub struct Tip {
     pub cos_tilt: f64,
 }
 
+/// p_iz of eq. 4 alone: all that a cilium in the air needs.
+#[inline]
+pub fn tip_height(c: &Cilium, pose: &Pose) -> f64 {
+    let sin_tilt = pose.sin_theta * c.cos_angle + pose.cos_theta * c.sin_angle;
+    pose.z_m + c.root_x_m * pose.sin_theta + c.root_z_m * pose.cos_theta - c.length_m * sin_tilt
+}
+
 /// Eq. 4 and its time derivative.
 #[inline]
 pub fn tip(c: &Cilium, pose: &Pose) -> Tip {
@@ -103,6 +110,16 @@ mod tests {
         let want = 0.035 - 0.02 - 0.01596 * 70f64.to_radians().sin();
         assert!((t.pz_m - want).abs() < 1e-16);
         assert!((t.a_m - (0.035 - 0.01596 * 70f64.to_radians().cos())).abs() < 1e-16);
+    }
+
+    #[test]
+    fn tip_height_alone_equals_eq4() {
+        let p = Params::table1();
+        for (k, c) in p.cilia.iter().enumerate() {
+            let theta = 0.3 * k as f64 - 1.0;
+            let pose = Pose { x_m: 0.1, z_m: 0.02, sin_theta: theta.sin(), cos_theta: theta.cos(), vx_m_s: 0.0, vz_m_s: 0.0, theta_dot_rad_s: 0.0 };
+            assert!((tip_height(c, &pose) - tip(c, &pose).pz_m).abs() < 1e-17);
+        }
     }
 
     #[test]

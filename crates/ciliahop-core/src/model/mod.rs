@@ -5,7 +5,7 @@ pub mod cilia;
 pub mod friction;
 pub mod motor;
 
-pub use body::{equilibrium_height_m, Diagnostics, Model};
+pub use body::{equilibrium_height_m, CiliumForces, Diagnostics, Model};
 pub use friction::Mode;
 
 /// Number of state components (docs/numerics.md).
