@@ -3,6 +3,7 @@ the optimisers on problems with known optima and on the robot, and Sobol indices
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import signal
@@ -365,9 +366,13 @@ def test_dask_sweep_survives_a_killed_worker(tmp_path, design_dask_cluster):
     def kill_a_busy_worker(path: Path, runs: int) -> None:
         if killed:
             return
-        busy = {w: keys for w, keys in client.processing().items() if keys}
+        deadline = time.perf_counter() + 10.0
+        busy: list[str] = []
+        while not busy and time.perf_counter() < deadline:  # the next batch reaching a worker
+            busy = [w for w, keys in client.processing().items() if keys]
+            time.sleep(0.002)
         pids = client.run(os.getpid)
-        worker = next(iter(busy))
+        worker = busy[0]
         killed["pid"] = pids[worker]
         killed["done_before"] = len(list((tmp_path / "dask").glob("part-*.parquet")))
         os.kill(pids[worker], signal.SIGKILL)
@@ -510,7 +515,7 @@ def test_cli_optimize_writes_a_pareto_set_that_simulate_runs(tmp_path):
         "cilia.angle_deg" = { low = 50, high = 85 }
         "motor.supply_voltage_v" = { low = 1.5, high = 4.5 }
         [optimize]
-        objectives = [{ metric = "mean_velocity_m_s", goal = "max" },
+        objectives = [{ metric = "max_hop_height_m", goal = "max" },
                       { metric = "energy_drawn_j", goal = "min" }]
         evaluations = 48
         population = 12
@@ -525,12 +530,15 @@ def test_cli_optimize_writes_a_pareto_set_that_simulate_runs(tmp_path):
     assert len(history) == 48 and history["cilia.angle_deg"].max() <= 77.0347
     designs = sorted((out / "pareto").glob("*.toml"))
     assert len(designs) == int(history["pareto"].sum()) >= 2
-    front = history[history["pareto"]].sort_values("mean_velocity_m_s")
+    front = history[history["pareto"]].sort_values("max_hop_height_m")
+    # higher hops cost more energy: the front rises in both
+    assert front["energy_drawn_j"].is_monotonic_increasing
     for path in designs[:3]:
         simulated = invoke("simulate", "--config", str(path), "--duration", "1", "--json")
         assert simulated.exit_code == 0, simulated.output
-        speed = __import__("json").loads(simulated.output)["summary"]["mean_velocity_m_s"]
-        assert speed in front["mean_velocity_m_s"].tolist()
+        summary = json.loads(simulated.output)["summary"]
+        match = front[front["max_hop_height_m"] == summary["max_hop_height_m"]]
+        assert len(match) == 1 and match["energy_drawn_j"].item() == summary["energy_drawn_j"]
     assert (out / "pareto.png").stat().st_size > 10_000
     assert_refused(invoke("optimize", str(spec), "--out", str(out)), "is not empty")
 

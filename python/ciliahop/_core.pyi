@@ -30,8 +30,9 @@ class EventLog(TypedDict):
 class RawResult(TypedDict):
     # t_s, x_m, z_m, theta_rad, vx_m_s, vz_m_s, theta_dot_rad_s, motor_angle_rad,
     # motor_speed_rad_s, motor_current_a, energy_drawn_j, energy_dissipated_j,
-    # motor_torque_n_m, voltage_v, contacts (int32), clearance_m; with record_forces
-    # normal_force_n_{i}, tangential_force_n_{i}, friction_force_n_{i} for each cilium i;
+    # motor_torque_n_m, voltage_v, contacts (int32), clearance_m; with record_forces, for
+    # each cilium i: normal_force_n_{i} = F_iz transmitted (0 in the air or unloaded),
+    # tangential_force_n_{i} = F_ix + f_i (friction included), friction_force_n_{i} = f_i;
     # with record_accelerations ax_m_s2, az_m_s2, theta_ddot_rad_s2. Empty arrays when
     # keep_samples is false.
     columns: dict[str, npt.NDArray[np.float64] | npt.NDArray[np.int32]]

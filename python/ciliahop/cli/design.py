@@ -326,10 +326,11 @@ def optimize(
     objectives = spec.optimize.objectives
     table = Table(title=_optimum_title(result), title_justify="left")
     table.add_column("design" if len(objectives) > 1 else "")
+    # long names fold rather than lose their tail (the unit)
     for key in spec.bounded_keys:
-        table.add_column(key, justify="right")
+        table.add_column(key, justify="right", overflow="fold")
     for item in objectives:
-        table.add_column(f"{item.metric} ({item.goal})", justify="right")
+        table.add_column(f"{item.metric} ({item.goal})", justify="right", overflow="fold")
     for rank, row in enumerate(result.best[:20]):
         name = f"{rank:03d}" if len(objectives) > 1 else "best"
         cells = [format_number(_plain(result.history.at[row, k])) for k in spec.bounded_keys]
@@ -353,7 +354,7 @@ def _optimum_title(result: Any) -> str:
     kind = "best design" if len(result.spec.optimize.objectives) == 1 else (
         f"Pareto set ({len(result.best)} designs)"
     )
-    return f"{result.algorithm}: {kind} of {len(h)} evaluations ({feasible} feasible)"
+    return f"{result.algorithm_name}: {kind} of {len(h)} evaluations ({feasible} feasible)"
 
 
 COMMANDS.append(optimize)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from typing import Any
@@ -197,16 +198,19 @@ class DaskBackend(Backend):
             from distributed import LocalCluster
 
             n = workers or os.cpu_count() or 1
-            self._cluster = LocalCluster(
-                n_workers=n,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                dashboard_address=None,
-                # one core per worker process: the workers, not rayon, share the machine
-                env={"RAYON_NUM_THREADS": "1"},
-                silence_logs=logging.ERROR,
-            )
+            with warnings.catch_warnings():
+                # the scheduler's HTTP routes move off a busy default port: harmless here
+                warnings.filterwarnings("ignore", message="Port .* is already in use")
+                self._cluster = LocalCluster(
+                    n_workers=n,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=None,
+                    # one core per worker process: the workers, not rayon, share the machine
+                    env={"RAYON_NUM_THREADS": "1"},
+                    silence_logs=logging.ERROR,
+                )
             self.client = Client(self._cluster, set_as_default=False)
             self.address = self._cluster.scheduler_address
         else:
@@ -251,7 +255,7 @@ class DaskBackend(Backend):
         first = [f for f in (submit() for _ in range(window)) if f is not None]
         if not first:
             return
-        stream = as_completed(first)
+        stream = as_completed(first, loop=self.client.loop)
         try:
             for future in stream:
                 tag = tags.pop(future.key)

@@ -400,6 +400,10 @@ class OptimizationResult:
     objective."""
     notes: list[str]
 
+    @property
+    def algorithm_name(self) -> str:
+        return _ALGORITHMS.get(self.algorithm, self.algorithm)
+
     def design(self, row: int) -> Params:
         point = {k: self.history.at[row, k] for k in self.spec.bounded_keys}
         return self.base.with_overrides({k: _plain(v) for k, v in point.items()})
@@ -513,7 +517,7 @@ def write_outputs(result: OptimizationResult, out: str | os.PathLike[str]) -> li
     spec = result.spec
     assert spec.optimize is not None
     objectives = spec.optimize.objectives
-    name = _ALGORITHMS.get(result.algorithm, result.algorithm)
+    name = result.algorithm_name
     source = Path(spec.file).name if spec.file else "the spec"
     if len(objectives) == 1:
         if result.best:
@@ -551,8 +555,17 @@ def _write_design(result: OptimizationResult, row: int, path: Path, header: list
     lines = list(header)
     for item in spec.optimize.objectives:
         lines.append(
-            f"# {item.metric} = {result.history.at[row, item.metric]!r} ({item.goal}) over "
-            f"{spec.duration_s:g} s"
+            f"# {item.metric} = {_plain(result.history.at[row, item.metric])!r} ({item.goal}) "
+            f"over {spec.duration_s:g} s"
+        )
+    for limit in spec.optimize.constraints:
+        bounds = " and ".join(
+            f"{word} {value!r}" for word, value in (("≥", limit.min), ("≤", limit.max))
+            if value is not None
+        )
+        lines.append(
+            f"# {limit.metric} = {_plain(result.history.at[row, limit.metric])!r} "
+            f"(constrained {bounds})"
         )
     for key in spec.bounded_keys:
         lines.append(f"# {key} = {_plain(result.history.at[row, key])!r}")

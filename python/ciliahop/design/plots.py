@@ -240,7 +240,7 @@ def plot_pareto(result: OptimizationResult, path: str | os.PathLike[str]) -> Pat
     more = len(spec.optimize.objectives) - 2
     extra = f" (first two of {more + 2} objectives)" if more else ""
     ax.set_title(
-        f"Pareto front{extra}: {len(h)} evaluations, {result.algorithm}, "
+        f"Pareto front{extra}: {len(h)} evaluations, {result.algorithm_name}, "
         f"{spec.duration_s:g} s runs", fontsize=9
     )
     ax.grid(True, linewidth=0.3)
@@ -272,7 +272,7 @@ def plot_convergence(result: OptimizationResult, path: str | os.PathLike[str]) -
     ax.plot(evaluation[shown], best[shown], color="C0", linewidth=1.5, label="best so far")
     ax.set_xlabel("evaluation")
     ax.set_ylabel(_goal_label(objective.metric, objective.goal))
-    ax.set_title(f"{result.algorithm}: {len(h)} evaluations of {spec.duration_s:g} s runs",
+    ax.set_title(f"{result.algorithm_name}: {len(h)} evaluations of {spec.duration_s:g} s runs",
                  fontsize=9)
     ax.grid(True, linewidth=0.3)
     ax.legend(fontsize=8, loc="best")

@@ -481,13 +481,15 @@ def plot_frequency(
     if measured is not None:
         hi = max(hi, float(np.max(measured.duty)))
     line = np.linspace(0.0, hi, 50)
+    # drawn wide and pale beneath: the simulated points and their fit usually lie on it
     ax.plot(
         100 * line,
         no_load_frequency_hz(sweep.params, line),
-        color="0.45",
-        linestyle="--",
-        linewidth=1.0,
-        label=f"no load, duty·V/(2π$K_E$), V = {volts:g} V",
+        color="0.6",
+        linewidth=5.0,
+        alpha=0.5,
+        solid_capstyle="butt",
+        label=f"motor model, no load: duty·V/(2π$K_E$) at V = {volts:g} V",
     )
     fit = sweep.fit
     if math.isfinite(fit.slope_hz):
@@ -496,7 +498,7 @@ def plot_frequency(
             fit.slope_hz * line + fit.intercept_hz,
             color="C0",
             linewidth=1.0,
-            label=f"fit: {fit.slope_hz:.2f}·duty {fit.intercept_hz:+.2f} Hz",
+            label=f"line fit to the simulated: {fit.slope_hz:.2f}·duty {fit.intercept_hz:+.2f} Hz",
         )
     ax.plot(
         100 * sweep.duty,
@@ -504,7 +506,7 @@ def plot_frequency(
         "o",
         color="C0",
         markersize=5,
-        label="simulated sensor, FFT",
+        label=f"simulated sensor, FFT peak (V = {volts:g} V)",
     )
     if measured is not None:
         ax.plot(

@@ -451,14 +451,14 @@ def rest_state(params: Params, slope_deg: float) -> RestState:
 
         # widen a bracket about level until the torque changes sign: the balance nearest to
         # level is the stable one (further out, the rotation about the last loaded tip
-        # reverses the torque again). If none is found by the pitch that unloads all but one
-        # cilium many times over, the tilt tips the robot: start level.
+        # reverses the torque again). If none is found by a thousand times the pitch that
+        # unloads all but one cilium, the tilt tips the robot: start level.
         span, theta = 1.0, math.nan
-        while span <= 1e4:
+        while span <= 1024.0:
             if torque_at(-span) * torque_at(span) <= 0.0:
                 theta = optimize.brentq(torque_at, -span, span, xtol=1e-14) * pitch_scale
                 break
-            span *= 2.0
+            span *= 4.0
         if not math.isfinite(theta):
             balanced, theta = False, 0.0
         z_m = height(theta)
@@ -490,15 +490,24 @@ def rest_state(params: Params, slope_deg: float) -> RestState:
 
 @dataclass(frozen=True)
 class OnsetPrediction:
-    """Where the model starts to slide, from its static balance, as tilts in the sliding
-    direction (deg; the convention of the angle file): forward = α, backward = −α.
+    """Where the model at rest, motor off, starts to move, as tilts in the moving direction
+    (deg; the convention of the angle file): forward = α, backward = −α.
+
+    Two limits bound the rest region. Friction: the robot slides once tan α + κ leaves
+    [−min μ−, min μ+]. Tipping: eq. 3 balances only while the contact force, which carries the
+    weight, passes between the front and the rear tip, −b_i tan α = a_i (the gravity line
+    through the centre of mass leaves the support).
 
     Attributes:
-        forward_deg, backward_deg: from the exact static balance (`rest_state`): the roots of
-            tan α + κ(α) = min μ+ and tan α + κ(α) = −min μ−.
-        forward_closed_deg, backward_closed_deg: the closed form with κ = cot φ for identical
-            cilia: tan α_f = −cot φ / (1 + μ0 tan φ), tan α_b = cot φ / (1 − μ0 tan φ)
-            (NaN when the cilia differ).
+        forward_deg, backward_deg: the predicted onsets: the nearer of the two limits.
+        forward_mode, backward_mode: "slide" or "tip", the limit reached first.
+        slide_forward_deg, slide_backward_deg: the friction limits from the exact static
+            balance (`rest_state`): the roots of tan α + κ(α) = min μ+ and = −min μ−.
+        slide_forward_closed_deg, slide_backward_closed_deg: the same in closed form with
+            κ = cot φ for identical cilia: tan α_f = −cot φ / (1 + μ0 tan φ) and
+            tan α_b = cot φ / (1 − μ0 tan φ) (NaN when the cilia differ).
+        tip_forward_deg, tip_backward_deg: the tipping limits, from the last balanced rest
+            state (bisected); atan(a_i / −b_i) of the front and rear tips for a rigid robot.
         paper_forward_deg, paper_backward_deg: atan μ+ and atan μ−, the paper's reading.
         kappa: Σ F_ix / Σ F_iz at rest on the flat surface.
         mu_plus, mu_minus: the apparent coefficients of eq. 7 (the smallest over the cilia).
@@ -506,25 +515,47 @@ class OnsetPrediction:
 
     forward_deg: float
     backward_deg: float
-    forward_closed_deg: float
-    backward_closed_deg: float
+    forward_mode: str
+    backward_mode: str
+    slide_forward_deg: float
+    slide_backward_deg: float
+    slide_forward_closed_deg: float
+    slide_backward_closed_deg: float
+    tip_forward_deg: float
+    tip_backward_deg: float
     paper_forward_deg: float
     paper_backward_deg: float
     kappa: float
     mu_plus: float
     mu_minus: float
 
-    def as_dict(self) -> dict[str, float]:
+    def as_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
 
 
+def _tip_limit(params: Params, rigid_deg: float, sign: float) -> float:
+    """The tilt (signed α) beyond which no pitch balances eq. 3, bisected on `rest_state`
+    within a degree inside the rigid estimate `rigid_deg`; `sign` is +1 toward +X."""
+    inner, outer = rigid_deg - sign * 1.0, min(89.0, max(-89.0, rigid_deg + sign * 0.5))
+    if not rest_state(params, inner).balanced or rest_state(params, outer).balanced:
+        return rigid_deg
+    while abs(outer - inner) > 1e-7:
+        middle = 0.5 * (inner + outer)
+        if rest_state(params, middle).balanced:
+            inner = middle
+        else:
+            outer = middle
+    return 0.5 * (inner + outer)
+
+
 def predicted_onset(params: Params) -> OnsetPrediction:
-    """The tilts at which the model, at rest with the motor off, starts to slide each way.
+    """The tilts at which the model, at rest with the motor off, starts to move each way.
 
     At rest Σ F_iz = M g cos α (eq. 2) and the friction must cancel M g sin α + Σ F_ix (eq. 1),
     so the robot is held while −min μ− ≤ tan α + κ ≤ min μ+ with κ = Σ F_ix / Σ F_iz; both
     sides scale with cos α, which is why the slope enters through tan α. κ depends on α only
-    through the cilia's depth and the pitch of the rest state, solved by `rest_state`.
+    through the cilia's depth and the pitch of the rest state, solved by `rest_state`. The
+    torque balance (eq. 3) adds the tipping limits; whichever limit comes first is the onset.
     """
     cilia = _Cilia.of(params)
     mu_plus, mu_minus = float(cilia.mu_plus.min()), float(cilia.mu_minus.min())
@@ -534,8 +565,8 @@ def predicted_onset(params: Params) -> OnsetPrediction:
         return math.tan(math.radians(alpha_deg)) + state.kappa - bound
 
     limit = 89.0
-    forward = optimize.brentq(excess, -limit, limit, args=(mu_plus,), xtol=1e-12)
-    backward = optimize.brentq(excess, -limit, limit, args=(-mu_minus,), xtol=1e-12)
+    slide_forward = optimize.brentq(excess, -limit, limit, args=(mu_plus,), xtol=1e-12)
+    slide_backward = optimize.brentq(excess, -limit, limit, args=(-mu_minus,), xtol=1e-12)
     uniform = all(np.ptp(v) == 0.0 for v in (cilia.phi, cilia.mu_plus, cilia.length, cilia.root_z))
     if uniform:
         phi = float(cilia.phi[0])
@@ -545,14 +576,30 @@ def predicted_onset(params: Params) -> OnsetPrediction:
         backward_closed = math.degrees(math.atan(cot / (1.0 - mu0 * tan)))
     else:
         forward_closed = backward_closed = math.nan
+
+    flat = rest_state(params, 0.0)
+    a, b, _, fz = cilia.static_forces(flat.z_m, flat.theta_rad)
+    loaded = fz > 0.0
+    lean = np.degrees(np.arctan2(a[loaded], -b[loaded]))  # the support seen from the COM
+    tip_forward = _tip_limit(params, float(lean.max()), +1.0)
+    tip_backward = _tip_limit(params, float(lean.min()), -1.0)
+
+    forward_mode = "slide" if slide_forward <= tip_forward else "tip"
+    backward_mode = "slide" if slide_backward >= tip_backward else "tip"
     return OnsetPrediction(
-        forward_deg=forward,
-        backward_deg=-backward,
-        forward_closed_deg=forward_closed,
-        backward_closed_deg=backward_closed,
+        forward_deg=min(slide_forward, tip_forward),
+        backward_deg=-max(slide_backward, tip_backward),
+        forward_mode=forward_mode,
+        backward_mode=backward_mode,
+        slide_forward_deg=slide_forward,
+        slide_backward_deg=-slide_backward,
+        slide_forward_closed_deg=forward_closed,
+        slide_backward_closed_deg=backward_closed,
+        tip_forward_deg=tip_forward,
+        tip_backward_deg=-tip_backward,
         paper_forward_deg=math.degrees(math.atan(mu_plus)),
         paper_backward_deg=math.degrees(math.atan(mu_minus)),
-        kappa=rest_state(params, 0.0).kappa,
+        kappa=flat.kappa,
         mu_plus=mu_plus,
         mu_minus=mu_minus,
     )
@@ -798,19 +845,18 @@ def plot_friction(
     ax_mu.set_ylabel("μ0 (eq. 7 inverted)")
     ax_mu.set_title("identified friction coefficient μ0 (Fig. 8)", fontsize=9)
     ax_mu.grid(True, linewidth=0.3)
-    ax_mu.legend(fontsize=7)
+    ax_mu.legend(fontsize=7, loc="lower right")
 
     if test is not None:
         ax = figure.add_subplot(grid[1, :])
         pred = prediction
+        plus, minus = apparent_friction(test.mu0, phi)
         kappa = pred.kappa if pred is not None else 1.0 / math.tan(math.radians(phi))
-        mu_plus = pred.mu_plus if pred is not None else float(apparent_friction(test.mu0, phi)[0])
-        mu_minus = pred.mu_minus if pred is not None else float(apparent_friction(test.mu0, phi)[1])
-        lo = min(
-            -60.0,
-            -test.onset_backward_deg - 10 if math.isfinite(test.onset_backward_deg) else -60.0,
-        )
-        hi = 30.0
+        mu_plus = pred.mu_plus if pred is not None else float(plus)
+        mu_minus = pred.mu_minus if pred is not None else float(minus)
+        backward_onset = -test.onset_backward_deg if math.isfinite(test.onset_backward_deg) else -50
+        lo = min(-60.0, backward_onset - 10.0)
+        hi = 30.0 if pred is None else max(30.0, pred.tip_forward_deg + 5.0)
         alpha = np.linspace(lo, hi, 400)
         needed = -(np.tan(np.radians(alpha)) + kappa)
         ax.plot(
@@ -820,13 +866,24 @@ def plot_friction(
             linewidth=1.0,
             label=f"friction needed to stay at rest, −(tan α + κ), κ = {kappa:.4f}",
         )
-        ax.axhline(-mu_plus, color="C0", linewidth=0.8, label=f"−μ+ = {-mu_plus:.4f}")
-        ax.axhline(mu_minus, color="C3", linewidth=0.8, label=f"μ− = {mu_minus:.4f}")
+        ax.axhline(-mu_plus, color="C0", linewidth=0.8, label=f"−μ+ = {-mu_plus:.4f} (eq. 7)")
+        ax.axhline(mu_minus, color="C3", linewidth=0.8, label=f"μ− = {mu_minus:.4f} (eq. 7)")
+        if pred is not None:
+            # beyond these tilts the weight's line leaves the support and no pitch balances
+            ax.axvspan(
+                lo,
+                -pred.tip_backward_deg,
+                color="C3",
+                alpha=0.08,
+                linewidth=0,
+                label="the robot tips over (no torque balance, eq. 3)",
+            )
+            ax.axvspan(pred.tip_forward_deg, hi, color="C0", alpha=0.08, linewidth=0)
         shown = (test.tilt_deg >= lo) & (test.tilt_deg <= hi)
         for value, colour, label in (
             (0, "0.5", "simulated: held"),
-            (1, "C0", "simulated: slid forward"),
-            (-1, "C3", "simulated: slid backward"),
+            (1, "C0", "simulated: moved forward"),
+            (-1, "C3", "simulated: moved backward"),
         ):
             chosen = shown & (test.motion == value)
             ax.plot(
@@ -837,21 +894,24 @@ def plot_friction(
                 markersize=4,
                 label=label,
             )
+        modes = {"forward": "", "backward": ""}
+        if pred is not None:
+            modes = {"forward": f" ({pred.forward_mode}s)", "backward": f" ({pred.backward_mode}s)"}
         if math.isfinite(test.onset_forward_deg):
             ax.axvline(test.onset_forward_deg, color="C0", linewidth=1.2)
             ax.annotate(
-                f"model forward onset\nα = {test.onset_forward_deg:.3f}°",
-                (test.onset_forward_deg, 0.9),
+                f"model forward onset{modes['forward']}\nα = {test.onset_forward_deg:.3f}°",
+                (test.onset_forward_deg, 1.05),
                 fontsize=7,
                 color="C0",
                 xytext=(4, 0),
                 textcoords="offset points",
             )
         if math.isfinite(test.onset_backward_deg):
-            ax.axvline(-test.onset_backward_deg, color="C3", linewidth=1.2)
+            ax.axvline(backward_onset, color="C3", linewidth=1.2)
             ax.annotate(
-                f"model backward onset\nα = {-test.onset_backward_deg:.3f}°",
-                (-test.onset_backward_deg, 0.9),
+                f"model backward onset{modes['backward']}\nα = {backward_onset:.3f}°",
+                (backward_onset, 1.05),
                 fontsize=7,
                 color="C3",
                 xytext=(4, 0),
@@ -862,16 +922,16 @@ def plot_friction(
         ax.axvline(paper_f, color="C0", linewidth=0.8, linestyle=":")
         ax.axvline(-paper_b, color="C3", linewidth=0.8, linestyle=":")
         ax.annotate(
-            f"tan α = μ+\n{paper_f:.2f}°",
-            (paper_f, -1.1),
+            f"paper: tan α = μ+\nα = {paper_f:.2f}°",
+            (paper_f, -1.2),
             fontsize=7,
             color="C0",
             xytext=(4, 0),
             textcoords="offset points",
         )
         ax.annotate(
-            f"tan α = −μ−\n{-paper_b:.2f}°",
-            (-paper_b, -1.1),
+            f"paper: tan α = −μ−\nα = {-paper_b:.2f}°",
+            (-paper_b, -1.2),
             fontsize=7,
             color="C3",
             xytext=(4, 0),
@@ -882,12 +942,13 @@ def plot_friction(
         ax.set_xlabel("tilt α of the surface, downhill toward +X (deg)")
         ax.set_ylabel("friction / normal load")
         ax.set_title(
-            f"simulated slope test, motor off, μ0 = {test.mu0:.4f}: held where the needed "
-            "friction lies between −μ+ and μ−",
+            f"simulated slope test, motor off, μ0 = {test.mu0:.4f}: the robot stays at rest while "
+            "the friction it needs lies\nbetween −μ+ and μ− (eq. 7) and the weight's line stays "
+            "between its front and rear tips",
             fontsize=9,
         )
         ax.grid(True, linewidth=0.3)
-        ax.legend(fontsize=7, loc="lower left")
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=3)
     target = Path(path)
     with atomic_path(target) as tmp:
         figure.savefig(tmp, format="png")
