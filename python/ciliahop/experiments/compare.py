@@ -185,7 +185,8 @@ def lowpass(
     The filter of order `order` is run forward and backward (second-order sections,
     `scipy.signal.sosfiltfilt`), so it has no phase lag and its gain is the square of the
     Butterworth's: −6 dB at `cutoff_hz`. The ends are padded by odd reflection over three
-    time constants 1/cutoff. Unevenly spaced samples are interpolated onto an even grid at
+    periods 1/cutoff, about a straight line fitted to the first (last) period of samples.
+    Unevenly spaced samples are interpolated onto an even grid at
     their median step, filtered, and interpolated back.
 
     Raises:
@@ -205,8 +206,18 @@ def lowpass(
     grid = t if even else np.arange(t[0], t[-1] + 0.5 * step, step)
     x_grid = x if even else np.interp(grid, t, x)
     sos = signal.butter(order, cutoff_hz, btype="low", fs=rate, output="sos")
-    padlen = min(grid.shape[0] - 1, math.ceil(3.0 * rate / cutoff_hz))
-    filtered = signal.sosfiltfilt(sos, x_grid, padtype="odd", padlen=padlen)
+    n = x_grid.shape[0]
+    pad = min(n - 1, math.ceil(3.0 * rate / cutoff_hz))
+    # odd reflection about each end, pivoting on a line fitted over one period 1/cutoff rather
+    # than on the end sample itself, whose noise the reflection would double into a step
+    span = max(2, min(n, math.ceil(rate / cutoff_hz)))
+    k = np.arange(span, dtype=np.float64)
+    start = np.polyval(np.polyfit(k, x_grid[:span], 1), 0.0)
+    end = np.polyval(np.polyfit(k, x_grid[n - span :], 1), span - 1.0)
+    padded = np.concatenate(
+        [2.0 * start - x_grid[pad:0:-1], x_grid, 2.0 * end - x_grid[n - 2 : n - 2 - pad : -1]]
+    )
+    filtered = signal.sosfiltfilt(sos, padded, padtype=None)[pad : pad + n]
     return filtered if even else np.interp(t, grid, filtered)
 
 

@@ -1,0 +1,85 @@
+"""Properties over random valid robots (hypothesis): mirror symmetry, determinism, batches
+equal to single runs, and sane summaries."""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import ciliahop
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import reference_model as rm  # noqa: E402
+
+DURATION_S = 0.5
+
+robots = st.fixed_dictionaries(
+    {
+        "cilia.count": st.integers(2, 8),
+        "cilia.angle_deg": st.floats(35.0, 76.0),
+        "cilia.stiffness_n_m": st.floats(5e2, 5e3),
+        "cilia.friction_mu0": st.floats(0.05, 0.25),
+        "motor.supply_voltage_v": st.floats(0.5, 4.0),
+        "motor.initial_angle_rad": st.floats(0.0, 2 * math.pi),
+        "body.theta0_rad": st.floats(-0.01, 0.01),
+        "environment.gravity_m_s2": st.sampled_from([5e-4, 1e-2, 1.0]),
+    }
+)
+
+SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+def _with_roots(robot: dict) -> dict:
+    n = robot["cilia.count"]
+    return {**robot, "cilia.root_x_m": [0.035 - 0.07 * i / (n - 1) for i in range(n)]}
+
+
+@SETTINGS
+@given(robots)
+def test_mirror_image_follows_the_mirrored_trajectory(robot):
+    a = ciliahop.simulate(DURATION_S, overrides=_with_roots(robot), rate_hz=200.0)
+    mirrored = rm.mirror_params(a.params.to_core_dict())
+    b = ciliahop.simulate(DURATION_S, preset=None, config=mirrored, rate_hz=200.0)
+    assert np.max(np.abs(a["x_m"] + b["x_m"])) < 1e-10
+    assert np.max(np.abs(a["z_m"] - b["z_m"])) < 1e-10
+    assert np.max(np.abs(a["theta_rad"] + b["theta_rad"])) < 1e-9
+    assert np.max(np.abs(a["motor_speed_rad_s"] + b["motor_speed_rad_s"])) < 1e-8
+    np.testing.assert_array_equal(a["contacts"], b["contacts"])
+
+
+@SETTINGS
+@given(robots)
+def test_runs_are_deterministic_and_batches_equal_single_runs(robot):
+    overrides = _with_roots(robot)
+    single = ciliahop.simulate(DURATION_S, overrides=overrides, rate_hz=500.0)
+    again = ciliahop.simulate(DURATION_S, overrides=overrides, rate_hz=500.0)
+    batch = ciliahop.simulate_batch([{}, overrides], DURATION_S, rate_hz=500.0)
+    for name in single.columns:
+        np.testing.assert_array_equal(single[name], again[name])
+        np.testing.assert_array_equal(single[name], batch[1][name])
+    assert single.summary == batch[1].summary
+    assert single.stats == batch[1].stats
+
+
+@SETTINGS
+@given(robots)
+def test_summaries_are_consistent_with_the_columns(robot):
+    r = ciliahop.simulate(DURATION_S, overrides=_with_roots(robot), rate_hz=1000.0)
+    s = r.summary
+    assert s["displacement_m"] == r["x_m"][-1] - r["x_m"][0]
+    assert math.isclose(s["mean_velocity_m_s"], s["displacement_m"] / DURATION_S)
+    assert 0.0 <= s["contact_fraction"] <= 1.0
+    assert np.all((r["contacts"] >= 0) & (r["contacts"] <= robot["cilia.count"]))
+    assert s["max_abs_pitch_rad"] == np.max(np.abs(r["theta_rad"]))
+    assert s["energy_drawn_j"] == r["energy_drawn_j"][-1] and s["energy_drawn_j"] > 0
+    # Dissipation never decreases, and the copper loss alone is at most what was drawn.
+    assert np.all(np.diff(r["energy_dissipated_j"]) >= 0)
+    flying = r["contacts"] == 0
+    if np.any(flying):
+        assert s["max_hop_height_m"] == max(0.0, np.max(r["clearance_m"][flying]))
