@@ -181,3 +181,16 @@ def test_simulate_takes_a_config_file(tmp_path):
     result = ciliahop.simulate(0.1, config=path, overrides={"motor.supply_voltage_v": 2.0})
     assert result.params.motor.duty == 0.5 and result.params.motor.supply_voltage_v == 2.0
     assert math.isclose(result["voltage_v"][0], 1.0)
+
+
+def test_a_saved_run_reads_back_whole(tmp_path):
+    import ciliahop
+
+    run = ciliahop.simulate(1.0, overrides={"cilia.angle_deg": 65.0}, record_forces=True)
+    path = run.to_parquet(tmp_path / "run.parquet")
+    back = ciliahop.read_parquet(path)
+    assert back.params == run.params
+    assert back.summary == run.summary and back.stats == run.stats
+    assert back.z0_m == run.z0_m and back.rate_hz == run.rate_hz
+    for name in run.columns:
+        np.testing.assert_array_equal(back[name], run[name])

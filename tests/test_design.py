@@ -145,14 +145,22 @@ BAD_SPECS = [
         ["bad.toml:2:", 'unknown metric "speed"', "mean_velocity_m_s"],
     ),
     (
-        'duration_s = 1.0\n[parameters]\n"motor.supply_voltage_v" = { low = 4.0, high = 2.0 }\n'
-        "[sampling]\nn = 4\n",
-        ["bad.toml:3:", "motor.supply_voltage_v", "`low` = 4.0 is not below `high` = 2.0",
-         "wrong way round"],
+        (
+            'duration_s = 1.0\n[parameters]\n"motor.supply_voltage_v" = { low = 4.0, high = 2.0 }\n'
+            "[sampling]\nn = 4\n"
+        ),
+        [
+            "bad.toml:3:",
+            "motor.supply_voltage_v",
+            "`low` = 4.0 is not below `high` = 2.0",
+            "wrong way round",
+        ],
     ),
     (
-        'duration_s = 1.0\n[parameters]\n"motor.duty" = { low = 0.1, high = 0.9 }\n'
-        '[sampling]\nmethod = "halton"\nn = 4\n',
+        (
+            'duration_s = 1.0\n[parameters]\n"motor.duty" = { low = 0.1, high = 0.9 }\n'
+            '[sampling]\nmethod = "halton"\nn = 4\n'
+        ),
         ["bad.toml:5:", '"halton"', '"grid", "random", "lhs", "sobol"'],
     ),
     (
@@ -160,8 +168,10 @@ BAD_SPECS = [
         ["bad.toml:3:", "`motor.duty` = 1.5", "must be in [0, 1]"],
     ),
     (
-        'duration_s = 1.0\n[parameters]\n"motor.duty" = { low = 0.5, high = 1.5 }\n'
-        "[sampling]\nn = 2\n",
+        (
+            'duration_s = 1.0\n[parameters]\n"motor.duty" = { low = 0.5, high = 1.5 }\n'
+            "[sampling]\nn = 2\n"
+        ),
         ["bad.toml:3:", 'parameters."motor.duty".high = 1.5', "must be in [0, 1]"],
     ),
     (
@@ -183,14 +193,22 @@ def test_bad_spec_is_one_line_naming_file_line_and_key(tmp_path, text, fragments
 
 
 def test_unreachable_scheduler_fails_within_seconds(tmp_path):
-    spec = write(tmp_path, "s.toml", 'duration_s = 0.5\n[parameters]\n"motor.duty" = { values = [0.5] }\n')
+    spec = write(
+        tmp_path, "s.toml", 'duration_s = 0.5\n[parameters]\n"motor.duty" = { values = [0.5] }\n'
+    )
     with socket.socket() as sock:  # a port nobody listens on
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]
     started = time.perf_counter()
     result = invoke(
-        "sweep", str(spec), "--out", str(tmp_path / "out"),
-        "--scheduler", f"tcp://127.0.0.1:{port}", "--connect-timeout", "2",
+        "sweep",
+        str(spec),
+        "--out",
+        str(tmp_path / "out"),
+        "--scheduler",
+        f"tcp://127.0.0.1:{port}",
+        "--connect-timeout",
+        "2",
     )
     elapsed = time.perf_counter() - started
     assert_refused(result, f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port} within 2 s")
@@ -202,14 +220,26 @@ def test_unreachable_scheduler_fails_within_seconds(tmp_path):
 
 
 def test_output_directory_of_another_sweep_is_refused(tmp_path):
-    first = write(tmp_path, "a.toml", 'duration_s = 0.5\n[parameters]\n"motor.duty" = { values = [0.5, 1.0] }\n')
-    second = write(tmp_path, "b.toml", 'duration_s = 0.6\n[parameters]\n"motor.duty" = { values = [0.5, 1.0] }\n')
+    first = write(
+        tmp_path,
+        "a.toml",
+        'duration_s = 0.5\n[parameters]\n"motor.duty" = { values = [0.5, 1.0] }\n',
+    )
+    second = write(
+        tmp_path,
+        "b.toml",
+        'duration_s = 0.6\n[parameters]\n"motor.duty" = { values = [0.5, 1.0] }\n',
+    )
     out = tmp_path / "out"
     assert invoke("sweep", str(first), "--out", str(out)).exit_code == 0
-    assert_refused(invoke("sweep", str(second), "--out", str(out), "--resume"),
-                   "holds another sweep's data")
-    assert_refused(invoke("sweep", str(first), "--out", str(out)),
-                   "already holds 2 of this sweep's runs", "--resume")
+    assert_refused(
+        invoke("sweep", str(second), "--out", str(out), "--resume"), "holds another sweep's data"
+    )
+    assert_refused(
+        invoke("sweep", str(first), "--out", str(out)),
+        "already holds 2 of this sweep's runs",
+        "--resume",
+    )
     done = invoke("sweep", str(first), "--out", str(out), "--resume")
     assert done.exit_code == 0 and "all 2 runs are done" in done.output
     foreign = tmp_path / "foreign"
@@ -224,7 +254,13 @@ def test_output_directory_of_another_sweep_is_refused(tmp_path):
 def test_sweep_rows_equal_single_simulate_runs(tmp_path):
     spec = parse_spec(MIXED_SPEC)
     report = run_sweep(spec, load_params(), tmp_path / "out")
-    assert (report.points, report.ran, report.ok, report.invalid, report.failed) == (12, 12, 3, 6, 3)
+    assert (report.points, report.ran, report.ok, report.invalid, report.failed) == (
+        12,
+        12,
+        3,
+        6,
+        3,
+    )
     frame = load_sweep(tmp_path / "out")
     assert frame["run_id"].is_unique and len(frame) == 12
     assert list(frame["point"]) == list(range(12))
@@ -298,7 +334,11 @@ def test_resume_after_an_interruption_gives_the_uninterrupted_dataset(tmp_path):
 
 
 def test_cli_sweep_then_plots(tmp_path):
-    spec = write(tmp_path, "s.toml", MIXED_SPEC.replace('"solver.max_steps" = { values = [100000000, 40] }\n', ""))
+    spec = write(
+        tmp_path,
+        "s.toml",
+        MIXED_SPEC.replace('"solver.max_steps" = { values = [100000000, 40] }\n', ""),
+    )
     out = tmp_path / "out"
     result = invoke("sweep", str(spec), "--out", str(out), "--set", "motor.duty=0.8")
     assert result.exit_code == 0, result.output
@@ -312,16 +352,32 @@ def test_cli_sweep_then_plots(tmp_path):
 
     line = invoke("plot-sweep", str(out), "--x", "motor.supply_voltage_v", "--metric", "hop_count")
     assert line.exit_code == 0, line.output
-    heat = invoke("plot-sweep", str(out), "--x", "cilia.angle_deg", "--y", "motor.supply_voltage_v",
-                  "--metric", "mean_velocity_m_s", "-o", str(tmp_path / "heat.png"))
+    heat = invoke(
+        "plot-sweep",
+        str(out),
+        "--x",
+        "cilia.angle_deg",
+        "--y",
+        "motor.supply_voltage_v",
+        "--metric",
+        "mean_velocity_m_s",
+        "-o",
+        str(tmp_path / "heat.png"),
+    )
     assert heat.exit_code == 0, heat.output
     for png in [*(out / "_plots").glob("*.png"), tmp_path / "heat.png"]:
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
     assert len(pd.read_parquet(out)) == 6  # the plots do not disturb the dataset
-    assert_refused(invoke("plot-sweep", str(out), "--x", "cilia.length_m", "--metric", "hop_count"),
-                   "not a parameter", "cilia.angle_deg, motor.supply_voltage_v")
-    assert_refused(invoke("plot-sweep", str(out), "--x", "cilia.angle_deg", "--metric", "speed"),
-                   "not recorded", "mean_velocity_m_s")
+    assert_refused(
+        invoke("plot-sweep", str(out), "--x", "cilia.length_m", "--metric", "hop_count"),
+        "not a parameter",
+        "cilia.angle_deg, motor.supply_voltage_v",
+    )
+    assert_refused(
+        invoke("plot-sweep", str(out), "--x", "cilia.angle_deg", "--metric", "speed"),
+        "not recorded",
+        "mean_velocity_m_s",
+    )
 
 
 # --- the Dask back end ----------------------------------------------------------------------------
@@ -331,8 +387,12 @@ def test_cli_sweep_then_plots(tmp_path):
 def design_dask_cluster():
     distributed = pytest.importorskip("distributed")
     cluster = distributed.LocalCluster(
-        n_workers=2, processes=True, threads_per_worker=1, host="127.0.0.1",
-        dashboard_address=None, silence_logs=50,
+        n_workers=2,
+        processes=True,
+        threads_per_worker=1,
+        host="127.0.0.1",
+        dashboard_address=None,
+        silence_logs=50,
     )
     client = distributed.Client(cluster, set_as_default=False)
     yield cluster, client
@@ -378,8 +438,14 @@ def test_dask_sweep_survives_a_killed_worker(tmp_path, design_dask_cluster):
         os.kill(pids[worker], signal.SIGKILL)
 
     backend = DaskBackend(client=client)
-    report = run_sweep(spec, load_params(), tmp_path / "dask", backend=backend, batch_size=8,
-                       on_part=kill_a_busy_worker)
+    report = run_sweep(
+        spec,
+        load_params(),
+        tmp_path / "dask",
+        backend=backend,
+        batch_size=8,
+        on_part=kill_a_busy_worker,
+    )
     assert killed["done_before"] < report.parts == 30  # killed in the middle, with work on it
     assert killed["pid"] not in client.run(os.getpid).values()
     frame = load_sweep(tmp_path / "dask")
@@ -392,12 +458,21 @@ def test_cli_sweep_on_a_scheduler_and_on_a_local_cluster(tmp_path, design_dask_c
     cluster, _ = design_dask_cluster
     spec = write(tmp_path, "s.toml", KILL_SPEC.replace("n = 60", "n = 6"))
     local = invoke("sweep", str(spec), "--out", str(tmp_path / "a"))
-    remote = invoke("sweep", str(spec), "--out", str(tmp_path / "b"), "--scheduler",
-                    cluster.scheduler_address, "--batch-size", "5")
+    remote = invoke(
+        "sweep",
+        str(spec),
+        "--out",
+        str(tmp_path / "b"),
+        "--scheduler",
+        cluster.scheduler_address,
+        "--batch-size",
+        "5",
+    )
     assert local.exit_code == 0 and remote.exit_code == 0, remote.output
     assert "Dask scheduler at" in remote.output
-    started = invoke("sweep", str(spec), "--out", str(tmp_path / "c"), "--cluster", "local",
-                     "--workers", "2")
+    started = invoke(
+        "sweep", str(spec), "--out", str(tmp_path / "c"), "--cluster", "local", "--workers", "2"
+    )
     assert started.exit_code == 0 and "local Dask cluster" in started.output
     for other in ("b", "c"):
         assert load_sweep(tmp_path / other).equals(load_sweep(tmp_path / "a"))
@@ -457,7 +532,9 @@ def test_eq7_is_respected_by_construction():
     keys = spec.bounded_keys
     U = np.random.default_rng(0).random((2000, 2))
     points, notes = coupled_overrides(keys, spec.parameters, load_params(), U, strict=False)
-    products = [p["cilia.friction_mu0"] * math.tan(math.radians(p["cilia.angle_deg"])) for p in points]
+    products = [
+        p["cilia.friction_mu0"] * math.tan(math.radians(p["cilia.angle_deg"])) for p in points
+    ]
     assert max(products) <= EQ7_MARGIN + 1e-12
     assert max(products) > 0.99  # the space reaches the limit
     assert max(p["cilia.angle_deg"] for p in points) == pytest.approx(
@@ -466,7 +543,9 @@ def test_eq7_is_respected_by_construction():
     assert "cut to [60, 84.2" in notes[0]
     for point in points[:50]:
         load_params(overrides=point)  # every design is a valid config
-    straddle = parse_spec('duration_s = 1.0\n[parameters]\n"cilia.angle_deg" = { low = 60.0, high = 120.0 }\n')
+    straddle = parse_spec(
+        'duration_s = 1.0\n[parameters]\n"cilia.angle_deg" = { low = 60.0, high = 120.0 }\n'
+    )
     with pytest.raises(ConfigError, match="straddle the band from 77.0° to 103.0°"):
         coupled_overrides(["cilia.angle_deg"], straddle.parameters, load_params(), U, strict=False)
 
@@ -559,7 +638,9 @@ def test_sobol_indices_of_the_ishigami_function():
 
     def ishigami(U):
         X = -math.pi + 2 * math.pi * U
-        return (np.sin(X[:, 0]) + a * np.sin(X[:, 1]) ** 2 + b * X[:, 2] ** 4 * np.sin(X[:, 0]))[:, None]
+        return (np.sin(X[:, 0]) + a * np.sin(X[:, 1]) ** 2 + b * X[:, 2] ** 4 * np.sin(X[:, 0]))[
+            :, None
+        ]
 
     result = analyse_function(
         ishigami, ["x1", "x2", "x3"], ["y"], SensitivitySection(n=2**13, seed=1, resamples=100)
@@ -596,6 +677,14 @@ def test_cli_sensitivity_on_the_robot(tmp_path):
     assert indices.loc[("energy_drawn_j", "cilia.angle_deg"), "ST"] < 0.02
     assert len(pd.read_parquet(out / "runs.parquet")) == 128
     assert (out / "sensitivity.png").stat().st_size > 10_000
-    wide = write(tmp_path, "wide.toml", 'duration_s = 0.5\n[parameters]\n"cilia.angle_deg" = { low = 50, high = 85 }\n')
-    assert_refused(invoke("sensitivity", str(wide), "--out", str(tmp_path / "w")),
-                   "wide.toml:3:", "Sobol indices need every point valid", "[50, 77.0347]")
+    wide = write(
+        tmp_path,
+        "wide.toml",
+        'duration_s = 0.5\n[parameters]\n"cilia.angle_deg" = { low = 50, high = 85 }\n',
+    )
+    assert_refused(
+        invoke("sensitivity", str(wide), "--out", str(tmp_path / "w")),
+        "wide.toml:3:",
+        "Sobol indices need every point valid",
+        "[50, 77.0347]",
+    )

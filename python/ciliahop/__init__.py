@@ -5,12 +5,13 @@
     result["x_m"], result.summary
 
 `load_params` resolves and validates parameters (presets, TOML files, overrides);
-`simulate` and `simulate_batch` run the compiled core; `errors` holds the exceptions.
+`simulate` and `simulate_batch` run the compiled core; `read_parquet` reads a saved run back;
+`errors` holds the exceptions.
 """
 
 from . import errors
 from ._core import __version__
-from .api import Result, simulate, simulate_batch
+from .api import Result, read_parquet, simulate, simulate_batch
 from .config import Params, load_params
 from .errors import CiliahopError, ConfigError, SimulationError
 
@@ -23,6 +24,7 @@ __all__ = [
     "__version__",
     "errors",
     "load_params",
+    "read_parquet",
     "simulate",
     "simulate_batch",
 ]

@@ -10,6 +10,7 @@ import json
 import math
 import os
 import secrets
+import tomllib
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -25,9 +26,12 @@ from .errors import ConfigError, SimulationError
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["Result", "simulate", "simulate_batch"]
+__all__ = ["Result", "read_parquet", "simulate", "simulate_batch"]
 
 ConfigArg = str | os.PathLike[str] | Mapping[str, Any] | Params | None
+
+# what a Parquet file needs to be read back as a run
+_REQUIRED_COLUMNS: tuple[str, ...] = ("t_s", "x_m", "z_m", "theta_rad", "motor_angle_rad")
 
 # sample indices are 32-bit in the recorder; refuse before allocating rather than fail inside
 _MAX_SAMPLES = 2**31 - 1
@@ -152,6 +156,11 @@ class Result:
         with atomic_path(Path(path)) as tmp:
             frame.to_csv(tmp, index=False, float_format=None)
         return Path(path)
+
+    @staticmethod
+    def from_parquet(path: str | os.PathLike[str]) -> Result:
+        """The run saved at `path` by `to_parquet` (see `read_parquet`)."""
+        return read_parquet(path)
 
     def to_parquet(self, path: str | os.PathLike[str]) -> Path:
         """Write the columns as Parquet (pyarrow), with the parameters (TOML), summary, stats,
@@ -396,3 +405,100 @@ def jsonable(value: Any) -> Any:
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value
+
+
+def read_parquet(path: str | os.PathLike[str]) -> Result:
+    """Read a run written by `Result.to_parquet`: its columns, and its parameters, summary,
+    statistics, status and error from the ``ciliahop.*`` metadata.
+
+    Raises:
+        ConfigError: naming the file, when it cannot be read, is not Parquet, or lacks the
+            metadata or the columns of a ciliahop run.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    file = Path(path)
+    if file.is_dir():
+        raise ConfigError("is a directory, not a Parquet file", file=file)
+    if not file.exists():
+        raise ConfigError("no such file", file=file)
+    try:
+        schema = pq.read_schema(file)
+    except (pa.ArrowException, OSError) as err:
+        first = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise ConfigError(f"cannot read it as Parquet ({first})", file=file) from None
+    meta = {
+        k.decode(errors="replace"): v.decode(errors="replace")
+        for k, v in (schema.metadata or {}).items()
+    }
+    if "ciliahop.params" not in meta:
+        raise ConfigError(
+            "has no `ciliahop.params` metadata: not a run written by "
+            "`ciliahop simulate --output FILE.parquet`",
+            file=file,
+        )
+    missing = [name for name in _REQUIRED_COLUMNS if name not in schema.names]
+    if missing:
+        raise ConfigError(
+            f"lacks the column(s) {', '.join(missing)} of a ciliahop run "
+            f"(it has {', '.join(schema.names[:8])}{', ...' if len(schema.names) > 8 else ''})",
+            file=file,
+        )
+    try:
+        params = load_params(preset=None, config=tomllib.loads(meta["ciliahop.params"]))
+    except (tomllib.TOMLDecodeError, ConfigError) as err:
+        raise ConfigError(f"the parameters in its metadata are invalid: {err}", file=file) from None
+    try:
+        table = pq.read_table(file)
+    except (pa.ArrowException, OSError) as err:
+        raise ConfigError(f"cannot read its columns ({err})", file=file) from None
+
+    columns: dict[str, np.ndarray] = {}
+    per_cilium: dict[str, dict[int, np.ndarray]] = {}
+    for name in table.column_names:
+        try:
+            array = table.column(name).to_numpy()
+        except pa.ArrowException as err:
+            raise ConfigError(f"cannot read its column {name} ({err})", file=file) from None
+        if not np.issubdtype(array.dtype, np.number):
+            raise ConfigError(f"column {name} is not numeric ({array.dtype})", file=file)
+        base, bracket, index = name.partition("[")
+        if bracket and index.endswith("]") and index[:-1].isdigit():
+            # `flat_columns` split (samples, n) columns into name[i]
+            per_cilium.setdefault(base, {})[int(index[:-1])] = array
+        else:
+            columns[name] = array
+    for base, parts in per_cilium.items():
+        columns[base] = np.column_stack([parts[i] for i in sorted(parts)])
+
+    def loaded(key: str, default: Any) -> Any:
+        try:
+            return json.loads(meta[key]) if key in meta else default
+        except json.JSONDecodeError:
+            raise ConfigError(f"its `{key}` metadata is not JSON", file=file) from None
+
+    t = columns["t_s"]
+    rate = _metadata_float(meta, "ciliahop.rate_hz")
+    if rate is None:
+        rate = (len(t) - 1) / float(t[-1] - t[0]) if len(t) > 1 and t[-1] > t[0] else 1.0
+    duration = _metadata_float(meta, "ciliahop.duration_s")
+    if duration is None:
+        duration = float(t[-1]) if len(t) else 0.0
+    z0 = _metadata_float(meta, "ciliahop.z0_m")
+    raw = {
+        "columns": columns,
+        "summary": loaded("ciliahop.summary", {}) or {},
+        "stats": loaded("ciliahop.stats", {}) or {},
+        "status": meta.get("ciliahop.status", "ok"),
+        "error": loaded("ciliahop.error", None),
+        "z0_m": z0 if z0 is not None else (float(columns["z_m"][0]) if len(t) else math.nan),
+    }
+    return Result(raw, params, duration_s=duration, rate_hz=rate)
+
+
+def _metadata_float(meta: dict[str, str], key: str) -> float | None:
+    try:
+        return float(meta[key])
+    except (KeyError, ValueError):
+        return None

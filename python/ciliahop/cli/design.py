@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Self
 
 import click
 from rich.table import Table
@@ -24,6 +25,10 @@ from ._common import (
     stderr_console,
     stdout_console,
 )
+
+if TYPE_CHECKING:
+    from ..config import Params
+    from ..design.spec import DesignSpec
 
 COMMANDS: list[click.Command] = []
 
@@ -75,7 +80,9 @@ def backend_options(command: F) -> F:
     return command
 
 
-def _backend(scheduler: str | None, cluster: str | None, workers: int | None, timeout_s: float) -> Any:
+def _backend(
+    scheduler: str | None, cluster: str | None, workers: int | None, timeout_s: float
+) -> Any:
     from ..design.backends import make_backend
 
     if workers is not None and cluster is None:
@@ -128,7 +135,7 @@ class RunProgress:
         rate = f"{completed / elapsed:,.1f} runs/s" if completed and elapsed > 0 else ""
         self._progress.update(self._task, completed=completed, total=total, rate=rate)
 
-    def __enter__(self) -> RunProgress:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -136,7 +143,9 @@ class RunProgress:
             self._progress.stop()
 
 
-def _load(spec_path: Path, preset: str, config: Path | None, sets: tuple[str, ...]) -> Any:
+def _load(
+    spec_path: Path, preset: str, config: Path | None, sets: tuple[str, ...]
+) -> tuple[DesignSpec, Params]:
     from ..design.spec import load_spec
 
     spec = load_spec(spec_path)
@@ -210,8 +219,14 @@ def sweep(
     try:
         with backend, RunProgress("sweep") as progress:
             report = run_sweep(
-                spec, base, out, backend=backend, resume=resume, batch_size=batch_size,
-                progress=progress, on_part=count,
+                spec,
+                base,
+                out,
+                backend=backend,
+                resume=resume,
+                batch_size=batch_size,
+                progress=progress,
+                on_part=count,
             )
     except KeyboardInterrupt:
         fail(
@@ -299,15 +314,15 @@ def optimize(
       ciliahop optimize speed-energy.toml --out opt/speed-energy --cluster local
     """
     from ..design.optimize import check_output_directory, optimize_spec, write_outputs
-    from ..design.spec import DesignSpec
 
     spec, base = _load(spec_path, preset, config, sets)
-    assert isinstance(spec, DesignSpec)
     if spec.optimize is None:
         fail(f"{spec_path}: the spec has no [optimize] section (docs/design.md)")
     if algorithm == "cmaes" and len(spec.optimize.objectives) != 1:
-        fail(f"--algorithm cmaes optimises one objective; {spec_path} has "
-             f"{len(spec.optimize.objectives)}: use nsga2")
+        fail(
+            f"--algorithm cmaes optimises one objective; {spec_path} has "
+            f"{len(spec.optimize.objectives)}: use nsga2"
+        )
     check_output_directory(out)
     # refuse a bad problem before any cluster starts
     from ..design.optimize import RobotProblem
@@ -317,11 +332,18 @@ def optimize(
     for note in notes:
         click.echo(f"note: {note}", err=True)
     backend = _backend(scheduler, cluster, workers, connect_timeout_s)
-    with backend, RunProgress("optimize") as progress:
-        result = optimize_spec(
-            spec, base, backend=backend, batch_size=batch_size, algorithm=algorithm,
-            on_generation=lambda _g, done, budget: progress(done, budget),
-        )
+    try:
+        with backend, RunProgress("optimize") as progress:
+            result = optimize_spec(
+                spec,
+                base,
+                backend=backend,
+                batch_size=batch_size,
+                algorithm=algorithm,
+                on_generation=lambda _g, done, budget: progress(done, budget),
+            )
+    except KeyboardInterrupt:
+        fail("interrupted: nothing was written", code=EXIT_INTERRUPTED)
     written = write_outputs(result, out)
     objectives = spec.optimize.objectives
     table = Table(title=_optimum_title(result), title_justify="left")
@@ -351,8 +373,10 @@ def _plain(value: Any) -> Any:
 def _optimum_title(result: Any) -> str:
     h = result.history
     feasible = int(h["feasible"].sum())
-    kind = "best design" if len(result.spec.optimize.objectives) == 1 else (
-        f"Pareto set ({len(result.best)} designs)"
+    kind = (
+        "best design"
+        if len(result.spec.optimize.objectives) == 1
+        else (f"Pareto set ({len(result.best)} designs)")
     )
     return f"{result.algorithm_name}: {kind} of {len(h)} evaluations ({feasible} feasible)"
 
@@ -421,8 +445,11 @@ def sensitivity(
     backend = _backend(scheduler, cluster, workers, connect_timeout_s)
     try:
         with backend, RunProgress("sensitivity") as progress:
-            result = analyse_spec(spec, base, backend=backend, batch_size=batch_size,
-                                  progress=progress)
+            result = analyse_spec(
+                spec, base, backend=backend, batch_size=batch_size, progress=progress
+            )
+    except KeyboardInterrupt:
+        fail("interrupted: nothing was written", code=EXIT_INTERRUPTED)
     except SensitivityError as err:
         out.mkdir(parents=True, exist_ok=True)
         write(err.samples, out / "runs.parquet")
@@ -433,8 +460,13 @@ def sensitivity(
     write(result.samples, out / "runs.parquet")
     plot = plot_sensitivity(result.indices, out / "sensitivity.png", confidence=result.confidence)
     if as_json:
-        print_json({"n": result.n, "confidence": result.confidence,
-                    "indices": result.indices.to_dict(orient="records")})
+        print_json(
+            {
+                "n": result.n,
+                "confidence": result.confidence,
+                "indices": result.indices.to_dict(orient="records"),
+            }
+        )
         return
     console = stdout_console()
     level = f"{result.confidence:.0%}"
@@ -449,8 +481,10 @@ def sensitivity(
     for metric, rows in result.indices.groupby("metric", sort=False):
         for _, row in rows.iterrows():
             table.add_row(
-                Text(str(metric)), Text(str(row["parameter"])),
-                Text(_pm(row["S1"], row["S1_conf"])), Text(_pm(row["ST"], row["ST_conf"])),
+                Text(str(metric)),
+                Text(str(row["parameter"])),
+                Text(_pm(row["S1"], row["S1_conf"])),
+                Text(_pm(row["ST"], row["ST_conf"])),
             )
         table.add_section()
     console.print(table)
@@ -458,7 +492,7 @@ def sensitivity(
 
 
 def _pm(value: float, conf: float) -> str:
-    if value != value:  # NaN: a constant metric
+    if math.isnan(value):  # a constant metric
         return "–"
     return f"{value:.3f} ± {conf:.3f}"
 
@@ -505,11 +539,15 @@ def plot_sweep(sweep_dir: Path, x: str, y: str | None, metric: str, output: Path
     for option, key in (("--x", x), ("--y", y)):
         if key is not None and key not in parameters:
             valid = ", ".join(parameters) or "none"
-            fail(f"{option} {key}: not a parameter of the sweep in {sweep_dir} (its parameters: {valid})")
+            fail(
+                f"{option} {key}: not a parameter of the sweep in {sweep_dir} (its parameters: {valid})"
+            )
     if y is not None and y == x:
         fail(f"--y {y}: is the same parameter as --x")
     if metric not in metrics:
-        fail(f"--metric {metric}: not recorded by the sweep in {sweep_dir} (its metrics: {', '.join(metrics)})")
+        fail(
+            f"--metric {metric}: not recorded by the sweep in {sweep_dir} (its metrics: {', '.join(metrics)})"
+        )
     frame = load_sweep(sweep_dir)
     if frame.empty:
         fail(f"{sweep_dir}: the sweep has no rows yet")
@@ -518,13 +556,23 @@ def plot_sweep(sweep_dir: Path, x: str, y: str | None, metric: str, output: Path
             fail(f"{option} {key}: a heat map needs numeric parameters; this one holds lists")
     if not ((frame["status"] == "ok").any()):
         fail(f"{sweep_dir}: no run succeeded, nothing to plot")
-    scales = {k: v.get("scale") == "log" for k, v in manifest.get("spec", {}).get("parameters", {}).items()}
+    scales = {
+        k: v.get("scale") == "log"
+        for k, v in manifest.get("spec", {}).get("parameters", {}).items()
+    }
     if output is None:
         name = f"{metric}-vs-{x}" + (f"-{y}" if y else "") + ".png"
         output = sweep_dir / "_plots" / name
     make_parent(output)
-    path = draw(frame, output, x=x, y=y, metric=metric, log_x=scales.get(x, False),
-                log_y=scales.get(y, False) if y else False)
+    path = draw(
+        frame,
+        output,
+        x=x,
+        y=y,
+        metric=metric,
+        log_x=scales.get(x, False),
+        log_y=scales.get(y, False) if y else False,
+    )
     click.echo(f"wrote the plot to {path}")
 
 

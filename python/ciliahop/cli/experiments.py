@@ -26,6 +26,7 @@ from ._common import (
     stderr_console,
     stdout_console,
     summary_table,
+    unit_of,
 )
 
 COMMANDS: list[click.Command] = []
@@ -114,7 +115,7 @@ def _parse_point(text: str | None) -> tuple[float, float] | None:
     return x, z
 
 
-@click.command("frequency")
+@click.command("frequency", short_help="Vibration frequency against PWM duty (Fig. 7).")
 @config_options
 @click.option(
     "--duties",
@@ -297,7 +298,7 @@ COMMANDS.append(frequency)
 # friction
 
 
-@click.command("friction")
+@click.command("friction", short_help="Friction coefficient μ0 from slope-test angles (Fig. 8).")
 @click.argument("angles", type=click.Path(dir_okay=False, path_type=Path), metavar="ANGLES.csv")
 @config_options
 @click.option(
@@ -481,7 +482,7 @@ _CUTOFF = click.option(
     "--cutoff-hz",
     "cutoff_hz",
     type=float,
-    default=5.0,
+    default=2.0,
     show_default=True,
     callback=positive_finite,
     metavar="HZ",
@@ -498,7 +499,7 @@ _ALIGN = click.option(
 )
 
 
-@click.command("compare")
+@click.command("compare", short_help="A measured trajectory against the simulation (Figs. 4b, 9).")
 @click.argument("measured", type=click.Path(dir_okay=False, path_type=Path), metavar="MEASURED.csv")
 @config_options
 @_CUTOFF
@@ -570,7 +571,7 @@ def compare(
 COMMANDS.append(compare)
 
 
-@click.command("fit")
+@click.command("fit", short_help="Tune config keys to a measured trajectory (Fig. 9).")
 @click.argument("measured", type=click.Path(dir_okay=False, path_type=Path), metavar="MEASURED.csv")
 @config_options
 @click.option(
@@ -720,16 +721,14 @@ def fit(
             f"[{row['lo']:g}, {row['hi']:g}]",
         )
     out.print(table)
-    out.print(
-        summary_table(
-            "Simulated against measured",
-            {
-                "before": {f"{k} (before)": v for k, v in result.before.metrics().items()},
-                "after": {f"{k} (after)": v for k, v in result.after.metrics().items()},
-                "work": {"simulations": result.evaluations, "generations": len(result.history)},
-            },
-        )
-    )
+    metrics = Table(title="Simulated against measured", title_justify="left")
+    for name in ("quantity", "before", "after", "unit"):
+        metrics.add_column(name, justify="left" if name in ("quantity", "unit") else "right")
+    before, after = result.before.metrics(), result.after.metrics()
+    for name, value in before.items():
+        metrics.add_row(name, format_number(value), format_number(after[name]), unit_of(name))
+    out.print(metrics)
+    out.print(f"{result.evaluations} simulations, {len(result.history)} CMA-ES generations")
     _report_files(out, output, plot, what="tuned config" if fmt == ".toml" else "table")
 
 

@@ -15,7 +15,7 @@ import os
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
-from typing import Any
+from typing import Any, Self
 
 from ..config import Params, load_params
 from ..errors import CiliahopError, ConfigError
@@ -74,7 +74,9 @@ def run_batch(
         for i, p in valid:
             try:
                 results.extend(
-                    simulate_batch([p], duration_s, preset=None, rate_hz=rate_hz, keep_samples=False)
+                    simulate_batch(
+                        [p], duration_s, preset=None, rate_hz=rate_hz, keep_samples=False
+                    )
                 )
             except ConfigError as err:
                 outcomes[i] = ("invalid", str(err), [None] * len(metrics))
@@ -118,7 +120,7 @@ class Backend:
     def close(self) -> None:
         pass
 
-    def __enter__(self) -> Backend:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -225,7 +227,29 @@ class DaskBackend(Backend):
                 f"the Dask scheduler at {self.address} has no workers (waited "
                 f"{connect_timeout_s:g} s): start some with `dask worker {self.address}`"
             ) from err
+        self._check_workers()
         self.parallel_batches = max(1, self._threads())
+
+    def _check_workers(self) -> None:
+        """Import ciliahop on every worker now: a worker without it is a clear error before
+        the sweep, and the import is not paid inside the first batches."""
+        from .. import __version__
+
+        try:
+            versions = self.client.run(_worker_version)
+        except ModuleNotFoundError as err:
+            self.close()
+            raise BackendError(
+                f"a Dask worker of {self.address} cannot import {err.name!r}: install ciliahop "
+                "on every worker"
+            ) from None
+        other = {v for v in versions.values() if v != __version__}
+        if other:
+            logging.getLogger(__name__).warning(
+                "Dask workers run ciliahop %s, this process %s",
+                ", ".join(sorted(other)),
+                __version__,
+            )
 
     def _threads(self) -> int:
         return sum(int(n) for n in self.client.nthreads().values())
@@ -277,6 +301,13 @@ class DaskBackend(Backend):
             self._cluster.close()
 
 
+def _worker_version() -> str:
+    from .. import __version__
+    from . import sweep  # noqa: F401  (the modules a batch needs)
+
+    return __version__
+
+
 def _connect(address: str, timeout_s: float) -> Any:
     from distributed import Client
 
@@ -314,13 +345,11 @@ def _check_scheduler(address: str, timeout_s: float) -> None:
         finally:
             await remote.close_rpc()
 
-    unreachable = (
-        f"cannot reach the Dask scheduler at {address} within {timeout_s:g} s"
-    )
+    unreachable = f"cannot reach the Dask scheduler at {address} within {timeout_s:g} s"
     hint = "check the address, or start one with `dask scheduler` (or use --cluster local)"
     try:
         info = asyncio.run(identity())
-    except (OSError, TimeoutError, asyncio.TimeoutError) as err:
+    except (OSError, TimeoutError) as err:
         raise BackendError(f"{unreachable} ({_reason(err)}); {hint}") from None
     except Exception as err:
         raise BackendError(

@@ -25,7 +25,7 @@ from ..api import atomic_path
 from ..config import Params
 from ..errors import ConfigError
 from .backends import Backend, InProcessBackend, run_batch, split_batches
-from .sampling import coupled_overrides, sample_unit
+from .sampling import coupled_overrides
 from .spec import Constraint, DesignSpec, Objective, digest
 from .sweep import DEFAULT_BATCH_SIZE, apply_fixed, flat_params, run_id
 
@@ -149,9 +149,7 @@ def cmaes(
                 worst = max(worst, float(np.max(f[feasible])))
             # infeasible below every feasible point, ranked by violation; failed runs last
             floor = (worst if math.isfinite(worst) else 0.0) + 1.0
-            fitness = np.where(
-                feasible, f, floor + np.where(ev.ok, ev.violation, 1e12)
-            )
+            fitness = np.where(feasible, f, floor + np.where(ev.ok, ev.violation, 1e12))
             es.tell(X, fitness.tolist())
             if on_generation is not None:
                 on_generation(generation, history)
@@ -288,7 +286,7 @@ class RobotProblem(UnitProblem):
         if spec.grid_keys:
             key = spec.grid_keys[0]
             raise spec.error(
-                f'optimize varies bounded parameters only: give `{key}` `low` and `high`, or '
+                f"optimize varies bounded parameters only: give `{key}` `low` and `high`, or "
                 "move it to [fixed]",
                 "parameters",
                 key,
@@ -308,14 +306,16 @@ class RobotProblem(UnitProblem):
         self.base_dict = self.base.to_dict()
         try:
             _, self.notes = coupled_overrides(
-                self.keys, spec.parameters, self.base, np.full((1, len(self.keys)), 0.5), strict=False
+                self.keys,
+                spec.parameters,
+                self.base,
+                np.full((1, len(self.keys)), 0.5),
+                strict=False,
             )
         except ConfigError as err:
             key = err.key or ""
             raise spec.error(err.message, "parameters", key, key=key) from None
-        n_constr = sum(
-            (c.max is not None) + (c.min is not None) for c in self.constraints
-        )
+        n_constr = sum((c.max is not None) + (c.min is not None) for c in self.constraints)
         self.records: list[dict[str, Any]] = []
         super().__init__(len(self.keys), len(self.objectives), n_constr, self.evaluate)
 
@@ -341,7 +341,9 @@ class RobotProblem(UnitProblem):
                 values[m][i] = np.nan if v is None else float(v)
             self.records.append(
                 {
-                    "run_id": run_id(self.base_flat, points[i], self.spec.duration_s, self.spec.rate_hz),
+                    "run_id": run_id(
+                        self.base_flat, points[i], self.spec.duration_s, self.spec.rate_hz
+                    ),
                     **points[i],
                     **{m: metric_values[j] for j, m in enumerate(self.metrics)},
                     "status": status,
@@ -472,7 +474,7 @@ def _result(
 ) -> OptimizationResult:
     import pandas as pd
 
-    U, ev, generation = history.arrays()
+    _, ev, generation = history.arrays()
     frame = pd.DataFrame.from_records(problem.records)
     frame.insert(0, "generation", generation)
     frame.insert(0, "evaluation", np.arange(len(frame)))
@@ -530,9 +532,11 @@ def write_outputs(result: OptimizationResult, out: str | os.PathLike[str]) -> li
         folder.mkdir(exist_ok=True)
         for rank, row in enumerate(result.best):
             header = [
-                f"# Pareto design {rank} of {len(result.best)} ({name}, "
-                f"{len(result.history)} evaluations) for {source}; sorted by "
-                f"{objectives[0].metric}."
+                (
+                    f"# Pareto design {rank} of {len(result.best)} ({name}, "
+                    f"{len(result.history)} evaluations) for {source}; sorted by "
+                    f"{objectives[0].metric}."
+                )
             ]
             written.append(_write_design(result, row, folder / f"{rank:03d}.toml", header))
         written.append(plot_pareto(result, out / "pareto.png"))
@@ -560,7 +564,8 @@ def _write_design(result: OptimizationResult, row: int, path: Path, header: list
         )
     for limit in spec.optimize.constraints:
         bounds = " and ".join(
-            f"{word} {value!r}" for word, value in (("≥", limit.min), ("≤", limit.max))
+            f"{word} {value!r}"
+            for word, value in (("≥", limit.min), ("≤", limit.max))
             if value is not None
         )
         lines.append(

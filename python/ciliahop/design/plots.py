@@ -63,7 +63,9 @@ def _levels(values: npt.NDArray[Any]) -> npt.NDArray[Any] | None:
     return unique if len(unique) <= _MAX_LEVELS else None
 
 
-def _edges(values: npt.NDArray[np.float64], levels: npt.NDArray[Any] | None, bins: int, log: bool) -> npt.NDArray[np.float64]:
+def _edges(
+    values: npt.NDArray[np.float64], levels: npt.NDArray[Any] | None, bins: int, log: bool
+) -> npt.NDArray[np.float64]:
     """Cell edges: halfway between levels, or `bins` equal cells (equal in log for `log`)."""
     if levels is not None and len(levels) > 1:
         levels = levels.astype(float)
@@ -118,7 +120,8 @@ def plot_sweep(
     keep = (frame["status"].to_numpy() == "ok") & np.isfinite(values)
     data = frame[keep]
     others = [
-        c for c in frame.columns
+        c
+        for c in frame.columns
         if c not in ("run_id", "point", "status", "error", x, y, metric)
         and c in KEYS
         and frame[c].nunique() > 1
@@ -169,8 +172,15 @@ def _sweep_line(ax: Any, data: pd.DataFrame, x: str, metric: str, log_x: bool) -
         lo = np.array([g.min() for g in groups])
         hi = np.array([g.max() for g in groups])
         ax.fill_between(centres, lo, hi, color="C0", alpha=0.15, linewidth=0, label="min–max")
-    ax.plot(centres, [g.mean() for g in groups], color="C1", marker="o", markersize=3,
-            linewidth=1.2, label="mean" if levels is not None else "mean per bin")
+    ax.plot(
+        centres,
+        [g.mean() for g in groups],
+        color="C1",
+        marker="o",
+        markersize=3,
+        linewidth=1.2,
+        label="mean" if levels is not None else "mean per bin",
+    )
     if log_x:
         ax.set_xscale("log")
     if ticks is not None:
@@ -197,8 +207,9 @@ def _sweep_heat(
     np.add.at(count, (yi, xi), 1)
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = np.where(count > 0, total / count, np.nan)
-    mesh = ax.pcolormesh(x_edges, y_edges, np.ma.masked_invalid(mean), cmap="viridis",
-                         shading="flat")
+    mesh = ax.pcolormesh(
+        x_edges, y_edges, np.ma.masked_invalid(mean), cmap="viridis", shading="flat"
+    )
     if x_levels is None or y_levels is None:
         # scattered samples: show where they are
         ax.scatter(xv, yv, s=3, color="white", alpha=0.6, linewidths=0)
@@ -226,22 +237,45 @@ def plot_pareto(result: OptimizationResult, path: str | os.PathLike[str]) -> Pat
     shown = np.isfinite(xa) & np.isfinite(ya)
     figure = _figure()
     ax = figure.subplots()
-    ax.scatter(xa[feasible & shown], ya[feasible & shown], s=10, color="0.6", alpha=0.6,
-               linewidths=0, label=f"feasible ({int(np.sum(feasible))})")
+    ax.scatter(
+        xa[feasible & shown],
+        ya[feasible & shown],
+        s=10,
+        color="0.6",
+        alpha=0.6,
+        linewidths=0,
+        label=f"feasible ({int(np.sum(feasible))})",
+    )
     infeasible = ~feasible & shown
     if np.any(infeasible):
-        ax.scatter(xa[infeasible], ya[infeasible], s=12, marker="x", color="C3", alpha=0.5,
-                   linewidths=0.8, label=f"infeasible ({int(np.sum(~feasible))})")
+        ax.scatter(
+            xa[infeasible],
+            ya[infeasible],
+            s=12,
+            marker="x",
+            color="C3",
+            alpha=0.5,
+            linewidths=0.8,
+            label=f"infeasible ({int(np.sum(~feasible))})",
+        )
     rows = result.best
-    ax.plot(xa[rows], ya[rows], color="C0", marker="o", markersize=4, linewidth=1.2,
-            label=f"Pareto set ({len(rows)})")
+    ax.plot(
+        xa[rows],
+        ya[rows],
+        color="C0",
+        marker="o",
+        markersize=4,
+        linewidth=1.2,
+        label=f"Pareto set ({len(rows)})",
+    )
     ax.set_xlabel(_goal_label(first.metric, first.goal))
     ax.set_ylabel(_goal_label(second.metric, second.goal))
     more = len(spec.optimize.objectives) - 2
     extra = f" (first two of {more + 2} objectives)" if more else ""
     ax.set_title(
         f"Pareto front{extra}: {len(h)} evaluations, {result.algorithm_name}, "
-        f"{spec.duration_s:g} s runs", fontsize=9
+        f"{spec.duration_s:g} s runs",
+        fontsize=9,
     )
     ax.grid(True, linewidth=0.3)
     ax.legend(fontsize=8, loc="best")
@@ -262,18 +296,34 @@ def plot_convergence(result: OptimizationResult, path: str | os.PathLike[str]) -
     best = sign * np.maximum.accumulate(score)
     figure = _figure()
     ax = figure.subplots()
-    ax.scatter(evaluation[feasible], value[feasible], s=8, color="0.55", alpha=0.6,
-               linewidths=0, label="feasible")
+    ax.scatter(
+        evaluation[feasible],
+        value[feasible],
+        s=8,
+        color="0.55",
+        alpha=0.6,
+        linewidths=0,
+        label="feasible",
+    )
     infeasible = ~feasible & np.isfinite(value)
     if np.any(infeasible):
-        ax.scatter(evaluation[infeasible], value[infeasible], s=10, marker="x", color="C3",
-                   alpha=0.5, linewidths=0.8, label="infeasible")
+        ax.scatter(
+            evaluation[infeasible],
+            value[infeasible],
+            s=10,
+            marker="x",
+            color="C3",
+            alpha=0.5,
+            linewidths=0.8,
+            label="infeasible",
+        )
     shown = np.isfinite(best)
     ax.plot(evaluation[shown], best[shown], color="C0", linewidth=1.5, label="best so far")
     ax.set_xlabel("evaluation")
     ax.set_ylabel(_goal_label(objective.metric, objective.goal))
-    ax.set_title(f"{result.algorithm_name}: {len(h)} evaluations of {spec.duration_s:g} s runs",
-                 fontsize=9)
+    ax.set_title(
+        f"{result.algorithm_name}: {len(h)} evaluations of {spec.duration_s:g} s runs", fontsize=9
+    )
     ax.grid(True, linewidth=0.3)
     ax.legend(fontsize=8, loc="best")
     return _save(figure, path)
@@ -297,16 +347,30 @@ def plot_sensitivity(
         ):
             values = rows[column].to_numpy(dtype=float)
             conf = rows[f"{column}_conf"].to_numpy(dtype=float)
-            ax.bar(position + offset, np.nan_to_num(values), width, color=colour, label=name,
-                   yerr=np.nan_to_num(conf), capsize=3, error_kw={"linewidth": 0.8})
+            ax.bar(
+                position + offset,
+                np.nan_to_num(values),
+                width,
+                color=colour,
+                label=name,
+                yerr=np.nan_to_num(conf),
+                capsize=3,
+                error_kw={"linewidth": 0.8},
+            )
         ax.set_xticks(position, names, fontsize=8)
         ax.set_ylabel("index")
         ax.set_title(label(metric), fontsize=9)
         ax.axhline(0.0, color="0.3", linewidth=0.6)
         ax.grid(True, axis="y", linewidth=0.3)
         if np.all(np.isnan(rows["S1"].to_numpy(dtype=float))):
-            ax.text(0.5, 0.5, "constant metric: no variance", transform=ax.transAxes,
-                    ha="center", va="center", fontsize=8)
-    axes[0].legend(fontsize=8, loc="best", title=f"{confidence:.0%} intervals",
-                   title_fontsize=8)
+            ax.text(
+                0.5,
+                0.5,
+                "constant metric: no variance",
+                transform=ax.transAxes,
+                ha="center",
+                va="center",
+                fontsize=8,
+            )
+    axes[0].legend(fontsize=8, loc="best", title=f"{confidence:.0%} intervals", title_fontsize=8)
     return _save(figure, path)

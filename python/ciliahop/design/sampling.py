@@ -184,7 +184,9 @@ def admissible_angle_interval(
     limit = math.degrees(math.atan(margin / mu0))
     # admissible: within `limit` of a multiple of 180°
     pieces = []
-    for k in range(math.floor((low_deg - limit) / 180.0), math.ceil((high_deg + limit) / 180.0) + 1):
+    for k in range(
+        math.floor((low_deg - limit) / 180.0), math.ceil((high_deg + limit) / 180.0) + 1
+    ):
         lo, hi = max(low_deg, 180.0 * k - limit), min(high_deg, 180.0 * k + limit)
         if lo <= hi:
             pieces.append((lo, hi))

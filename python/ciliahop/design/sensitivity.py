@@ -28,7 +28,7 @@ from .sweep import DEFAULT_BATCH_SIZE, apply_fixed, flat_params, run_id
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["SensitivityError", "SobolResult", "analyse_spec", "sobol_indices", "saltelli_points"]
+__all__ = ["SensitivityError", "SobolResult", "analyse_spec", "saltelli_points", "sobol_indices"]
 
 Array = npt.NDArray[np.float64]
 
@@ -85,8 +85,12 @@ def sobol_indices(
         y = Y[:, j]
         if not np.all(np.isfinite(y)) or np.ptp(y) == 0.0:
             # a constant metric has no variance to share out
-            values = {"S1": np.full(d, np.nan), "S1_conf": np.full(d, np.nan),
-                      "ST": np.full(d, np.nan), "ST_conf": np.full(d, np.nan)}
+            values = {
+                "S1": np.full(d, np.nan),
+                "S1_conf": np.full(d, np.nan),
+                "ST": np.full(d, np.nan),
+                "ST_conf": np.full(d, np.nan),
+            }
         else:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
@@ -122,8 +126,13 @@ def analyse_function(
     U = saltelli_points(len(names), options.n, options.seed)
     Y = function(U)
     indices = sobol_indices(
-        Y, names, metrics, n=options.n, confidence=options.confidence,
-        resamples=options.resamples, seed=options.seed,
+        Y,
+        names,
+        metrics,
+        n=options.n,
+        confidence=options.confidence,
+        resamples=options.resamples,
+        seed=options.seed,
     )
     return SobolResult(indices, None, options.confidence, options.n)
 
@@ -226,7 +235,12 @@ def analyse_spec(
             samples,
         )
     indices = sobol_indices(
-        Y, keys, metrics, n=options.n, confidence=options.confidence,
-        resamples=options.resamples, seed=options.seed,
+        Y,
+        keys,
+        metrics,
+        n=options.n,
+        confidence=options.confidence,
+        resamples=options.resamples,
+        seed=options.seed,
     )
     return SobolResult(indices, samples, options.confidence, options.n)

@@ -69,7 +69,7 @@ def summary_metrics() -> dict[str, type]:
 def canonical_value(key: str, value: Any) -> Any:
     """A parameter value in the one form used for run ids and columns: numbers as float, except
     for integer keys (`cilia.count`, `solver.max_steps`); lists element by element."""
-    if isinstance(value, bool) or isinstance(value, str):
+    if isinstance(value, (bool, str)):
         return value
     if isinstance(value, (list, tuple)):
         return [canonical_value(key, v) for v in value]
@@ -78,7 +78,7 @@ def canonical_value(key: str, value: Any) -> Any:
     if isinstance(value, (int, float)):
         default = key_info(key).default
         if isinstance(default, int) and not isinstance(default, bool):
-            return int(round(value))
+            return round(value)
         return float(value)
     return value
 
@@ -304,10 +304,14 @@ class DesignSpec(_Strict):
                 size *= n
         return size
 
-    def error(self, message: str, *path: str, key: str | None = None, value: Any = None) -> ConfigError:
+    def error(
+        self, message: str, *path: str, key: str | None = None, value: Any = None
+    ) -> ConfigError:
         """A ConfigError at the line of `path` (TOML keys from the top) in the spec file."""
         line = find_line(self.text, path) if self.text is not None else None
-        return ConfigError(message, key=key or ".".join(path), value=value, file=self.file, line=line)
+        return ConfigError(
+            message, key=key or ".".join(path), value=value, file=self.file, line=line
+        )
 
     def hash_payload(self, base: Params) -> dict[str, Any]:
         """What determines a sweep's rows: the base robot, duration, rate, metrics, parameters
@@ -382,7 +386,9 @@ _SECTION_HELP = {
 }
 
 
-def _translate(exc: ValidationError, data: Mapping[str, Any], text: str, file: str | None) -> ConfigError:
+def _translate(
+    exc: ValidationError, data: Mapping[str, Any], text: str, file: str | None
+) -> ConfigError:
     """The first pydantic error as one sentence at the line of the key."""
     error = exc.errors()[0]
     loc = tuple(str(p) for p in error["loc"])
@@ -436,7 +442,10 @@ def _check_names(spec: DesignSpec) -> None:
     for key in spec.parameters:
         if key in spec.fixed:
             raise spec.error(
-                f"`{key}` is both in [fixed] and in [parameters]: keep one", "parameters", key, key=key
+                f"`{key}` is both in [fixed] and in [parameters]: keep one",
+                "parameters",
+                key,
+                key=key,
             )
     known = summary_metrics()
     valid = ", ".join(known)

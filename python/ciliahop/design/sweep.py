@@ -19,7 +19,7 @@ import json
 import os
 import re
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -176,6 +176,11 @@ def _parts(out: Path) -> list[Path]:
     return sorted(p for p in out.iterdir() if _PART.match(p.name))
 
 
+def _part_number(path: Path) -> int:
+    match = _PART.match(path.name)
+    return int(match.group(1)) if match else -1
+
+
 def _done_ids(out: Path) -> set[str]:
     import pyarrow.parquet as pq
 
@@ -295,7 +300,9 @@ def apply_fixed(spec: DesignSpec, base: Params) -> Params:
         return base.with_overrides(spec.fixed) if spec.fixed else base
     except ConfigError as err:
         key = (err.key or "").split("[")[0]
-        raise spec.error(f"[fixed] {err.message}", "fixed", key, key=err.key, value=err.value) from None
+        raise spec.error(
+            f"[fixed] {err.message}", "fixed", key, key=err.key, value=err.value
+        ) from None
 
 
 def run_sweep(
@@ -360,11 +367,9 @@ def run_sweep(
 
     def tasks() -> Iterator[tuple[str, tuple[Any, ...]]]:
         batch: list[tuple[int, str, dict[str, Any]]] = []
-        emitted: set[str] = set()
         for index, rid, point in plan.points():
-            if index not in todo or rid in emitted:
+            if index not in todo:  # done, or a duplicate of an earlier point
                 continue
-            emitted.add(rid)
             batch.append((index, rid, point))
             if len(batch) == size:
                 yield _task(batch)
@@ -380,7 +385,7 @@ def run_sweep(
 
     import pyarrow as pa
 
-    part_index = max((int(_PART.match(p.name).group(1)) for p in _parts(out)), default=-1) + 1  # type: ignore[union-attr]
+    part_index = 1 + max((_part_number(p) for p in _parts(out)), default=-1)
     try:
         for tag, outcomes in backend.imap_unordered(run_batch, tasks()):
             batch = batches.pop(tag)
@@ -399,7 +404,7 @@ def run_sweep(
                 report.invalid += status == "invalid"
             table = pa.table(columns, schema=arrow_schema)
             path = _write_part(out, part_index, table)
-            part_index = int(_PART.match(path.name).group(1)) + 1  # type: ignore[union-attr]
+            part_index = _part_number(path) + 1
             report.parts += 1
             report.ran += len(batch)
             if progress is not None:

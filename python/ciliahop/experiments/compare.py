@@ -22,7 +22,7 @@ import numpy.typing as npt
 from scipy import signal
 
 from ..api import ConfigArg, Result, atomic_path, simulate_batch
-from ..config import DEFAULT_PRESET, Params, format_value, load_params
+from ..config import DEFAULT_PRESET, Params, load_params
 from ..errors import ConfigError, SimulationError
 from ._io import MeasurementError, read_table
 
@@ -95,8 +95,8 @@ def _check_times(t: npt.NDArray[np.float64], where: Any) -> None:
         kind = "repeats" if steps[row - 1] == 0.0 else "goes back from"
         raise where(
             row,
-            f"column `t_s` = {format_value(float(t[row]))} {kind} the previous sample's "
-            f"{format_value(float(t[row - 1]))}: times must increase strictly",
+            f"column `t_s` = {float(t[row]):.10g} {kind} the previous sample's "
+            f"{float(t[row - 1]):.10g}: times must increase strictly",
             float(t[row]),
         )
 
@@ -139,7 +139,7 @@ def trajectory(
         bad = np.flatnonzero(~np.isfinite(out))
         if bad.size:
             raise MeasurementError(
-                f"{name}[{int(bad[0])}] = {format_value(float(out[bad[0]]))}: must be finite",
+                f"{name}[{int(bad[0])}] = {float(out[bad[0]]):.10g}: must be finite",
                 key=name,
             )
         return out
@@ -198,7 +198,7 @@ def lowpass(
     rate = 1.0 / step
     if not (math.isfinite(cutoff_hz) and 0.0 < cutoff_hz < 0.5 * rate):
         raise ConfigError(
-            f"cutoff {format_value(float(cutoff_hz))} Hz: must be > 0 and below the Nyquist "
+            f"cutoff {float(cutoff_hz):.10g} Hz: must be > 0 and below the Nyquist "
             f"frequency {0.5 * rate:.6g} Hz of the {rate:.6g} Hz samples",
             key="cutoff_hz",
             value=cutoff_hz,
@@ -210,10 +210,10 @@ def lowpass(
     pad = min(n - 1, math.ceil(3.0 * rate / cutoff_hz))
     # odd reflection about each end, pivoting on a line fitted over one period 1/cutoff rather
     # than on the end sample itself, whose noise the reflection would double into a step
-    span = max(2, min(n, math.ceil(rate / cutoff_hz)))
+    span = max(3, min(n, math.ceil(rate / cutoff_hz)))
     k = np.arange(span, dtype=np.float64)
-    start = np.polyval(np.polyfit(k, x_grid[:span], 1), 0.0)
-    end = np.polyval(np.polyfit(k, x_grid[n - span :], 1), span - 1.0)
+    start = np.polyval(np.polyfit(k, x_grid[:span], 2), 0.0)
+    end = np.polyval(np.polyfit(k, x_grid[n - span :], 2), span - 1.0)
     padded = np.concatenate(
         [2.0 * start - x_grid[pad:0:-1], x_grid, 2.0 * end - x_grid[n - 2 : n - 2 - pad : -1]]
     )
@@ -362,7 +362,7 @@ def compare_with_params(
     measured: Trajectory,
     params: Params,
     *,
-    cutoff_hz: float = 5.0,
+    cutoff_hz: float = 2.0,
     align: str = "fit",
     simulated: Mapping[str, npt.NDArray[np.float64]] | None = None,
 ) -> Comparison:
@@ -437,7 +437,7 @@ def compare_trajectory(
     preset: str | None = DEFAULT_PRESET,
     config: ConfigArg = None,
     overrides: Mapping[str, Any] | None = None,
-    cutoff_hz: float = 5.0,
+    cutoff_hz: float = 2.0,
     align: str = "fit",
 ) -> Comparison:
     """Simulate the conditions of a measured trajectory and compare (Figs. 4b and 9).
@@ -475,7 +475,7 @@ def plot_comparison(
         raise ValueError("plot_comparison needs at least one comparison")
     first = comparisons[0][1]
     t = first.t_s
-    figure = Figure(figsize=(8.0, 8.0), dpi=100, layout="constrained")
+    figure = Figure(figsize=(8.0, 8.0), dpi=85, layout="constrained")
     FigureCanvasAgg(figure)
     ax_x, ax_v, ax_r = figure.subplots(
         3, 1, sharex=True, gridspec_kw={"height_ratios": [3, 2, 1.5]}
@@ -494,12 +494,14 @@ def plot_comparison(
             label=f"{label} (RMSE {rmse:.3g} mm)",
         )
         ax_v.plot(t, 1e3 * comparison.vx_simulated_m_s, color=colour, linewidth=1.0, label=label)
+        difference = comparison.x_simulated_m - comparison.x_measured_m
+        ax_r.plot(t, 1e3 * difference, color=colour, linewidth=0.5, alpha=0.35)
         ax_r.plot(
             t,
-            1e3 * (comparison.x_simulated_m - comparison.x_measured_m),
+            1e3 * lowpass(t, difference, comparison.cutoff_hz),
             color=colour,
-            linewidth=0.8,
-            label=label,
+            linewidth=1.4,
+            label=f"{label}, low-passed",
         )
     ax_x.set_ylabel(r"$X_G$ (mm)")
     ax_x.legend(fontsize=8, loc="upper left")
@@ -512,6 +514,7 @@ def plot_comparison(
     )
     ax_r.axhline(0.0, color="k", linewidth=0.5)
     ax_r.set_ylabel("simulated −\nmeasured X (mm)")
+    ax_r.legend(fontsize=7, loc="upper left")
     ax_r.set_xlabel("time since the first sample (s)")
     for ax in (ax_x, ax_v, ax_r):
         ax.grid(True, linewidth=0.3)

@@ -269,7 +269,7 @@ def fit_trajectory(
     seed: int = 1,
     polish: bool = True,
     jacobian_step: float = 0.01,
-    cutoff_hz: float = 5.0,
+    cutoff_hz: float = 2.0,
     align: str = "fit",
 ) -> FitResult:
     """Tune config keys within bounds to a measured X(t).

@@ -26,7 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..api import ConfigArg, Result, atomic_path, simulate_batch
-from ..config import DEFAULT_PRESET, Params, format_value, load_params
+from ..config import DEFAULT_PRESET, Params, load_params
 from ..errors import ConfigError
 from ._io import MeasurementError, read_table
 
@@ -272,7 +272,7 @@ def read_frequency_measurements(path: str | os.PathLike[str]) -> FrequencyMeasur
     for row, d in enumerate(duty):
         if not 0.0 <= d <= 1.0:
             raise table.error(
-                f"column `duty` = {format_value(float(d))}: a PWM duty must be in [0, 1] "
+                f"column `duty` = {float(d):.10g}: a PWM duty must be in [0, 1] "
                 "(a fraction, not a percentage)",
                 row=row,
                 column="duty",
@@ -281,7 +281,7 @@ def read_frequency_measurements(path: str | os.PathLike[str]) -> FrequencyMeasur
     for row, f in enumerate(freq):
         if f < 0.0:
             raise table.error(
-                f"column `frequency_hz` = {format_value(float(f))}: must be ≥ 0 (Hz)",
+                f"column `frequency_hz` = {float(f):.10g}: must be ≥ 0 (Hz)",
                 row=row,
                 column="frequency_hz",
                 value=float(f),
@@ -342,7 +342,7 @@ def _check_duties(duties: Sequence[float]) -> npt.NDArray[np.float64]:
     for d in values:
         if not (math.isfinite(d) and 0.0 <= d <= 1.0):
             raise ConfigError(
-                f"duty {format_value(float(d))}: a PWM duty must be in [0, 1]",
+                f"duty {float(d):.10g}: a PWM duty must be in [0, 1]",
                 key="duties",
                 value=float(d),
             )
@@ -473,7 +473,7 @@ def plot_frequency(
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(6.4, 4.6), dpi=110, layout="constrained")
+    figure = Figure(figsize=(6.4, 4.6), dpi=100, layout="constrained")
     FigureCanvasAgg(figure)
     ax = figure.subplots()
     volts = sweep.params.motor.supply_voltage_v

@@ -9,10 +9,11 @@ each measured angle inverts to a μ0:
     backward: μ0 = tan α / (1 + tan α tan φ)
 
 The model itself does not slide at tan α = μ±: at rest the slanted cilia springs push the body
-forward by κ ≈ cot φ of their load (eq. 6), so the simulated unit slides forward when
-tan α > μ+ − κ and backward when tan α < −(μ− + κ), with α the tilt downhill toward +X
-(docs/experiments.md derives it). `predicted_onset` evaluates that from the static balance of
-eqs. 1-3; `slope_test` runs the test in the simulator.
+forward by κ ≈ cot φ of their load (eq. 6), so the simulated robot slides forward when
+tan α > μ+ − κ and backward when tan α < −(μ− + κ), with α the tilt downhill toward +X, unless
+it tips over its front or rear tip first (docs/experiments.md derives both). `predicted_onset`
+evaluates the limits from the static balance of eqs. 1-3; `slope_test` runs the test in the
+simulator.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import itertools
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +33,7 @@ from scipy import optimize, stats
 from ..api import atomic_path, simulate_batch
 from ..config import Params, format_value
 from ..errors import CiliahopError, ConfigError, SimulationError
-from ._io import read_table
+from ._io import MeasurementError, read_table
 
 __all__ = [
     "DIRECTIONS",
@@ -164,7 +165,7 @@ def read_slope_angles(path: str | os.PathLike[str]) -> SlopeAngles:
     for row, a in enumerate(angles):
         if not 0.0 < a < 90.0:
             raise table.error(
-                f"column `angle_deg` = {format_value(float(a))}: a slope angle must be strictly "
+                f"column `angle_deg` = {float(a):.10g}: a slope angle must be strictly "
                 "between 0° and 90°",
                 row=row,
                 column="angle_deg",
@@ -251,10 +252,8 @@ def identify_mu0(angles: SlopeAngles, phi_deg: float) -> FrictionIdentification:
     limit = math.degrees(math.atan(1.0 / math.tan(math.radians(phi_deg))))
     for row, value in enumerate(mu0):
         if not math.isfinite(value):
-            from ._io import MeasurementError
-
             raise MeasurementError(
-                f"column `angle_deg` = {format_value(float(angles.angle_deg[row]))} (forward): "
+                f"column `angle_deg` = {float(angles.angle_deg[row]):.10g} (forward): "
                 f"eq. 7 caps μ+ = tan α below 1/tan φ, so a forward angle must be below "
                 f"{limit:.4g}° at the cilia angle φ = {phi_deg:g}°",
                 key="angle_deg",
@@ -616,10 +615,12 @@ class SlopeTest:
     Attributes:
         tilt_deg: every tilt α run, downhill toward +X (deg), sorted.
         displacement_m: X_G(hold) − X_G(0) at each tilt (m).
-        motion: +1 slid forward, −1 slid backward, 0 held, at each tilt.
-        onset_forward_deg: the smallest tilt toward +X at which it slides forward (deg).
-        onset_backward_deg: the smallest tilt toward −X at which it slides backward (deg; the
-            angle file's convention, i.e. −α). NaN when the scan found no onset.
+        motion: +1 moved forward, −1 moved backward, 0 held, at each tilt.
+        onset_forward_deg: the smallest tilt toward +X at which it moves forward (deg).
+        onset_backward_deg: the smallest tilt toward −X at which it moves backward (deg; the
+            angle file's convention, i.e. −α). NaN when the scan found no onset. The motion
+            is a slide, or a tip over the front or rear tip where that comes first
+            (`OnsetPrediction`).
         step_deg, tolerance_deg, hold_s: the scan: grid step, refined bracket width, run length.
         mu0: the μ0 of the runs.
     """
@@ -634,7 +635,6 @@ class SlopeTest:
     hold_s: float
     mu0: float
     runs: int = 0
-    _extra: dict[str, Any] = field(default_factory=dict, repr=False)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -662,7 +662,8 @@ def slope_test(
     (g sin α, −g cos α) in the surface frame, `environment.slope_deg`). At each step the robot
     starts at rest in its static balance on that tilt (`rest_state`), as on a plate tilted so
     slowly that it is always at rest before it slides, with the motor off (`motor.duty` = 0);
-    it is run for `hold_s` and counts as sliding when it moved more than 1e-6 of g·hold²/2.
+    it is run for `hold_s` and counts as moving when X_G changed by more than 1e-6 of
+    g·hold²/2 (a robot held by friction moves by rounding error only, 1e-15 m).
     The step where the motion changes is then bisected, eight points at a time, until its
     bracket is narrower than `tolerance_deg`.
 
@@ -674,7 +675,7 @@ def slope_test(
         max_tilt_deg: the scan's largest tilt either way (deg), below 90.
 
     Returns:
-        The `SlopeTest`; each onset is the first sliding tilt of its final bracket.
+        The `SlopeTest`; each onset is the first moving tilt of its final bracket.
     """
     for name, value in (
         ("step_deg", step_deg),
@@ -786,7 +787,7 @@ def plot_friction(
     from matplotlib.figure import Figure
 
     rows = 2 if test is not None else 1
-    figure = Figure(figsize=(9.0, 4.2 * rows), dpi=100, layout="constrained")
+    figure = Figure(figsize=(9.0, 4.2 * rows), dpi=85, layout="constrained")
     FigureCanvasAgg(figure)
     grid = figure.add_gridspec(rows, 2)
     ax_angle = figure.add_subplot(grid[0, 0])

@@ -51,6 +51,11 @@ def _truth_text() -> str:
     return ", ".join(f"{k} = {v:g}" for k, v in TRUTH.items())
 
 
+def _noise_text() -> str:
+    x, z, theta = (TRAJECTORY_NOISE[k] for k in ("x_m", "z_m", "theta_rad"))
+    return f"{x * 1e3:g} mm on x_m, {z * 1e3:g} mm on z_m, {theta * 1e3:g} mrad on theta_rad"
+
+
 def _header(lines: Sequence[str]) -> str:
     return "".join(f"# {line}\n" for line in lines)
 
@@ -62,9 +67,8 @@ def write_frequency(directory: Path, rng: np.random.Generator) -> Path:
     header = _header(
         [
             "SYNTHETIC vibration-sensor frequencies, not test-bed data.",
-            f"Made by ciliahop's simulated sensor and FFT (ciliahop frequency) on Table I with "
-            f"{_truth_text()},",
-            f"plus Gaussian noise of {FREQUENCY_NOISE_HZ:g} Hz (seed {SEED}). "
+            "Made by ciliahop's simulated sensor and FFT (ciliahop frequency) on Table I with",
+            f"{_truth_text()}, plus Gaussian noise of {FREQUENCY_NOISE_HZ:g} Hz (seed {SEED}).",
             f"Regenerate: {REGENERATE}",
         ]
     )
@@ -87,10 +91,9 @@ def write_slope_angles(directory: Path, rng: np.random.Generator) -> Path:
     header = _header(
         [
             "SYNTHETIC slope-test angles, not test-bed data.",
-            f"Made by eq. 7 read as the paper reads it, tan(angle) = mu+ (forward) or mu- "
-            f"(backward), at mu0 = {mu0:g} and phi = {phi:g} deg,",
-            f"plus Gaussian noise of {SLOPE_NOISE_DEG:g} deg (seed {SEED}). "
-            f"Regenerate: {REGENERATE}",
+            "Made by eq. 7 read as the paper reads it, tan(angle) = mu+ (forward) or mu-",
+            f"(backward), at mu0 = {mu0:g} and phi = {phi:g} deg, plus Gaussian noise of",
+            f"{SLOPE_NOISE_DEG:g} deg (seed {SEED}). Regenerate: {REGENERATE}",
         ]
     )
     path.write_text(header + "trial,direction,angle_deg\n" + "".join(rows), encoding="utf-8")
@@ -104,13 +107,14 @@ def write_trajectory(directory: Path, rng: np.random.Generator) -> Path:
         name: np.asarray(result[name]) + rng.normal(0.0, sigma, t.shape)
         for name, sigma in TRAJECTORY_NOISE.items()
     }
-    noise_text = ", ".join(f"{k} {v:g}" for k, v in TRAJECTORY_NOISE.items())
+    noise_text = _noise_text()
     header = _header(
         [
             "SYNTHETIC motion-capture trajectory, not test-bed data.",
-            f"Made by ciliahop simulate on Table I with {_truth_text()}, "
+            f"Made by ciliahop simulate on Table I with {_truth_text()},",
             f"{TRAJECTORY_DURATION_S:g} s at {TRAJECTORY_RATE_HZ:g} Hz,",
-            f"plus Gaussian noise ({noise_text}; seed {SEED}). Regenerate: {REGENERATE}",
+            f"plus Gaussian noise of {noise_text} (seed {SEED}).",
+            f"Regenerate: {REGENERATE}",
         ]
     )
     rows = "".join(
@@ -124,7 +128,7 @@ def write_trajectory(directory: Path, rng: np.random.Generator) -> Path:
 
 def write_readme(directory: Path) -> Path:
     truth = "\n".join(f"| `{k}` | {v:g} |" for k, v in TRUTH.items())
-    noise = ", ".join(f"`{k}` {v:g}" for k, v in TRAJECTORY_NOISE.items())
+    noise = _noise_text()
     text = f"""# Example measurements (synthetic)
 
 These files are **synthetic**: the paper publishes no measurements, so they were made by

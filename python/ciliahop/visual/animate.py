@@ -6,16 +6,14 @@ At playback speed s and frame rate f, frame k shows the sample nearest to t = t_
 s = 1 is real time (the hops, about a second each, in the default robot), s = 0.01 slows the
 141 Hz vibration of the eccentric mass to 1.4 turns a second.
 
-`read_run` reads back a run written by `Result.to_parquet` (`ciliahop simulate --output
-FILE.parquet`), with its parameters and summary from the file's metadata.
+`read_run` (`ciliahop.read_parquet`) reads back a run written by `ciliahop simulate --output
+FILE.parquet`, with its parameters and summary from the file's metadata.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import tomllib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..api import Result, atomic_path
+from ..api import read_parquet as read_run
 from ..config import load_params
 from ..errors import ConfigError
 from .scene import Robot, State, force_columns, scene, vertical_excursion_m
@@ -54,115 +53,12 @@ GIF_MAX_FPS = 50.0
 # The figures and the COM trail want at least this sampling, whatever the frame rate (Hz).
 MIN_RATE_HZ = 1000.0
 
-REQUIRED_COLUMNS: tuple[str, ...] = ("t_s", "x_m", "z_m", "theta_rad", "motor_angle_rad")
-
 # colours of the frame, also used by the report
 CONTACT_COLOUR = "#d62728"
 FREE_COLOUR = "#7f7f7f"
 FORCE_COLOUR = "#2ca02c"
 TRAIL_COLOUR = "#1f77b4"
 BODY_COLOUR = "#c6d4e1"
-
-
-# ---------------------------------------------------------------------------------------------
-# Reading a saved run.
-
-
-def read_run(path: str | os.PathLike[str]) -> Result:
-    """Read a run written by `Result.to_parquet`: its columns, and its parameters, summary,
-    statistics, status and error from the ``ciliahop.*`` metadata.
-
-    Raises:
-        ConfigError: naming the file, when it cannot be read, is not Parquet, or lacks the
-            metadata or the columns of a ciliahop run.
-    """
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    file = Path(path)
-    if file.is_dir():
-        raise ConfigError("is a directory, not a Parquet file", file=file)
-    if not file.exists():
-        raise ConfigError("no such file", file=file)
-    try:
-        schema = pq.read_schema(file)
-    except (pa.ArrowException, OSError) as err:
-        first = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise ConfigError(f"cannot read it as Parquet ({first})", file=file) from None
-    meta = {
-        k.decode(errors="replace"): v.decode(errors="replace")
-        for k, v in (schema.metadata or {}).items()
-    }
-    if "ciliahop.params" not in meta:
-        raise ConfigError(
-            "has no `ciliahop.params` metadata: not a run written by "
-            "`ciliahop simulate --output FILE.parquet`",
-            file=file,
-        )
-    missing = [name for name in REQUIRED_COLUMNS if name not in schema.names]
-    if missing:
-        raise ConfigError(
-            f"lacks the column(s) {', '.join(missing)} of a ciliahop run "
-            f"(it has {', '.join(schema.names[:8])}{', ...' if len(schema.names) > 8 else ''})",
-            file=file,
-        )
-    try:
-        params = load_params(preset=None, config=tomllib.loads(meta["ciliahop.params"]))
-    except (tomllib.TOMLDecodeError, ConfigError) as err:
-        raise ConfigError(f"the parameters in its metadata are invalid: {err}", file=file) from None
-    try:
-        table = pq.read_table(file)
-    except (pa.ArrowException, OSError) as err:
-        raise ConfigError(f"cannot read its columns ({err})", file=file) from None
-
-    columns: dict[str, np.ndarray] = {}
-    per_cilium: dict[str, dict[int, np.ndarray]] = {}
-    for name in table.column_names:
-        try:
-            array = table.column(name).to_numpy()
-        except pa.ArrowException as err:
-            raise ConfigError(f"cannot read its column {name} ({err})", file=file) from None
-        if not np.issubdtype(array.dtype, np.number):
-            raise ConfigError(f"column {name} is not numeric ({array.dtype})", file=file)
-        base, bracket, index = name.partition("[")
-        if bracket and index.endswith("]") and index[:-1].isdigit():
-            # `flat_columns` split (samples, n) columns into name[i]
-            per_cilium.setdefault(base, {})[int(index[:-1])] = array
-        else:
-            columns[name] = array
-    for base, parts in per_cilium.items():
-        columns[base] = np.column_stack([parts[i] for i in sorted(parts)])
-
-    def loaded(key: str, default: Any) -> Any:
-        try:
-            return json.loads(meta[key]) if key in meta else default
-        except json.JSONDecodeError:
-            raise ConfigError(f"its `{key}` metadata is not JSON", file=file) from None
-
-    t = columns["t_s"]
-    rate = _metadata_float(meta, "ciliahop.rate_hz")
-    if rate is None:
-        rate = (len(t) - 1) / float(t[-1] - t[0]) if len(t) > 1 and t[-1] > t[0] else 1.0
-    duration = _metadata_float(meta, "ciliahop.duration_s")
-    if duration is None:
-        duration = float(t[-1]) if len(t) else 0.0
-    z0 = _metadata_float(meta, "ciliahop.z0_m")
-    raw = {
-        "columns": columns,
-        "summary": loaded("ciliahop.summary", {}) or {},
-        "stats": loaded("ciliahop.stats", {}) or {},
-        "status": meta.get("ciliahop.status", "ok"),
-        "error": loaded("ciliahop.error", None),
-        "z0_m": z0 if z0 is not None else (float(columns["z_m"][0]) if len(t) else math.nan),
-    }
-    return Result(raw, params, duration_s=duration, rate_hz=rate)
-
-
-def _metadata_float(meta: dict[str, str], key: str) -> float | None:
-    try:
-        return float(meta[key])
-    except (KeyError, ValueError):
-        return None
 
 
 # ---------------------------------------------------------------------------------------------
