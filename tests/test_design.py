@@ -183,9 +183,9 @@ BAD_SPECS = [
 
 
 @pytest.mark.parametrize(("text", "fragments"), BAD_SPECS)
-def test_bad_spec_is_one_line_naming_file_line_and_key(tmp_path, text, fragments):
+def test_bad_spec_is_one_line_naming_file_line_and_key(tmp_path, monkeypatch, text, fragments):
     spec = write(tmp_path, "bad.toml", text)
-    os.chdir(tmp_path)  # the message names the file as given
+    monkeypatch.chdir(tmp_path)  # the message names the file as given
     result = invoke("sweep", "bad.toml", "--out", str(tmp_path / "out"))
     assert_refused(result, *fragments)
     assert not (tmp_path / "out").exists()

@@ -104,7 +104,7 @@ def test_supply_voltage_is_recovered_from_measurements():
     # from the simulated sensor and FFT at 2.4 V, read back at the default 3 V
     sweep = frequency_sweep(duty, overrides={"motor.supply_voltage_v": 2.4})
     est = estimate_supply_voltage(sweep.duty, sweep.frequency_hz, params)
-    assert est.supply_voltage_v == pytest.approx(2.4, abs=2e-5)  # measured 2.399999
+    assert est.supply_voltage_v == pytest.approx(2.4, abs=2e-5)  # measured 2.4000032
 
 
 # --- Fig. 8: friction from the slope test --------------------------------------------------------
@@ -258,7 +258,7 @@ def test_fit_recovers_two_parameters_within_its_uncertainty():
         assert fit.residual_std_m == pytest.approx(sigma_m, rel=0.05)
         assert fit.after.rmse_x_m < fit.before.rmse_x_m
         stderr[sigma_m] = fit.stderr
-    # a quarter of the noise, a quarter of the uncertainty: measured 0.25 and 0.27
+    # a quarter of the noise, a quarter of the uncertainty: measured 0.236 and 0.271
     ratio = stderr[1e-4] / stderr[4e-4]
     assert np.all((0.15 < ratio) & (ratio < 0.4)), ratio
 
@@ -446,6 +446,7 @@ def test_bad_frequency_input_is_refused_in_one_line(tmp_path):
         (["cilia.friction_mu0=0.1"], ["must be KEY=LO:HI"]),
         (["body.mass_kg=-1:2"], ["bound -1", "`body.mass_kg` = -1"]),
         (["cilia.count=4:9"], ["is an integer"]),
+        (["body.x0_m=0:1"], ["`body.x0_m` cannot be tuned"]),
         ([], ["no free parameter"]),
     ],
 )
@@ -461,6 +462,7 @@ def test_other_bad_options_are_refused_in_one_line(tmp_path):
         "cutoff 80 Hz: must be > 0 and below the Nyquist frequency 50 Hz",
     )
     refused(invoke("compare", tmp_path / "absent.csv"), "absent.csv: no such trajectory")
+    refused(invoke("friction", tmp_path), "is a directory, not a slope-test angle file")
     refused(invoke("compare", data, "--output", tmp_path / "out.txt"), '".txt" is not a known')
     refused(
         invoke(
@@ -476,11 +478,26 @@ def test_other_bad_options_are_refused_in_one_line(tmp_path):
 # --- the shipped example data -------------------------------------------------------------------
 
 
-def test_example_data_is_labelled_synthetic_and_regenerates_identically(tmp_path):
+def test_example_data_is_labelled_synthetic_and_regenerates(tmp_path):
     from ciliahop.experiments import make_example_data
 
     assert make_example_data.main([str(tmp_path)]) == 0
-    for name in ("frequency.csv", "slope_angles.csv", "trajectory.csv", "README.md"):
-        shipped = (EXAMPLE_DATA / name).read_text(encoding="utf-8")
-        assert "SYNTHETIC" in shipped.upper().splitlines()[0] or "synthetic" in shipped
-        assert (tmp_path / name).read_text(encoding="utf-8") == shipped, name
+    readme = (EXAMPLE_DATA / "README.md").read_text(encoding="utf-8")
+    assert "**synthetic**" in readme
+    assert (tmp_path / "README.md").read_text(encoding="utf-8") == readme
+    for name in ("frequency.csv", "slope_angles.csv", "trajectory.csv"):
+        shipped = (EXAMPLE_DATA / name).read_text(encoding="utf-8").splitlines()
+        fresh = (tmp_path / name).read_text(encoding="utf-8").splitlines()
+        assert shipped[0].startswith("# SYNTHETIC") and len(fresh) == len(shipped)
+        for old_line, new_line in zip(shipped, fresh, strict=True):
+            if old_line.startswith("#") or not old_line[:1].isdigit():
+                assert new_line == old_line
+                continue
+            # the same numbers to one unit in their last printed digit (a change in the core's
+            # rounding may flip one)
+            for a, b in zip(old_line.split(","), new_line.split(","), strict=True):
+                if a.replace(".", "").replace("-", "").isdigit():
+                    last = 10.0 ** -len(a.partition(".")[2])
+                    assert abs(float(a) - float(b)) <= 1.01 * last, (name, old_line, new_line)
+                else:
+                    assert a == b

@@ -13,11 +13,12 @@ from . import errors
 from ._core import __version__
 from .api import Result, read_parquet, simulate, simulate_batch
 from .config import Params, load_params
-from .errors import CiliahopError, ConfigError, SimulationError
+from .errors import CiliahopError, ConfigError, MeasurementError, SimulationError
 
 __all__ = [
     "CiliahopError",
     "ConfigError",
+    "MeasurementError",
     "Params",
     "Result",
     "SimulationError",

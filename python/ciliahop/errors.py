@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from .api import Result
 
-__all__ = ["CiliahopError", "ConfigError", "SimulationError"]
+__all__ = ["CiliahopError", "ConfigError", "MeasurementError", "SimulationError"]
 
 
 class CiliahopError(Exception):
@@ -56,7 +56,10 @@ class ConfigError(CiliahopError, ValueError):
 
     def __reduce__(self) -> tuple[Any, ...]:
         # keyword-only attributes would be lost by Exception's default pickling (args only)
-        return (_rebuild_config_error, (self.message, self.key, self.value, self.file, self.line))
+        return (
+            _rebuild_config_error,
+            (type(self), self.message, self.key, self.value, self.file, self.line),
+        )
 
     def located(self, file: str | Path | None, line: int | None) -> ConfigError:
         """A copy of this error pointing at `file` and `line`."""
@@ -71,6 +74,12 @@ class ConfigError(CiliahopError, ValueError):
             file=self.file,
             line=self.line,
         )
+
+
+class MeasurementError(ConfigError):
+    """A measurement file refused: unreadable, malformed, a column missing, or a value that
+    no measurement can have. `file`, `line` (1-based, counting every line of the file), `key`
+    (the column) and `value` locate it; ``str(err)`` reads ``"file:line: message"``."""
 
 
 class SimulationError(CiliahopError, RuntimeError):
@@ -95,9 +104,14 @@ class SimulationError(CiliahopError, RuntimeError):
 
 
 def _rebuild_config_error(
-    message: str, key: str | None, value: Any, file: str | None, line: int | None
+    cls: type[ConfigError],
+    message: str,
+    key: str | None,
+    value: Any,
+    file: str | None,
+    line: int | None,
 ) -> ConfigError:
-    return ConfigError(message, key=key, value=value, file=file, line=line)
+    return cls(message, key=key, value=value, file=file, line=line)
 
 
 def _rebuild_simulation_error(

@@ -552,8 +552,11 @@ def plot_sweep(sweep_dir: Path, x: str, y: str | None, metric: str, output: Path
     if frame.empty:
         fail(f"{sweep_dir}: the sweep has no rows yet")
     for option, key in (("--x", x), ("--y", y)):
-        if key is not None and y is not None and frame[key].dtype.kind not in "fiu":
-            fail(f"{option} {key}: a heat map needs numeric parameters; this one holds lists")
+        if key is not None and y is not None and frame[key].dtype.kind not in "fiub":
+            fail(
+                f"{option} {key}: a heat map needs numeric parameters; this one holds lists "
+                "or names (plot it alone with --x)"
+            )
     if not ((frame["status"] == "ok").any()):
         fail(f"{sweep_dir}: no run succeeded, nothing to plot")
     scales = {

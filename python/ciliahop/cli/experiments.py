@@ -126,7 +126,7 @@ def _parse_point(text: str | None) -> tuple[float, float] | None:
 )
 @click.option(
     "--measured",
-    type=click.Path(dir_okay=False, path_type=Path),
+    type=click.Path(path_type=Path),
     metavar="FILE.csv",
     help=(
         "Measured frequencies (columns duty, frequency_hz) to overlay; the supply voltage "
@@ -299,7 +299,7 @@ COMMANDS.append(frequency)
 
 
 @click.command("friction", short_help="Friction coefficient μ0 from slope-test angles (Fig. 8).")
-@click.argument("angles", type=click.Path(dir_okay=False, path_type=Path), metavar="ANGLES.csv")
+@click.argument("angles", type=click.Path(path_type=Path), metavar="ANGLES.csv")
 @config_options
 @click.option(
     "--simulate",
@@ -500,7 +500,7 @@ _ALIGN = click.option(
 
 
 @click.command("compare", short_help="A measured trajectory against the simulation (Figs. 4b, 9).")
-@click.argument("measured", type=click.Path(dir_okay=False, path_type=Path), metavar="MEASURED.csv")
+@click.argument("measured", type=click.Path(path_type=Path), metavar="MEASURED.csv")
 @config_options
 @_CUTOFF
 @_ALIGN
@@ -572,7 +572,7 @@ COMMANDS.append(compare)
 
 
 @click.command("fit", short_help="Tune config keys to a measured trajectory (Fig. 9).")
-@click.argument("measured", type=click.Path(dir_okay=False, path_type=Path), metavar="MEASURED.csv")
+@click.argument("measured", type=click.Path(path_type=Path), metavar="MEASURED.csv")
 @config_options
 @click.option(
     "--free",
@@ -595,6 +595,14 @@ COMMANDS.append(compare)
     default=20,
     show_default=True,
     help="CMA-ES generations of the global stage.",
+)
+@click.option(
+    "--sigma0",
+    type=float,
+    default=0.25,
+    show_default=True,
+    metavar="FRACTION",
+    help="CMA-ES initial step, as a fraction of each bound interval, in (0, 1].",
 )
 @click.option("--seed", type=int, default=1, show_default=True, help="CMA-ES random seed.")
 @click.option(
@@ -634,6 +642,7 @@ def fit(
     free: tuple[str, ...],
     popsize: int,
     generations: int,
+    sigma0: float,
     seed: int,
     no_polish: bool,
     jacobian_step: float,
@@ -661,6 +670,8 @@ def fit(
     check_output_path(plot, "--plot", (".png",))
     if not (math.isfinite(jacobian_step) and 0.0 < jacobian_step < 0.5):
         fail(f"--jacobian-step {jacobian_step}: must be in (0, 0.5)")
+    if not (math.isfinite(sigma0) and 0.0 < sigma0 <= 1.0):
+        fail(f"--sigma0 {sigma0}: must be in (0, 1]")
     params = load_from_options(preset, config, sets)
     free_list = exp.parse_free(list(free), params)
     trajectory = cmp.read_trajectory(measured)
@@ -673,6 +684,7 @@ def fit(
             config=params,
             popsize=popsize,
             generations=generations,
+            sigma0=sigma0,
             seed=seed,
             polish=not no_polish,
             jacobian_step=jacobian_step,

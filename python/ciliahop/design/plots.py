@@ -168,19 +168,34 @@ def _sweep_line(ax: Any, data: pd.DataFrame, x: str, metric: str, log_x: bool) -
     filled = [i for i, g in enumerate(groups) if len(g)]
     centres = centres[filled]
     groups = [groups[i] for i in filled]
-    if any(len(g) > 1 for g in groups):
-        lo = np.array([g.min() for g in groups])
-        hi = np.array([g.max() for g in groups])
-        ax.fill_between(centres, lo, hi, color="C0", alpha=0.15, linewidth=0, label="min–max")
-    ax.plot(
-        centres,
-        [g.mean() for g in groups],
-        color="C1",
-        marker="o",
-        markersize=3,
-        linewidth=1.2,
-        label="mean" if levels is not None else "mean per bin",
-    )
+    mean = np.array([g.mean() for g in groups])
+    lo = np.array([g.min() for g in groups])
+    hi = np.array([g.max() for g in groups])
+    if ticks is not None:
+        # distinct values with no order between them: no line joining them
+        ax.errorbar(
+            centres,
+            mean,
+            yerr=[mean - lo, hi - mean],
+            fmt="o",
+            color="C1",
+            markersize=4,
+            capsize=4,
+            linewidth=1.0,
+            label="mean, min–max",
+        )
+    else:
+        if any(len(g) > 1 for g in groups):
+            ax.fill_between(centres, lo, hi, color="C0", alpha=0.15, linewidth=0, label="min–max")
+        ax.plot(
+            centres,
+            mean,
+            color="C1",
+            marker="o",
+            markersize=3,
+            linewidth=1.2,
+            label="mean" if levels is not None else "mean per bin",
+        )
     if log_x:
         ax.set_xscale("log")
     if ticks is not None:
@@ -207,8 +222,19 @@ def _sweep_heat(
     np.add.at(count, (yi, xi), 1)
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = np.where(count > 0, total / count, np.nan)
+    lo, hi = float(np.nanmin(mean)), float(np.nanmax(mean))
+    if hi - lo <= 1e-9 * max(abs(lo), abs(hi), 1e-300):
+        # a metric the two parameters do not change: a readable scale around its value
+        pad = 0.01 * abs(hi) or 1.0
+        lo, hi = lo - pad, hi + pad
     mesh = ax.pcolormesh(
-        x_edges, y_edges, np.ma.masked_invalid(mean), cmap="viridis", shading="flat"
+        x_edges,
+        y_edges,
+        np.ma.masked_invalid(mean),
+        cmap="viridis",
+        shading="flat",
+        vmin=lo,
+        vmax=hi,
     )
     if x_levels is None or y_levels is None:
         # scattered samples: show where they are
@@ -217,6 +243,9 @@ def _sweep_heat(
         ax.set_xscale("log")
     if log_y:
         ax.set_yscale("log")
+    for column, axis in ((x, ax.xaxis), (y, ax.yaxis)):
+        if data[column].dtype.kind == "b":
+            axis.set_ticks([0, 1], ["false", "true"])
     return mesh
 
 

@@ -20,15 +20,9 @@ import numpy as np
 import numpy.typing as npt
 
 from ..config import format_value
-from ..errors import ConfigError
+from ..errors import ConfigError, MeasurementError
 
 __all__ = ["MeasurementError", "Table", "read_table"]
-
-
-class MeasurementError(ConfigError):
-    """A measurement file refused: unreadable, malformed, a column missing, or a value that
-    no measurement can have. `file`, `line` (1-based, counting every line of the file), `key`
-    (the column) and `value` locate it; ``str(err)`` reads ``"file:line: message"``."""
 
 
 @dataclass

@@ -30,7 +30,7 @@ import numpy.typing as npt
 
 from ..api import ConfigArg, atomic_path
 from ..config import DEFAULT_PRESET, KEYS, Params, format_value, load_params
-from ..errors import ConfigError
+from ..errors import CiliahopError, ConfigError
 from .compare import (
     Comparison,
     Trajectory,
@@ -123,6 +123,12 @@ def parse_free(texts: Sequence[str], params: Params | None = None) -> list[FreeP
                 f"--free {text}: `{key}` is an integer; only real-valued keys can be tuned",
                 key=key,
                 value=current,
+            )
+        if key == "body.x0_m":
+            raise ConfigError(
+                f"--free {text}: `body.x0_m` cannot be tuned: the simulated X is shifted onto "
+                "the measured start (see --align), which leaves X_G0 without effect",
+                key=key,
             )
         if any(f.key == key for f in free):
             raise ConfigError(f"--free names `{key}` twice", key=key)
@@ -247,10 +253,9 @@ class _Objective:
         for j in range(len(self.free)):
             plus, minus = runs[2 * j], runs[2 * j + 1]
             if plus is None or minus is None:
-                raise ConfigError(
+                raise CiliahopError(
                     f"the simulation failed next to `{self.free[j].key}` = "
-                    f"{format_value(self.free[j].from_unit(u[j]))} while taking the Jacobian",
-                    key=self.free[j].key,
+                    f"{format_value(self.free[j].from_unit(u[j]))} while taking the Jacobian"
                 )
             columns.append((plus - minus) / widths[j])
         return np.column_stack(columns)
@@ -308,6 +313,8 @@ def fit_trajectory(
     for name, value in (("popsize", popsize), ("generations", generations)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ConfigError(f"`{name}` = {value!r}: must be an integer ≥ 1", key=name)
+    if not (math.isfinite(sigma0) and 0.0 < sigma0 <= 1.0):
+        raise ConfigError(f"`sigma0` = {sigma0!r}: must be in (0, 1]", key="sigma0")
     if popsize < 2:
         raise ConfigError(f"`popsize` = {popsize}: CMA-ES needs at least 2", key="popsize")
     if not (math.isfinite(jacobian_step) and 0.0 < jacobian_step < 0.5):
@@ -351,9 +358,7 @@ def fit_trajectory(
             best_cost, best_u = costs[k], np.asarray(population[k], dtype=float)
         history.append(best_cost)
     if not math.isfinite(best_cost):
-        raise ConfigError(
-            "every simulation of the global stage failed; narrow the bounds", key="free"
-        )
+        raise CiliahopError("every simulation of the global stage failed; narrow the bounds")
 
     # local stage: Gauss-Newton (trust region) on the residuals from the CMA-ES best
     u_best = np.clip(best_u, 0.0, 1.0)
@@ -383,7 +388,8 @@ def fit_trajectory(
     values = np.asarray([f.from_unit(x) for f, x in zip(free_list, u_best, strict=True)])
     tuned = objective.params(u_best)
     (r,) = objective.residuals([u_best])
-    assert r is not None
+    if r is None:
+        raise CiliahopError("the simulation failed at the optimum; narrow the bounds")
     jacobian = objective.jacobian(u_best, jacobian_step)
     scale = np.asarray([f.hi - f.lo for f in free_list])
     jacobian_physical = jacobian / scale  # d residual / d value

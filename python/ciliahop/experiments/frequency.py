@@ -27,7 +27,7 @@ import numpy.typing as npt
 
 from ..api import ConfigArg, Result, atomic_path, simulate_batch
 from ..config import DEFAULT_PRESET, Params, load_params
-from ..errors import ConfigError
+from ..errors import ConfigError, SimulationError
 from ._io import MeasurementError, read_table
 
 __all__ = [
@@ -384,6 +384,7 @@ def frequency_sweep(
 
     Raises:
         ConfigError: for a duty outside [0, 1], a bad window, or a rate too low.
+        SimulationError: when a run fails.
     """
     values = _check_duties(duties)
     params = load_params(preset, config, overrides)
@@ -434,10 +435,11 @@ def frequency_sweep(
     for i, run in enumerate(runs):
         if not run.ok:
             error = run.error or {}
-            raise ConfigError(
+            raise SimulationError(
                 f"the run at duty {values[i]:g} failed: {error.get('message', 'unknown error')}",
-                key="duties",
-                value=float(values[i]),
+                result=run,
+                kind=str(error.get("kind", "Unknown")),
+                time_s=float(error.get("time_s", math.nan)),
             )
         signal = sensor_signal(run, sensor_point_m, axis)[-samples:]
         peak = dominant_frequency(signal, rate_hz)
@@ -498,7 +500,7 @@ def plot_frequency(
             fit.slope_hz * line + fit.intercept_hz,
             color="C0",
             linewidth=1.0,
-            label=f"line fit to the simulated: {fit.slope_hz:.2f}·duty {fit.intercept_hz:+.2f} Hz",
+            label=f"line fit to the simulated: {fit.slope_hz:.2f}·duty {fit.intercept_hz:+.2g} Hz",
         )
     ax.plot(
         100 * sweep.duty,
@@ -516,7 +518,7 @@ def plot_frequency(
             color="C3",
             markersize=5,
             markerfacecolor="none",
-            label="measured",
+            label=f"measured ({measured.path.name})",
         )
         if voltage is not None:
             model = voltage.supply_voltage_v * _hz_per_volt(sweep.params) * line
