@@ -5,7 +5,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 SOURCES := pyproject.toml Cargo.toml $(shell find crates python -type f -not -path '*/__pycache__/*' 2>/dev/null)
 
-.PHONY: run test bench clean
+.PHONY: run test bench bench-sweep clean
 
 $(VENV)/.installed: $(SOURCES)
 	$(PYTHON) -m venv $(VENV)
@@ -21,7 +21,11 @@ test: $(VENV)/.installed
 	$(BIN)/python -m pytest -q
 
 bench: $(VENV)/.installed
-	$(BIN)/python benchmarks/bench_vs_scipy.py
+	$(BIN)/python benchmarks/bench_core.py
+	$(BIN)/python benchmarks/bench_vs_scipy.py --duration 30 --scipy-duration 10
+
+bench-sweep: $(VENV)/.installed
+	$(BIN)/python benchmarks/bench_sweep.py
 
 clean:
 	rm -rf $(VENV) target out

@@ -28,7 +28,7 @@ robots = st.fixed_dictionaries(
         "motor.supply_voltage_v": st.floats(0.5, 4.0),
         "motor.initial_angle_rad": st.floats(0.0, 2 * math.pi),
         "body.theta0_rad": st.floats(-0.01, 0.01),
-        "environment.gravity_m_s2": st.sampled_from([5e-4, 1e-2, 1.0]),
+        "environment.gravity_m_s2": st.sampled_from([5e-4, 1e-2, 0.1]),
     }
 )
 

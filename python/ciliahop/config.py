@@ -47,6 +47,7 @@ __all__ = [
     "SolverSection",
     "load_params",
     "parse_assignment",
+    "unknown_key_message",
     "parse_assignments",
     "preset_path",
 ]
@@ -553,7 +554,7 @@ class Params(BaseModel):
         """The value of a dotted key as given (``params.get("cilia.angle_deg")``)."""
         section, _, name = key.partition(".")
         if section not in SECTIONS or name not in SECTIONS[section].model_fields:
-            raise ConfigError(_unknown_key_message(key), key=key)
+            raise ConfigError(unknown_key_message(key), key=key)
         return getattr(getattr(self, section), name)
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> Params:
@@ -729,7 +730,7 @@ def _resolve(layers: list[_Layer]) -> Params:
             if section not in SECTIONS:
                 kind = "section" if isinstance(values, Mapping) else "key"
                 raise layer.locate(
-                    ConfigError(_unknown_key_message(section, kind), key=section, value=values)
+                    ConfigError(unknown_key_message(section, kind), key=section, value=values)
                 )
             if not isinstance(values, Mapping):
                 raise layer.locate(
@@ -744,7 +745,7 @@ def _resolve(layers: list[_Layer]) -> Params:
             for name, value in values.items():
                 key = f"{section}.{name}"
                 if name not in fields:
-                    raise layer.locate(ConfigError(_unknown_key_message(key), key=key, value=value))
+                    raise layer.locate(ConfigError(unknown_key_message(key), key=key, value=value))
                 merged.setdefault(section, {})[name] = value
                 origin[key] = layer
 
@@ -867,9 +868,9 @@ def _nest(overrides: Mapping[str, Any]) -> dict[str, Any]:
                     key=key,
                     value=value,
                 )
-            raise ConfigError(_unknown_key_message(key, "key"), key=key, value=value)
+            raise ConfigError(unknown_key_message(key, "key"), key=key, value=value)
         if section not in SECTIONS or name not in SECTIONS[section].model_fields:
-            raise ConfigError(_unknown_key_message(key), key=key, value=value)
+            raise ConfigError(unknown_key_message(key), key=key, value=value)
         target = nested.setdefault(section, {})
         if not isinstance(target, dict):
             raise ConfigError(f"`{section}` is given both as a value and as a section", key=key)
@@ -917,7 +918,7 @@ def parse_assignments(texts: Sequence[str]) -> dict[str, Any]:
 # Helpers.
 
 
-def _unknown_key_message(key: str, what: str | None = None) -> str:
+def unknown_key_message(key: str, what: str | None = None) -> str:
     candidates = list(SECTIONS) if "." not in key else list(KEYS)
     close = difflib.get_close_matches(key, candidates, n=1, cutoff=0.6)
     if not close:

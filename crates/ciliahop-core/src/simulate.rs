@@ -119,28 +119,29 @@ pub struct Run {
 }
 
 /// The initial state of MODEL.md: X_G0, Z_G0 (equilibrium by default), θ0, rest, Ω0, ω = 0.
-pub fn initial_state(params: &Params) -> State {
+pub fn initial_state(params: &Params) -> Result<State, InvalidParameter> {
     let mut y = [0.0; N];
     y[idx::X] = params.body.x0_m;
     y[idx::Z] = match params.body.z0 {
-        InitialHeight::Equilibrium => model::equilibrium_height_m(params),
+        InitialHeight::Equilibrium => model::equilibrium_height_m(params)?,
         InitialHeight::Fixed(z) => z,
     };
     y[idx::THETA] = params.body.theta0_rad;
     y[idx::MOTOR_ANGLE] = params.motor.initial_angle_rad;
-    y
+    Ok(y)
 }
 
 /// Run the model. `progress(t)` is called every few thousand steps; returning false stops the
 /// run with `Interrupted`.
 pub fn simulate(params: &Params, options: &RunOptions, progress: &mut dyn FnMut(f64) -> bool) -> Run {
-    if let Err(e) = params.validate() {
-        return failed_before_start(params, SimulationError::Invalid(e));
-    }
+    let y0 = match params.validate().and_then(|()| initial_state(params)) {
+        Ok(y0) => y0,
+        Err(e) => return failed_before_start(params, SimulationError::Invalid(e)),
+    };
     match params.solver.method {
-        Method::Dopri5 => Driver::<Dopri5<N>>::new(params, options, Dopri5::new()).run(progress),
-        Method::Dop853 => Driver::<Dop853<N>>::new(params, options, Dop853::new()).run(progress),
-        Method::Rk4 => Driver::<Rk4<N>>::new(params, options, Rk4::new()).run(progress),
+        Method::Dopri5 => Driver::<Dopri5<N>>::new(params, options, Dopri5::new()).run(y0, progress),
+        Method::Dop853 => Driver::<Dop853<N>>::new(params, options, Dop853::new()).run(y0, progress),
+        Method::Rk4 => Driver::<Rk4<N>>::new(params, options, Rk4::new()).run(y0, progress),
     }
 }
 
@@ -250,11 +251,10 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
         (100.0 * h0).min(h1)
     }
 
-    fn run(mut self, progress: &mut dyn FnMut(f64) -> bool) -> Run {
+    fn run(mut self, y0: State, progress: &mut dyn FnMut(f64) -> bool) -> Run {
         let params = self.params;
         let solver = params.solver;
         let t_final = self.options.duration_s;
-        let y0 = initial_state(params);
         let mut t = 0.0;
         let mut y = y0;
         let n_events = self.model.event_count();

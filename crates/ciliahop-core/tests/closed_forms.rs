@@ -119,7 +119,7 @@ fn motor_energy_balance_in_free_flight() {
 fn motor_off_creep_is_uniformly_accelerated() {
     let mut p = Params::table1();
     p.motor.supply_voltage_v = 0.0;
-    let z0 = model::equilibrium_height_m(&p);
+    let z0 = model::equilibrium_height_m(&p).unwrap();
     // The closed form of MODEL.md: a = (Σ F_ix − μ+ Σ F_iz) / M from the static forces.
     let pose = cilia::Pose { x_m: 0.0, z_m: z0, sin_theta: 0.0, cos_theta: 1.0, vx_m_s: 0.0, vz_m_s: 0.0, theta_dot_rad_s: 0.0 };
     let (mut fx, mut fz) = (0.0, 0.0);
@@ -146,7 +146,7 @@ fn exact_rest_with_motor_off_no_gravity_and_cilia_touching() {
     p.motor.supply_voltage_v = 0.0;
     p.gravity_m_s2 = 0.0;
     let r = run(&p, 1.0, 100.0);
-    let y0 = ciliahop_core::simulate::initial_state(&p);
+    let y0 = ciliahop_core::simulate::initial_state(&p).unwrap();
     assert_eq!(r.final_state, y0, "the robot moved");
     assert!(r.recording.contacts.iter().all(|&c| c == 8));
 }
@@ -158,7 +158,7 @@ fn drop_contact_time_matches_free_fall() {
     let mut touching = p.clone();
     touching.gravity_m_s2 = 0.0;
     let drop_m = 1e-3;
-    p.body.z0 = InitialHeight::Fixed(model::equilibrium_height_m(&touching) + drop_m);
+    p.body.z0 = InitialHeight::Fixed(model::equilibrium_height_m(&touching).unwrap() + drop_m);
     let r = run(&p, 2.5, 100.0);
     let first = r.event_log.iter().find(|e| e.kind == EventKind::Contact).expect("no contact");
     let exact = (2.0 * drop_m / p.gravity_m_s2).sqrt();
@@ -276,7 +276,7 @@ fn identical_runs_are_bitwise_identical_and_batches_equal_single_runs() {
 #[test]
 fn equilibrium_height_carries_the_weight_to_the_last_bit() {
     let p = Params::table1();
-    let z = model::equilibrium_height_m(&p);
+    let z = model::equilibrium_height_m(&p).unwrap();
     let weight = p.body.mass_kg * p.gravity_m_s2;
     let force = Model::static_normal_force_n(&p, z, 0.0);
     // Adjacent floating-point heights bracket the weight.
@@ -285,6 +285,19 @@ fn equilibrium_height_carries_the_weight_to_the_last_bit() {
     assert!((force - weight).abs() <= (below - force).abs().max((above - force).abs()));
     // MODEL.md: Z ≈ 0.035 m just touches; the weight presses in by ≈ 2.5 µm.
     assert!((z - 0.034997444682).abs() < 1e-11, "{z}");
+}
+
+#[test]
+fn an_equilibrium_the_cilia_cannot_carry_is_refused() {
+    let mut p = Params::table1();
+    p.cilia.truncate(2);
+    p.gravity_m_s2 = 1.0;
+    p.cilia = p.cilia.iter().map(|c| Cilium::new(c.length_m, 35.0, c.root_x_m, c.root_z_m, 500.0, c.damping_n_s_m, c.rot_stiffness_n_m_rad, c.rot_damping_n_m_s_rad, 0.25)).collect();
+    let r = simulate(&p, &RunOptions::new(1.0, 100.0), &mut |_| true);
+    let e = r.error.expect("should be refused");
+    assert_eq!(e.kind(), "InvalidParameter");
+    assert!(e.to_string().contains("body.z0_m") && e.to_string().contains("1.4000 N"), "{e}");
+    assert!(r.recording.is_empty());
 }
 
 #[test]

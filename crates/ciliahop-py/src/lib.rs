@@ -278,7 +278,7 @@ fn validate(params: &Bound<'_, PyDict>) -> PyResult<()> {
 /// Z_G at which Σ F_iz = M g at θ = θ0 with all rates zero (m).
 #[pyfunction]
 fn equilibrium_height(params: &Bound<'_, PyDict>) -> PyResult<f64> {
-    Ok(ciliahop_core::model::equilibrium_height_m(&to_params(params)?))
+    ciliahop_core::model::equilibrium_height_m(&to_params(params)?).map_err(|e| PyValueError::new_err(e.to_string()))
 }
 
 /// One run with the GIL released; `progress(t_s)` about ten times a second of wall time.

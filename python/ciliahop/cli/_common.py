@@ -21,6 +21,7 @@ from rich.text import Text
 from ..api import jsonable
 from ..config import DEFAULT_PRESET, PRESETS, Params, load_params, parse_assignments
 from ..errors import CiliahopError
+from ..units import unit_of
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -128,45 +129,14 @@ def make_parent(path: Path | None) -> None:
 
 
 def stdout_console() -> Console:
-    # created per call, so that click's test runner (which swaps sys.stdout) sees the output
-    return Console(file=sys.stdout, highlight=False, soft_wrap=False)
+    # created per call, so that click's test runner (which swaps sys.stdout) sees the output;
+    # piped output gets 100 columns rather than rich's 80, so the tables do not fold
+    width = None if sys.stdout.isatty() else 100
+    return Console(file=sys.stdout, highlight=False, soft_wrap=False, width=width)
 
 
 def stderr_console() -> Console:
     return Console(file=sys.stderr, highlight=False)
-
-
-# Units by name suffix, longest first (names carry their units: `mean_speed_m_s`).
-_SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
-    ("_kg_m2", "kg·m²"),
-    ("_j_m", "J/m"),
-    ("_rad_s2", "rad/s²"),
-    ("_m_s2", "m/s²"),
-    ("_rad_s", "rad/s"),
-    ("_m_s", "m/s"),
-    ("_n_m", "N·m"),
-    ("_rad", "rad"),
-    ("_deg", "deg"),
-    ("_kg", "kg"),
-    ("_hz", "Hz"),
-    ("_m", "m"),
-    ("_s", "s"),
-    ("_j", "J"),
-    ("_w", "W"),
-    ("_n", "N"),
-    ("_v", "V"),
-    ("_a", "A"),
-)
-
-
-def unit_of(name: str) -> str:
-    """The unit a column or summary name ends with ("x_final_m" → "m"), or ""."""
-    # per-cilium columns end in their index: normal_force_n_3, fz_n[3]
-    lowered = re.sub(r"(_\d+|\[\d+\])$", "", name.lower())
-    for suffix, unit in _SUFFIX_UNITS:
-        if lowered.endswith(suffix):
-            return unit
-    return ""
 
 
 def format_number(value: Any) -> str:

@@ -540,13 +540,15 @@ def plot_sweep(sweep_dir: Path, x: str, y: str | None, metric: str, output: Path
         if key is not None and key not in parameters:
             valid = ", ".join(parameters) or "none"
             fail(
-                f"{option} {key}: not a parameter of the sweep in {sweep_dir} (its parameters: {valid})"
+                f"{option} {key}: not a parameter of the sweep in {sweep_dir} "
+                f"(its parameters: {valid})"
             )
     if y is not None and y == x:
         fail(f"--y {y}: is the same parameter as --x")
     if metric not in metrics:
         fail(
-            f"--metric {metric}: not recorded by the sweep in {sweep_dir} (its metrics: {', '.join(metrics)})"
+            f"--metric {metric}: not recorded by the sweep in {sweep_dir} "
+            f"(its metrics: {', '.join(metrics)})"
         )
     frame = load_sweep(sweep_dir)
     if frame.empty:

@@ -16,6 +16,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..api import atomic_path
+from ..units import unit_of
 from ..config import KEYS, key_info
 
 if TYPE_CHECKING:
@@ -34,8 +35,6 @@ def label(name: str) -> str:
     if name in KEYS:
         unit = key_info(name).unit
     else:
-        from ..cli._common import unit_of
-
         unit = unit_of(name)
     return f"{name} ({unit})" if unit and unit not in ("–", "state units") else name
 

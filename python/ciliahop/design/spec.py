@@ -31,7 +31,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from ..config import KEYS, Params, _unknown_key_message, format_value, key_info
+from ..config import KEYS, Params, unknown_key_message, format_value, key_info
 from ..errors import ConfigError
 
 __all__ = [
@@ -438,7 +438,7 @@ def _check_names(spec: DesignSpec) -> None:
     for section in ("fixed", "parameters"):
         for key in getattr(spec, section):
             if key not in KEYS:
-                raise spec.error(f"[{section}] {_unknown_key_message(key)}", section, key, key=key)
+                raise spec.error(f"[{section}] {unknown_key_message(key)}", section, key, key=key)
     for key in spec.parameters:
         if key in spec.fixed:
             raise spec.error(

@@ -241,7 +241,7 @@ def _write_part(out: Path, index: int, table: pa.Table) -> Path:
     import pyarrow.parquet as pq
 
     path = out / f"part-{index:06d}.parquet"
-    while path.exists():  # never replace a part another session wrote
+    while path.exists():  # never replace a part an earlier run wrote
         index += 1
         path = out / f"part-{index:06d}.parquet"
     with atomic_path(path) as tmp:

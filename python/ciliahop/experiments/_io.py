@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..config import format_value
-from ..errors import ConfigError, MeasurementError
+from ..errors import MeasurementError
 
 __all__ = ["MeasurementError", "Table", "read_table"]
 

@@ -27,6 +27,7 @@ from .. import _core
 from ..api import Result, atomic_path
 from ..config import format_value
 from ..errors import ConfigError
+from ..units import unit_of
 from .animate import AnimationInfo, check_animation, run_span_s, write_animation
 from .scene import force_columns
 
@@ -172,27 +173,6 @@ code { font-size: 0.95em; }
 """
 
 # Units by name suffix, longest first (summary and column names end in their unit).
-_SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
-    ("_j_m", "J/m"),
-    ("_rad_s2", "rad/s²"),
-    ("_m_s2", "m/s²"),
-    ("_rad_s", "rad/s"),
-    ("_m_s", "m/s"),
-    ("_rad", "rad"),
-    ("_hz", "Hz"),
-    ("_m", "m"),
-    ("_s", "s"),
-    ("_j", "J"),
-)
-
-
-def _unit(name: str) -> str:
-    for suffix, unit in _SUFFIX_UNITS:
-        if name.endswith(suffix):
-            return unit
-    return ""
-
-
 def _number(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
@@ -225,7 +205,7 @@ def _quantity_table(values: Mapping[str, Any], *, units: bool = True) -> str:
     for name, value in values.items():
         row = [(name, ""), (_number(value), "num")]
         if units:
-            row.append((_unit(name), ""))
+            row.append((unit_of(name), ""))
         rows.append(row)
     return f"<table>{head}\n{_rows(rows)}</table>"
 

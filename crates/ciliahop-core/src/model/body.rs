@@ -5,7 +5,7 @@ use super::cilia::{self, Pose};
 use super::friction::{self, Mode, StickGroup};
 use super::motor;
 use super::{idx, State};
-use crate::params::{FrictionLaw, Params};
+use crate::params::{FrictionLaw, InvalidParameter, Params};
 
 /// What one evaluation leaves behind for one cilium.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -259,8 +259,10 @@ impl<'a> Model<'a> {
 
 /// The height at which the cilia carry the weight at rest (`body.z0_m = "equilibrium"`),
 /// found by bisection to adjacent floating-point numbers. With g = 0, the lowest tip touches.
-/// On a slope the cilia carry the normal part of the weight, M g cos α.
-pub fn equilibrium_height_m(params: &Params) -> f64 {
+/// On a slope the cilia carry the normal part of the weight, M g cos α. Refused when the cilia
+/// cannot carry it before they are pressed in by half their length (the small-deflection
+/// model of eq. 6 means nothing deeper).
+pub fn equilibrium_height_m(params: &Params) -> Result<f64, InvalidParameter> {
     let theta = params.body.theta0_rad;
     let (st, ct) = theta.sin_cos();
     // The height at which the lowest tip just touches.
@@ -274,19 +276,29 @@ pub fn equilibrium_height_m(params: &Params) -> f64 {
         .fold(f64::NEG_INFINITY, f64::max);
     let weight = params.body.mass_kg * params.gravity_m_s2 * params.slope_rad.cos();
     if weight <= 0.0 {
-        return touch;
+        return Ok(touch);
     }
     let excess = |z: f64| Model::static_normal_force_n(params, z, theta) - weight;
-    // Bracket: above `touch` nothing pushes; below it the springs grow without bound.
+    // Bracket: above `touch` nothing pushes; below it the springs take up the load.
+    let deepest_m = 0.5 * params.cilia.iter().map(|c| c.length_m).fold(f64::INFINITY, f64::min);
     let mut hi = touch;
     let mut depth = 1e-9;
     let mut lo = touch - depth;
+    let mut most_n: f64 = 0.0;
     while excess(lo) < 0.0 {
-        depth *= 2.0;
-        lo = touch - depth;
-        if depth > 1.0 {
-            return f64::NAN;
+        most_n = most_n.max(excess(lo) + weight);
+        if depth >= deepest_m {
+            return Err(InvalidParameter {
+                field: "body.z0_m".into(),
+                message: format!(
+                    "= \"equilibrium\": the cilia cannot carry the weight M g cos α = {weight:.4} N \
+                     (pressed in by half their length they carry {most_n:.4} N); stiffen or add \
+                     cilia, lower the gravity, or give a height in metres"
+                ),
+            });
         }
+        depth = (depth * 2.0).min(deepest_m);
+        lo = touch - depth;
     }
     loop {
         let mid = 0.5 * (lo + hi);
@@ -299,9 +311,5 @@ pub fn equilibrium_height_m(params: &Params) -> f64 {
             hi = mid;
         }
     }
-    if excess(hi).abs() < excess(lo).abs() {
-        hi
-    } else {
-        lo
-    }
+    Ok(if excess(hi).abs() < excess(lo).abs() { hi } else { lo })
 }
