@@ -1,11 +1,14 @@
-"""Units read from names: every column, summary figure and config key of ciliahop ends in its
-unit (`mean_velocity_m_s`, `normal_force_n_3`), so tables and plots label themselves."""
+"""Units read from names and numbers written for tables: every column, summary figure and config
+key of ciliahop ends in its unit (`mean_velocity_m_s`, `normal_force_n_3`), so tables and plots
+label themselves."""
 
 from __future__ import annotations
 
 import re
 
-__all__ = ["unit_of"]
+from typing import Any
+
+__all__ = ["format_number", "unit_of"]
 
 # Longest suffixes first, so that "_m_s" wins over "_s".
 _SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
@@ -38,3 +41,16 @@ def unit_of(name: str) -> str:
         if lowered.endswith(suffix):
             return unit
     return ""
+
+
+def format_number(value: Any) -> str:
+    """A table cell: integers with thousands separators, floats to 6 significant digits."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return f"{value:,}"
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if value is None:
+        return "–"
+    return str(value)

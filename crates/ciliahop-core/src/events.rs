@@ -38,7 +38,14 @@ pub fn kind_of(slot: usize, cilia: usize) -> EventKind {
 /// Bracket the first crossing of `g` in (lo, hi] with g(lo) = g_lo ≥ 0 > g(hi) = g_hi, until the
 /// bracket is narrower than `width`. Returns the far side (where g < 0). Illinois regula falsi,
 /// with a bisection whenever the bracket fails to halve.
-pub fn locate(mut g: impl FnMut(f64) -> f64, mut lo: f64, mut g_lo: f64, mut hi: f64, mut g_hi: f64, width: f64) -> f64 {
+pub fn locate(
+    mut g: impl FnMut(f64) -> f64,
+    mut lo: f64,
+    mut g_lo: f64,
+    mut hi: f64,
+    mut g_hi: f64,
+    width: f64,
+) -> f64 {
     let mut side = 0i8; // which end was kept last: −1 lo, +1 hi
     let mut previous_width = hi - lo;
     for _ in 0..200 {

@@ -5,6 +5,10 @@
 //! `integrate` (one-step methods), `events` (switch detection and mode decisions),
 //! `simulate` (the driver), `record` (sampled output and summary), `batch` (rayon).
 
+// Tableaus keep the digits of their publications; index loops over stages and components read
+// like the formulas; `!(x <= y)` is how NaN is caught.
+#![allow(clippy::excessive_precision, clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod batch;
 pub mod events;
 pub mod integrate;

@@ -339,10 +339,7 @@ impl Params {
             if q >= 1.0 || !q.is_finite() {
                 return bad(
                     &key("angle_deg"),
-                    format!(
-                        "= {:.3}° makes μ0·|tanφ| = {q:.3} ≥ 1: eq. 7 is undefined",
-                        c.angle_rad.to_degrees()
-                    ),
+                    format!("= {:.3}° makes μ0·|tanφ| = {q:.3} ≥ 1: eq. 7 is undefined", c.angle_rad.to_degrees()),
                 );
             }
         }

@@ -1,6 +1,6 @@
 //! Output sampled at a fixed rate from the dense output, and the run summary.
 
-use crate::model::{idx, motor, Mode, Model, State};
+use crate::model::{idx, Mode, Model, State};
 
 /// Column-oriented samples, SI units, names as in the output files.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -73,11 +73,7 @@ impl Recording {
     pub fn push(&mut self, model: &mut Model, t_s: f64, y: &State) {
         let p = model.params;
         let pose = Model::pose(y);
-        let clearance = p
-            .cilia
-            .iter()
-            .map(|c| crate::model::cilia::tip_height(c, &pose))
-            .fold(f64::INFINITY, f64::min);
+        let clearance = p.cilia.iter().map(|c| crate::model::cilia::tip_height(c, &pose)).fold(f64::INFINITY, f64::min);
         let in_contact = model.modes.iter().filter(|m| m.in_contact()).count();
         let st = &mut self.stats;
         st.count += 1;
@@ -89,16 +85,7 @@ impl Recording {
         if !self.keep {
             return;
         }
-        let mo = motor::evaluate(
-            &p.motor,
-            model.voltage_v(t_s),
-            y[idx::MOTOR_ANGLE],
-            y[idx::MOTOR_SPEED],
-            y[idx::CURRENT],
-            y[idx::THETA],
-            p.gravity_m_s2,
-            p.slope_rad,
-        );
+        let mo = model.motor_output(t_s, y);
         self.t_s.push(t_s);
         for (k, column) in self.state.iter_mut().enumerate() {
             column.push(if k == idx::CURRENT { mo.current_a } else { y[k] });
@@ -151,7 +138,14 @@ pub struct Summary {
 }
 
 impl Summary {
-    pub fn from_run(rec: &Recording, y0: &State, y_end: &State, t_end: f64, hop_count: u64, contact_time_s: f64) -> Self {
+    pub fn from_run(
+        rec: &Recording,
+        y0: &State,
+        y_end: &State,
+        t_end: f64,
+        hop_count: u64,
+        contact_time_s: f64,
+    ) -> Self {
         let displacement = y_end[idx::X] - y0[idx::X];
         let energy = y_end[idx::ENERGY_DRAWN];
         let st = &rec.stats;

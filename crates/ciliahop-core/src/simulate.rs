@@ -35,12 +35,23 @@ impl RunOptions {
 pub enum SimulationError {
     Invalid(InvalidParameter),
     /// A state component became NaN or infinite.
-    NonFinite { t_s: f64, field: &'static str },
+    NonFinite {
+        t_s: f64,
+        field: &'static str,
+    },
     /// The adaptive step fell below 1e-14·max(1, |t|).
-    StepSizeTooSmall { t_s: f64, h_s: f64 },
-    TooManySteps { t_s: f64, steps: u64 },
+    StepSizeTooSmall {
+        t_s: f64,
+        h_s: f64,
+    },
+    TooManySteps {
+        t_s: f64,
+        steps: u64,
+    },
     /// The caller's progress callback asked to stop.
-    Interrupted { t_s: f64 },
+    Interrupted {
+        t_s: f64,
+    },
 }
 
 impl SimulationError {
@@ -286,7 +297,7 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
                 error = Some(SimulationError::TooManySteps { t_s: t, steps: solver.max_steps });
                 break;
             }
-            if self.stats.steps % 4096 == 0 && self.stats.steps > 0 && !progress(t) {
+            if self.stats.steps.is_multiple_of(4096) && self.stats.steps > 0 && !progress(t) {
                 error = Some(SimulationError::Interrupted { t_s: t });
                 break;
             }
@@ -300,8 +311,7 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
             // The stages sample the event functions inside the step: a function that dips below
             // zero and returns within one step shows there.
             model.stage_minima_start();
-            self.stepper
-                .attempt(&mut |tt, yy, dd| model.derivatives(tt, yy, dd), t, &y, &f, h_try, &mut y1, &mut f1);
+            self.stepper.attempt(&mut |tt, yy, dd| model.derivatives(tt, yy, dd), t, &y, &f, h_try, &mut y1, &mut f1);
             model.stage_minima_stop();
             let non_finite = y1.iter().position(|v| !v.is_finite());
 
@@ -314,7 +324,8 @@ impl<'a, S: Stepper<N>> Driver<'a, S> {
                 let exponent = 1.0 / (S::ERROR_ORDER as f64 + 1.0);
                 if !(e <= 1.0) {
                     self.stats.rejected_steps += 1;
-                    let shrink = if e.is_finite() { (0.9 * e.powf(-exponent)).clamp(S::MIN_FACTOR, 1.0) } else { S::MIN_FACTOR };
+                    let shrink =
+                        if e.is_finite() { (0.9 * e.powf(-exponent)).clamp(S::MIN_FACTOR, 1.0) } else { S::MIN_FACTOR };
                     h = h_try * shrink;
                     rejected_last = true;
                     if h < 1e-14 * t.abs().max(1.0) {

@@ -121,7 +121,15 @@ fn motor_off_creep_is_uniformly_accelerated() {
     p.motor.supply_voltage_v = 0.0;
     let z0 = model::equilibrium_height_m(&p).unwrap();
     // The closed form of MODEL.md: a = (Σ F_ix − μ+ Σ F_iz) / M from the static forces.
-    let pose = cilia::Pose { x_m: 0.0, z_m: z0, sin_theta: 0.0, cos_theta: 1.0, vx_m_s: 0.0, vz_m_s: 0.0, theta_dot_rad_s: 0.0 };
+    let pose = cilia::Pose {
+        x_m: 0.0,
+        z_m: z0,
+        sin_theta: 0.0,
+        cos_theta: 1.0,
+        vx_m_s: 0.0,
+        vz_m_s: 0.0,
+        theta_dot_rad_s: 0.0,
+    };
     let (mut fx, mut fz) = (0.0, 0.0);
     for c in &p.cilia {
         let tip = cilia::tip(c, &pose);
@@ -208,7 +216,8 @@ fn mirrored_robot_follows_the_mirrored_trajectory() {
         ("motor_speed_rad_s", -1.0, 0.0, 1e-9),
     ];
     for (name, sign, offset, tolerance) in pairs {
-        let worst = col(&a, name).iter().zip(col(&b, name)).map(|(u, v)| (offset + sign * u - v).abs()).fold(0.0, f64::max);
+        let worst =
+            col(&a, name).iter().zip(col(&b, name)).map(|(u, v)| (offset + sign * u - v).abs()).fold(0.0, f64::max);
         assert!(worst < tolerance, "{name}: mismatch {worst:e}");
     }
     assert_eq!(a.stats.events, b.stats.events);
@@ -227,7 +236,8 @@ fn rk4_at_a_small_step_agrees_with_the_adaptive_methods() {
     let dopri = run(&d, 1.0, 100.0);
     for other in [&fixed, &dopri] {
         for name in ["x_m", "z_m"] {
-            let worst = col(&adaptive, name).iter().zip(col(other, name)).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
+            let worst =
+                col(&adaptive, name).iter().zip(col(other, name)).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
             assert!(worst < 1e-7, "{name}: {worst:e} m");
         }
     }
@@ -259,7 +269,23 @@ fn rk4_converges_at_fourth_order_on_the_model_in_free_flight() {
 fn identical_runs_are_bitwise_identical_and_batches_equal_single_runs() {
     let p = Params::table1();
     let mut q = p.clone();
-    q.cilia = p.cilia.iter().map(|c| Cilium::new(c.length_m, 60.0, c.root_x_m, c.root_z_m, c.stiffness_n_m, c.damping_n_s_m, c.rot_stiffness_n_m_rad, c.rot_damping_n_m_s_rad, c.friction_mu0)).collect();
+    q.cilia = p
+        .cilia
+        .iter()
+        .map(|c| {
+            Cilium::new(
+                c.length_m,
+                60.0,
+                c.root_x_m,
+                c.root_z_m,
+                c.stiffness_n_m,
+                c.damping_n_s_m,
+                c.rot_stiffness_n_m_rad,
+                c.rot_damping_n_m_s_rad,
+                c.friction_mu0,
+            )
+        })
+        .collect();
     let options = RunOptions { record_forces: true, ..RunOptions::new(1.0, 1000.0) };
     let a = simulate(&p, &options, &mut |_| true);
     let b = simulate(&p, &options, &mut |_| true);
@@ -292,7 +318,23 @@ fn an_equilibrium_the_cilia_cannot_carry_is_refused() {
     let mut p = Params::table1();
     p.cilia.truncate(2);
     p.gravity_m_s2 = 1.0;
-    p.cilia = p.cilia.iter().map(|c| Cilium::new(c.length_m, 35.0, c.root_x_m, c.root_z_m, 500.0, c.damping_n_s_m, c.rot_stiffness_n_m_rad, c.rot_damping_n_m_s_rad, 0.25)).collect();
+    p.cilia = p
+        .cilia
+        .iter()
+        .map(|c| {
+            Cilium::new(
+                c.length_m,
+                35.0,
+                c.root_x_m,
+                c.root_z_m,
+                500.0,
+                c.damping_n_s_m,
+                c.rot_stiffness_n_m_rad,
+                c.rot_damping_n_m_s_rad,
+                0.25,
+            )
+        })
+        .collect();
     let r = simulate(&p, &RunOptions::new(1.0, 100.0), &mut |_| true);
     let e = r.error.expect("should be refused");
     assert_eq!(e.kind(), "InvalidParameter");
@@ -326,7 +368,17 @@ fn sticking_robot() -> Params {
         .enumerate()
         .map(|(i, c)| {
             let angle = if i % 2 == 0 { 70.0 } else { 110.0 };
-            Cilium::new(c.length_m, angle, c.root_x_m, c.root_z_m, c.stiffness_n_m, c.damping_n_s_m, c.rot_stiffness_n_m_rad, c.rot_damping_n_m_s_rad, c.friction_mu0)
+            Cilium::new(
+                c.length_m,
+                angle,
+                c.root_x_m,
+                c.root_z_m,
+                c.stiffness_n_m,
+                c.damping_n_s_m,
+                c.rot_stiffness_n_m_rad,
+                c.rot_damping_n_m_s_rad,
+                c.friction_mu0,
+            )
         })
         .collect();
     p

@@ -39,10 +39,7 @@ fn floats(sec: &Bound<'_, PyDict>, section: &str, key: &str, count: usize) -> Py
         .extract()
         .map_err(|_| PyTypeError::new_err(format!("`{section}.{key}` must be a list of numbers")))?;
     if v.len() != count {
-        return Err(PyValueError::new_err(format!(
-            "`{section}.{key}` has {} values, cilia.count is {count}",
-            v.len()
-        )));
+        return Err(PyValueError::new_err(format!("`{section}.{key}` has {} values, cilia.count is {count}", v.len())));
     }
     Ok(v)
 }
@@ -77,7 +74,9 @@ fn to_params(params: &Bound<'_, PyDict>) -> PyResult<Params> {
         InitialHeight::Equilibrium
     } else {
         InitialHeight::Fixed(
-            z0_item.extract::<f64>().map_err(|_| PyTypeError::new_err("`body.z0_m` must be a number or \"equilibrium\""))?,
+            z0_item
+                .extract::<f64>()
+                .map_err(|_| PyTypeError::new_err("`body.z0_m` must be a number or \"equilibrium\""))?,
         )
     };
     let body = Body {
@@ -101,9 +100,8 @@ fn to_params(params: &Bound<'_, PyDict>) -> PyResult<Params> {
         list("rot_damping_n_m_s_rad")?,
         list("friction_mu0")?,
     );
-    let cilia = (0..count)
-        .map(|i| Cilium::new(length[i], angle[i], rx[i], rz[i], k[i], ch[i], kr[i], cr[i], mu[i]))
-        .collect();
+    let cilia =
+        (0..count).map(|i| Cilium::new(length[i], angle[i], rx[i], rz[i], k[i], ch[i], kr[i], cr[i], mu[i])).collect();
     let m = section(params, "motor")?;
     let duty_error = || PyTypeError::new_err("`motor.duty` must be a list of [t_s, duty] pairs");
     let duty_points: Vec<(f64, f64)> = item(&m, "motor", "duty")?
@@ -336,7 +334,9 @@ fn simulate_batch<'py>(
         .iter()
         .enumerate()
         .map(|(i, p)| {
-            let d = p.downcast_into::<PyDict>().map_err(|_| PyTypeError::new_err(format!("params_list[{i}] must be a dict")))?;
+            let d = p
+                .downcast_into::<PyDict>()
+                .map_err(|_| PyTypeError::new_err(format!("params_list[{i}] must be a dict")))?;
             to_params(&d).map_err(|e| PyValueError::new_err(format!("params_list[{i}]: {e}")))
         })
         .collect::<PyResult<_>>()?;

@@ -21,7 +21,7 @@ from rich.text import Text
 from ..api import jsonable
 from ..config import DEFAULT_PRESET, PRESETS, Params, load_params, parse_assignments
 from ..errors import CiliahopError
-from ..units import unit_of
+from ..units import format_number, unit_of
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -137,16 +137,6 @@ def stdout_console() -> Console:
 
 def stderr_console() -> Console:
     return Console(file=sys.stderr, highlight=False)
-
-
-def format_number(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return f"{value:,}"
-    if isinstance(value, float):
-        return f"{value:.6g}"
-    return str(value)
 
 
 def summary_table(title: str, groups: Mapping[str, Mapping[str, Any]]) -> Table:

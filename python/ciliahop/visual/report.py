@@ -27,7 +27,7 @@ from .. import _core
 from ..api import Result, atomic_path
 from ..config import format_value
 from ..errors import ConfigError
-from ..units import unit_of
+from ..units import format_number, unit_of
 from .animate import AnimationInfo, check_animation, run_span_s, write_animation
 from .scene import force_columns
 
@@ -173,18 +173,6 @@ code { font-size: 0.95em; }
 """
 
 # Units by name suffix, longest first (summary and column names end in their unit).
-def _number(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return f"{value:,}"
-    if isinstance(value, float):
-        return f"{value:.6g}"
-    if value is None:
-        return "–"
-    return str(value)
-
-
 def _rows(rows: Iterable[Iterable[tuple[str, str]]]) -> str:
     """Table rows from (text, css class) cells; the text is escaped here."""
     out = []
@@ -203,7 +191,7 @@ def _quantity_table(values: Mapping[str, Any], *, units: bool = True) -> str:
     head = "<tr><th>quantity</th><th>value</th>" + ("<th>unit</th>" if units else "") + "</tr>"
     rows = []
     for name, value in values.items():
-        row = [(name, ""), (_number(value), "num")]
+        row = [(name, ""), (format_number(value), "num")]
         if units:
             row.append((unit_of(name), ""))
         rows.append(row)

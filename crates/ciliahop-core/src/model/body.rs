@@ -99,6 +99,22 @@ impl<'a> Model<'a> {
         self.params.motor.duty.at(t_s) * self.params.motor.supply_voltage_v
     }
 
+    /// Eqs. 8-11 at (t, y): voltage, current, torques and the centrifugal force.
+    #[inline]
+    pub fn motor_output(&self, t_s: f64, y: &State) -> motor::MotorOutput {
+        let p = self.params;
+        motor::evaluate(
+            &p.motor,
+            self.voltage_v(t_s),
+            y[idx::MOTOR_ANGLE],
+            y[idx::MOTOR_SPEED],
+            y[idx::CURRENT],
+            y[idx::THETA],
+            p.gravity_m_s2,
+            p.slope_rad,
+        )
+    }
+
     /// dy/dt at (t, y) in the current modes; fills `diag`.
     pub fn derivatives(&mut self, t_s: f64, y: &State, dy: &mut State) {
         self.rhs_evaluations += 1;
@@ -107,19 +123,9 @@ impl<'a> Model<'a> {
         let pose = Self::pose(y);
         let unilateral = p.contact.unilateral;
         let n = p.cilia.len();
-        let voltage_v = self.voltage_v(t_s);
+        let mo = self.motor_output(t_s, y);
         let d = &mut self.diag;
 
-        let mo = motor::evaluate(
-            &p.motor,
-            voltage_v,
-            y[idx::MOTOR_ANGLE],
-            y[idx::MOTOR_SPEED],
-            y[idx::CURRENT],
-            y[idx::THETA],
-            p.gravity_m_s2,
-            p.slope_rad,
-        );
         let (st, ct) = (pose.sin_theta, pose.cos_theta);
         let (gx, gz) = (p.motor.force_point_x_m, p.motor.force_point_z_m);
         // Eqs. 1-3 without the stick group's friction; the motor arm rotated with the body.

@@ -117,7 +117,15 @@ mod tests {
         let p = Params::table1();
         for (k, c) in p.cilia.iter().enumerate() {
             let theta = 0.3 * k as f64 - 1.0;
-            let pose = Pose { x_m: 0.1, z_m: 0.02, sin_theta: theta.sin(), cos_theta: theta.cos(), vx_m_s: 0.0, vz_m_s: 0.0, theta_dot_rad_s: 0.0 };
+            let pose = Pose {
+                x_m: 0.1,
+                z_m: 0.02,
+                sin_theta: theta.sin(),
+                cos_theta: theta.cos(),
+                vx_m_s: 0.0,
+                vz_m_s: 0.0,
+                theta_dot_rad_s: 0.0,
+            };
             assert!((tip_height(c, &pose) - tip(c, &pose).pz_m).abs() < 1e-17);
         }
     }
