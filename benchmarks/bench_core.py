@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=30.0, help="simulated time of one run (s)")
     parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--batch", type=int, default=16, help="runs in the batch test")
+    parser.add_argument("--batch", type=int, default=64, help="runs in the batch test")
     parser.add_argument("--batch-duration", type=float, default=10.0, help="each batch run (s)")
     parser.add_argument("--long", type=float, default=1000.0, help="the memory run (s)")
     args = parser.parse_args(argv)

@@ -77,7 +77,7 @@ def default_params():
             "z0_m": "equilibrium",
             "theta0_rad": 0.0,
         },
-        "environment": {"gravity_m_s2": 5.0e-4},
+        "environment": {"gravity_m_s2": 5.0e-4, "slope_deg": 0.0},
         "cilia": {
             "count": n,
             "length_m": [0.01596] * n,
@@ -156,6 +156,8 @@ class _Robot:
         self.M = float(body["mass_kg"])
         self.J = float(body["inertia_kg_m2"])
         self.g = float(env["gravity_m_s2"])
+        # A tilted surface: gravity (g sin a, -g cos a) in the surface frame.
+        self.slope = math.radians(float(env.get("slope_deg", 0.0)))
 
         n = int(cil["count"])
         self.n = n
@@ -286,7 +288,8 @@ class _Robot:
         else:
             I = (V - self.KE * w) / self.R                           # eq. 11 (L_M = 0)
             I_dot = 0.0
-        tau_r = self.m * self.g * self.re * math.cos(Om + th) if self.gravity_load else 0.0
+        tau_r = (self.m * self.g * self.re * math.cos(Om + th - self.slope)
+                 if self.gravity_load else 0.0)
         w_dot = (self.Kt * I - self.nu * w - tau_r) / self.JM        # eq. 9
         if self.reaction == "physical":
             tau_m = self.Kt * I - self.nu * w
@@ -301,8 +304,8 @@ class _Robot:
         Fmz = Fm * math.sin(Om + th)
 
         # Eqs. 1-3 without the stick group's friction: A_x, A_z, A_theta.
-        Ax = Fmx
-        Az = Fmz - M * self.g
+        Ax = Fmx + M * self.g * math.sin(self.slope)
+        Az = Fmz - M * self.g * math.cos(self.slope)
         Ath = ((self.gmx * math.cos(th) - self.gmz * math.sin(th)) * Fmz
                - (self.gmx * math.sin(th) + self.gmz * math.cos(th)) * Fmx - tau_m)
         dissipated = self.R * I * I + self.nu * w * w
@@ -372,7 +375,7 @@ def equilibrium_height(params):
     th = float(params["body"]["theta0_rad"])
     b_min = min(robot.tip(i, 0.0, 0.0, th, 0.0, 0.0, 0.0)[1] for i in range(robot.n))
     z_touch = -b_min
-    weight = robot.M * robot.g
+    weight = robot.M * robot.g * math.cos(robot.slope)
     if weight <= 0.0:
         return z_touch
 

@@ -31,6 +31,11 @@ CASES = {
         "motor.viscous_damping_n_m_s_rad": 2e-7,
         "motor.duty": [[0.0, 0.3], [1.0, 1.0]],
     },
+    "slope 5° downhill, gravity load torque": {
+        "environment.slope_deg": 5.0,
+        "environment.gravity_m_s2": 2e-3,
+        "motor.gravity_load_torque": True,
+    },
     "earth gravity, stick phases": {
         "environment.gravity_m_s2": 9.81,
         "cilia.angle_deg": [70.0, 110.0] * 4,
