@@ -226,6 +226,8 @@ class _Robot:
 
     def voltage(self, t):
         """V_M = duty(t) x supply; the duty is piecewise linear, held outside its points."""
+        if len(self.duty_t) == 1:
+            return float(self.duty_v[0]) * self.supply
         return float(np.interp(t, self.duty_t, self.duty_v)) * self.supply
 
     def current(self, t, y):
@@ -485,7 +487,10 @@ class _Simulation:
 
     def watched_value(self, item, t, y):
         kind, i, sign, _ = item
-        if kind in ("pz", "fz", "slip"):
+        if kind == "pz":
+            _, _, pz, _, _ = self.robot.tip(i, y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY])
+            value = pz
+        elif kind in ("fz", "slip"):
             pz, Fz, vpx = self.robot.cilium_state(i, y)
             value = {"pz": pz, "fz": Fz, "slip": vpx}[kind]
         else:
@@ -511,13 +516,27 @@ class _Simulation:
             return []
         h = solver.t - solver.t_old
         K = solver.K
+        # All stage states at once: row s is y0 + h Σ_j a_sj k_j.
+        stages = solver.y_old + h * (solver.A[1:solver.n_stages, :solver.n_stages] @ K[:solver.n_stages])
+        robot = self.robot
+        th, Z = stages[:, ITH], stages[:, IZ]
         dipped = set()
-        for s in range(1, solver.n_stages):
-            y_s = solver.y_old + h * (solver.A[s, :s] @ K[:s])
-            t_s = solver.t_old + solver.C[s] * h
-            for k in candidates:
-                if k not in dipped and _in_exit(self.watched_value(watch[k], t_s, y_s), watch[k][3]):
-                    dipped.add(k)
+        for k in candidates:
+            kind, i, sign, closed = watch[k]
+            if kind == "pz":
+                # Eq. 4 for every stage (the common case: tips in the air), vectorised.
+                pz = (Z + robot.rx[i] * np.sin(th) + robot.rz[i] * np.cos(th)
+                      - robot.h[i] * np.sin(th + robot.phi[i]))
+                values = sign * pz
+                hit = np.any(values <= 0.0) if closed else np.any(values < 0.0)
+            else:
+                hit = any(
+                    _in_exit(self.watched_value(watch[k], solver.t_old + solver.C[s] * h, stages[s - 1]),
+                             closed)
+                    for s in range(1, solver.n_stages)
+                )
+            if hit:
+                dipped.add(k)
         return sorted(dipped)
 
     def locate(self, item, dense, t_lo, u_lo, t_hi, u_hi):
