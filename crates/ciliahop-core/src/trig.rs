@@ -32,9 +32,22 @@ fn kernel(r: f64) -> (f64, f64) {
     (s, c)
 }
 
+/// sin and cos of |r| ≤ 1/16, the pitch and the shift φ* − φ of the model: Taylor to x^9 and
+/// x^10, whose truncation (below 1e-20) is far under an ulp.
+#[inline]
+fn small_kernel(r: f64) -> (f64, f64) {
+    let z = r * r;
+    let s = r + r * z * (-1.0 / 6.0 + z * (1.0 / 120.0 + z * (-1.0 / 5040.0 + z * (1.0 / 362_880.0))));
+    let c = 1.0 + z * (-0.5 + z * (1.0 / 24.0 + z * (-1.0 / 720.0 + z * (1.0 / 40_320.0 + z * (-1.0 / 3_628_800.0)))));
+    (s, c)
+}
+
 /// (sin x, cos x).
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() <= 0.0625 {
+        return small_kernel(x);
+    }
     if x.abs() <= std::f64::consts::FRAC_PI_4 {
         return kernel(x);
     }
@@ -60,7 +73,7 @@ mod tests {
     fn agrees_with_libm_to_about_an_ulp() {
         let mut worst: f64 = 0.0;
         // A deterministic sweep over small angles, whole turns and the motor's range.
-        let mut x = 1e-9f64;
+        let mut x = 1e-12f64;
         while x < 9.0e5 {
             for v in [x, -x, x + std::f64::consts::FRAC_PI_2, x * 0.999_7] {
                 let (s, c) = sin_cos(v);
@@ -73,6 +86,17 @@ mod tests {
         assert!(worst < 1e-15, "worst absolute difference {worst:e}");
         let (s, c) = sin_cos(0.3);
         assert!((s - 0.3f64.sin()).abs() <= 2.0 * f64::EPSILON * 0.3 && (c - 0.3f64.cos()).abs() <= 2.0 * f64::EPSILON);
+    }
+
+    #[test]
+    fn small_angles_are_accurate_relative_to_their_size() {
+        let mut x = 1e-12f64;
+        while x < 0.8 {
+            let (s, c) = sin_cos(x);
+            assert!((s - x.sin()).abs() <= 2.0 * f64::EPSILON * x.sin(), "sin {x}");
+            assert!((c - x.cos()).abs() <= 2.0 * f64::EPSILON, "cos {x}");
+            x *= 1.001;
+        }
     }
 
     #[test]
