@@ -78,9 +78,12 @@ def main(argv=None):
     core = None
     if ciliahop is not None:
         ciliahop.simulate(0.01, preset="table1", overrides=overrides)          # warm-up
-        start = time.perf_counter()
-        core = ciliahop.simulate(T, preset="table1", overrides=overrides, rate_hz=args.rate_hz)
-        core_wall = time.perf_counter() - start
+        # The best of a few runs: the core's run is short enough for scheduler noise to show.
+        core_wall = math.inf
+        for _ in range(5):
+            start = time.perf_counter()
+            core = ciliahop.simulate(T, preset="table1", overrides=overrides, rate_hz=args.rate_hz)
+            core_wall = min(core_wall, time.perf_counter() - start)
         params = core.params.to_core_dict()
         differing = _param_differences(params, reference_model.default_params())
         if differing:
