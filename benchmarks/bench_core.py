@@ -49,7 +49,9 @@ def _child(mode: str, duration_s: float, count: int, threads: int | None = None)
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=30.0, help="simulated time of one run (s)")
+    parser.add_argument(
+        "--duration", type=float, default=30.0, help="simulated time of one run (s)"
+    )
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--batch", type=int, default=64, help="runs in the batch test")
     parser.add_argument("--batch-duration", type=float, default=10.0, help="each batch run (s)")

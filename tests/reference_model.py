@@ -25,11 +25,11 @@ from scipy.integrate import DOP853, RK23, RK45
 from scipy.optimize import brentq
 
 __all__ = [
+    "COLUMNS",
     "default_params",
     "equilibrium_height",
     "mirror_params",
     "simulate_reference",
-    "COLUMNS",
 ]
 
 COLUMNS = (
@@ -517,7 +517,8 @@ class _Simulation:
         h = solver.t - solver.t_old
         K = solver.K
         # All stage states at once: row s is y0 + h Σ_j a_sj k_j.
-        stages = solver.y_old + h * (solver.A[1:solver.n_stages, :solver.n_stages] @ K[:solver.n_stages])
+        n = solver.n_stages
+        stages = solver.y_old + h * (solver.A[1:n, :n] @ K[:n])
         robot = self.robot
         th, Z = stages[:, ITH], stages[:, IZ]
         dipped = set()
@@ -531,9 +532,11 @@ class _Simulation:
                 hit = np.any(values <= 0.0) if closed else np.any(values < 0.0)
             else:
                 hit = any(
-                    _in_exit(self.watched_value(watch[k], solver.t_old + solver.C[s] * h, stages[s - 1]),
-                             closed)
-                    for s in range(1, solver.n_stages)
+                    _in_exit(
+                        self.watched_value(watch[k], solver.t_old + solver.C[s] * h, stages[s - 1]),
+                        closed,
+                    )
+                    for s in range(1, n)
                 )
             if hit:
                 dipped.add(k)

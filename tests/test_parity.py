@@ -6,10 +6,9 @@ from __future__ import annotations
 import os
 import sys
 
+import ciliahop
 import numpy as np
 import pytest
-
-import ciliahop
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 

@@ -7,11 +7,10 @@ import math
 import os
 import sys
 
+import ciliahop
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-import ciliahop
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 

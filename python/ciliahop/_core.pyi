@@ -15,7 +15,9 @@ import numpy.typing as npt
 __version__: str
 
 class RunError(TypedDict):
-    kind: Literal["InvalidParameter", "NonFinite", "StepSizeTooSmall", "TooManySteps", "Interrupted"]
+    kind: Literal[
+        "InvalidParameter", "NonFinite", "StepSizeTooSmall", "TooManySteps", "Interrupted"
+    ]
     message: str
     time_s: float
 

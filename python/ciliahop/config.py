@@ -47,9 +47,9 @@ __all__ = [
     "SolverSection",
     "load_params",
     "parse_assignment",
-    "unknown_key_message",
     "parse_assignments",
     "preset_path",
+    "unknown_key_message",
 ]
 
 PRESETS: tuple[str, ...] = ("table1", "table1-printed")
@@ -1018,10 +1018,11 @@ def reference_markdown() -> str:
     lines = [
         "# Config reference",
         "",
-        "Every key of a TOML config (`[section]` then `key = value`) and of `--set section.key=value`.",
-        "Values are SI; an angle is in degrees only where its key ends in `_deg`. Per-cilium keys",
-        "take one number for all bundles or a list of `cilia.count` numbers. This page is generated",
-        "from `ciliahop.config` (`ciliahop.config.reference_markdown()`); a test keeps it current.",
+        "Every key of a TOML config (`[section]` then `key = value`) and of",
+        "`--set section.key=value`. Values are SI; an angle is in degrees only where its key ends",
+        "in `_deg`. Per-cilium keys take one number for all bundles or a list of `cilia.count`",
+        "numbers. This page is generated from `ciliahop.config`",
+        "(`ciliahop.config.reference_markdown()`); a test keeps it current.",
         "",
     ]
     for section, model in SECTIONS.items():

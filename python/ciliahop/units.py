@@ -5,7 +5,6 @@ label themselves."""
 from __future__ import annotations
 
 import re
-
 from typing import Any
 
 __all__ = ["format_number", "unit_of"]

@@ -6,7 +6,6 @@ from __future__ import annotations
 import functools
 import json
 import math
-import re
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -18,9 +17,9 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from ..api import jsonable
+from ..api import Result, jsonable
 from ..config import DEFAULT_PRESET, PRESETS, Params, load_params, parse_assignments
-from ..errors import CiliahopError
+from ..errors import CiliahopError, SimulationError
 from ..units import format_number, unit_of
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -202,3 +201,25 @@ class ProgressBar:
     def __exit__(self, *exc: object) -> None:
         if self._progress is not None:
             self._progress.stop()
+
+
+def simulate_with_progress(
+    params: Params, duration_s: float, *, rate_hz: float, record_forces: bool = False
+) -> tuple[Result, SimulationError | None]:
+    """One run under a progress bar. A numerical failure or Ctrl-C does not raise: the partial
+    result comes back with the error, so that the caller can still write what was computed."""
+    from ..api import simulate
+
+    with ProgressBar(duration_s) as progress:
+        try:
+            result = simulate(
+                duration_s,
+                preset=None,
+                config=params,
+                rate_hz=rate_hz,
+                record_forces=record_forces,
+                progress=progress,
+            )
+        except SimulationError as err:
+            return err.result, err
+    return result, None

@@ -7,12 +7,9 @@ from pathlib import Path
 
 import click
 
-from .. import api
-from ..errors import SimulationError
 from ._common import (
     EXIT_FAILED,
     EXIT_INTERRUPTED,
-    ProgressBar,
     check_output_path,
     config_options,
     fail,
@@ -21,6 +18,7 @@ from ._common import (
     positive_finite,
     print_json,
     reports_errors,
+    simulate_with_progress,
     stdout_console,
     summary_table,
 )
@@ -114,19 +112,9 @@ def simulate(
     make_parent(plot)
 
     started = time.perf_counter()
-    failure: SimulationError | None = None
-    with ProgressBar(duration_s) as progress:
-        try:
-            result = api.simulate(
-                duration_s,
-                preset=None,
-                config=params,
-                rate_hz=rate_hz,
-                record_forces=forces,
-                progress=progress,
-            )
-        except SimulationError as err:
-            failure, result = err, err.result
+    result, failure = simulate_with_progress(
+        params, duration_s, rate_hz=rate_hz, record_forces=forces
+    )
     wall_s = time.perf_counter() - started
 
     if output is not None:

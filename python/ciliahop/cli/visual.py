@@ -10,17 +10,17 @@ from typing import Any, TypeVar
 import click
 from click.core import ParameterSource
 
-from ..errors import ConfigError, SimulationError
+from ..errors import ConfigError
 from ._common import (
     EXIT_FAILED,
     EXIT_INTERRUPTED,
-    ProgressBar,
     check_output_path,
     config_options,
     fail,
     load_from_options,
     make_parent,
     reports_errors,
+    simulate_with_progress,
     stderr_console,
     stdout_console,
 )
@@ -170,7 +170,6 @@ def _load_run(
 ) -> tuple[Any, str, str | None]:
     """The run to show: read from --from, or simulated at a rate fitting the frames. Returns
     (result, source label, failure message or None)."""
-    from .. import api
     from ..visual.animate import read_run, sampling_rate_hz
 
     ctx = click.get_current_context()
@@ -204,19 +203,9 @@ def _load_run(
     check((0.0, duration_s))
     params = load_from_options(preset, config, sets)
     rate_hz = sampling_rate_hz(speed, fps)
-    failure = None
-    with ProgressBar(duration_s) as progress:
-        try:
-            result = api.simulate(
-                duration_s,
-                preset=None,
-                config=params,
-                rate_hz=rate_hz,
-                record_forces=record_forces,
-                progress=progress,
-            )
-        except SimulationError as err:
-            result, failure = err.result, err
+    result, failure = simulate_with_progress(
+        params, duration_s, rate_hz=rate_hz, record_forces=record_forces
+    )
     if failure is not None:
         code = EXIT_INTERRUPTED if failure.kind == "Interrupted" else EXIT_FAILED
         if len(result) < 2:

@@ -16,8 +16,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..api import atomic_path
-from ..units import unit_of
 from ..config import KEYS, key_info
+from ..units import unit_of
 
 if TYPE_CHECKING:
     import pandas as pd

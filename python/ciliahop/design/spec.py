@@ -31,7 +31,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from ..config import KEYS, Params, unknown_key_message, format_value, key_info
+from ..config import KEYS, Params, format_value, key_info, unknown_key_message
 from ..errors import ConfigError
 
 __all__ = [

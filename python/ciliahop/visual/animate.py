@@ -24,7 +24,6 @@ import numpy.typing as npt
 
 from ..api import Result, atomic_path
 from ..api import read_parquet as read_run
-from ..config import load_params
 from ..errors import ConfigError
 from .scene import Robot, State, force_columns, scene, vertical_excursion_m
 
