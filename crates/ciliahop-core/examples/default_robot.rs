@@ -1,5 +1,5 @@
 //! Run the default robot and print the summary and solver statistics:
-//! `cargo run --release --example default_robot -- DURATION_S [dop853|dopri5|rk4] [RTOL] [ATOL]`
+//! `cargo run --release --example default_robot -- DURATION_S [dop853|dopri5|rk4] [RTOL] [ATOL] [anchored|printed] [DUTY]`
 use ciliahop_core::{simulate, Params, RunOptions};
 
 fn main() {
@@ -16,11 +16,18 @@ fn main() {
     if let Some(a) = std::env::args().nth(4).and_then(|s| s.parse().ok()) {
         params.solver.atol = a;
     }
+    if std::env::args().nth(5).as_deref() == Some("printed") {
+        params.contact = ciliahop_core::params::Contact::printed();
+    }
+    if let Some(d) = std::env::args().nth(6).and_then(|s| s.parse().ok()) {
+        params.motor.duty = ciliahop_core::params::DutySchedule::constant(d);
+    }
     let options = RunOptions::new(duration_s, 1000.0);
     let start = std::time::Instant::now();
     let run = simulate(&params, &options, &mut |_| true);
     let wall = start.elapsed().as_secs_f64();
     println!("{:#?}", run.summary);
+    println!("start {:?}", run.start);
     println!("{:#?}", run.stats);
     if let Some(e) = &run.error {
         println!("error: {e}");

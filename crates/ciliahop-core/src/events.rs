@@ -1,8 +1,6 @@
-//! Switching events: detection on accepted steps, location on the dense output (Illinois
-//! method), and the decision of the new contact modes (docs/numerics.md).
-
-use crate::model::{Mode, Model, State};
-use crate::params::FrictionLaw;
+//! Switching events: detection on accepted steps and location on the dense output (Illinois
+//! method). What an event means and which modes follow belongs to the contact law
+//! (`crate::contact`).
 
 /// An event function has ended its mode: it was ≥ 0 at the step's start and is < 0 now.
 #[inline]
@@ -10,28 +8,51 @@ pub fn crossed(start: f64, now: f64) -> bool {
     start >= 0.0 && now < 0.0
 }
 
-/// What a slot of the event vector watches (the discriminant is the code in the output).
+/// What crossed (the discriminant is the code in the output). The printed law's events are
+/// the first four, the anchored law's the rest.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u8)]
 pub enum EventKind {
+    /// Printed: a tip crossed the surface (either way).
     Contact = 0,
+    /// Printed: F_iz changed sign (the unilateral rule).
     Load = 1,
+    /// Printed: a sliding tip's slip reached zero.
     Slip = 2,
+    /// Printed: the stuck group's friction reached a bound.
     Stick = 3,
+    /// Anchored: the relaxed tip reached the surface.
+    TouchDown = 4,
+    /// Anchored: F_z reached 0.
+    LiftOff = 5,
+    /// Anchored: a stuck tip's force reached the friction cone's edge.
+    SlipStart = 6,
+    /// Anchored: a sliding tip's stuck force re-entered the cone.
+    SlipStop = 7,
+    /// Anchored: a sliding tip's slip denominator reached 0.
+    Jam = 8,
+    /// Anchored: a jammed tip may stick, slide or lift again.
+    Unjam = 9,
 }
 
 impl EventKind {
-    pub const NAMES: [&'static str; 4] = ["contact", "load", "slip", "stick"];
-}
+    pub const NAMES: [&'static str; 10] =
+        ["contact", "load", "slip", "stick", "touch_down", "lift_off", "slip_start", "slip_stop", "jam", "unjam"];
+    pub const ALL: [EventKind; 10] = [
+        EventKind::Contact,
+        EventKind::Load,
+        EventKind::Slip,
+        EventKind::Stick,
+        EventKind::TouchDown,
+        EventKind::LiftOff,
+        EventKind::SlipStart,
+        EventKind::SlipStop,
+        EventKind::Jam,
+        EventKind::Unjam,
+    ];
 
-pub fn kind_of(slot: usize, cilia: usize) -> EventKind {
-    if slot >= 3 * cilia {
-        return EventKind::Stick;
-    }
-    match slot % 3 {
-        0 => EventKind::Contact,
-        1 => EventKind::Load,
-        _ => EventKind::Slip,
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
     }
 }
 
@@ -87,106 +108,16 @@ pub fn locate(
 /// Count of mode changes by kind, for the solver statistics.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct EventCounts {
-    pub contact: u64,
-    pub load: u64,
-    pub slip: u64,
-    pub stick: u64,
+    pub by_kind: [u64; 10],
 }
 
-/// Decide every cilium's mode at (t, y) after the slots in `fired` crossed (or afresh when
-/// `initial`), then settle which zero-slip cilia stick (docs/numerics.md). Leaves `model.diag`
-/// evaluated in the new modes.
-pub fn decide_modes(model: &mut Model, t_s: f64, y: &State, fired: &[bool], initial: bool) {
-    let p = model.params;
-    let n = p.cilia.len();
-    let mut dy = [0.0; crate::model::N];
-    // Kinematics and the raw eq. 6 forces of every cilium, as if all touched.
-    let old: Vec<Mode> = model.modes.clone();
-    for m in model.modes.iter_mut() {
-        *m = Mode::Unloaded;
+impl EventCounts {
+    pub fn add(&mut self, kind: EventKind) {
+        self.by_kind[kind as usize] += 1;
     }
-    model.derivatives(t_s, y, &mut dy);
-    let coulomb = p.contact.friction_law == FrictionLaw::Coulomb;
-    let mut candidate = vec![false; n];
-    let stick_fired = fired.len() > 3 * n && (fired[3 * n] || fired[3 * n + 1]);
-    for i in 0..n {
-        let c = model.diag.cilia[i];
-        let (height, slip, normal) = (c.tip_height_m, c.tip_slip_m_s, c.normal_raw_n);
-        let was = old[i];
-        let touching = if initial {
-            height <= 0.0
-        } else if fired[3 * i] {
-            !was.in_contact()
-        } else {
-            was.in_contact()
-        };
-        if !touching {
-            model.modes[i] = Mode::Air;
-            continue;
-        }
-        let loaded = if !p.contact.unilateral {
-            true
-        } else if initial || !was.in_contact() || fired[3 * i + 1] {
-            normal >= 0.0
-        } else {
-            was.loaded()
-        };
-        if !loaded {
-            model.modes[i] = Mode::Unloaded;
-            continue;
-        }
-        if !coulomb {
-            model.modes[i] = Mode::Smooth;
-            continue;
-        }
-        let kept = was.loaded() && !initial && !fired[3 * i] && !fired[3 * i + 1];
-        model.modes[i] = match was {
-            Mode::Forward | Mode::Backward if kept && !fired[3 * i + 2] => was,
-            Mode::Forward | Mode::Backward if kept => {
-                candidate[i] = true;
-                Mode::Stick
-            }
-            Mode::Stick if kept || stick_fired => {
-                candidate[i] = true;
-                Mode::Stick
-            }
-            _ => {
-                // New to the load: the slip decides; exactly zero slip may stick.
-                if slip > 0.0 {
-                    Mode::Forward
-                } else if slip < 0.0 {
-                    Mode::Backward
-                } else {
-                    candidate[i] = true;
-                    Mode::Stick
-                }
-            }
-        };
-    }
-    // Active set: while a member's bound is violated, the worst violator slides.
-    loop {
-        model.derivatives(t_s, y, &mut dy);
-        if model.diag.stick_group.members == 0 {
-            break;
-        }
-        let rho = model.diag.stick_ratio;
-        let mut worst: Option<(usize, f64)> = None;
-        for i in 0..n {
-            if model.modes[i] != Mode::Stick {
-                continue;
-            }
-            let c = &p.cilia[i];
-            let violation = (-c.mu_forward - rho).max(rho - c.mu_backward);
-            if violation > 0.0 && worst.is_none_or(|(_, v)| violation > v) {
-                worst = Some((i, violation));
-            }
-        }
-        match worst {
-            None => break,
-            Some((i, _)) => {
-                model.modes[i] = if rho < -p.cilia[i].mu_forward { Mode::Forward } else { Mode::Backward };
-            }
-        }
+
+    pub fn get(&self, kind: EventKind) -> u64 {
+        self.by_kind[kind as usize]
     }
 }
 

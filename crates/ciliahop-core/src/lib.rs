@@ -1,15 +1,19 @@
 //! ciliahop-core: the ciliary micro-hopping model of Nagaoka & Yoshida (IROS 2013) with a
 //! hybrid Runge–Kutta integrator that locates every contact and slip switch as an event.
 //!
-//! Layout: `params` (resolved parameters), `model` (body, cilia, friction, motor),
-//! `integrate` (one-step methods), `events` (switch detection and mode decisions),
-//! `simulate` (the driver), `record` (sampled output and summary), `batch` (rayon).
+//! Layout: `params` (resolved parameters), `model` (body, cilia, friction, motor), `contact`
+//! (the contact laws, the surface and the initial state), `integrate` (one-step methods),
+//! `events` (switch detection and location), `driver` (step control, event location,
+//! bookkeeping), `simulate` (a run's options, result and errors), `record` (sampled output,
+//! energy audit and summary), `batch` (rayon).
 
 // Tableaus keep the digits of their publications; index loops over stages and components read
 // like the formulas; `!(x <= y)` is how NaN is caught.
 #![allow(clippy::excessive_precision, clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod batch;
+pub mod contact;
+pub mod driver;
 pub mod events;
 pub mod integrate;
 pub mod model;

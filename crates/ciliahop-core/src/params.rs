@@ -160,11 +160,58 @@ pub enum FrictionLaw {
     Smooth { velocity_m_s: f64 },
 }
 
+/// Which contact law the cilia follow (docs/model.md explains both).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ContactLawKind {
+    /// Eqs. 1-7 as printed: the tip projected from a vertical penetration (creates energy).
+    Printed,
+    /// Massless cilia whose tips anchor on the surface: energy-consistent (the default).
+    Anchored,
+}
+
+impl ContactLawKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            ContactLawKind::Printed => "printed",
+            ContactLawKind::Anchored => "anchored",
+        }
+    }
+}
+
+/// Friction coefficients at an anchored tip.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TipFriction {
+    /// μ+ = μ− = μ0: the incline of the cilium supplies the anisotropy.
+    Isotropic,
+    /// Eq. 7's μ+ and μ− at the tip (counts the incline twice; for comparison).
+    Eq7,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Contact {
+    pub law: ContactLawKind,
+    pub tip_friction: TipFriction,
+    /// Printed law only.
     pub friction_law: FrictionLaw,
-    /// A cilium whose eq. 6 normal force is negative transmits nothing.
+    /// Printed law only: a cilium whose eq. 6 normal force is negative transmits nothing.
     pub unilateral: bool,
+}
+
+impl Contact {
+    /// The anchored law with isotropic tip friction (MODEL.md's default).
+    pub fn anchored() -> Self {
+        Contact {
+            law: ContactLawKind::Anchored,
+            tip_friction: TipFriction::Isotropic,
+            friction_law: FrictionLaw::Coulomb,
+            unilateral: true,
+        }
+    }
+
+    /// Eqs. 1-7 as printed, Coulomb friction, unilateral contact.
+    pub fn printed() -> Self {
+        Contact { law: ContactLawKind::Printed, ..Contact::anchored() }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -215,6 +262,8 @@ pub struct Params {
     /// Tilt of the surface (rad): gravity is (g sin α, −g cos α) in the surface frame, so a
     /// positive slope runs downhill toward +X (the slope test of the paper's Fig. 8).
     pub slope_rad: f64,
+    /// c_d: linear viscous drag of the air bearing at the COM (N·s/m), no torque.
+    pub drag_n_s_m: f64,
     pub cilia: Vec<Cilium>,
     pub motor: Motor,
     pub contact: Contact,
@@ -237,8 +286,14 @@ impl fmt::Display for InvalidParameter {
 impl std::error::Error for InvalidParameter {}
 
 impl Params {
-    /// Table I with MODEL.md's resolutions: roots at r_iz = −0.02 m, r_ix = 0.035 − 0.01 i
-    /// (i = 0..7), K_τ = K_E, r_e = 3 mm, 3 V supply at full duty, equilibrium start.
+    /// Table I with the printed contact law (the `paper` preset): eqs. 1-7 as printed.
+    pub fn paper() -> Self {
+        Params { contact: Contact::printed(), ..Params::table1() }
+    }
+
+    /// Table I with MODEL.md's resolutions and the anchored law: roots at r_iz = −0.02 m,
+    /// r_ix = 0.035 − 0.01 i (i = 0..7), K_τ = K_E, r_e = 3 mm, 3 V supply at full duty,
+    /// equilibrium start.
     pub fn table1() -> Self {
         let cilia = (0..8)
             .map(|i| {
@@ -256,6 +311,7 @@ impl Params {
             },
             gravity_m_s2: 5.0e-4,
             slope_rad: 0.0,
+            drag_n_s_m: 0.0,
             cilia,
             motor: Motor {
                 eccentric_mass_kg: 0.0012,
@@ -275,7 +331,7 @@ impl Params {
                 reaction_torque: ReactionTorque::Physical,
                 gravity_load_torque: false,
             },
-            contact: Contact { friction_law: FrictionLaw::Coulomb, unilateral: true },
+            contact: Contact::anchored(),
             solver: SolverOptions::default(),
         }
     }
@@ -321,6 +377,27 @@ impl Params {
                 format!("= {}: must lie strictly between −90 and 90", self.slope_rad.to_degrees()),
             );
         }
+        non_negative("environment.drag_n_s_m", self.drag_n_s_m)?;
+        let anchored = self.contact.law == ContactLawKind::Anchored;
+        let eq7_used = !anchored || self.contact.tip_friction == TipFriction::Eq7;
+        if anchored {
+            if matches!(self.contact.friction_law, FrictionLaw::Smooth { .. }) {
+                return bad(
+                    "contact.friction_law",
+                    "= \"smooth\" is a printed-law option; the anchored law has Coulomb friction \
+                     (set contact.friction_law = \"coulomb\" or contact.law = \"printed\")"
+                        .into(),
+                );
+            }
+            if !self.contact.unilateral {
+                return bad(
+                    "contact.unilateral",
+                    "= false is a printed-law option; an anchored tip can only push \
+                     (set contact.unilateral = true or contact.law = \"printed\")"
+                        .into(),
+                );
+            }
+        }
         if self.cilia.is_empty() {
             return bad("cilia.count", "= 0: must be an integer ≥ 1".into());
         }
@@ -335,8 +412,18 @@ impl Params {
             non_negative(&key("rot_stiffness_n_m_rad"), c.rot_stiffness_n_m_rad)?;
             non_negative(&key("rot_damping_n_m_s_rad"), c.rot_damping_n_m_s_rad)?;
             non_negative(&key("friction_mu0"), c.friction_mu0)?;
+            if anchored && !(c.damping_n_s_m > 0.0) {
+                return bad(
+                    &key("damping_n_s_m"),
+                    format!(
+                        "= {}: the anchored law needs an axial damping > 0 (a massless tip slides at the \
+                         rate the damper allows); give a value > 0 or set contact.law = \"printed\"",
+                        c.damping_n_s_m
+                    ),
+                );
+            }
             let q = c.friction_mu0 * (c.sin_angle / c.cos_angle).abs();
-            if q >= 1.0 || !q.is_finite() {
+            if eq7_used && (q >= 1.0 || !q.is_finite()) {
                 return bad(
                     &key("angle_deg"),
                     format!("= {:.3}° makes μ0·|tanφ| = {q:.3} ≥ 1: eq. 7 is undefined", c.angle_rad.to_degrees()),
@@ -410,12 +497,34 @@ mod tests {
 
     #[test]
     fn friction_law_undefined_angle_is_refused() {
-        let mut p = Params::table1();
+        let mut p = Params::paper();
         p.cilia[3] = Cilium::new(0.01596, 77.1, 0.005, -0.02, 2e3, 0.1, 1e-5, 1e-5, 0.23);
         let e = p.validate().unwrap_err();
         assert_eq!(e.field, "cilia.angle_deg[3]");
         p.cilia[3] = Cilium::new(0.01596, 76.9, 0.005, -0.02, 2e3, 0.1, 1e-5, 1e-5, 0.23);
         p.validate().unwrap();
+        // The isotropic anchored law has no such limit; eq. 7 at the tip has it again.
+        let mut q = Params::table1();
+        q.cilia[3] = Cilium::new(0.01596, 85.0, 0.005, -0.02, 2e3, 0.1, 1e-5, 1e-5, 0.23);
+        q.validate().unwrap();
+        q.contact.tip_friction = TipFriction::Eq7;
+        assert_eq!(q.validate().unwrap_err().field, "cilia.angle_deg[3]");
+    }
+
+    #[test]
+    fn printed_law_options_and_zero_damping_are_refused_under_the_anchored_law() {
+        let mut p = Params::table1();
+        p.contact.unilateral = false;
+        assert_eq!(p.validate().unwrap_err().field, "contact.unilateral");
+        let mut p = Params::table1();
+        p.contact.friction_law = FrictionLaw::Smooth { velocity_m_s: 1e-4 };
+        assert_eq!(p.validate().unwrap_err().field, "contact.friction_law");
+        let mut p = Params::table1();
+        p.cilia[2].damping_n_s_m = 0.0;
+        let e = p.validate().unwrap_err();
+        assert_eq!(e.field, "cilia.damping_n_s_m[2]");
+        assert!(e.message.contains("contact.law = \"printed\""), "{e}");
+        Params { contact: Contact::printed(), ..p }.validate().unwrap();
     }
 
     #[test]

@@ -1,29 +1,54 @@
-//! Output sampled at a fixed rate from the dense output, and the run summary.
+//! Output sampled at a fixed rate from the dense output, the energy audit and the run summary.
 
-use crate::model::{idx, Mode, Model, State};
+use crate::contact::{ContactLaw, TipRecord};
+use crate::model::{idx, Model, BASE};
+use crate::params::ContactLawKind;
+
+/// What to keep of each sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RecordingOptions {
+    /// Keep the sampled columns (false: only the running figures of the summary).
+    pub keep_samples: bool,
+    /// Per-cilium columns: forces, mode, anchor, tip position.
+    pub per_cilium: bool,
+    /// Ẍ_G, Z̈_G, θ̈.
+    pub accelerations: bool,
+}
 
 /// Column-oriented samples, SI units, names as in the output files.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Recording {
     pub t_s: Vec<f64>,
-    /// The state components, in `idx::NAMES` order (the current column holds I_M).
+    /// The shared state components, in `idx::NAMES` order (the current column holds I_M, the
+    /// dampers' column includes the airborne relaxation).
     pub state: Vec<Vec<f64>>,
     pub motor_torque_n_m: Vec<f64>,
     pub voltage_v: Vec<f64>,
-    /// Number of cilia in contact (p_iz ≤ 0).
+    /// Number of cilia on the surface (printed law: at or below it).
     pub contacts: Vec<i32>,
-    /// min_i p_iz (m): the lowest tip's height; negative while pressed in.
+    /// min_i of the tip heights above the surface (m); negative while pressed in (printed).
     pub clearance_m: Vec<f64>,
-    /// Per cilium, when asked for: transmitted F_iz and F_ix + f_i (N).
+    /// The body's mechanical energy and the audit's residual so far (J).
+    pub mechanical_energy_j: Vec<f64>,
+    pub energy_created_j: Vec<f64>,
+    /// Per cilium, when asked for: transmitted normal and tangential force and the friction (N).
     pub normal_force_n: Vec<Vec<f64>>,
     pub tangential_force_n: Vec<Vec<f64>>,
-    /// Per cilium, when asked for: the friction f_i alone (N).
     pub friction_force_n: Vec<Vec<f64>>,
+    /// Per cilium, when asked for: mode code (`contact::MODE_NAMES`), anchor, tip position (m).
+    pub mode: Vec<Vec<u8>>,
+    pub anchor_m: Vec<Vec<f64>>,
+    pub tip_x_m: Vec<Vec<f64>>,
+    pub tip_z_m: Vec<Vec<f64>>,
     /// When asked for: Ẍ_G, Z̈_G (m/s²) and θ̈ (rad/s²).
     pub acceleration: Vec<Vec<f64>>,
     /// Running figures over every sample, kept or not.
     pub stats: SampleStats,
     keep: bool,
+    /// E at t = 0, the audit's reference.
+    start_energy_j: f64,
+    tips: Vec<TipRecord>,
+    scratch: Vec<f64>,
 }
 
 /// Figures of the summary that come from the samples (so that a run that keeps none has them).
@@ -35,25 +60,66 @@ pub struct SampleStats {
     pub sum_motor_speed_rad_s: f64,
 }
 
+/// The energy audit of docs/model.md at one instant (J).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EnergyAudit {
+    pub mechanical_energy_start_j: f64,
+    pub mechanical_energy_end_j: f64,
+    pub work_eccentric_j: f64,
+    pub work_reaction_torque_j: f64,
+    pub dissipated_dampers_j: f64,
+    pub dissipated_friction_j: f64,
+    pub dissipated_drag_j: f64,
+    /// ΔE − W_ecc − W_τ + dissipation: what the model created (integration error only under
+    /// the anchored law).
+    pub energy_created_j: f64,
+}
+
+impl EnergyAudit {
+    pub fn at(model: &Model, t_s: f64, y: &[f64], start_energy_j: f64) -> Self {
+        let end = model.mechanical_energy_j(t_s, y);
+        let dampers = model.dissipated_dampers_j(t_s, y);
+        let (w_ecc, w_tau) = (y[idx::WORK_ECCENTRIC], y[idx::WORK_REACTION_TORQUE]);
+        let (friction, drag) = (y[idx::DISSIPATED_FRICTION], y[idx::DISSIPATED_DRAG]);
+        EnergyAudit {
+            mechanical_energy_start_j: start_energy_j,
+            mechanical_energy_end_j: end,
+            work_eccentric_j: w_ecc,
+            work_reaction_torque_j: w_tau,
+            dissipated_dampers_j: dampers,
+            dissipated_friction_j: friction,
+            dissipated_drag_j: drag,
+            energy_created_j: (end - start_energy_j) - w_ecc - w_tau + dampers + friction + drag,
+        }
+    }
+}
+
 impl Recording {
-    pub fn new(capacity: usize, cilia: usize, options: &crate::simulate::RunOptions) -> Self {
+    pub fn new(capacity: usize, cilia: usize, options: RecordingOptions) -> Self {
         let keep = options.keep_samples;
         let capacity = if keep { capacity } else { 0 };
-        let f = if keep && options.record_forces { cilia } else { 0 };
-        let a = if keep && options.record_accelerations { 3 } else { 0 };
+        let f = if keep && options.per_cilium { cilia } else { 0 };
+        let a = if keep && options.accelerations { 3 } else { 0 };
+        let columns = |count: usize| (0..count).map(|_| Vec::with_capacity(capacity)).collect::<Vec<Vec<f64>>>();
         Recording {
             keep,
-            stats: SampleStats::default(),
-            acceleration: (0..a).map(|_| Vec::with_capacity(capacity)).collect(),
+            acceleration: columns(a),
             t_s: Vec::with_capacity(capacity),
-            state: (0..crate::model::N).map(|_| Vec::with_capacity(capacity)).collect(),
+            state: columns(BASE),
             motor_torque_n_m: Vec::with_capacity(capacity),
             voltage_v: Vec::with_capacity(capacity),
             contacts: Vec::with_capacity(capacity),
             clearance_m: Vec::with_capacity(capacity),
-            normal_force_n: (0..f).map(|_| Vec::with_capacity(capacity)).collect(),
-            tangential_force_n: (0..f).map(|_| Vec::with_capacity(capacity)).collect(),
-            friction_force_n: (0..f).map(|_| Vec::with_capacity(capacity)).collect(),
+            mechanical_energy_j: Vec::with_capacity(capacity),
+            energy_created_j: Vec::with_capacity(capacity),
+            normal_force_n: columns(f),
+            tangential_force_n: columns(f),
+            friction_force_n: columns(f),
+            mode: (0..f).map(|_| Vec::with_capacity(capacity)).collect(),
+            anchor_m: columns(f),
+            tip_x_m: columns(f),
+            tip_z_m: columns(f),
+            ..Recording::default()
         }
     }
 
@@ -69,12 +135,42 @@ impl Recording {
         idx::NAMES.iter().position(|&n| n == name).map(|k| self.state[k].as_slice())
     }
 
+    /// Set the audit's reference energy (the state at t = 0, in the initial modes).
+    pub fn set_start_energy(&mut self, start_energy_j: f64) {
+        self.start_energy_j = start_energy_j;
+    }
+
+    pub fn start_energy_j(&self) -> f64 {
+        self.start_energy_j
+    }
+
     /// Record the state at t_s in the model's current modes.
-    pub fn push(&mut self, model: &mut Model, t_s: f64, y: &State) {
+    pub fn push(&mut self, model: &mut Model, t_s: f64, y: &[f64]) {
         let p = model.params;
-        let pose = Model::pose(y);
-        let clearance = p.cilia.iter().map(|c| crate::model::cilia::tip_height(c, &pose)).fold(f64::INFINITY, f64::min);
-        let in_contact = model.modes.iter().filter(|m| m.in_contact()).count();
+        let printed = model.law.kind() == ContactLawKind::Printed;
+        let per_cilium = !self.normal_force_n.is_empty();
+        // The anchored law's tips (airborne ones relax) come from an evaluation.
+        if !printed || per_cilium || !self.acceleration.is_empty() {
+            self.scratch.resize(model.dimension(), 0.0);
+            model.derivatives(t_s, y, &mut self.scratch);
+            model.law.tip_records(p, y, &mut self.tips);
+        }
+        let clearance = match &model.law {
+            ContactLaw::Printed(_) => {
+                let pose = Model::pose(y);
+                p.cilia
+                    .iter()
+                    .map(|c| {
+                        let x = pose.x_m + crate::model::cilia::tip_x_offset(c, &pose);
+                        crate::model::cilia::tip_height(c, &pose) - model.surface.height_m(x)
+                    })
+                    .fold(f64::INFINITY, f64::min)
+            }
+            ContactLaw::Anchored(_) => {
+                self.tips.iter().map(|t| t.tip_z_m - model.surface.height_m(t.tip_x_m)).fold(f64::INFINITY, f64::min)
+            }
+        };
+        let in_contact = model.law.contacts();
         let st = &mut self.stats;
         st.count += 1;
         if in_contact == 0 {
@@ -88,25 +184,33 @@ impl Recording {
         let mo = model.motor_output(t_s, y);
         self.t_s.push(t_s);
         for (k, column) in self.state.iter_mut().enumerate() {
-            column.push(if k == idx::CURRENT { mo.current_a } else { y[k] });
+            column.push(match k {
+                idx::CURRENT => mo.current_a,
+                idx::DISSIPATED_DAMPERS => model.dissipated_dampers_j(t_s, y),
+                _ => y[k],
+            });
         }
         self.motor_torque_n_m.push(mo.torque_n_m);
         self.voltage_v.push(mo.voltage_v);
         self.contacts.push(in_contact as i32);
         self.clearance_m.push(clearance);
-        if !self.normal_force_n.is_empty() || !self.acceleration.is_empty() {
-            let mut dy = [0.0; crate::model::N];
-            model.derivatives(t_s, y, &mut dy);
-            if !self.acceleration.is_empty() {
-                self.acceleration[0].push(dy[idx::VX]);
-                self.acceleration[1].push(dy[idx::VZ]);
-                self.acceleration[2].push(dy[idx::THETA_DOT]);
-            }
-            for i in 0..self.normal_force_n.len() {
-                let c = &model.diag.cilia[i];
-                self.normal_force_n[i].push(c.normal_n);
-                self.tangential_force_n[i].push(c.tangential_n);
-                self.friction_force_n[i].push(c.friction_n);
+        let audit = EnergyAudit::at(model, t_s, y, self.start_energy_j);
+        self.mechanical_energy_j.push(audit.mechanical_energy_end_j);
+        self.energy_created_j.push(audit.energy_created_j);
+        if !self.acceleration.is_empty() {
+            self.acceleration[0].push(self.scratch[idx::VX]);
+            self.acceleration[1].push(self.scratch[idx::VZ]);
+            self.acceleration[2].push(self.scratch[idx::THETA_DOT]);
+        }
+        if per_cilium {
+            for (i, t) in self.tips.iter().enumerate() {
+                self.normal_force_n[i].push(t.normal_n);
+                self.tangential_force_n[i].push(t.tangential_n);
+                self.friction_force_n[i].push(t.friction_n);
+                self.mode[i].push(t.mode);
+                self.anchor_m[i].push(t.anchor_m);
+                self.tip_x_m[i].push(t.tip_x_m);
+                self.tip_z_m[i].push(t.tip_z_m);
             }
         }
     }
@@ -135,17 +239,21 @@ pub struct Summary {
     pub max_abs_pitch_rad: f64,
     /// Mean of ω over the samples (rad/s).
     pub mean_motor_speed_rad_s: f64,
+    /// The body's energy balance over the run.
+    pub audit: EnergyAudit,
+}
+
+/// What the driver counted over a run, for the summary.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RunTotals {
+    pub t_end_s: f64,
+    pub hop_count: u64,
+    pub contact_time_s: f64,
 }
 
 impl Summary {
-    pub fn from_run(
-        rec: &Recording,
-        y0: &State,
-        y_end: &State,
-        t_end: f64,
-        hop_count: u64,
-        contact_time_s: f64,
-    ) -> Self {
+    pub fn from_run(rec: &Recording, y0: &[f64], y_end: &[f64], totals: RunTotals, audit: EnergyAudit) -> Self {
+        let t_end = totals.t_end_s;
         let displacement = y_end[idx::X] - y0[idx::X];
         let energy = y_end[idx::ENERGY_DRAWN];
         let st = &rec.stats;
@@ -153,19 +261,15 @@ impl Summary {
             duration_s: t_end,
             displacement_m: displacement,
             mean_velocity_m_s: if t_end > 0.0 { displacement / t_end } else { 0.0 },
-            hop_count,
+            hop_count: totals.hop_count,
             max_hop_height_m: st.max_flight_clearance_m,
-            contact_fraction: if t_end > 0.0 { contact_time_s / t_end } else { 0.0 },
+            contact_fraction: if t_end > 0.0 { totals.contact_time_s / t_end } else { 0.0 },
             energy_drawn_j: energy,
             energy_dissipated_j: y_end[idx::ENERGY_DISSIPATED],
             energy_per_metre_j_m: if displacement != 0.0 { energy / displacement.abs() } else { f64::NAN },
             max_abs_pitch_rad: st.max_abs_pitch_rad,
             mean_motor_speed_rad_s: if st.count == 0 { 0.0 } else { st.sum_motor_speed_rad_s / st.count as f64 },
+            audit,
         }
     }
-}
-
-/// Modes that count as touching the surface.
-pub fn any_contact(modes: &[Mode]) -> bool {
-    modes.iter().any(|m| m.in_contact())
 }

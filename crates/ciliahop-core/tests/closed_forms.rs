@@ -2,7 +2,8 @@
 //! creep, exact rest, the drop, mirror symmetry, and agreement of the integrators.
 
 use ciliahop_core::events::EventKind;
-use ciliahop_core::model::{self, cilia, idx, motor, Model};
+use ciliahop_core::contact::printed;
+use ciliahop_core::model::{cilia, idx, motor, Model};
 use ciliahop_core::params::{Cilium, InitialHeight, Method, Params};
 use ciliahop_core::{simulate, simulate_batch, Run, RunOptions};
 
@@ -18,14 +19,14 @@ fn col<'a>(r: &'a Run, name: &str) -> &'a [f64] {
 
 /// The robot 1 m above the surface: no cilium can touch within the run.
 fn free_flight() -> Params {
-    let mut p = Params::table1();
+    let mut p = Params::paper();
     p.body.z0 = InitialHeight::Fixed(1.0);
     p
 }
 
 #[test]
 fn motor_speed_follows_eq12_over_a_whole_run() {
-    let p = Params::table1();
+    let p = Params::paper();
     let r = run(&p, 5.0, 1000.0);
     let mut worst: f64 = 0.0;
     for (t, w) in r.recording.t_s.iter().zip(col(&r, "motor_speed_rad_s")).skip(1) {
@@ -117,9 +118,9 @@ fn motor_energy_balance_in_free_flight() {
 
 #[test]
 fn motor_off_creep_is_uniformly_accelerated() {
-    let mut p = Params::table1();
+    let mut p = Params::paper();
     p.motor.supply_voltage_v = 0.0;
-    let z0 = model::equilibrium_height_m(&p).unwrap();
+    let z0 = printed::equilibrium_height_m(&p).unwrap();
     // The closed form of MODEL.md: a = (Σ F_ix − μ+ Σ F_iz) / M from the static forces.
     let pose = cilia::Pose {
         x_m: 0.0,
@@ -145,28 +146,28 @@ fn motor_off_creep_is_uniformly_accelerated() {
         let exact = 0.5 * a * t * t;
         assert!((creep - exact).abs() <= 1e-3 * exact, "t = {t}: {creep:e} vs {exact:e}");
     }
-    assert_eq!(r.stats.event_counts.stick, 0);
+    assert_eq!(r.stats.event_counts.get(EventKind::Stick), 0);
 }
 
 #[test]
 fn exact_rest_with_motor_off_no_gravity_and_cilia_touching() {
-    let mut p = Params::table1();
+    let mut p = Params::paper();
     p.motor.supply_voltage_v = 0.0;
     p.gravity_m_s2 = 0.0;
     let r = run(&p, 1.0, 100.0);
-    let y0 = ciliahop_core::simulate::initial_state(&p).unwrap();
+    let y0 = ciliahop_core::contact::start::initial_state(&p, &mut Model::new(&p).law).unwrap().0;
     assert_eq!(r.final_state, y0, "the robot moved");
     assert!(r.recording.contacts.iter().all(|&c| c == 8));
 }
 
 #[test]
 fn drop_contact_time_matches_free_fall() {
-    let mut p = Params::table1();
+    let mut p = Params::paper();
     p.motor.supply_voltage_v = 0.0;
     let mut touching = p.clone();
     touching.gravity_m_s2 = 0.0;
     let drop_m = 1e-3;
-    p.body.z0 = InitialHeight::Fixed(model::equilibrium_height_m(&touching).unwrap() + drop_m);
+    p.body.z0 = InitialHeight::Fixed(printed::equilibrium_height_m(&touching).unwrap() + drop_m);
     let r = run(&p, 2.5, 100.0);
     let first = r.event_log.iter().find(|e| e.kind == EventKind::Contact).expect("no contact");
     let exact = (2.0 * drop_m / p.gravity_m_s2).sqrt();
@@ -203,7 +204,7 @@ fn mirrored(p: &Params) -> Params {
 
 #[test]
 fn mirrored_robot_follows_the_mirrored_trajectory() {
-    let p = Params::table1();
+    let p = Params::paper();
     let a = run(&p, 3.0, 1000.0);
     let b = run(&mirrored(&p), 3.0, 1000.0);
     assert!(a.stats.events > 20, "the run should switch contacts");
@@ -225,7 +226,7 @@ fn mirrored_robot_follows_the_mirrored_trajectory() {
 
 #[test]
 fn rk4_at_a_small_step_agrees_with_the_adaptive_methods() {
-    let p = Params::table1();
+    let p = Params::paper();
     let adaptive = run(&p, 1.0, 100.0);
     let mut q = p.clone();
     q.solver.method = Method::Rk4;
@@ -265,49 +266,56 @@ fn rk4_converges_at_fourth_order_on_the_model_in_free_flight() {
     }
 }
 
+/// Recordings equal to the last bit (NaN anchors compare equal; each f64's shortest
+/// round-trip form is unique).
+fn same(a: &ciliahop_core::record::Recording, b: &ciliahop_core::record::Recording) -> bool {
+    format!("{a:?}") == format!("{b:?}")
+}
+
 #[test]
 fn identical_runs_are_bitwise_identical_and_batches_equal_single_runs() {
-    let p = Params::table1();
-    let mut q = p.clone();
-    q.cilia = p
-        .cilia
-        .iter()
-        .map(|c| {
-            Cilium::new(
-                c.length_m,
-                60.0,
-                c.root_x_m,
-                c.root_z_m,
-                c.stiffness_n_m,
-                c.damping_n_s_m,
-                c.rot_stiffness_n_m_rad,
-                c.rot_damping_n_m_s_rad,
-                c.friction_mu0,
-            )
-        })
-        .collect();
-    let options = RunOptions { record_forces: true, ..RunOptions::new(1.0, 1000.0) };
-    let a = simulate(&p, &options, &mut |_| true);
-    let b = simulate(&p, &options, &mut |_| true);
-    assert_eq!(a.recording, b.recording);
-    assert_eq!(a.stats, b.stats);
-    let batch = simulate_batch(&[p.clone(), q.clone(), p.clone()], &options);
-    let single_q = simulate(&q, &options, &mut |_| true);
-    assert_eq!(batch[0].recording, a.recording);
-    assert_eq!(batch[1].recording, single_q.recording);
-    assert_eq!(batch[2].recording, a.recording);
-    assert_ne!(batch[0].recording, batch[1].recording);
+    for p in [Params::paper(), Params::table1()] {
+        let mut q = p.clone();
+        q.cilia = p
+            .cilia
+            .iter()
+            .map(|c| {
+                Cilium::new(
+                    c.length_m,
+                    60.0,
+                    c.root_x_m,
+                    c.root_z_m,
+                    c.stiffness_n_m,
+                    c.damping_n_s_m,
+                    c.rot_stiffness_n_m_rad,
+                    c.rot_damping_n_m_s_rad,
+                    c.friction_mu0,
+                )
+            })
+            .collect();
+        let options = RunOptions { record_forces: true, ..RunOptions::new(0.5, 1000.0) };
+        let a = simulate(&p, &options, &mut |_| true);
+        let b = simulate(&p, &options, &mut |_| true);
+        assert!(same(&a.recording, &b.recording));
+        assert_eq!(a.stats, b.stats);
+        let batch = simulate_batch(&[p.clone(), q.clone(), p.clone()], &options);
+        let single_q = simulate(&q, &options, &mut |_| true);
+        assert!(same(&batch[0].recording, &a.recording));
+        assert!(same(&batch[1].recording, &single_q.recording));
+        assert!(same(&batch[2].recording, &a.recording));
+        assert!(!same(&batch[0].recording, &batch[1].recording));
+    }
 }
 
 #[test]
 fn equilibrium_height_carries_the_weight_to_the_last_bit() {
-    let p = Params::table1();
-    let z = model::equilibrium_height_m(&p).unwrap();
+    let p = Params::paper();
+    let z = printed::equilibrium_height_m(&p).unwrap();
     let weight = p.body.mass_kg * p.gravity_m_s2;
-    let force = Model::static_normal_force_n(&p, z, 0.0);
+    let force = printed::static_normal_force_n(&p, z, 0.0);
     // Adjacent floating-point heights bracket the weight.
-    let below = Model::static_normal_force_n(&p, f64::from_bits(z.to_bits() - 1), 0.0);
-    let above = Model::static_normal_force_n(&p, f64::from_bits(z.to_bits() + 1), 0.0);
+    let below = printed::static_normal_force_n(&p, f64::from_bits(z.to_bits() - 1), 0.0);
+    let above = printed::static_normal_force_n(&p, f64::from_bits(z.to_bits() + 1), 0.0);
     assert!((force - weight).abs() <= (below - force).abs().max((above - force).abs()));
     // MODEL.md: Z ≈ 0.035 m just touches; the weight presses in by ≈ 2.5 µm.
     assert!((z - 0.034997444682).abs() < 1e-11, "{z}");
@@ -315,7 +323,7 @@ fn equilibrium_height_carries_the_weight_to_the_last_bit() {
 
 #[test]
 fn an_equilibrium_the_cilia_cannot_carry_is_refused() {
-    let mut p = Params::table1();
+    let mut p = Params::paper();
     p.cilia.truncate(2);
     p.gravity_m_s2 = 1.0;
     p.cilia = p
@@ -344,7 +352,7 @@ fn an_equilibrium_the_cilia_cannot_carry_is_refused() {
 
 #[test]
 fn failure_keeps_the_samples_and_names_time_and_quantity() {
-    let mut p = Params::table1();
+    let mut p = Params::paper();
     p.solver.max_steps = 500;
     let r = simulate(&p, &RunOptions::new(5.0, 1000.0), &mut |_| true);
     let e = r.error.expect("should fail");
@@ -360,7 +368,7 @@ fn failure_keeps_the_samples_and_names_time_and_quantity() {
 /// (70°, 110°) cancel each other's push, so the tips stick whenever the motor's horizontal force
 /// is within the friction cone and slide when it is not: several stick phases per revolution.
 fn sticking_robot() -> Params {
-    let mut p = Params::table1();
+    let mut p = Params::paper();
     p.gravity_m_s2 = 9.81;
     p.cilia = p
         .cilia
@@ -391,7 +399,7 @@ fn stick_phases_neither_chatter_nor_crawl() {
     assert!(r.error.is_none(), "{:?}", r.error);
     let revolutions = col(&r, "motor_angle_rad").last().unwrap() / std::f64::consts::TAU;
     let c = r.stats.event_counts;
-    assert!(c.stick as f64 > 2.0 * revolutions, "{c:?} over {revolutions} revolutions");
+    assert!(c.get(EventKind::Stick) as f64 > 2.0 * revolutions, "{c:?} over {revolutions} revolutions");
     assert!((r.stats.events as f64) < 30.0 * revolutions, "{} events over {revolutions} revolutions", r.stats.events);
     assert!(r.stats.steps < 10_000, "{} steps: the solver crawls", r.stats.steps);
     // Every friction force lies in its cone [−μ+ F_iz, μ− F_iz], stuck or sliding.
@@ -419,7 +427,7 @@ fn stick_phases_neither_chatter_nor_crawl() {
 
 #[test]
 fn a_run_without_kept_samples_has_the_same_summary() {
-    let p = Params::table1();
+    let p = Params::paper();
     let kept = simulate(&p, &RunOptions::new(3.0, 1000.0), &mut |_| true);
     let bare = simulate(&p, &RunOptions { keep_samples: false, ..RunOptions::new(3.0, 1000.0) }, &mut |_| true);
     assert_eq!(kept.summary, bare.summary);
@@ -446,7 +454,7 @@ fn accelerations_are_the_derivatives_of_the_velocities() {
 #[test]
 fn default_tolerances_are_within_the_documented_accuracy_over_ten_seconds() {
     // X, Z within 1e-6 m and θ within 1e-5 rad of a converged solution (docs/numerics.md).
-    let p = Params::table1();
+    let p = Params::paper();
     let mut converged = p.clone();
     converged.solver.rtol = 1e-12;
     converged.solver.atol = 1e-15;

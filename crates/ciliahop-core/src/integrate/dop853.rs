@@ -219,58 +219,57 @@ pub fn coupling() -> [[f64; EXTENDED]; EXTENDED] {
     a
 }
 
-pub struct Dop853<const N: usize> {
+pub struct Dop853 {
     a: [[f64; EXTENDED]; EXTENDED],
     /// k[0..12] the stages, k[12] = f(y1), k[13..16] the dense-output stages.
-    k: [[f64; N]; EXTENDED],
+    k: Vec<Vec<f64>>,
     t: f64,
-    y0: [f64; N],
-    y1: [f64; N],
+    y0: Vec<f64>,
+    y1: Vec<f64>,
     h: f64,
     dense_ready: bool,
     /// The 7 interpolation terms of the last step.
-    terms: [[f64; N]; 7],
+    terms: Vec<Vec<f64>>,
+    /// Scratch: the weighted sum of the stages and the stage's state.
+    sum: Vec<f64>,
+    stage_y: Vec<f64>,
 }
 
-impl<const N: usize> Dop853<N> {
-    pub fn new() -> Self {
+impl Dop853 {
+    pub fn new(dimension: usize) -> Self {
         Dop853 {
             a: coupling(),
-            k: [[0.0; N]; EXTENDED],
+            k: vec![vec![0.0; dimension]; EXTENDED],
             t: 0.0,
-            y0: [0.0; N],
-            y1: [0.0; N],
+            y0: vec![0.0; dimension],
+            y1: vec![0.0; dimension],
             h: 0.0,
             dense_ready: false,
-            terms: [[0.0; N]; 7],
+            terms: vec![vec![0.0; dimension]; 7],
+            sum: vec![0.0; dimension],
+            stage_y: vec![0.0; dimension],
         }
     }
 
-    fn stage<F: FnMut(f64, &[f64; N], &mut [f64; N])>(&mut self, rhs: &mut F, i: usize) {
-        let mut sum = [0.0; N];
+    fn stage<F: FnMut(f64, &[f64], &mut [f64])>(&mut self, rhs: &mut F, i: usize) {
+        let dim = self.y0.len();
+        self.sum.fill(0.0);
         for (j, &aij) in self.a[i][..i].iter().enumerate() {
             if aij != 0.0 {
                 let k = &self.k[j];
-                for n in 0..N {
-                    sum[n] += aij * k[n];
+                for n in 0..dim {
+                    self.sum[n] += aij * k[n];
                 }
             }
         }
-        let mut y = self.y0;
-        for n in 0..N {
-            y[n] += self.h * sum[n];
+        for n in 0..dim {
+            self.stage_y[n] = self.y0[n] + self.h * self.sum[n];
         }
-        rhs(self.t + C[i] * self.h, &y, &mut self.k[i]);
+        rhs(self.t + C[i] * self.h, &self.stage_y, &mut self.k[i]);
     }
 }
 
-impl<const N: usize> Default for Dop853<N> {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl<const N: usize> Stepper<N> for Dop853<N> {
+impl Stepper for Dop853 {
     const ORDER: u32 = 8;
     const ADAPTIVE: bool = true;
     const ERROR_ORDER: u32 = 7;
@@ -278,65 +277,57 @@ impl<const N: usize> Stepper<N> for Dop853<N> {
     const MIN_FACTOR: f64 = 1.0 / 3.0;
     const MAX_FACTOR: f64 = 6.0;
 
-    fn attempt<F: FnMut(f64, &[f64; N], &mut [f64; N])>(
+    fn attempt<F: FnMut(f64, &[f64], &mut [f64])>(
         &mut self,
         rhs: &mut F,
         t: f64,
-        y: &[f64; N],
-        f0: &[f64; N],
+        y: &[f64],
+        f0: &[f64],
         h: f64,
-        y1: &mut [f64; N],
-        f1: &mut [f64; N],
+        y1: &mut [f64],
+        f1: &mut [f64],
     ) {
+        let dim = y.len();
         self.t = t;
         self.h = h;
-        self.y0 = *y;
-        self.k[0] = *f0;
+        self.y0.copy_from_slice(y);
+        self.k[0].copy_from_slice(f0);
         for i in 1..STAGES {
             self.stage(rhs, i);
         }
-        let mut y_new = *y;
+        y1.copy_from_slice(y);
         for (j, bj) in self.a[STAGES][..STAGES].iter().enumerate() {
             if *bj != 0.0 {
-                for n in 0..N {
-                    y_new[n] += h * bj * self.k[j][n];
+                for n in 0..dim {
+                    y1[n] += h * bj * self.k[j][n];
                 }
             }
         }
-        let mut f_new = [0.0; N];
-        rhs(t + h, &y_new, &mut f_new);
-        self.k[STAGES] = f_new;
-        self.y1 = y_new;
-        *y1 = y_new;
-        *f1 = f_new;
+        rhs(t + h, y1, &mut self.k[STAGES]);
+        f1.copy_from_slice(&self.k[STAGES]);
+        self.y1.copy_from_slice(y1);
         self.dense_ready = false;
     }
 
     /// Hairer's combination of the 5th- and 3rd-order estimates (DOP853's `err`).
-    fn error(&self, rtol: f64, atol: f64, scale: &[ErrorScale; N]) -> f64 {
-        // Component-wise sums over the stages, vectorised along the state.
-        let (mut err5, mut err3) = ([0.0; N], [0.0; N]);
-        for j in 0..STAGES {
-            let (e5, b) = (E5[j], self.a[STAGES][j]);
-            let k = &self.k[j];
-            for n in 0..N {
-                err5[n] += e5 * k[n];
-                err3[n] += b * k[n];
-            }
-        }
-        for &(j, v) in &BHH {
-            for n in 0..N {
-                err3[n] -= v * self.k[j][n];
-            }
-        }
+    fn error(&self, rtol: f64, atol: f64, scale: &[ErrorScale]) -> f64 {
         let (mut e5, mut e3) = (0.0, 0.0);
         let mut count = 0usize;
-        for n in 0..N {
-            if let Some(sc) = tolerance_scale(self.y0[n], self.y1[n], rtol, atol, scale[n]) {
-                count += 1;
-                e5 += (err5[n] / sc).powi(2);
-                e3 += (err3[n] / sc).powi(2);
+        for n in 0..self.y0.len() {
+            let Some(sc) = tolerance_scale(self.y0[n], self.y1[n], rtol, atol, scale[n]) else {
+                continue;
+            };
+            let (mut err5, mut err3) = (0.0, 0.0);
+            for j in 0..STAGES {
+                err5 += E5[j] * self.k[j][n];
+                err3 += self.a[STAGES][j] * self.k[j][n];
             }
+            for &(j, v) in &BHH {
+                err3 -= v * self.k[j][n];
+            }
+            count += 1;
+            e5 += (err5 / sc).powi(2);
+            e3 += (err3 / sc).powi(2);
         }
         if e5 == 0.0 && e3 == 0.0 {
             return 0.0;
@@ -344,7 +335,7 @@ impl<const N: usize> Stepper<N> for Dop853<N> {
         self.h.abs() * e5 / ((e5 + 0.01 * e3) * count as f64).sqrt()
     }
 
-    fn prepare_dense<F: FnMut(f64, &[f64; N], &mut [f64; N])>(&mut self, rhs: &mut F) {
+    fn prepare_dense<F: FnMut(f64, &[f64], &mut [f64])>(&mut self, rhs: &mut F) {
         if self.dense_ready {
             return;
         }
@@ -352,7 +343,7 @@ impl<const N: usize> Stepper<N> for Dop853<N> {
             self.stage(rhs, i);
         }
         let h = self.h;
-        for n in 0..N {
+        for n in 0..self.y0.len() {
             let dy = self.y1[n] - self.y0[n];
             let bspl = h * self.k[0][n] - dy;
             self.terms[0][n] = dy;
@@ -360,27 +351,24 @@ impl<const N: usize> Stepper<N> for Dop853<N> {
             self.terms[2][n] = dy - h * self.k[STAGES][n] - bspl;
         }
         for (row, d) in D.iter().enumerate() {
-            let mut acc = [0.0; N];
-            for (j, &dj) in d.iter().enumerate() {
-                if dj != 0.0 {
-                    let k = &self.k[j];
-                    for n in 0..N {
-                        acc[n] += dj * k[n];
+            for n in 0..self.y0.len() {
+                let mut acc = 0.0;
+                for (j, &dj) in d.iter().enumerate() {
+                    if dj != 0.0 {
+                        acc += dj * self.k[j][n];
                     }
                 }
-            }
-            for n in 0..N {
-                self.terms[3 + row][n] = h * acc[n];
+                self.terms[3 + row][n] = h * acc;
             }
         }
         self.dense_ready = true;
     }
 
-    fn dense(&self, theta: f64, out: &mut [f64; N]) {
+    fn dense(&self, theta: f64, out: &mut [f64]) {
         debug_assert!(self.dense_ready, "prepare_dense must run before dense");
         let th1 = 1.0 - theta;
-        for n in 0..N {
-            let r = &self.terms;
+        let r = &self.terms;
+        for n in 0..self.y0.len() {
             out[n] = self.y0[n]
                 + theta
                     * (r[0][n]

@@ -35,26 +35,28 @@ pub const D: [f64; 7] = [
     69997945.0 / 29380423.0,
 ];
 
-pub struct Dopri5<const N: usize> {
-    k: [[f64; N]; 7],
-    y0: [f64; N],
-    y1: [f64; N],
+pub struct Dopri5 {
+    /// The 7 stages, row after row of the state's length.
+    k: Vec<Vec<f64>>,
+    y0: Vec<f64>,
+    y1: Vec<f64>,
+    stage: Vec<f64>,
     h: f64,
 }
 
-impl<const N: usize> Dopri5<N> {
-    pub fn new() -> Self {
-        Dopri5 { k: [[0.0; N]; 7], y0: [0.0; N], y1: [0.0; N], h: 0.0 }
+impl Dopri5 {
+    pub fn new(dimension: usize) -> Self {
+        Dopri5 {
+            k: vec![vec![0.0; dimension]; 7],
+            y0: vec![0.0; dimension],
+            y1: vec![0.0; dimension],
+            stage: vec![0.0; dimension],
+            h: 0.0,
+        }
     }
 }
 
-impl<const N: usize> Default for Dopri5<N> {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl<const N: usize> Stepper<N> for Dopri5<N> {
+impl Stepper for Dopri5 {
     const ORDER: u32 = 5;
     const ADAPTIVE: bool = true;
     const ERROR_ORDER: u32 = 4;
@@ -62,42 +64,40 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
     const MIN_FACTOR: f64 = 0.2;
     const MAX_FACTOR: f64 = 10.0;
 
-    fn attempt<F: FnMut(f64, &[f64; N], &mut [f64; N])>(
+    fn attempt<F: FnMut(f64, &[f64], &mut [f64])>(
         &mut self,
         rhs: &mut F,
         t: f64,
-        y: &[f64; N],
-        f0: &[f64; N],
+        y: &[f64],
+        f0: &[f64],
         h: f64,
-        y1: &mut [f64; N],
-        f1: &mut [f64; N],
+        y1: &mut [f64],
+        f1: &mut [f64],
     ) {
-        self.k[0] = *f0;
-        let mut stage = [0.0; N];
+        let dim = y.len();
+        self.k[0].copy_from_slice(f0);
         for i in 1..7 {
-            for n in 0..N {
+            for n in 0..dim {
                 let mut acc = 0.0;
                 for j in 0..i {
                     acc += A[i][j] * self.k[j][n];
                 }
-                stage[n] = y[n] + h * acc;
+                self.stage[n] = y[n] + h * acc;
             }
-            let mut k = [0.0; N];
-            rhs(t + C[i] * h, &stage, &mut k);
-            self.k[i] = k;
+            rhs(t + C[i] * h, &self.stage, &mut self.k[i]);
         }
         // Stage 7 sits at y1 (FSAL): its derivative is f1.
-        *y1 = stage;
-        *f1 = self.k[6];
-        self.y0 = *y;
-        self.y1 = *y1;
+        y1.copy_from_slice(&self.stage);
+        f1.copy_from_slice(&self.k[6]);
+        self.y0.copy_from_slice(y);
+        self.y1.copy_from_slice(y1);
         self.h = h;
     }
 
-    fn error(&self, rtol: f64, atol: f64, scale: &[ErrorScale; N]) -> f64 {
+    fn error(&self, rtol: f64, atol: f64, scale: &[ErrorScale]) -> f64 {
         let mut sum = 0.0;
         let mut count = 0usize;
-        for n in 0..N {
+        for n in 0..self.y0.len() {
             if let Some(sc) = tolerance_scale(self.y0[n], self.y1[n], rtol, atol, scale[n]) {
                 let mut acc = 0.0;
                 for j in 0..7 {
@@ -115,10 +115,10 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
         }
     }
 
-    fn dense(&self, theta: f64, out: &mut [f64; N]) {
+    fn dense(&self, theta: f64, out: &mut [f64]) {
         let h = self.h;
         let th1 = 1.0 - theta;
-        for n in 0..N {
+        for n in 0..self.y0.len() {
             let r2 = self.y1[n] - self.y0[n];
             let r3 = h * self.k[0][n] - r2;
             let r4 = r2 - h * self.k[6][n] - r3;

@@ -9,8 +9,9 @@ pub use dop853::Dop853;
 pub use dopri5::Dopri5;
 pub use rk4::Rk4;
 
-/// A Runge–Kutta method that attempts one step and then interpolates within it.
-pub trait Stepper<const N: usize> {
+/// A Runge–Kutta method that attempts one step and then interpolates within it. The state's
+/// length is fixed at construction (`new(dimension)`): it follows the contact law.
+pub trait Stepper {
     /// Order of the propagated solution.
     const ORDER: u32;
     /// Whether the method estimates its error (and so may adapt its step).
@@ -26,25 +27,25 @@ pub trait Stepper<const N: usize> {
     /// and its derivative f(t + h, y1) to `f1`; the last right-hand-side evaluation is always
     /// that one, so that the caller can read what it left behind.
     #[allow(clippy::too_many_arguments)]
-    fn attempt<F: FnMut(f64, &[f64; N], &mut [f64; N])>(
+    fn attempt<F: FnMut(f64, &[f64], &mut [f64])>(
         &mut self,
         rhs: &mut F,
         t: f64,
-        y: &[f64; N],
-        f0: &[f64; N],
+        y: &[f64],
+        f0: &[f64],
         h: f64,
-        y1: &mut [f64; N],
-        f1: &mut [f64; N],
+        y1: &mut [f64],
+        f1: &mut [f64],
     );
 
     /// The scaled error of the last attempt (≤ 1 to accept), SciPy's norm (see `error_norm`).
-    fn error(&self, rtol: f64, atol: f64, scale: &[ErrorScale; N]) -> f64;
+    fn error(&self, rtol: f64, atol: f64, scale: &[ErrorScale]) -> f64;
 
     /// Extra stages the dense output needs, if any; call before `dense` in each step.
-    fn prepare_dense<F: FnMut(f64, &[f64; N], &mut [f64; N])>(&mut self, _rhs: &mut F) {}
+    fn prepare_dense<F: FnMut(f64, &[f64], &mut [f64])>(&mut self, _rhs: &mut F) {}
 
     /// The state at t + θh, θ ∈ [0, 1], of the last attempted step.
-    fn dense(&self, theta: f64, out: &mut [f64; N]);
+    fn dense(&self, theta: f64, out: &mut [f64]);
 }
 
 /// The per-component scale atol + rtol·|y| of SciPy's norm (0 for ignored components).
@@ -54,23 +55,17 @@ pub fn tolerance_scale(y0: f64, y1: f64, rtol: f64, atol: f64, scale: ErrorScale
         ErrorScale::Ignore => None,
         ErrorScale::Relative => Some(atol + rtol * y0.abs().max(y1.abs())),
         ErrorScale::Fixed(m) => Some(atol + rtol * m),
+        ErrorScale::Absolute(a) => Some(a + rtol * y0.abs().max(y1.abs())),
     }
 }
 
 /// SciPy's error norm: RMS of e_k / (atol + rtol·max(|y0_k|, |y1_k|)) over the components that
 /// take part; `ErrorScale::Fixed(m)` puts m in place of the magnitude (for an angle whose size
 /// carries no meaning).
-pub fn error_norm<const N: usize>(
-    err: &[f64; N],
-    y0: &[f64; N],
-    y1: &[f64; N],
-    rtol: f64,
-    atol: f64,
-    scale: &[ErrorScale; N],
-) -> f64 {
+pub fn error_norm(err: &[f64], y0: &[f64], y1: &[f64], rtol: f64, atol: f64, scale: &[ErrorScale]) -> f64 {
     let mut sum = 0.0;
     let mut count = 0usize;
-    for k in 0..N {
+    for k in 0..err.len() {
         if let Some(sc) = tolerance_scale(y0[k], y1[k], rtol, atol, scale[k]) {
             let r = err[k] / sc;
             sum += r * r;
@@ -89,6 +84,8 @@ pub fn error_norm<const N: usize>(
 pub enum ErrorScale {
     Relative,
     Fixed(f64),
+    /// Its own absolute tolerance in place of atol.
+    Absolute(f64),
     Ignore,
 }
 
@@ -97,12 +94,12 @@ mod tests {
     use super::*;
 
     /// y'' = −y, y(0) = 1, y'(0) = 0 → y = cos t: a smooth problem with an exact answer.
-    fn oscillator(_t: f64, y: &[f64; 2], dy: &mut [f64; 2]) {
+    fn oscillator(_t: f64, y: &[f64], dy: &mut [f64]) {
         dy[0] = y[1];
         dy[1] = -y[0];
     }
 
-    fn fixed_step_error<S: Stepper<2>>(stepper: &mut S, steps: usize, t_end: f64) -> (f64, f64) {
+    fn fixed_step_error<S: Stepper>(stepper: &mut S, steps: usize, t_end: f64) -> (f64, f64) {
         let h = t_end / steps as f64;
         let mut rhs = oscillator;
         let (mut t, mut y) = (0.0, [1.0, 0.0]);
@@ -135,7 +132,7 @@ mod tests {
         num / den
     }
 
-    fn check_orders<S: Stepper<2>>(mut make: impl FnMut() -> S, want: f64, want_dense: f64) {
+    fn check_orders<S: Stepper>(mut make: impl FnMut() -> S, want: f64, want_dense: f64) {
         let t_end = 4.0;
         let mut global = vec![];
         let mut dense = vec![];
@@ -153,7 +150,7 @@ mod tests {
     #[test]
     fn dopri5_converges_at_fifth_order_and_interpolates_at_fourth() {
         // The dense output's local error is O(h^5), so its global-in-the-step error shows order ≥ 4.
-        check_orders(Dopri5::<2>::new, 5.0, 4.0);
+        check_orders(|| Dopri5::new(2), 5.0, 4.0);
     }
 
     #[test]
@@ -163,7 +160,7 @@ mod tests {
         let mut global = vec![];
         let mut dense = vec![];
         for steps in [4, 6, 8, 12] {
-            let (e, d) = fixed_step_error(&mut Dop853::<2>::new(), steps, t_end);
+            let (e, d) = fixed_step_error(&mut Dop853::new(2), steps, t_end);
             global.push((t_end / steps as f64, e));
             dense.push((t_end / steps as f64, d));
         }
@@ -175,12 +172,12 @@ mod tests {
     #[test]
     fn rk4_converges_at_fourth_order() {
         // Cubic Hermite interpolation: local O(h^4), so order ≥ 3.
-        check_orders(Rk4::<2>::new, 4.0, 3.0);
+        check_orders(|| Rk4::new(2), 4.0, 3.0);
     }
 
     #[test]
     fn dopri5_error_estimate_is_of_fourth_order() {
-        let mut s = Dopri5::<2>::new();
+        let mut s = Dopri5::new(2);
         let mut rhs = oscillator;
         let mut f = [0.0; 2];
         rhs(0.0, &[1.0, 0.0], &mut f);

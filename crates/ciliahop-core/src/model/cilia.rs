@@ -1,4 +1,5 @@
-//! One cilia bundle: tip kinematics (eq. 4) and the contact force (eqs. 5-6).
+//! One cilia bundle: tip kinematics (eq. 4) and the contact force (eqs. 5-6), for the printed
+//! law's projected tip and for the anchored law's tracked tip (docs/model.md).
 
 use crate::params::Cilium;
 
@@ -90,6 +91,120 @@ pub fn contact_force(c: &Cilium, pose: &Pose, tip: &Tip) -> ContactForce {
         damper_power_w: c.damping_n_s_m * h_star_dot * h_star_dot
             + c.rot_damping_n_m_s_rad * phi_star_dot * phi_star_dot,
     }
+}
+
+/// x offset a_i of the undeformed tip from the COM (m, eq. 4).
+#[inline]
+pub fn tip_x_offset(c: &Cilium, pose: &Pose) -> f64 {
+    let cos_tilt = pose.cos_theta * c.cos_angle - pose.sin_theta * c.sin_angle;
+    c.root_x_m * pose.cos_theta - c.root_z_m * pose.sin_theta - c.length_m * cos_tilt
+}
+
+/// The root (hinge) of a cilium in the surface frame and its velocity.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Root {
+    pub x_m: f64,
+    pub z_m: f64,
+    pub vx_m_s: f64,
+    pub vz_m_s: f64,
+}
+
+#[inline]
+pub fn root(c: &Cilium, pose: &Pose) -> Root {
+    let (st, ct) = (pose.sin_theta, pose.cos_theta);
+    let ox = c.root_x_m * ct - c.root_z_m * st;
+    let oz = c.root_x_m * st + c.root_z_m * ct;
+    Root {
+        x_m: pose.x_m + ox,
+        z_m: pose.z_m + oz,
+        vx_m_s: pose.vx_m_s - pose.theta_dot_rad_s * oz,
+        vz_m_s: pose.vz_m_s + pose.theta_dot_rad_s * ox,
+    }
+}
+
+/// An anchored cilium: shape and force with its tip held at a point of the surface
+/// (docs/model.md, "The anchored law"). The force is affine in the tip's slip rate ξ̇:
+/// F = F⁰ + ξ̇ F¹.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct AnchoredShape {
+    /// h* = |R − T| (m).
+    pub length_m: f64,
+    /// e_r = (cos ψ*, sin ψ*): from the tip to the root.
+    pub cos_psi: f64,
+    pub sin_psi: f64,
+    /// φ* − φ = ψ* − (θ + φ) (rad).
+    pub bend_rad: f64,
+    /// ḣ* and φ̇* with the tip at rest (m/s, rad/s).
+    pub length_rate0_m_s: f64,
+    pub bend_rate0_rad_s: f64,
+    /// F⁰ (N): the force on the body with the tip at rest.
+    pub f0: [f64; 2],
+    /// F¹ = ∂F/∂ξ̇ (N·s/m) = c_h cos ψ* e_r − (c_φ sin ψ*/h*²) e_t.
+    pub f1: [f64; 2],
+}
+
+impl AnchoredShape {
+    /// ḣ* and φ̇* when the tip slides at ξ̇.
+    #[inline]
+    pub fn rates(&self, slip_m_s: f64) -> (f64, f64) {
+        (
+            self.length_rate0_m_s - slip_m_s * self.cos_psi,
+            self.bend_rate0_rad_s + slip_m_s * self.sin_psi / self.length_m,
+        )
+    }
+
+    /// F = F⁰ + ξ̇ F¹.
+    #[inline]
+    pub fn force(&self, slip_m_s: f64) -> [f64; 2] {
+        [self.f0[0] + slip_m_s * self.f1[0], self.f0[1] + slip_m_s * self.f1[1]]
+    }
+}
+
+/// Eq. 6 with the shape of a cilium whose root is at `root` and whose tip is at (x, z).
+#[inline]
+pub fn anchored_shape(c: &Cilium, pose: &Pose, root: &Root, tip_x_m: f64, tip_z_m: f64) -> AnchoredShape {
+    let (dx, dz) = (root.x_m - tip_x_m, root.z_m - tip_z_m);
+    let length_m = (dx * dx + dz * dz).sqrt();
+    let (cos_psi, sin_psi) = (dx / length_m, dz / length_m);
+    // θ + φ as a unit vector; the bend is the angle from it to e_r.
+    let (st, ct) = (pose.sin_theta, pose.cos_theta);
+    let ux = ct * c.cos_angle - st * c.sin_angle;
+    let uz = st * c.cos_angle + ct * c.sin_angle;
+    let bend_rad = (ux * sin_psi - uz * cos_psi).atan2(ux * cos_psi + uz * sin_psi);
+    let length_rate0_m_s = cos_psi * root.vx_m_s + sin_psi * root.vz_m_s;
+    let psi_rate0 = (cos_psi * root.vz_m_s - sin_psi * root.vx_m_s) / length_m;
+    let bend_rate0_rad_s = psi_rate0 - pose.theta_dot_rad_s;
+    let f_h = c.stiffness_n_m * (c.length_m - length_m) - c.damping_n_s_m * length_rate0_m_s;
+    let f_phi = (-c.rot_stiffness_n_m_rad * bend_rad - c.rot_damping_n_m_s_rad * bend_rate0_rad_s) / length_m;
+    // e_r = (cos ψ*, sin ψ*), e_t = (−sin ψ*, cos ψ*).
+    let f0 = [f_h * cos_psi - f_phi * sin_psi, f_h * sin_psi + f_phi * cos_psi];
+    let g_h = c.damping_n_s_m * cos_psi;
+    let g_phi = -c.rot_damping_n_m_s_rad * sin_psi / (length_m * length_m);
+    let f1 = [g_h * cos_psi - g_phi * sin_psi, g_h * sin_psi + g_phi * cos_psi];
+    AnchoredShape { length_m, cos_psi, sin_psi, bend_rad, length_rate0_m_s, bend_rate0_rad_s, f0, f1 }
+}
+
+/// ½k_h(h − h*)² + ½k_φ(φ − φ*)²: the elastic energy of a bent cilium (J).
+#[inline]
+pub fn elastic_energy_j(c: &Cilium, length_m: f64, bend_rad: f64) -> f64 {
+    let dh = c.length_m - length_m;
+    0.5 * c.stiffness_n_m * dh * dh + 0.5 * c.rot_stiffness_n_m_rad * bend_rad * bend_rad
+}
+
+/// A massless cilium in the air relaxes through its dampers: h* − h and φ* − φ decay at
+/// k_h/c_h and k_φ/c_φ from their values at lift-off (instantly without damping).
+#[inline]
+pub fn relaxed_shape(c: &Cilium, lift_length_m: f64, lift_bend_rad: f64, elapsed_s: f64) -> (f64, f64) {
+    let decay = |stiffness: f64, damping: f64| {
+        if damping > 0.0 {
+            (-elapsed_s * stiffness / damping).exp()
+        } else {
+            0.0
+        }
+    };
+    let length = c.length_m + (lift_length_m - c.length_m) * decay(c.stiffness_n_m, c.damping_n_s_m);
+    let bend = lift_bend_rad * decay(c.rot_stiffness_n_m_rad, c.rot_damping_n_m_s_rad);
+    (length, bend)
 }
 
 #[cfg(test)]

@@ -1,5 +1,5 @@
-//! Friction at the cilia tips: the anisotropic coefficient (eq. 7, cached in `Cilium`), the
-//! contact modes, kinetic friction, and the stick rule of docs/numerics.md.
+//! Friction at the cilia tips under the printed law: the anisotropic coefficient (eq. 7, cached
+//! in `Cilium`), the contact modes, kinetic friction, and the stick rule of docs/numerics.md.
 
 use crate::params::Cilium;
 
@@ -21,6 +21,19 @@ pub enum Mode {
 }
 
 impl Mode {
+    /// The code of the per-cilium `mode` output column.
+    pub fn code(self) -> u8 {
+        use crate::contact::mode_code::*;
+        match self {
+            Mode::Air => AIR,
+            Mode::Unloaded => UNLOADED,
+            Mode::Forward => SLIP_FORWARD,
+            Mode::Backward => SLIP_BACKWARD,
+            Mode::Stick => STICK,
+            Mode::Smooth => SMOOTH,
+        }
+    }
+
     pub fn in_contact(self) -> bool {
         self != Mode::Air
     }

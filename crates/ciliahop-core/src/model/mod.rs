@@ -1,18 +1,20 @@
 //! The model of the paper: body (eqs. 1-3), cilia (eqs. 4-6), friction (eq. 7), motor (eqs. 8-12).
+//! The contact laws that use the cilia and friction live in `crate::contact`.
 
 pub mod body;
 pub mod cilia;
 pub mod friction;
 pub mod motor;
 
-pub use body::{equilibrium_height_m, CiliumForces, Diagnostics, Model};
+pub use body::{BodyLoad, Model};
 pub use friction::Mode;
 
-/// Number of state components (docs/numerics.md).
-pub const N: usize = 11;
+/// Components of the state every law shares (docs/numerics.md); a law may append its own
+/// (the anchored law: one anchor per cilium).
+pub const BASE: usize = 16;
 
-/// y = [X, Z, θ, Ẋ, Ż, θ̇, Ω, ω, I, E_drawn, E_dissipated], SI units.
-pub type State = [f64; N];
+/// A state vector: `BASE` shared components, then the law's.
+pub type State = Vec<f64>;
 
 /// Positions in the state vector.
 pub mod idx {
@@ -27,9 +29,17 @@ pub mod idx {
     /// A state only with an inductance; otherwise held at the algebraic value for output.
     pub const CURRENT: usize = 8;
     pub const ENERGY_DRAWN: usize = 9;
+    /// Motor losses, cilia dampers and friction together (the figure of earlier versions).
     pub const ENERGY_DISSIPATED: usize = 10;
+    /// The energy audit's quadratures (docs/model.md, "The energy audit").
+    pub const WORK_ECCENTRIC: usize = 11;
+    pub const WORK_REACTION_TORQUE: usize = 12;
+    /// Dampers of the cilia on the surface (the airborne relaxation is added in closed form).
+    pub const DISSIPATED_DAMPERS: usize = 13;
+    pub const DISSIPATED_FRICTION: usize = 14;
+    pub const DISSIPATED_DRAG: usize = 15;
 
-    pub const NAMES: [&str; super::N] = [
+    pub const NAMES: [&str; super::BASE] = [
         "x_m",
         "z_m",
         "theta_rad",
@@ -41,5 +51,10 @@ pub mod idx {
         "motor_current_a",
         "energy_drawn_j",
         "energy_dissipated_j",
+        "work_eccentric_j",
+        "work_reaction_torque_j",
+        "dissipated_dampers_j",
+        "dissipated_friction_j",
+        "dissipated_drag_j",
     ];
 }

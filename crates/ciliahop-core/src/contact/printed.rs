@@ -1,0 +1,424 @@
+//! The printed contact law: eqs. 4-7 with the tip projected from a vertical penetration,
+//! unilateral contact and the Filippov stick group of docs/numerics.md. Kept exactly as the
+//! paper's equations behave, including the energy its F_ix creates (docs/model.md).
+
+use super::{Surface, TipRecord};
+use crate::events::EventKind;
+use crate::model::cilia::{self, Pose};
+use crate::model::friction::{self, Mode, StickGroup};
+use crate::model::{BodyLoad, Model};
+use crate::params::{FrictionLaw, InvalidParameter, Params};
+
+/// What one evaluation leaves behind for one cilium.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CiliumForces {
+    /// p_iz of the undeformed tip above the surface (m, eq. 4).
+    pub tip_height_m: f64,
+    /// ṗ_ix (m/s); not computed in the air, where nothing depends on it.
+    pub tip_slip_m_s: f64,
+    /// F_iz of eq. 6 before the unilateral rule (N); 0 in the air.
+    pub normal_raw_n: f64,
+    /// Transmitted normal force F_iz (N).
+    pub normal_n: f64,
+    /// Transmitted tangential force F_ix + f_i (N).
+    pub tangential_n: f64,
+    /// f_i (N).
+    pub friction_n: f64,
+}
+
+/// Event slots: three per cilium, then the stick group's two bounds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Slot {
+    /// −p_iz in contact, p_iz in the air.
+    Contact(usize),
+    /// ±F_iz: the unilateral rule.
+    Load(usize),
+    /// ±ṗ_ix: slip reversal.
+    Slip(usize),
+    /// ρ + min μ+ and min μ− − ρ of the stuck group.
+    StickBound,
+}
+
+pub struct PrintedLaw {
+    pub modes: Vec<Mode>,
+    pub cilia: Vec<CiliumForces>,
+    /// ρ of the stuck group (friction per unit load); 0 without a group.
+    pub stick_ratio: f64,
+    pub stick_group: StickGroup,
+    /// Each is ≥ 0 while the current mode holds; the layout is `Slot`'s.
+    pub events: Vec<f64>,
+}
+
+impl PrintedLaw {
+    pub fn new(params: &Params) -> Self {
+        let n = params.cilia.len();
+        PrintedLaw {
+            modes: vec![Mode::Air; n],
+            cilia: vec![CiliumForces::default(); n],
+            stick_ratio: 0.0,
+            stick_group: StickGroup::default(),
+            events: vec![f64::INFINITY; 3 * n + 2],
+        }
+    }
+
+    pub fn slot(&self, k: usize) -> Slot {
+        let n = self.modes.len();
+        if k >= 3 * n {
+            return Slot::StickBound;
+        }
+        match k % 3 {
+            0 => Slot::Contact(k / 3),
+            1 => Slot::Load(k / 3),
+            _ => Slot::Slip(k / 3),
+        }
+    }
+
+    pub fn index(&self, slot: Slot) -> usize {
+        match slot {
+            Slot::Contact(i) => 3 * i,
+            Slot::Load(i) => 3 * i + 1,
+            Slot::Slip(i) => 3 * i + 2,
+            Slot::StickBound => 3 * self.modes.len(),
+        }
+    }
+
+    /// The cilium (−1 for the group) and the kind of the event in slot `k`.
+    pub fn describe(&self, k: usize) -> (i32, EventKind) {
+        match self.slot(k) {
+            Slot::Contact(i) => (i as i32, EventKind::Contact),
+            Slot::Load(i) => (i as i32, EventKind::Load),
+            Slot::Slip(i) => (i as i32, EventKind::Slip),
+            Slot::StickBound => (-1, EventKind::Stick),
+        }
+    }
+
+    /// Eqs. 1-3's cilia terms: F_ix + f_i, F_iz and their torques, into `load`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn contribute(
+        &mut self,
+        p: &Params,
+        surface: &Surface,
+        pose: &Pose,
+        load: &mut BodyLoad,
+    ) {
+        let unilateral = p.contact.unilateral;
+        let n = p.cilia.len();
+        let mut group = StickGroup::default();
+        for (((c, &mode), e), out) in
+            p.cilia.iter().zip(self.modes.iter()).zip(self.events.chunks_exact_mut(3)).zip(self.cilia.iter_mut())
+        {
+            if !mode.in_contact() {
+                // Only the height matters in the air (the touch-down event).
+                let height = cilia::tip_height(c, pose) - surface.height_m(pose.x_m);
+                e[0] = height;
+                e[1] = f64::INFINITY;
+                e[2] = f64::INFINITY;
+                *out = CiliumForces { tip_height_m: height, ..CiliumForces::default() };
+                continue;
+            }
+            let mut tip = cilia::tip(c, pose);
+            tip.pz_m -= surface.height_m(pose.x_m + tip.a_m);
+            e[0] = -tip.pz_m;
+            e[2] = f64::INFINITY;
+            let cf = cilia::contact_force(c, pose, &tip);
+            *out = CiliumForces {
+                tip_height_m: tip.pz_m,
+                tip_slip_m_s: tip.vx_m_s,
+                normal_raw_n: cf.fz_n,
+                ..CiliumForces::default()
+            };
+            e[1] = if !unilateral {
+                f64::INFINITY
+            } else if mode.loaded() {
+                cf.fz_n
+            } else {
+                -cf.fz_n
+            };
+            if !mode.loaded() {
+                continue;
+            }
+            let friction = match mode {
+                Mode::Forward => {
+                    e[2] = tip.vx_m_s;
+                    friction::sliding(c, mode, cf.fz_n)
+                }
+                Mode::Backward => {
+                    e[2] = -tip.vx_m_s;
+                    friction::sliding(c, mode, cf.fz_n)
+                }
+                Mode::Smooth => match p.contact.friction_law {
+                    FrictionLaw::Smooth { velocity_m_s } => friction::smooth(c, tip.vx_m_s, cf.fz_n, velocity_m_s),
+                    FrictionLaw::Coulomb => 0.0,
+                },
+                _ => 0.0,
+            };
+            if mode == Mode::Stick {
+                group.add(c, cf.fz_n, tip.a_m, tip.b_m);
+            } else {
+                load.combined_dissipation_w += (friction * tip.vx_m_s).abs();
+                load.friction_power_w -= friction * tip.vx_m_s;
+            }
+            load.combined_dissipation_w += cf.damper_power_w;
+            load.damper_power_w += cf.damper_power_w;
+            let tangential = cf.fx_n + friction;
+            out.normal_n = cf.fz_n;
+            out.tangential_n = tangential;
+            out.friction_n = friction;
+            load.force_x_n += tangential;
+            load.force_z_n += cf.fz_n;
+            load.torque_n_m += tip.a_m * cf.fz_n - tip.b_m * tangential;
+        }
+
+        // The stuck group's friction, shared by load (docs/numerics.md).
+        let (ev_lo, ev_hi) = (3 * n, 3 * n + 1);
+        if group.members > 0 {
+            let body = &p.body;
+            let rho =
+                group.ratio(load.force_x_n, load.torque_n_m, pose.theta_dot_rad_s, body.mass_kg, body.inertia_kg_m2);
+            self.events[ev_lo] = rho + group.mu_forward_min;
+            self.events[ev_hi] = group.mu_backward_min - rho;
+            self.stick_ratio = rho;
+            if group.load_n > 0.0 {
+                load.force_x_n += rho * group.load_n;
+                load.torque_n_m -= rho * group.load_b_n_m;
+                for (out, &mode) in self.cilia.iter_mut().zip(self.modes.iter()) {
+                    if mode == Mode::Stick {
+                        let f = rho * out.normal_n;
+                        out.friction_n = f;
+                        out.tangential_n += f;
+                        // The group's friction works on each member's own small slip.
+                        load.friction_power_w -= f * out.tip_slip_m_s;
+                    }
+                }
+            }
+        } else {
+            self.events[ev_lo] = f64::INFINITY;
+            self.events[ev_hi] = f64::INFINITY;
+            self.stick_ratio = 0.0;
+        }
+        self.stick_group = group;
+    }
+
+    /// ½k_h(h − h*)² + ½k_φ(φ − φ*)² with the projected h*, φ* of every tip at or below the
+    /// surface (0 above it).
+    pub fn elastic_energy_j(&self, p: &Params, surface: &Surface, y: &[f64]) -> f64 {
+        let pose = Model::pose(y);
+        p.cilia
+            .iter()
+            .map(|c| {
+                let tip = cilia::tip(c, &pose);
+                let depth = tip.pz_m - surface.height_m(pose.x_m + tip.a_m);
+                if depth > 0.0 {
+                    return 0.0;
+                }
+                let axial = depth * tip.sin_tilt;
+                let bend = depth * tip.cos_tilt / c.length_m;
+                0.5 * c.stiffness_n_m * axial * axial + 0.5 * c.rot_stiffness_n_m_rad * bend * bend
+            })
+            .sum()
+    }
+
+    pub fn tip_records(&self, p: &Params, pose: &Pose, out: &mut Vec<TipRecord>) {
+        out.clear();
+        for ((c, f), &mode) in p.cilia.iter().zip(&self.cilia).zip(&self.modes) {
+            let tip = cilia::tip(c, pose);
+            out.push(TipRecord {
+                mode: mode.code(),
+                tip_x_m: pose.x_m + tip.a_m,
+                tip_z_m: tip.pz_m,
+                anchor_m: f64::NAN,
+                normal_n: f.normal_n,
+                tangential_n: f.tangential_n,
+                friction_n: f.friction_n,
+            });
+        }
+    }
+}
+
+/// Σ F_iz at rest (all rates zero, ω = 0) at height z and pitch θ: eq. 6 statically.
+pub fn static_normal_force_n(params: &Params, z_m: f64, theta_rad: f64) -> f64 {
+    let (sin_theta, cos_theta) = theta_rad.sin_cos();
+    let pose = Pose { x_m: 0.0, z_m, sin_theta, cos_theta, vx_m_s: 0.0, vz_m_s: 0.0, theta_dot_rad_s: 0.0 };
+    params
+        .cilia
+        .iter()
+        .map(|c| {
+            let tip = cilia::tip(c, &pose);
+            if tip.pz_m > 0.0 {
+                return 0.0;
+            }
+            let fz = cilia::contact_force(c, &pose, &tip).fz_n;
+            if params.contact.unilateral {
+                fz.max(0.0)
+            } else {
+                fz
+            }
+        })
+        .sum()
+}
+
+/// The height at which the cilia carry the weight at rest (`body.z0_m = "equilibrium"` under
+/// the printed law), found by bisection to adjacent floating-point numbers. With g = 0, the
+/// lowest tip touches. On a slope the cilia carry the normal part of the weight, M g cos α.
+/// Refused when the cilia cannot carry it before they are pressed in by half their length
+/// (the small-deflection model of eq. 6 means nothing deeper).
+pub fn equilibrium_height_m(params: &Params) -> Result<f64, InvalidParameter> {
+    let theta = params.body.theta0_rad;
+    let touch = touch_height_m(params);
+    let weight = params.body.mass_kg * params.gravity_m_s2 * params.slope_rad.cos();
+    if weight <= 0.0 {
+        return Ok(touch);
+    }
+    let excess = |z: f64| static_normal_force_n(params, z, theta) - weight;
+    // Bracket: above `touch` nothing pushes; below it the springs take up the load.
+    let deepest_m = 0.5 * params.cilia.iter().map(|c| c.length_m).fold(f64::INFINITY, f64::min);
+    let mut hi = touch;
+    let mut depth = 1e-9;
+    let mut lo = touch - depth;
+    let mut most_n: f64 = 0.0;
+    while excess(lo) < 0.0 {
+        most_n = most_n.max(excess(lo) + weight);
+        if depth >= deepest_m {
+            return Err(InvalidParameter {
+                field: "body.z0_m".into(),
+                message: format!(
+                    "= \"equilibrium\": the cilia cannot carry the weight M g cos α = {weight:.4} N \
+                     (pressed in by half their length they carry {most_n:.4} N); stiffen or add \
+                     cilia, lower the gravity, or give a height in metres"
+                ),
+            });
+        }
+        depth = (depth * 2.0).min(deepest_m);
+        lo = touch - depth;
+    }
+    loop {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if excess(mid) >= 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Ok(if excess(hi).abs() < excess(lo).abs() { hi } else { lo })
+}
+
+/// The COM height at which the lowest undeformed tip just touches the flat surface at θ0.
+pub fn touch_height_m(params: &Params) -> f64 {
+    let theta = params.body.theta0_rad;
+    let (st, ct) = theta.sin_cos();
+    params
+        .cilia
+        .iter()
+        .map(|c| {
+            let tilt = (theta + c.angle_rad).sin();
+            -(c.root_x_m * st + c.root_z_m * ct - c.length_m * tilt)
+        })
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+fn law<'m>(model: &'m mut Model) -> &'m mut PrintedLaw {
+    match &mut model.law {
+        super::ContactLaw::Printed(l) => l,
+        _ => unreachable!("the printed law's mode decision on another law"),
+    }
+}
+
+/// Decide every cilium's mode at (t, y) after the slots in `fired` crossed (or afresh when
+/// `initial`), then settle which zero-slip cilia stick (docs/numerics.md). Leaves the law's
+/// diagnostics evaluated in the new modes.
+pub fn decide_modes(model: &mut Model, t_s: f64, y: &[f64], fired: &[bool], initial: bool) {
+    let p = model.params;
+    let n = p.cilia.len();
+    let mut dy = vec![0.0; model.dimension()];
+    // Kinematics and the raw eq. 6 forces of every cilium, as if all touched.
+    let old: Vec<Mode> = law(model).modes.clone();
+    law(model).modes.fill(Mode::Unloaded);
+    model.derivatives(t_s, y, &mut dy);
+    let coulomb = p.contact.friction_law == FrictionLaw::Coulomb;
+    let mut candidate = vec![false; n];
+    let stick_fired = fired.len() > 3 * n && (fired[3 * n] || fired[3 * n + 1]);
+    let l = law(model);
+    for i in 0..n {
+        let c = l.cilia[i];
+        let (height, slip, normal) = (c.tip_height_m, c.tip_slip_m_s, c.normal_raw_n);
+        let was = old[i];
+        let touching = if initial {
+            height <= 0.0
+        } else if fired[3 * i] {
+            !was.in_contact()
+        } else {
+            was.in_contact()
+        };
+        if !touching {
+            l.modes[i] = Mode::Air;
+            continue;
+        }
+        let loaded = if !p.contact.unilateral {
+            true
+        } else if initial || !was.in_contact() || fired[3 * i + 1] {
+            normal >= 0.0
+        } else {
+            was.loaded()
+        };
+        if !loaded {
+            l.modes[i] = Mode::Unloaded;
+            continue;
+        }
+        if !coulomb {
+            l.modes[i] = Mode::Smooth;
+            continue;
+        }
+        let kept = was.loaded() && !initial && !fired[3 * i] && !fired[3 * i + 1];
+        l.modes[i] = match was {
+            Mode::Forward | Mode::Backward if kept && !fired[3 * i + 2] => was,
+            Mode::Forward | Mode::Backward if kept => {
+                candidate[i] = true;
+                Mode::Stick
+            }
+            Mode::Stick if kept || stick_fired => {
+                candidate[i] = true;
+                Mode::Stick
+            }
+            _ => {
+                // New to the load: the slip decides; exactly zero slip may stick.
+                if slip > 0.0 {
+                    Mode::Forward
+                } else if slip < 0.0 {
+                    Mode::Backward
+                } else {
+                    candidate[i] = true;
+                    Mode::Stick
+                }
+            }
+        };
+    }
+    // Active set: while a member's bound is violated, the worst violator slides.
+    loop {
+        model.derivatives(t_s, y, &mut dy);
+        let l = law(model);
+        if l.stick_group.members == 0 {
+            break;
+        }
+        let rho = l.stick_ratio;
+        let mut worst: Option<(usize, f64)> = None;
+        for i in 0..n {
+            if l.modes[i] != Mode::Stick {
+                continue;
+            }
+            let c = &p.cilia[i];
+            let violation = (-c.mu_forward - rho).max(rho - c.mu_backward);
+            if violation > 0.0 && worst.is_none_or(|(_, v)| violation > v) {
+                worst = Some((i, violation));
+            }
+        }
+        match worst {
+            None => break,
+            Some((i, _)) => {
+                l.modes[i] = if rho < -p.cilia[i].mu_forward { Mode::Forward } else { Mode::Backward };
+            }
+        }
+    }
+}

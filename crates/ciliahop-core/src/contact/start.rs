@@ -1,0 +1,442 @@
+//! The initial state (MODEL.md, "The initial state"): X_G0, θ0, rest, Ω0, ω = 0, and Z_G0 either
+//! given or the law's equilibrium. For the anchored law the equilibrium is quasi-static and
+//! path-dependent: lower the robot until the tips touch, anchor them, and ramp the load.
+
+use super::anchored::{anchor_index, Flight, TipMode};
+use super::{printed, ContactLaw, Surface};
+use crate::model::body::gravity_in_surface_frame;
+use crate::model::cilia::{self, Pose};
+use crate::model::{idx, BASE};
+use crate::params::{InitialHeight, InvalidParameter, Params};
+
+/// How the start was reached, reported with the result.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StartReport {
+    pub x_m: f64,
+    pub z_m: f64,
+    pub theta_rad: f64,
+    /// The COM height at which the undeformed tips first touch (m); NaN for a numeric z0
+    /// under the printed law.
+    pub touch_z_m: f64,
+    /// Per cilium: the anchor (NaN if free) and the equilibrium's set (`MODE_NAMES` codes).
+    pub anchors_m: Vec<f64>,
+    pub modes: Vec<u8>,
+    /// Largest force (N) or torque (N·m) imbalance left by the solve; 0 when not solved.
+    pub residual: f64,
+}
+
+/// Tolerance within which a tip counts as touching the surface at a numeric start (m).
+const TOUCH_M: f64 = 1e-12;
+/// Load steps of the ramp (MODEL.md: λ = 1/50 … 1).
+const RAMP_STEPS: usize = 50;
+
+/// The state vector at t = 0 and the report; sets the law's initial modes.
+pub fn initial_state(params: &Params, law: &mut ContactLaw) -> Result<(Vec<f64>, StartReport), InvalidParameter> {
+    let mut y = vec![0.0; BASE + law.extra_states()];
+    y[idx::X] = params.body.x0_m;
+    y[idx::THETA] = params.body.theta0_rad;
+    y[idx::MOTOR_ANGLE] = params.motor.initial_angle_rad;
+    let n = params.cilia.len();
+    match law {
+        ContactLaw::Printed(_) => {
+            let z = match params.body.z0 {
+                InitialHeight::Equilibrium => printed::equilibrium_height_m(params)?,
+                InitialHeight::Fixed(z) => z,
+            };
+            y[idx::Z] = z;
+            let touch = match params.body.z0 {
+                InitialHeight::Equilibrium => printed::touch_height_m(params),
+                InitialHeight::Fixed(_) => f64::NAN,
+            };
+            let report = StartReport {
+                x_m: y[idx::X],
+                z_m: z,
+                theta_rad: y[idx::THETA],
+                touch_z_m: touch,
+                anchors_m: vec![f64::NAN; n],
+                modes: vec![super::mode_code::AIR; n],
+                residual: 0.0,
+            };
+            Ok((y, report))
+        }
+        ContactLaw::Anchored(l) => {
+            let solved = match params.body.z0 {
+                InitialHeight::Equilibrium => anchored_equilibrium(params)?,
+                InitialHeight::Fixed(z) => anchored_placed(params, z)?,
+            };
+            y[idx::X] = solved.x_m;
+            y[idx::Z] = solved.z_m;
+            y[idx::THETA] = solved.theta_rad;
+            for i in 0..n {
+                let on_surface = solved.modes[i] != super::mode_code::AIR;
+                l.modes[i] = if on_surface { TipMode::Stick } else { TipMode::Air };
+                l.flights[i] = Flight { lift_off_s: 0.0, length_m: params.cilia[i].length_m, bend_rad: 0.0 };
+                y[anchor_index(i)] = if on_surface { solved.anchors_m[i] } else { 0.0 };
+            }
+            Ok((y, solved))
+        }
+    }
+}
+
+fn at_rest(x_m: f64, z_m: f64, theta_rad: f64) -> Pose {
+    let (sin_theta, cos_theta) = crate::trig::sin_cos(theta_rad);
+    Pose { x_m, z_m, sin_theta, cos_theta, vx_m_s: 0.0, vz_m_s: 0.0, theta_dot_rad_s: 0.0 }
+}
+
+/// Undeformed tip positions (m) at a pose.
+fn undeformed_tips(params: &Params, pose: &Pose) -> Vec<[f64; 2]> {
+    params.cilia.iter().map(|c| [pose.x_m + cilia::tip_x_offset(c, pose), cilia::tip_height(c, pose)]).collect()
+}
+
+/// A numeric z0: undeformed cilia that have never touched; tips within 1e-12 m anchor.
+fn anchored_placed(params: &Params, z_m: f64) -> Result<StartReport, InvalidParameter> {
+    let b = &params.body;
+    let pose = at_rest(b.x0_m, z_m, b.theta0_rad);
+    let tips = undeformed_tips(params, &pose);
+    let surface = Surface::Flat;
+    let below: Vec<usize> =
+        (0..tips.len()).filter(|&i| tips[i][1] - surface.height_m(tips[i][0]) < -TOUCH_M).collect();
+    if !below.is_empty() {
+        let lowest = tips.iter().map(|t| t[1]).fold(f64::INFINITY, f64::min);
+        return Err(InvalidParameter {
+            field: "body.z0_m".into(),
+            message: format!(
+                "= {z_m}: the tips of cilia {below:?} start below the surface (the lowest by {:.4e} m); the \
+                 anchored law has no penetration: give body.z0_m ≥ {:.6} m, \"equilibrium\", or \
+                 contact.law = \"printed\"",
+                -lowest,
+                z_m - lowest
+            ),
+        });
+    }
+    let mut report = StartReport {
+        x_m: b.x0_m,
+        z_m,
+        theta_rad: b.theta0_rad,
+        touch_z_m: f64::NAN,
+        anchors_m: vec![f64::NAN; tips.len()],
+        modes: vec![super::mode_code::AIR; tips.len()],
+        residual: 0.0,
+    };
+    for (i, t) in tips.iter().enumerate() {
+        if t[1] - surface.height_m(t[0]) <= TOUCH_M {
+            report.anchors_m[i] = t[0];
+            report.modes[i] = super::mode_code::STICK;
+        }
+    }
+    Ok(report)
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Rest {
+    Stuck,
+    SlidingForward,
+    SlidingBackward,
+    Free,
+}
+
+struct Statics<'a> {
+    params: &'a Params,
+    surface: Surface,
+    mu_forward: Vec<f64>,
+    mu_backward: Vec<f64>,
+}
+
+impl Statics<'_> {
+    /// Static forces (N) of every cilium and the pose, with anchors `xi` and set `rest`.
+    fn forces(&self, x: f64, z: f64, theta: f64, xi: &[f64], rest: &[Rest]) -> (Pose, Vec<[f64; 2]>) {
+        let pose = at_rest(x, z, theta);
+        let forces = self
+            .params
+            .cilia
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                if rest[i] == Rest::Free {
+                    return [0.0, 0.0];
+                }
+                let root = cilia::root(c, &pose);
+                cilia::anchored_shape(c, &pose, &root, xi[i], self.surface.height_m(xi[i])).f0
+            })
+            .collect();
+        (pose, forces)
+    }
+
+    /// The equations of the quasi-static rest: the body's balance at load λ·G, and each sliding
+    /// tip on its cone edge. Unknowns u = [X, Z, θ, ξ of each sliding tip].
+    fn residual(&self, u: &[f64], xi_fixed: &[f64], rest: &[Rest], load: [f64; 2]) -> Vec<f64> {
+        let mut xi = xi_fixed.to_vec();
+        let mut k = 3;
+        for (i, r) in rest.iter().enumerate() {
+            if matches!(r, Rest::SlidingForward | Rest::SlidingBackward) {
+                xi[i] = u[k];
+                k += 1;
+            }
+        }
+        let (pose, forces) = self.forces(u[0], u[1], u[2], &xi, rest);
+        let mut out = vec![load[0], load[1], 0.0];
+        for (i, f) in forces.iter().enumerate() {
+            out[0] += f[0];
+            out[1] += f[1];
+            out[2] += (xi[i] - pose.x_m) * f[1] - (self.surface.height_m(xi[i]) - pose.z_m) * f[0];
+        }
+        for (i, r) in rest.iter().enumerate() {
+            match r {
+                Rest::SlidingForward => out.push(forces[i][0] + self.mu_forward[i] * forces[i][1]),
+                Rest::SlidingBackward => out.push(forces[i][0] - self.mu_backward[i] * forces[i][1]),
+                _ => {}
+            }
+        }
+        out
+    }
+
+    /// Newton's method with a central-difference Jacobian, to round-off.
+    fn solve(&self, u0: &[f64], xi: &[f64], rest: &[Rest], load: [f64; 2]) -> Option<(Vec<f64>, f64)> {
+        let mut u = u0.to_vec();
+        let m = u.len();
+        let mut best = f64::INFINITY;
+        for _ in 0..60 {
+            let r = self.residual(&u, xi, rest, load);
+            let size = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            let mut jac = vec![vec![0.0; m]; m];
+            for j in 0..m {
+                let step = 1e-9 * (1.0 + u[j].abs());
+                let (mut up, mut down) = (u.clone(), u.clone());
+                up[j] += step;
+                down[j] -= step;
+                let (rp, rd) = (self.residual(&up, xi, rest, load), self.residual(&down, xi, rest, load));
+                for row in 0..m {
+                    jac[row][j] = (rp[row] - rd[row]) / (2.0 * step);
+                }
+            }
+            let delta = solve_linear(jac, r.iter().map(|v| -v).collect())?;
+            for j in 0..m {
+                u[j] += delta[j];
+            }
+            let moved = delta.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            best = best.min(size);
+            if moved < 1e-17 || (size == 0.0) {
+                break;
+            }
+            if moved < 1e-15 && size <= best {
+                // One more pass polishes the last bits; the next move is below round-off.
+                let r = self.residual(&u, xi, rest, load);
+                best = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                return Some((u, best));
+            }
+        }
+        let r = self.residual(&u, xi, rest, load);
+        let size = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        size.is_finite().then_some((u, size))
+    }
+}
+
+/// Gaussian elimination with partial pivoting; None when singular.
+fn solve_linear(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
+    let m = b.len();
+    for col in 0..m {
+        let pivot = (col..m).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        if !(a[pivot][col].abs() > 0.0) {
+            return None;
+        }
+        a.swap(col, pivot);
+        b.swap(col, pivot);
+        for row in col + 1..m {
+            let factor = a[row][col] / a[col][col];
+            for k in col..m {
+                a[row][k] -= factor * a[col][k];
+            }
+            b[row] -= factor * b[col];
+        }
+    }
+    let mut x = vec![0.0; m];
+    for row in (0..m).rev() {
+        let mut acc = b[row];
+        for k in row + 1..m {
+            acc -= a[row][k] * x[k];
+        }
+        x[row] = acc / a[row][row];
+    }
+    Some(x)
+}
+
+fn refuse(message: String) -> InvalidParameter {
+    InvalidParameter { field: "body.z0_m".into(), message }
+}
+
+/// The quasi-static rest of MODEL.md under the anchored law.
+pub fn anchored_equilibrium(params: &Params) -> Result<StartReport, InvalidParameter> {
+    let b = &params.body;
+    let n = params.cilia.len();
+    let touch = printed::touch_height_m(params);
+    let pose = at_rest(b.x0_m, touch, b.theta0_rad);
+    let tips = undeformed_tips(params, &pose);
+    let spread = tips.iter().map(|t| t[1].abs()).fold(0.0f64, f64::max);
+    if spread > TOUCH_M {
+        return Err(InvalidParameter {
+            field: "body.z0_m".into(),
+            message: format!(
+                "= \"equilibrium\": the undeformed tips are not level at θ0 (they differ by {spread:.3e} m; \
+                 body.theta0_rad, cilia.length_m, cilia.angle_deg or cilia.root_z_m differ between cilia): \
+                 the anchored rest is defined for level tips; give body.z0_m in metres"
+            ),
+        });
+    }
+    let statics = Statics {
+        params,
+        surface: Surface::Flat,
+        mu_forward: params
+            .cilia
+            .iter()
+            .map(|c| match params.contact.tip_friction {
+                crate::params::TipFriction::Isotropic => c.friction_mu0,
+                crate::params::TipFriction::Eq7 => c.mu_forward,
+            })
+            .collect(),
+        mu_backward: params
+            .cilia
+            .iter()
+            .map(|c| match params.contact.tip_friction {
+                crate::params::TipFriction::Isotropic => c.friction_mu0,
+                crate::params::TipFriction::Eq7 => c.mu_backward,
+            })
+            .collect(),
+    };
+    let gravity = gravity_in_surface_frame(params);
+    let weight = [b.mass_kg * gravity[0], b.mass_kg * gravity[1]];
+    let mut xi: Vec<f64> = tips.iter().map(|t| t[0]).collect();
+    let mut rest = vec![Rest::Stuck; n];
+    let (mut x, mut z, mut theta) = (b.x0_m, touch, b.theta0_rad);
+    let deepest = 0.5 * params.cilia.iter().map(|c| c.length_m).fold(f64::INFINITY, f64::min);
+    let mut residual = 0.0;
+    for step in 1..=RAMP_STEPS {
+        let lambda = step as f64 / RAMP_STEPS as f64;
+        let load = [lambda * weight[0], lambda * weight[1]];
+        let scale = (load[0].abs() + load[1].abs()).max(1e-300);
+        let previous = xi.clone();
+        let mut changes = 0;
+        loop {
+            let mut u = vec![x, z, theta];
+            for (i, r) in rest.iter().enumerate() {
+                if matches!(r, Rest::SlidingForward | Rest::SlidingBackward) {
+                    u.push(xi[i]);
+                }
+            }
+            let (solution, size) = statics.solve(&u, &xi, &rest, load).ok_or_else(|| {
+                refuse(format!("= \"equilibrium\": no static rest found at {:.0} % of the load", 100.0 * lambda))
+            })?;
+            let (xs, zs, ts) = (solution[0], solution[1], solution[2]);
+            let mut trial = xi.clone();
+            let mut k = 3;
+            for (i, r) in rest.iter().enumerate() {
+                if matches!(r, Rest::SlidingForward | Rest::SlidingBackward) {
+                    trial[i] = solution[k];
+                    k += 1;
+                }
+            }
+            if touch - zs > deepest || rest.iter().all(|&r| r == Rest::Free) {
+                return Err(refuse(format!(
+                    "= \"equilibrium\": the cilia cannot carry the weight M g = {:.4e} N (the body sinks more \
+                     than half a cilium length); stiffen or add cilia, lower the gravity, or give a height in metres",
+                    (weight[0].powi(2) + weight[1].powi(2)).sqrt()
+                )));
+            }
+            // The worst inconsistency of this set, in newtons (displacements through k_h).
+            let (pose, forces) = statics.forces(xs, zs, ts, &trial, &rest);
+            let undeformed = undeformed_tips(params, &pose);
+            let mut worst: Option<(usize, Rest, f64)> = None;
+            let threshold = 1e-9 * scale;
+            for i in 0..n {
+                let [fx, fz] = forces[i];
+                let (mu_f, mu_b) = (statics.mu_forward[i], statics.mu_backward[i]);
+                let k_h = params.cilia[i].stiffness_n_m;
+                let candidate = match rest[i] {
+                    Rest::Stuck => {
+                        if fz < -threshold {
+                            Some((Rest::Free, -fz))
+                        } else if -mu_f * fz - fx > threshold {
+                            Some((Rest::SlidingForward, -mu_f * fz - fx))
+                        } else if fx - mu_b * fz > threshold {
+                            Some((Rest::SlidingBackward, fx - mu_b * fz))
+                        } else {
+                            None
+                        }
+                    }
+                    Rest::SlidingForward | Rest::SlidingBackward => {
+                        let moved = trial[i] - previous[i];
+                        let wrong = if rest[i] == Rest::SlidingForward { -moved } else { moved };
+                        if fz < -threshold {
+                            Some((Rest::Free, -fz))
+                        } else if wrong * k_h > threshold {
+                            Some((Rest::Stuck, wrong * k_h))
+                        } else {
+                            None
+                        }
+                    }
+                    Rest::Free => {
+                        let depth = statics.surface.height_m(undeformed[i][0]) - undeformed[i][1];
+                        (depth * k_h > threshold).then_some((Rest::Stuck, depth * k_h))
+                    }
+                };
+                if let Some((to, v)) = candidate {
+                    if worst.is_none_or(|(_, _, w)| v > w) {
+                        worst = Some((i, to, v));
+                    }
+                }
+            }
+            match worst {
+                None => {
+                    (x, z, theta) = (xs, zs, ts);
+                    xi = trial;
+                    residual = size;
+                    break;
+                }
+                Some((i, to, _)) => {
+                    changes += 1;
+                    if changes > 20 * n + 20 {
+                        return Err(refuse(format!(
+                            "= \"equilibrium\": no consistent set of stuck, sliding and free tips at {:.0} % of \
+                             the load; give a height in metres",
+                            100.0 * lambda
+                        )));
+                    }
+                    match (rest[i], to) {
+                        (Rest::Free, Rest::Stuck) => xi[i] = undeformed[i][0],
+                        (Rest::SlidingForward | Rest::SlidingBackward, Rest::Stuck) => xi[i] = previous[i],
+                        _ => {}
+                    }
+                    rest[i] = to;
+                }
+            }
+        }
+    }
+    use super::mode_code::*;
+    Ok(StartReport {
+        x_m: x,
+        z_m: z,
+        theta_rad: theta,
+        touch_z_m: touch,
+        anchors_m: (0..n).map(|i| if rest[i] == Rest::Free { f64::NAN } else { xi[i] }).collect(),
+        modes: rest
+            .iter()
+            .map(|r| match r {
+                Rest::Stuck => STICK,
+                Rest::SlidingForward => SLIP_FORWARD,
+                Rest::SlidingBackward => SLIP_BACKWARD,
+                Rest::Free => AIR,
+            })
+            .collect(),
+        residual,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn linear_solve_with_pivoting() {
+        let x = solve_linear(vec![vec![0.0, 2.0], vec![3.0, 1.0]], vec![4.0, 5.0]).unwrap();
+        assert!((x[0] - 1.0).abs() < 1e-15 && (x[1] - 2.0).abs() < 1e-15);
+    }
+}

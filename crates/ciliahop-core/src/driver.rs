@@ -1,0 +1,411 @@
+//! The driver of a run, in three parts: step control (an attempted step accepted or rejected,
+//! Hairer's PI controller), event location (the earliest crossing of any event function on the
+//! step's dense output, in-step dips included) and bookkeeping (samples, mode switches, counts).
+
+use crate::contact::{self, start::StartReport};
+use crate::events;
+use crate::integrate::{error_norm, ErrorScale, Stepper};
+use crate::model::{idx, Model};
+use crate::params::Params;
+use crate::record::{EnergyAudit, Recording, RunTotals, Summary};
+use crate::simulate::{EventRecord, Run, RunOptions, SimulationError, Stats};
+
+/// Outcome of one attempted step.
+enum Attempt {
+    Accepted,
+    Rejected,
+    Failed(SimulationError),
+}
+
+/// Step-size control state between steps.
+struct StepControl {
+    h: f64,
+    err_previous: f64,
+    rejected_last: bool,
+}
+
+pub struct Driver<'a, S: Stepper> {
+    params: &'a Params,
+    options: &'a RunOptions,
+    model: Model<'a>,
+    stepper: S,
+    scale: Vec<ErrorScale>,
+    recording: Recording,
+    next_sample: u64,
+    last_sample: u64,
+    stats: Stats,
+    hop_count: u64,
+    contact_time_s: f64,
+    event_log: Vec<EventRecord>,
+    control: StepControl,
+    /// Current time and state, its derivative, the attempted step's end and derivative.
+    t: f64,
+    y: Vec<f64>,
+    f: Vec<f64>,
+    y1: Vec<f64>,
+    f1: Vec<f64>,
+    /// Event functions at the step's start and end, and which fired at an event.
+    g_start: Vec<f64>,
+    g_end: Vec<f64>,
+    fired: Vec<bool>,
+    y_dense: Vec<f64>,
+    y_event: Vec<f64>,
+    dy: Vec<f64>,
+}
+
+impl<'a, S: Stepper> Driver<'a, S> {
+    pub fn new(model: Model<'a>, options: &'a RunOptions, stepper: S) -> Self {
+        let params = model.params;
+        let dimension = model.dimension();
+        let mut scale = vec![ErrorScale::Relative; dimension];
+        // Only Ω's phase matters; its magnitude grows without bound (docs/numerics.md).
+        scale[idx::MOTOR_ANGLE] = ErrorScale::Fixed(std::f64::consts::PI);
+        if params.motor.inductance_h <= 0.0 {
+            scale[idx::CURRENT] = ErrorScale::Ignore;
+        }
+        // Quadratures: they feed nothing back.
+        for k in idx::ENERGY_DRAWN..=idx::DISSIPATED_DRAG {
+            scale[k] = ErrorScale::Ignore;
+        }
+        if let Ok(a) = std::env::var("CILIAHOP_AUDIT_ATOL") {
+            let a: f64 = a.parse().unwrap();
+            for k in idx::WORK_ECCENTRIC..=idx::DISSIPATED_DRAG {
+                scale[k] = ErrorScale::Absolute(a);
+            }
+        }
+        let last_sample = (options.duration_s * options.rate_hz * (1.0 + 1e-12)).floor() as u64;
+        let events = model.event_count();
+        let zeros = || vec![0.0; dimension];
+        Driver {
+            params,
+            options,
+            recording: Recording::new(last_sample as usize + 1, params.cilia.len(), options.recording()),
+            model,
+            stepper,
+            scale,
+            next_sample: 0,
+            last_sample,
+            stats: Stats::default(),
+            hop_count: 0,
+            contact_time_s: 0.0,
+            event_log: Vec::new(),
+            control: StepControl { h: 0.0, err_previous: 1e-4, rejected_last: false },
+            t: 0.0,
+            y: zeros(),
+            f: zeros(),
+            y1: zeros(),
+            f1: zeros(),
+            g_start: vec![0.0; events],
+            g_end: vec![0.0; events],
+            fired: vec![false; events],
+            y_dense: zeros(),
+            y_event: zeros(),
+            dy: zeros(),
+        }
+    }
+
+    fn sample_time(&self, k: u64) -> f64 {
+        k as f64 / self.options.rate_hz
+    }
+
+    /// Record the samples that fall in (t0, t_end] from the last attempted step.
+    fn record_until(&mut self, t0: f64, h: f64, t_end: f64) {
+        if self.next_sample <= self.last_sample && self.sample_time(self.next_sample) <= t_end {
+            let model = &mut self.model;
+            self.stepper.prepare_dense(&mut |tt, yy, dd| model.derivatives(tt, yy, dd));
+        }
+        let mut y = std::mem::take(&mut self.y_dense);
+        while self.next_sample <= self.last_sample {
+            let ts = self.sample_time(self.next_sample);
+            if ts > t_end {
+                break;
+            }
+            let theta = if h > 0.0 { ((ts - t0) / h).clamp(0.0, 1.0) } else { 1.0 };
+            self.stepper.dense(theta, &mut y);
+            self.recording.push(&mut self.model, ts, &y);
+            self.next_sample += 1;
+        }
+        self.y_dense = y;
+    }
+
+    fn initial_step(&mut self) -> f64 {
+        let s = &self.params.solver;
+        if s.first_step_s > 0.0 {
+            return s.first_step_s;
+        }
+        // Hairer, Nørsett & Wanner, Solving ODEs I, §II.4: h from the sizes of y, f and f'.
+        let (t, y, f) = (self.t, &self.y, &self.f);
+        let norm = |v: &[f64], y: &[f64]| error_norm(v, y, y, s.rtol, s.atol, &self.scale);
+        let d0 = norm(y, y);
+        let d1 = norm(f, y);
+        let h0 = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 };
+        let y1: Vec<f64> = y.iter().zip(f).map(|(a, b)| a + h0 * b).collect();
+        let mut f1 = vec![0.0; y.len()];
+        self.model.derivatives(t + h0, &y1, &mut f1);
+        let df: Vec<f64> = f1.iter().zip(f).map(|(a, b)| (a - b) / h0).collect();
+        let d2 = norm(&df, y);
+        let h1 = if d1.max(d2) <= 1e-15 {
+            (h0 * 1e-3).max(1e-6)
+        } else {
+            (0.01 / d1.max(d2)).powf(1.0 / (S::ORDER as f64 + 1.0))
+        };
+        (100.0 * h0).min(h1)
+    }
+
+    /// Step control: attempt `h_try` from (t, y); on acceptance y1, f1 hold the new point and
+    /// `control.h` the next step.
+    fn attempt(&mut self, h_try: f64, lands_on_stop: bool) -> Attempt {
+        let solver = &self.params.solver;
+        let model = &mut self.model;
+        // The stages sample the event functions inside the step: a function that dips below
+        // zero and returns within one step shows there.
+        model.stage_minima_start();
+        self.stepper.attempt(
+            &mut |tt, yy, dd| model.derivatives(tt, yy, dd),
+            self.t,
+            &self.y,
+            &self.f,
+            h_try,
+            &mut self.y1,
+            &mut self.f1,
+        );
+        model.stage_minima_stop();
+        let non_finite = self.y1.iter().position(|v| !v.is_finite());
+        let name = |k: usize| idx::NAMES.get(k).copied().unwrap_or("anchor_m");
+        if !S::ADAPTIVE {
+            return match non_finite {
+                Some(k) => Attempt::Failed(SimulationError::NonFinite { t_s: self.t, field: name(k) }),
+                None => Attempt::Accepted,
+            };
+        }
+        let e = if non_finite.is_some() { f64::INFINITY } else { self.stepper.error(solver.rtol, solver.atol, &self.scale) };
+        let exponent = 1.0 / (S::ERROR_ORDER as f64 + 1.0);
+        let c = &mut self.control;
+        if !(e <= 1.0) {
+            self.stats.rejected_steps += 1;
+            let shrink = if e.is_finite() { (0.9 * e.powf(-exponent)).clamp(S::MIN_FACTOR, 1.0) } else { S::MIN_FACTOR };
+            c.h = h_try * shrink;
+            c.rejected_last = true;
+            if c.h < 1e-14 * self.t.abs().max(1.0) {
+                return Attempt::Failed(match non_finite {
+                    Some(k) => SimulationError::NonFinite { t_s: self.t, field: name(k) },
+                    None => SimulationError::StepSizeTooSmall { t_s: self.t, h_s: c.h },
+                });
+            }
+            return Attempt::Rejected;
+        }
+        // Hairer's PI control for the next step.
+        let beta = S::PI_BETA;
+        let fac = (e.max(1e-10).powf(exponent - 0.75 * beta) / c.err_previous.powf(beta) / 0.9)
+            .clamp(1.0 / S::MAX_FACTOR, 1.0 / S::MIN_FACTOR);
+        let mut h_next = h_try / fac;
+        if c.rejected_last {
+            h_next = h_next.min(h_try);
+        }
+        c.err_previous = e.max(1e-4);
+        c.rejected_last = false;
+        // Keep the step the controller wanted when a stop only clipped it.
+        c.h = if lands_on_stop { h_next.max(c.h) } else { h_next };
+        Attempt::Accepted
+    }
+
+    /// Event location: the earliest crossing in the accepted step, as a fraction θ of it.
+    fn first_event(&mut self, h_try: f64) -> Option<f64> {
+        let t = self.t;
+        let n_events = self.g_start.len();
+        let (g_start, g_end) = (&self.g_start, &self.g_end);
+        let minima = &self.model.stage_minima;
+        let suspect = |k: usize| g_start[k] >= 0.0 && (g_end[k] < 0.0 || minima[k] < 0.0);
+        if !(0..n_events).any(suspect) {
+            return None;
+        }
+        let model = &mut self.model;
+        self.stepper.prepare_dense(&mut |tt, yy, dd| model.derivatives(tt, yy, dd));
+        let width = (self.params.solver.event_tolerance_s.max(4.0 * f64::EPSILON * t.abs())) / h_try;
+        let mut theta_event = f64::INFINITY;
+        let (y_dense, dy) = (&mut self.y_dense, &mut self.dy);
+        for k in 0..n_events {
+            let (g0, g1, minimum) = (self.g_start[k], self.g_end[k], self.model.stage_minima[k]);
+            if !(g0 >= 0.0 && (g1 < 0.0 || minimum < 0.0)) {
+                continue;
+            }
+            let mut hi = theta_event.min(1.0);
+            let mut g_hi = if hi < 1.0 {
+                self.stepper.dense(hi, y_dense);
+                self.model.event_value(t + hi * h_try, y_dense, k, dy)
+            } else {
+                g1
+            };
+            if !events::crossed(g0, g_hi) {
+                // Only a stage went below zero: look for the dip on the dense output.
+                const PROBES: usize = 16;
+                let mut found = false;
+                for j in 1..PROBES {
+                    let theta = hi * j as f64 / PROBES as f64;
+                    self.stepper.dense(theta, y_dense);
+                    let g = self.model.event_value(t + theta * h_try, y_dense, k, dy);
+                    if events::crossed(g0, g) {
+                        hi = theta;
+                        g_hi = g;
+                        found = true;
+                        break;
+                    }
+                }
+                if !found {
+                    continue;
+                }
+            }
+            let stepper = &self.stepper;
+            let model = &mut self.model;
+            let root = events::locate(
+                |theta| {
+                    stepper.dense(theta, y_dense);
+                    model.event_value(t + theta * h_try, y_dense, k, dy)
+                },
+                0.0,
+                g0,
+                hi,
+                g_hi,
+                width,
+            );
+            theta_event = root;
+        }
+        theta_event.is_finite().then_some(theta_event)
+    }
+
+    /// Bookkeeping at an event: samples up to it, the slots that fired, the new modes.
+    fn switch_at(&mut self, h_try: f64, theta_event: f64, t_event: f64, touching: &mut bool) {
+        let t0 = self.t;
+        let mut y_event = std::mem::take(&mut self.y_event);
+        if theta_event >= 1.0 {
+            y_event.copy_from_slice(&self.y1);
+        } else {
+            self.stepper.dense(theta_event, &mut y_event);
+        }
+        self.record_until(t0, h_try, t_event);
+        if *touching {
+            self.contact_time_s += t_event - t0;
+        }
+        // Which functions have crossed by the event, in the old modes.
+        self.model.derivatives(t_event, &y_event, &mut self.dy);
+        for k in 0..self.g_start.len() {
+            self.fired[k] = events::crossed(self.g_start[k], self.model.law.events()[k]);
+            if self.fired[k] {
+                let (cilium, kind) = self.model.law.describe(k);
+                self.stats.event_counts.add(kind);
+                self.event_log.push(EventRecord { t_s: t_event, cilium, kind });
+            }
+        }
+        contact::decide_modes(&mut self.model, t_event, &mut y_event, &self.fired, false);
+        self.stats.events += 1;
+        let now_touching = self.model.law.contacts() > 0;
+        if *touching && !now_touching {
+            self.hop_count += 1;
+        }
+        *touching = now_touching;
+        self.t = t_event;
+        self.y.copy_from_slice(&y_event);
+        self.model.derivatives(self.t, &self.y, &mut self.f);
+        self.g_start.copy_from_slice(self.model.law.events());
+        self.y_event = y_event;
+    }
+
+    pub fn run(mut self, y0: Vec<f64>, start: StartReport, progress: &mut dyn FnMut(f64) -> bool) -> Run {
+        let params = self.params;
+        let solver = params.solver;
+        let t_final = self.options.duration_s;
+        self.t = 0.0;
+        self.y.copy_from_slice(&y0);
+        let no_fired = vec![false; self.g_start.len()];
+        contact::decide_modes(&mut self.model, 0.0, &mut self.y, &no_fired, true);
+        let y_start = self.y.clone();
+        self.model.derivatives(self.t, &self.y, &mut self.f);
+        self.g_start.copy_from_slice(self.model.law.events());
+        let start_energy = self.model.mechanical_energy_j(0.0, &self.y);
+        self.recording.set_start_energy(start_energy);
+        self.recording.push(&mut self.model, 0.0, &y_start);
+        self.next_sample = 1;
+        let mut touching = self.model.law.contacts() > 0;
+
+        let mut stops: Vec<f64> = params.motor.duty.breakpoints().filter(|&b| b > 0.0 && b < t_final).collect();
+        stops.push(t_final);
+        let mut stop_index = 0;
+
+        self.control.h = if S::ADAPTIVE { self.initial_step() } else { solver.fixed_step_s };
+        let mut error = None;
+
+        while self.t < t_final {
+            if self.stats.steps + self.stats.rejected_steps >= solver.max_steps {
+                error = Some(SimulationError::TooManySteps { t_s: self.t, steps: solver.max_steps });
+                break;
+            }
+            if self.stats.steps.is_multiple_of(4096) && self.stats.steps > 0 && !progress(self.t) {
+                error = Some(SimulationError::Interrupted { t_s: self.t });
+                break;
+            }
+            let t = self.t;
+            let t_stop = stops[stop_index];
+            let mut h_try = self.control.h.min(solver.max_step_s);
+            let lands_on_stop = t + h_try >= t_stop * (1.0 - 1e-15) - 1e-300 || t + 1.01 * h_try >= t_stop;
+            if lands_on_stop {
+                h_try = t_stop - t;
+            }
+            match self.attempt(h_try, lands_on_stop) {
+                Attempt::Rejected => continue,
+                Attempt::Failed(e) => {
+                    error = Some(e);
+                    break;
+                }
+                Attempt::Accepted => {}
+            }
+            self.stats.steps += 1;
+            self.g_end.copy_from_slice(self.model.law.events());
+
+            if let Some(theta_event) = self.first_event(h_try) {
+                let t_event = if theta_event < 1.0 {
+                    t + theta_event * h_try
+                } else if lands_on_stop {
+                    t_stop
+                } else {
+                    t + h_try
+                };
+                self.switch_at(h_try, theta_event, t_event, &mut touching);
+                if self.t >= t_stop {
+                    stop_index = (stop_index + 1).min(stops.len() - 1);
+                }
+            } else {
+                let t_new = if lands_on_stop { t_stop } else { t + h_try };
+                self.record_until(t, h_try, t_new);
+                if touching {
+                    self.contact_time_s += t_new - t;
+                }
+                self.t = t_new;
+                std::mem::swap(&mut self.y, &mut self.y1);
+                std::mem::swap(&mut self.f, &mut self.f1);
+                std::mem::swap(&mut self.g_start, &mut self.g_end);
+                if lands_on_stop {
+                    stop_index = (stop_index + 1).min(stops.len() - 1);
+                }
+            }
+            if !S::ADAPTIVE {
+                self.control.h = solver.fixed_step_s;
+            }
+        }
+        self.stats.rhs_evaluations = self.model.rhs_evaluations;
+        self.stats.jams = self.model.law.jams();
+        let audit = EnergyAudit::at(&self.model, self.t, &self.y, start_energy);
+        let totals = RunTotals { t_end_s: self.t, hop_count: self.hop_count, contact_time_s: self.contact_time_s };
+        let summary = Summary::from_run(&self.recording, &y_start, &self.y, totals, audit);
+        Run {
+            event_log: self.event_log,
+            recording: self.recording,
+            summary,
+            stats: self.stats,
+            error,
+            z0_m: y_start[idx::Z],
+            start,
+            law: self.model.law.kind(),
+            final_state: self.y,
+        }
+    }
+}
