@@ -52,7 +52,7 @@ __all__ = [
     "unknown_key_message",
 ]
 
-PRESETS: tuple[str, ...] = ("table1", "table1-printed")
+PRESETS: tuple[str, ...] = ("table1", "paper", "paper-literal")
 """Preset names: Table I with the equilibrium start height, and Table I as printed
 (``body.z0_m = 0.0345``)."""
 
@@ -302,10 +302,12 @@ class BodySection(_Section):
     z0_m: Annotated[float | Literal["equilibrium"], _check(_StartHeight())] = _field(
         "equilibrium", "m", "Z_G0"
     )
-    """Initial height Z_G0 of the centre of mass (m), or "equilibrium": the height at which the
-    cilia carry the weight at rest (Σ F_iz = M g at θ = θ0). Table I prints 0.0345 m, which
-    presses every cilium 0.5 mm into the surface and throws the robot off it (preset
-    "table1-printed")."""
+    """Initial height Z_G0 of the centre of mass (m), or "equilibrium": the contact law's rest
+    at θ = θ0 (anchored law: the quasi-static rest reached by lowering the robot until the tips
+    touch and ramping the weight onto the anchored tips; printed law: Σ F_iz = M g). Under the
+    anchored law a number places undeformed cilia that have never touched and must not put a
+    tip below the surface. Table I prints 0.0345 m, which presses every cilium 0.5 mm into the
+    surface and throws the robot off it (preset "paper-literal", printed law)."""
 
     theta0_rad: Finite = _field(0.0, "rad", "θ0")
     """Initial pitch θ0, counter-clockwise positive (rad). Table I: 0."""
@@ -322,6 +324,10 @@ class EnvironmentSection(_Section):
     """Tilt α of the surface (deg): gravity is (g sin α, −g cos α) in the surface frame, so a
     positive slope runs downhill toward +X. 0 is the paper's flat surface; the slope test of
     Fig. 8 raises it."""
+
+    drag_n_s_m: NonNegative = _field(0.0, "N·s/m", "c_d")
+    """Linear viscous drag c_d at the centre of mass (N·s/m), no torque: the air bearing of the
+    test bed. Its dissipation is `dissipated_drag_j` in the energy audit. 0: none."""
 
 
 class CiliaSection(_Section):
@@ -436,20 +442,33 @@ class MotorSection(_Section):
 
 
 class ContactSection(_Section):
-    """Contact and friction options (eqs. 5-7)."""
+    """Contact and friction options (eqs. 5-7; docs/model.md explains both laws)."""
+
+    law: Annotated[Literal["anchored", "printed"], _check(_Choice("anchored", "printed"))] = (
+        _field("anchored", "–", "")
+    )
+    """Contact law: "anchored" (massless cilia whose tips stick to the surface or slide on it;
+    energy-consistent, the default) or "printed" (eqs. 1-7 as printed: the tip projected from a
+    vertical penetration; its F_ix creates energy)."""
+
+    tip_friction: Annotated[Literal["isotropic", "eq7"], _check(_Choice("isotropic", "eq7"))] = (
+        _field("isotropic", "–", "")
+    )
+    """Friction at an anchored tip: "isotropic" (μ0 both ways; the slanted cilium supplies the
+    anisotropy) or "eq7" (eq. 7's μ+ and μ− at the tip). Anchored law only."""
 
     friction_law: Annotated[Literal["coulomb", "smooth"], _check(_Choice("coulomb", "smooth"))] = (
         _field("coulomb", "–", "")
     )
-    """Friction law: "coulomb" uses sgn(ṗ_ix) as printed (with stick at zero slip), "smooth"
-    uses tanh(ṗ_ix / smooth_velocity_m_s)."""
+    """Friction law of the printed law: "coulomb" uses sgn(ṗ_ix) as printed (with stick at zero
+    slip), "smooth" uses tanh(ṗ_ix / smooth_velocity_m_s). The anchored law is Coulomb only."""
 
     smooth_velocity_m_s: Positive = _field(1.0e-4, "m/s", "v_s")
     """Slip velocity scale v_s of the smooth friction law (m/s)."""
 
     unilateral: Annotated[bool, _check(_Boolean())] = _field(True, "–", "")
     """A cilium in contact transmits no force while eq. 6 gives F_iz < 0 (it cannot pull on the
-    surface). false applies eq. 6 as printed."""
+    surface). false applies eq. 6 as printed (printed law only; an anchored tip only pushes)."""
 
 
 class SolverSection(_Section):
@@ -462,10 +481,12 @@ class SolverSection(_Section):
     default), "dopri5" (Dormand-Prince 5(4), adaptive) or "rk4" (classical, fixed step of
     fixed_step_s, a reference)."""
 
-    rtol: Positive = _field(1.0e-8, "–", "")
-    """Relative tolerance of the adaptive step control."""
+    rtol: Positive = _field(1.0e-10, "–", "")
+    """Relative tolerance of the adaptive step control. 1e-10 by default, where the anchored
+    law's energy balance closes to about 1e-7 of the work done (docs/numerics.md); the presets
+    "paper" and "paper-literal" keep the earlier 1e-8."""
 
-    atol: NonNegative = _field(1.0e-11, "state units", "")
+    atol: NonNegative = _field(1.0e-13, "state units", "")
     """Absolute tolerance of the adaptive step control (in each state's unit: m, rad, m/s,
     rad/s, A)."""
 
@@ -803,6 +824,9 @@ def _check_consistency(params: Params, origin: Mapping[str, _Layer]) -> None:
                 value=list(value),
             )
 
+    if params.contact.law == "anchored":
+        _check_anchored(params, origin)
+
     if params.motor.reaction_torque == "paper" and not params.motor.shaft_offset_m > 0.0:
         raise ConfigError(
             f"`motor.shaft_offset_m` = {format_value(params.motor.shaft_offset_m)}: must be > 0 "
@@ -815,6 +839,8 @@ def _check_consistency(params: Params, origin: Mapping[str, _Layer]) -> None:
         layer = origin.get(key)
         return -1 if layer is None else layer.rank
 
+    if params.contact.law == "anchored" and params.contact.tip_friction == "isotropic":
+        return  # eq. 7 is not used
     angles, mus = cilia.values("angle_deg"), cilia.values("friction_mu0")
     per_angle = isinstance(cilia.angle_deg, tuple)
     per_mu = isinstance(cilia.friction_mu0, tuple)
@@ -842,6 +868,37 @@ def _check_consistency(params: Params, origin: Mapping[str, _Layer]) -> None:
             f"between {limit:.1f}° and {180.0 - limit:.1f}°{modulo} at μ0 = {mu_text})",
             key=key,
             value=phi,
+        )
+
+
+def _check_anchored(params: Params, origin: Mapping[str, _Layer]) -> None:
+    """The anchored law's own requirements: axial damping, Coulomb friction, unilateral contact."""
+    del origin
+    printed = 'or set `contact.law` = "printed"'
+    for i, c_h in enumerate(params.cilia.values("damping_n_s_m")):
+        if not c_h > 0.0:
+            per = isinstance(params.cilia.damping_n_s_m, tuple)
+            key = f"cilia.damping_n_s_m[{i}]" if per else "cilia.damping_n_s_m"
+            raise ConfigError(
+                f"`{key}` = {format_value(c_h)}: the anchored law needs an axial damping > 0 "
+                f"(a massless tip slides at the rate its damper allows); give a value > 0 (N·s/m) "
+                f"{printed}",
+                key=key,
+                value=c_h,
+            )
+    if params.contact.friction_law != "coulomb":
+        raise ConfigError(
+            f'`contact.friction_law` = "{params.contact.friction_law}" is a printed-law option: '
+            f'the anchored law has Coulomb friction; use "coulomb" {printed}',
+            key="contact.friction_law",
+            value=params.contact.friction_law,
+        )
+    if not params.contact.unilateral:
+        raise ConfigError(
+            "`contact.unilateral` = false is a printed-law option: an anchored tip can only push; "
+            f"use true {printed}",
+            key="contact.unilateral",
+            value=False,
         )
 
 

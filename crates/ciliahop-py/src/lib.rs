@@ -4,11 +4,13 @@
 
 use std::time::{Duration, Instant};
 
+use ciliahop_core::contact::start::StartReport;
+use ciliahop_core::contact::MODE_NAMES;
 use ciliahop_core::events::EventKind;
 use ciliahop_core::model::idx;
 use ciliahop_core::params::{
-    Body, Cilium, Contact, DutySchedule, FrictionLaw, InitialHeight, Method, Motor, Params, ReactionTorque,
-    SolverOptions,
+    Body, Cilium, Contact, ContactLawKind, DutySchedule, FrictionLaw, InitialHeight, Method, Motor, Params,
+    ReactionTorque, SolverOptions, TipFriction,
 };
 use ciliahop_core::{Run, RunOptions};
 use numpy::IntoPyArray;
@@ -139,7 +141,20 @@ fn to_params(params: &Bound<'_, PyDict>) -> PyResult<Params> {
         "smooth" => FrictionLaw::Smooth { velocity_m_s: float(&ct, "contact", "smooth_velocity_m_s")? },
         other => choice(other, "contact.friction_law", &[("coulomb", FrictionLaw::Coulomb)])?,
     };
-    let contact = Contact { friction_law, unilateral: flag(&ct, "contact", "unilateral")? };
+    let contact = Contact {
+        law: choice(
+            &text(&ct, "contact", "law")?,
+            "contact.law",
+            &[("anchored", ContactLawKind::Anchored), ("printed", ContactLawKind::Printed)],
+        )?,
+        tip_friction: choice(
+            &text(&ct, "contact", "tip_friction")?,
+            "contact.tip_friction",
+            &[("isotropic", TipFriction::Isotropic), ("eq7", TipFriction::Eq7)],
+        )?,
+        friction_law,
+        unilateral: flag(&ct, "contact", "unilateral")?,
+    };
     let s = section(params, "solver")?;
     let solver = SolverOptions {
         method: choice(
@@ -161,6 +176,7 @@ fn to_params(params: &Bound<'_, PyDict>) -> PyResult<Params> {
         body,
         gravity_m_s2: float(&env, "environment", "gravity_m_s2")?,
         slope_rad: float(&env, "environment", "slope_deg")?.to_radians(),
+        drag_n_s_m: float(&env, "environment", "drag_n_s_m")?,
         cilia,
         motor,
         contact,
@@ -208,6 +224,8 @@ fn to_python<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> {
     columns.set_item("voltage_v", rec.voltage_v.into_pyarray(py))?;
     columns.set_item("contacts", rec.contacts.into_pyarray(py))?;
     columns.set_item("clearance_m", rec.clearance_m.into_pyarray(py))?;
+    columns.set_item("mechanical_energy_j", rec.mechanical_energy_j.into_pyarray(py))?;
+    columns.set_item("energy_created_j", rec.energy_created_j.into_pyarray(py))?;
     for (i, v) in rec.normal_force_n.into_iter().enumerate() {
         columns.set_item(format!("normal_force_n_{i}"), v.into_pyarray(py))?;
     }
@@ -216,6 +234,18 @@ fn to_python<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> {
     }
     for (i, v) in rec.friction_force_n.into_iter().enumerate() {
         columns.set_item(format!("friction_force_n_{i}"), v.into_pyarray(py))?;
+    }
+    for (i, v) in rec.mode.into_iter().enumerate() {
+        columns.set_item(format!("mode_{i}"), v.into_pyarray(py))?;
+    }
+    for (i, v) in rec.anchor_m.into_iter().enumerate() {
+        columns.set_item(format!("anchor_m_{i}"), v.into_pyarray(py))?;
+    }
+    for (i, v) in rec.tip_x_m.into_iter().enumerate() {
+        columns.set_item(format!("tip_x_m_{i}"), v.into_pyarray(py))?;
+    }
+    for (i, v) in rec.tip_z_m.into_iter().enumerate() {
+        columns.set_item(format!("tip_z_m_{i}"), v.into_pyarray(py))?;
     }
     for (name, v) in ["ax_m_s2", "az_m_s2", "theta_ddot_rad_s2"].iter().zip(rec.acceleration) {
         columns.set_item(*name, v.into_pyarray(py))?;
@@ -235,7 +265,18 @@ fn to_python<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> {
     summary.set_item("energy_per_metre_j_m", s.energy_per_metre_j_m)?;
     summary.set_item("max_abs_pitch_rad", s.max_abs_pitch_rad)?;
     summary.set_item("mean_motor_speed_rad_s", s.mean_motor_speed_rad_s)?;
+    let a = &s.audit;
+    summary.set_item("work_eccentric_j", a.work_eccentric_j)?;
+    summary.set_item("work_reaction_torque_j", a.work_reaction_torque_j)?;
+    summary.set_item("dissipated_dampers_j", a.dissipated_dampers_j)?;
+    summary.set_item("dissipated_friction_j", a.dissipated_friction_j)?;
+    summary.set_item("dissipated_drag_j", a.dissipated_drag_j)?;
+    summary.set_item("mechanical_energy_change_j", a.mechanical_energy_end_j - a.mechanical_energy_start_j)?;
+    summary.set_item("energy_created_j", a.energy_created_j)?;
     out.set_item("summary", summary)?;
+    out.set_item("contact_law", run.law.name())?;
+    out.set_item("start", start_dict(py, &run.start)?)?;
+    out.set_item("mode_names", MODE_NAMES.to_vec())?;
 
     let st = &run.stats;
     let stats = PyDict::new(py);
@@ -243,10 +284,16 @@ fn to_python<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> {
     stats.set_item("rejected_steps", st.rejected_steps)?;
     stats.set_item("rhs_evaluations", st.rhs_evaluations)?;
     stats.set_item("events", st.events)?;
-    stats.set_item("contact_events", st.event_counts.contact)?;
-    stats.set_item("load_events", st.event_counts.load)?;
-    stats.set_item("slip_events", st.event_counts.slip)?;
-    stats.set_item("stick_events", st.event_counts.stick)?;
+    let printed = run.law == ContactLawKind::Printed;
+    for kind in EventKind::ALL {
+        // Each law reports the kinds it has.
+        if printed == ((kind as u8) < EventKind::TouchDown as u8) {
+            stats.set_item(format!("{}_events", kind.name()), st.event_counts.get(kind))?;
+        }
+    }
+    if !printed {
+        stats.set_item("jams", st.jams)?;
+    }
     out.set_item("stats", stats)?;
 
     match &run.error {
@@ -267,16 +314,55 @@ fn to_python<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> {
     Ok(out)
 }
 
+/// The start of a run as a dict: X, Z, θ, the touch height, anchors and the rest's set.
+fn start_dict<'py>(py: Python<'py>, s: &StartReport) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("x_m", s.x_m)?;
+    d.set_item("z_m", s.z_m)?;
+    d.set_item("theta_rad", s.theta_rad)?;
+    d.set_item("touch_z_m", s.touch_z_m)?;
+    d.set_item("anchors_m", s.anchors_m.clone())?;
+    d.set_item("modes", s.modes.iter().map(|&m| MODE_NAMES[m as usize]).collect::<Vec<&str>>())?;
+    d.set_item("residual", s.residual)?;
+    Ok(d)
+}
+
+/// The start the core would use for these parameters (the solved rest for "equilibrium").
+#[pyfunction]
+fn start_state<'py>(py: Python<'py>, params: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
+    let p = to_params(params)?;
+    let mut model = ciliahop_core::model::Model::new(&p);
+    let (_, start) = ciliahop_core::contact::start::initial_state(&p, &mut model.law)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    start_dict(py, &start)
+}
+
 /// Raise ValueError naming the first invalid field.
 #[pyfunction]
 fn validate(params: &Bound<'_, PyDict>) -> PyResult<()> {
     to_params(params).map(|_| ())
 }
 
-/// Z_G at which Σ F_iz = M g at θ = θ0 with all rates zero (m).
+/// Z_G of the law's rest at θ = θ0 with all rates zero (m): the printed law's Σ F_iz = M g,
+/// the anchored law's solved quasi-static rest.
 #[pyfunction]
 fn equilibrium_height(params: &Bound<'_, PyDict>) -> PyResult<f64> {
-    ciliahop_core::model::equilibrium_height_m(&to_params(params)?).map_err(|e| PyValueError::new_err(e.to_string()))
+    let mut p = to_params(params)?;
+    p.body.z0 = InitialHeight::Equilibrium;
+    let mut model = ciliahop_core::model::Model::new(&p);
+    ciliahop_core::contact::start::initial_state(&p, &mut model.law)
+        .map(|(_, s)| s.z_m)
+        .map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// Names of the shared state columns and of the per-cilium modes, from the core.
+#[pyfunction]
+fn schema<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("state", idx::NAMES.to_vec())?;
+    d.set_item("modes", MODE_NAMES.to_vec())?;
+    d.set_item("event_kinds", EventKind::NAMES.to_vec())?;
+    Ok(d)
 }
 
 /// One run with the GIL released; `progress(t_s)` about ten times a second of wall time.
@@ -350,6 +436,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(validate, m)?)?;
     m.add_function(wrap_pyfunction!(equilibrium_height, m)?)?;
+    m.add_function(wrap_pyfunction!(start_state, m)?)?;
+    m.add_function(wrap_pyfunction!(schema, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_batch, m)?)?;
     Ok(())
