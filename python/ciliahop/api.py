@@ -52,8 +52,15 @@ class Result:
         error: None, or a dict with `kind`, `message` and `time_s` of the failure.
         events: the mode changes located during the run, a `pandas.DataFrame`-ready dict of
             arrays: ``t_s`` (s), ``cilium`` (index, -1 for the stick group's bounds) and
-            ``kind`` ("contact", "load", "slip" or "stick": what crossed, docs/numerics.md).
+            ``kind`` (what crossed, docs/numerics.md: "contact", "load", "slip" or "stick"
+            under the printed law; "touch_down", "lift_off", "slip_start", "slip_stop", "jam"
+            or "unjam" under the anchored law).
         z0_m: the initial height actually used (m); the solved one for "equilibrium".
+        contact_law: "anchored" or "printed", the law that ran.
+        start: the start the core used: ``x_m``, ``z_m``, ``theta_rad``, ``touch_z_m`` (the
+            COM height at first touch), ``anchors_m`` and ``modes`` per cilium (the rest's
+            set: "stick", "slip_forward" or "slip_backward" at a cone edge, "air"), and
+            ``residual`` (the solve's largest force imbalance, N).
         duration_s: the requested duration (s).
         rate_hz: the requested sampling rate (Hz).
     """
@@ -71,6 +78,9 @@ class Result:
         self.status: str = raw["status"]
         self.error: dict[str, Any] | None = None if raw["error"] is None else dict(raw["error"])
         self.z0_m: float = float(raw["z0_m"])
+        self.contact_law: str = str(raw.get("contact_law", params.contact.law))
+        self.start: dict[str, Any] = dict(raw.get("start") or {})
+        self._mode_names: list[str] = list(raw.get("mode_names") or [])
         self._events = raw.get("events")
         self.params = params
         self.duration_s = duration_s
@@ -90,6 +100,15 @@ class Result:
             "cilium": np.asarray(log["cilium"]),
             "kind": names[np.asarray(log["kind_code"], dtype=np.intp)],
         }
+
+    def modes(self) -> npt.NDArray[np.str_]:
+        """Per-cilium contact modes as names, (samples, cilia.count); needs a run with
+        ``record_forces=True``."""
+        names = np.asarray(self._mode_names or ["air", "unloaded", "slip_forward",
+                                                "slip_backward", "stick", "smooth", "jam"])
+        n = self.params.cilia.count
+        codes = np.column_stack([self[f"mode_{i}"] for i in range(n)])
+        return names[codes.astype(np.intp)]
 
     @property
     def columns(self) -> tuple[str, ...]:
@@ -185,6 +204,8 @@ class Result:
             "ciliahop.status": self.status,
             "ciliahop.error": json.dumps(jsonable(self.error)),
             "ciliahop.z0_m": repr(self.z0_m),
+            "ciliahop.contact_law": self.contact_law,
+            "ciliahop.start": json.dumps(jsonable(self.start)),
             "ciliahop.duration_s": repr(self.duration_s),
             "ciliahop.rate_hz": repr(self.rate_hz),
         }
@@ -210,8 +231,10 @@ def simulate(
         overrides: dotted keys applied last (``{"motor.duty": 0.5}``).
         rate_hz: sampling rate of the recorded columns (Hz), finite and > 0; samples are taken
             at t = k / rate_hz, including t = 0.
-        record_forces: also record the per-cilium contact forces (``normal_force_n_{i}``,
-            ``tangential_force_n_{i}``, ``friction_force_n_{i}``, N).
+        record_forces: also record per-cilium columns: the contact forces
+            (``normal_force_n_{i}``, ``tangential_force_n_{i}``, ``friction_force_n_{i}``, N),
+            the mode (``mode_{i}``, see `Result.modes`), the anchor (``anchor_m_{i}``, NaN in
+            the air) and the tip (``tip_x_m_{i}``, ``tip_z_m_{i}``, m).
         record_accelerations: also record the body's accelerations (``ax_m_s2``, ``az_m_s2``,
             ``theta_ddot_rad_s2``), evaluated from the model at each sample.
         progress: called with the simulated time t_s about ten times a second of wall time.
@@ -493,6 +516,8 @@ def read_parquet(path: str | os.PathLike[str]) -> Result:
         "status": meta.get("ciliahop.status", "ok"),
         "error": loaded("ciliahop.error", None),
         "z0_m": z0 if z0 is not None else (float(columns["z_m"][0]) if len(t) else math.nan),
+        "contact_law": meta.get("ciliahop.contact_law", params.contact.law),
+        "start": loaded("ciliahop.start", {}) or {},
     }
     return Result(raw, params, duration_s=duration, rate_hz=rate)
 

@@ -178,12 +178,17 @@ impl<'a, S: Stepper> Driver<'a, S> {
                 None => Attempt::Accepted,
             };
         }
-        let e = if non_finite.is_some() { f64::INFINITY } else { self.stepper.error(solver.rtol, solver.atol, &self.scale) };
+        let e = if non_finite.is_some() {
+            f64::INFINITY
+        } else {
+            self.stepper.error(solver.rtol, solver.atol, &self.scale)
+        };
         let exponent = 1.0 / (S::ERROR_ORDER as f64 + 1.0);
         let c = &mut self.control;
         if !(e <= 1.0) {
             self.stats.rejected_steps += 1;
-            let shrink = if e.is_finite() { (0.9 * e.powf(-exponent)).clamp(S::MIN_FACTOR, 1.0) } else { S::MIN_FACTOR };
+            let shrink =
+                if e.is_finite() { (0.9 * e.powf(-exponent)).clamp(S::MIN_FACTOR, 1.0) } else { S::MIN_FACTOR };
             c.h = h_try * shrink;
             c.rejected_last = true;
             if c.h < 1e-14 * self.t.abs().max(1.0) {

@@ -244,8 +244,8 @@ impl Default for SolverOptions {
     fn default() -> Self {
         SolverOptions {
             method: Method::Dop853,
-            rtol: 1e-8,
-            atol: 1e-11,
+            rtol: 1e-10,
+            atol: 1e-13,
             max_step_s: f64::INFINITY,
             first_step_s: 0.0,
             max_steps: 100_000_000,
@@ -287,8 +287,13 @@ impl std::error::Error for InvalidParameter {}
 
 impl Params {
     /// Table I with the printed contact law (the `paper` preset): eqs. 1-7 as printed.
+    /// The tolerances are the earlier defaults (rtol 1e-8, atol 1e-11), so that its runs
+    /// equal those of earlier versions bit for bit.
     pub fn paper() -> Self {
-        Params { contact: Contact::printed(), ..Params::table1() }
+        let mut p = Params { contact: Contact::printed(), ..Params::table1() };
+        p.solver.rtol = 1e-8;
+        p.solver.atol = 1e-11;
+        p
     }
 
     /// Table I with MODEL.md's resolutions and the anchored law: roots at r_iz = −0.02 m,

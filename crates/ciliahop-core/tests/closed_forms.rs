@@ -1,8 +1,8 @@
 //! Problems with exact answers: the motor step response (eq. 12), free flight, the motor-off
 //! creep, exact rest, the drop, mirror symmetry, and agreement of the integrators.
 
-use ciliahop_core::events::EventKind;
 use ciliahop_core::contact::printed;
+use ciliahop_core::events::EventKind;
 use ciliahop_core::model::{cilia, idx, motor, Model};
 use ciliahop_core::params::{Cilium, InitialHeight, Method, Params};
 use ciliahop_core::{simulate, simulate_batch, Run, RunOptions};

@@ -181,7 +181,11 @@ impl AnchoredLaw {
         if mode == TipMode::Air {
             let (_, _, tip) = self.airborne(c, i, pose, &root, t_s);
             e[0] = tip[1] - surface.height_m(tip[0]) + EPS_M;
-            return CiliumEval { events: e, tip: TipState { tip_x_m: tip[0], tip_z_m: tip[1], ..TipState::default() }, ..CiliumEval::default() };
+            return CiliumEval {
+                events: e,
+                tip: TipState { tip_x_m: tip[0], tip_z_m: tip[1], ..TipState::default() },
+                ..CiliumEval::default()
+            };
         }
         let anchor = y[anchor_index(i)];
         let s = Self::anchored(c, pose, &root, surface, anchor);

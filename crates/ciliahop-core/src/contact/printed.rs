@@ -94,13 +94,7 @@ impl PrintedLaw {
 
     /// Eqs. 1-3's cilia terms: F_ix + f_i, F_iz and their torques, into `load`.
     #[allow(clippy::too_many_arguments)]
-    pub fn contribute(
-        &mut self,
-        p: &Params,
-        surface: &Surface,
-        pose: &Pose,
-        load: &mut BodyLoad,
-    ) {
+    pub fn contribute(&mut self, p: &Params, surface: &Surface, pose: &Pose, load: &mut BodyLoad) {
         let unilateral = p.contact.unilateral;
         let n = p.cilia.len();
         let mut group = StickGroup::default();

@@ -94,8 +94,7 @@ fn anchored_placed(params: &Params, z_m: f64) -> Result<StartReport, InvalidPara
     let pose = at_rest(b.x0_m, z_m, b.theta0_rad);
     let tips = undeformed_tips(params, &pose);
     let surface = Surface::Flat;
-    let below: Vec<usize> =
-        (0..tips.len()).filter(|&i| tips[i][1] - surface.height_m(tips[i][0]) < -TOUCH_M).collect();
+    let below: Vec<usize> = (0..tips.len()).filter(|&i| tips[i][1] - surface.height_m(tips[i][0]) < -TOUCH_M).collect();
     if !below.is_empty() {
         let lowest = tips.iter().map(|t| t[1]).fold(f64::INFINITY, f64::min);
         return Err(InvalidParameter {
@@ -190,14 +189,31 @@ impl Statics<'_> {
         out
     }
 
-    /// Newton's method with a central-difference Jacobian, to round-off.
+    /// Newton's method with a central-difference Jacobian, iterated until the residual stops
+    /// falling (round-off); returns the best iterate and its largest residual.
     fn solve(&self, u0: &[f64], xi: &[f64], rest: &[Rest], load: [f64; 2]) -> Option<(Vec<f64>, f64)> {
         let mut u = u0.to_vec();
         let m = u.len();
-        let mut best = f64::INFINITY;
+        let (mut best_u, mut best) = (u.clone(), f64::INFINITY);
+        let mut stalled = 0;
         for _ in 0..60 {
             let r = self.residual(&u, xi, rest, load);
             let size = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            if !size.is_finite() {
+                return None;
+            }
+            if size < best {
+                (best_u, best) = (u.clone(), size);
+                stalled = 0;
+            } else {
+                stalled += 1;
+                if stalled >= 3 {
+                    break;
+                }
+            }
+            if size == 0.0 {
+                break;
+            }
             let mut jac = vec![vec![0.0; m]; m];
             for j in 0..m {
                 let step = 1e-9 * (1.0 + u[j].abs());
@@ -213,21 +229,8 @@ impl Statics<'_> {
             for j in 0..m {
                 u[j] += delta[j];
             }
-            let moved = delta.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-            best = best.min(size);
-            if moved < 1e-17 || (size == 0.0) {
-                break;
-            }
-            if moved < 1e-15 && size <= best {
-                // One more pass polishes the last bits; the next move is below round-off.
-                let r = self.residual(&u, xi, rest, load);
-                best = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-                return Some((u, best));
-            }
         }
-        let r = self.residual(&u, xi, rest, load);
-        let size = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        size.is_finite().then_some((u, size))
+        Some((best_u, best))
     }
 }
 

@@ -16,7 +16,15 @@ pub struct Rk4 {
 impl Rk4 {
     pub fn new(dimension: usize) -> Self {
         let zeros = || vec![0.0; dimension];
-        Rk4 { y0: zeros(), f0: zeros(), y1: zeros(), f1: zeros(), stage: zeros(), k: [zeros(), zeros(), zeros()], h: 0.0 }
+        Rk4 {
+            y0: zeros(),
+            f0: zeros(),
+            y1: zeros(),
+            f1: zeros(),
+            stage: zeros(),
+            k: [zeros(), zeros(), zeros()],
+            h: 0.0,
+        }
     }
 }
 

@@ -146,8 +146,7 @@ impl<'a> Model<'a> {
         dy[idx::ENERGY_DRAWN] = mo.electrical_power_w;
         dy[idx::ENERGY_DISSIPATED] = load.combined_dissipation_w;
         // The energy audit: the eccentric force's power at its point, the reaction torque's.
-        dy[idx::WORK_ECCENTRIC] =
-            mo.force_x_n * (pose.vx_m_s - w * arm_z) + mo.force_z_n * (pose.vz_m_s + w * arm_x);
+        dy[idx::WORK_ECCENTRIC] = mo.force_x_n * (pose.vx_m_s - w * arm_z) + mo.force_z_n * (pose.vz_m_s + w * arm_x);
         dy[idx::WORK_REACTION_TORQUE] = -mo.reaction_n_m * w;
         dy[idx::DISSIPATED_DAMPERS] = load.damper_power_w;
         dy[idx::DISSIPATED_FRICTION] = load.friction_power_w;

@@ -1,0 +1,234 @@
+//! The anchored law against closed forms, conservation and symmetry (docs/model.md).
+
+use ciliahop_core::contact::{mode_code, start};
+use ciliahop_core::events::EventKind;
+use ciliahop_core::model::{cilia, idx, Model};
+use ciliahop_core::params::{Cilium, Contact, DutySchedule, InitialHeight, Method, Params, TipFriction};
+use ciliahop_core::{simulate, Run, RunOptions};
+
+fn run(p: &Params, duration_s: f64, rate_hz: f64) -> Run {
+    let r = simulate(p, &RunOptions::new(duration_s, rate_hz), &mut |_| true);
+    assert!(r.error.is_none(), "{:?}", r.error);
+    r
+}
+
+fn col<'a>(r: &'a Run, name: &str) -> &'a [f64] {
+    r.recording.column(name).unwrap()
+}
+
+fn motor_off(mut p: Params) -> Params {
+    p.motor.duty = DutySchedule::constant(0.0);
+    p
+}
+
+#[test]
+fn table1_equilibrium_matches_the_documented_rest() {
+    let p = Params::table1();
+    let mut model = Model::new(&p);
+    let (y, s) = start::initial_state(&p, &mut model.law).unwrap();
+    // Our solve: 0.8146 mm forward, 0.3221 mm below first touch, θ = −6.69e-7 rad.
+    assert!(((s.x_m - p.body.x0_m) * 1e3 - 0.8146).abs() < 1e-4, "{}", s.x_m);
+    assert!(((s.touch_z_m - s.z_m) * 1e3 - 0.3221).abs() < 1e-4, "{}", s.z_m);
+    assert!((s.theta_rad + 6.69e-7).abs() < 1e-9, "{}", s.theta_rad);
+    // The rearmost tip sits at the forward-slip edge, its anchor moved by about 14 nm.
+    assert_eq!(s.modes[..7], [mode_code::STICK; 7]);
+    assert_eq!(s.modes[7], mode_code::SLIP_FORWARD);
+    let pose = Model::pose(&y);
+    let undeformed_x = s.x_m - (s.x_m - p.body.x0_m)
+        + cilia::tip_x_offset(
+            &p.cilia[7],
+            &Model::pose(&{
+                let mut y0 = y.clone();
+                y0[idx::X] = p.body.x0_m;
+                y0[idx::Z] = s.touch_z_m;
+                y0[idx::THETA] = 0.0;
+                y0
+            }),
+        );
+    let moved_nm = (s.anchors_m[7] - undeformed_x) * 1e9;
+    assert!((moved_nm - 14.2).abs() < 0.5, "{moved_nm} nm");
+    // ψ* = 66.85° and forces balanced to round-off.
+    let (mut fx, mut fz, mut torque) = (0.0, p.body.mass_kg * -p.gravity_m_s2, 0.0);
+    for (i, c) in p.cilia.iter().enumerate() {
+        let root = cilia::root(c, &pose);
+        let shape = cilia::anchored_shape(c, &pose, &root, s.anchors_m[i], 0.0);
+        let psi = shape.sin_psi.atan2(shape.cos_psi).to_degrees();
+        assert!((psi - 66.85).abs() < 0.01, "ψ* = {psi}");
+        fx += shape.f0[0];
+        fz += shape.f0[1];
+        torque += (s.anchors_m[i] - s.x_m) * shape.f0[1] + s.z_m * shape.f0[0];
+        if i == 7 {
+            assert!((shape.f0[0] + 0.23 * shape.f0[1]).abs() < 1e-13, "{:e}", shape.f0[0] + 0.23 * shape.f0[1]);
+        }
+    }
+    assert!(fx.abs() < 1e-12 && fz.abs() < 1e-12 && torque.abs() < 1e-12, "{fx} {fz} {torque}");
+    assert!(s.residual < 1e-12);
+}
+
+#[test]
+fn eq7_tip_friction_puts_the_four_rearmost_tips_at_the_edge() {
+    let mut p = Params::table1();
+    p.contact.tip_friction = TipFriction::Eq7;
+    let s = start::anchored_equilibrium(&p).unwrap();
+    assert_eq!(s.modes[..4], [mode_code::STICK; 4]);
+    assert_eq!(s.modes[4..], [mode_code::SLIP_FORWARD; 4]);
+    assert!(((s.x_m - p.body.x0_m) * 1e3 - 0.8146).abs() < 1e-4);
+    assert!((s.theta_rad + 1.09e-6).abs() < 1e-8, "{}", s.theta_rad);
+}
+
+#[test]
+fn motor_off_the_equilibrium_is_a_rest_for_ten_seconds() {
+    let p = motor_off(Params::table1());
+    let r = run(&p, 10.0, 10.0);
+    let y0 = &r.start;
+    let y = &r.final_state;
+    assert!((y[idx::X] - y0.x_m).abs() < 1e-12, "{}", y[idx::X] - y0.x_m);
+    assert!((y[idx::Z] - y0.z_m).abs() < 1e-12);
+    assert!((y[idx::THETA] - y0.theta_rad).abs() < 1e-10);
+    for i in 0..8 {
+        assert!((y[idx::X + 16 + i] - y0.anchors_m[i]).abs() < 1e-12, "anchor {i}");
+    }
+    assert!(r.summary.audit.energy_created_j.abs() < 1e-15);
+}
+
+#[test]
+fn printed_law_drift_creates_the_work_of_its_spring_x_forces() {
+    // Motor off from the equilibrium height: the robot creeps at (ΣF_ix − μ+ΣF_iz)/M, and the
+    // audit's residual is the work ΣF_ix·ΔX that no energy pays for.
+    let p = motor_off(Params::paper());
+    let r = run(&p, 20.0, 10.0);
+    let z0 = r.z0_m;
+    let pose = cilia::Pose {
+        x_m: 0.0,
+        z_m: z0,
+        sin_theta: 0.0,
+        cos_theta: 1.0,
+        vx_m_s: 0.0,
+        vz_m_s: 0.0,
+        theta_dot_rad_s: 0.0,
+    };
+    let (mut fx, mut fz) = (0.0, 0.0);
+    for c in &p.cilia {
+        let tip = cilia::tip(c, &pose);
+        let f = cilia::contact_force(c, &pose, &tip);
+        fx += f.fx_n;
+        fz += f.fz_n;
+    }
+    let mu = p.cilia[0].mu_forward;
+    let a = (fx - mu * fz) / p.body.mass_kg;
+    assert!((a - 1.1151e-4).abs() < 1e-7, "{a}");
+    let dx = r.final_state[idx::X] - p.body.x0_m;
+    assert!((dx - 0.5 * a * 400.0).abs() / dx < 1e-3, "{dx}");
+    let created = r.summary.audit.energy_created_j;
+    assert!((created / (fx * dx) - 1.0).abs() < 1e-3, "{created} vs {}", fx * dx);
+}
+
+#[test]
+fn anchored_energy_balance_closes_and_tightens_with_the_tolerance() {
+    let mut figures = vec![];
+    for (rtol, atol) in [(1e-10, 1e-13), (1e-12, 1e-15)] {
+        let mut p = Params::table1();
+        p.solver.rtol = rtol;
+        p.solver.atol = atol;
+        let r = run(&p, 10.0, 100.0);
+        let a = r.summary.audit;
+        let budget = a.work_eccentric_j + a.dissipated_dampers_j + a.dissipated_friction_j;
+        let ratio = a.energy_created_j.abs() / budget;
+        println!("rtol {rtol:e}: created {:.3e} J of {budget:.3e} J ({ratio:.2e})", a.energy_created_j);
+        figures.push(ratio);
+        assert!(r.stats.event_counts.get(EventKind::TouchDown) > 5000);
+    }
+    assert!(figures[0] < 1e-6, "{figures:?}");
+    assert!(figures[1] < figures[0], "{figures:?}");
+}
+
+fn mirrored(p: &Params) -> Params {
+    let mut q = p.clone();
+    q.cilia = p
+        .cilia
+        .iter()
+        .map(|c| {
+            Cilium::new(
+                c.length_m,
+                180.0 - c.angle_rad.to_degrees(),
+                -c.root_x_m,
+                c.root_z_m,
+                c.stiffness_n_m,
+                c.damping_n_s_m,
+                c.rot_stiffness_n_m_rad,
+                c.rot_damping_n_m_s_rad,
+                c.friction_mu0,
+            )
+        })
+        .collect();
+    q.body.x0_m = -p.body.x0_m;
+    q.body.theta0_rad = -p.body.theta0_rad;
+    q.motor.supply_voltage_v = -p.motor.supply_voltage_v;
+    q.motor.initial_angle_rad = std::f64::consts::PI - p.motor.initial_angle_rad;
+    q.slope_rad = -p.slope_rad;
+    q
+}
+
+#[test]
+fn mirrored_robot_follows_the_mirrored_trajectory() {
+    let p = Params::table1();
+    let a = run(&p, 1.0, 500.0);
+    let b = run(&mirrored(&p), 1.0, 500.0);
+    for (name, sign, tol) in [("x_m", -1.0, 1e-9), ("z_m", 1.0, 1e-9), ("theta_rad", -1.0, 1e-8)] {
+        let err = col(&a, name).iter().zip(col(&b, name)).map(|(u, v)| (u - sign * v).abs()).fold(0.0, f64::max);
+        assert!(err < tol, "{name}: {err}");
+    }
+    let td = |r: &Run| r.stats.event_counts.get(EventKind::TouchDown);
+    assert_eq!(td(&a), td(&b));
+}
+
+#[test]
+fn rk4_converges_at_fourth_order_on_a_stuck_robot() {
+    // High friction and a slow motor: every tip stays stuck, so the run has no events and the
+    // anchored right-hand side is smooth.
+    let mut p = Params::table1();
+    p.cilia = p
+        .cilia
+        .iter()
+        .map(|c| Cilium::new(c.length_m, 70.0, c.root_x_m, c.root_z_m, 2e3, 0.1, 1e-5, 1e-5, 2.0))
+        .collect();
+    p.motor.duty = DutySchedule::constant(0.01);
+    let reference = {
+        let mut q = p.clone();
+        q.solver.rtol = 1e-13;
+        q.solver.atol = 1e-16;
+        run(&q, 0.04, 25.0)
+    };
+    assert_eq!(reference.stats.events, 0, "{:?} {:?}", reference.event_log, reference.start);
+    let mut errors = vec![];
+    for h in [8e-3, 4e-3, 2e-3] {
+        let mut q = p.clone();
+        q.solver.method = Method::Rk4;
+        q.solver.fixed_step_s = h;
+        let r = run(&q, 0.04, 25.0);
+        let e = (r.final_state[idx::VX] - reference.final_state[idx::VX]).abs()
+            + (r.final_state[idx::VZ] - reference.final_state[idx::VZ]).abs();
+        errors.push(e);
+    }
+    let order = (errors[0] / errors[2]).log2() / 2.0;
+    assert!((order - 4.0).abs() < 0.3, "order {order} from {errors:?}");
+}
+
+#[test]
+fn numeric_start_below_the_surface_is_refused_and_touching_tips_anchor() {
+    let mut p = Params::table1();
+    p.body.z0 = InitialHeight::Fixed(0.0345);
+    let r = simulate(&p, &RunOptions::new(0.1, 10.0), &mut |_| true);
+    let e = r.error.unwrap().to_string();
+    assert!(e.contains("body.z0_m") && e.contains("below the surface") && e.contains("printed"), "{e}");
+    let touch = ciliahop_core::contact::printed::touch_height_m(&p);
+    p.body.z0 = InitialHeight::Fixed(touch);
+    let r = run(&p, 0.05, 100.0);
+    assert_eq!(r.start.modes, vec![mode_code::STICK; 8]);
+    p.body.z0 = InitialHeight::Fixed(touch + 1e-4);
+    let r = run(&p, 0.05, 100.0);
+    assert_eq!(r.start.modes, vec![mode_code::AIR; 8]);
+    // Falling 0.1 mm in 5e-4 m/s² takes 0.632 s: nothing touches within 0.05 s.
+    assert_eq!(r.stats.event_counts.get(EventKind::TouchDown), 0);
+    let _ = Contact::anchored();
+}
