@@ -1,0 +1,1256 @@
+"""Independent reference implementation of the anchored contact law (MODEL.md, "The anchored law").
+
+Nagaoka & Yoshida, IROS 2013, with the resolutions of MODEL.md and `contact.law = "anchored"`:
+massless cilia whose tips anchor on the surface, each tip in one of the modes stick, slip
+forward, slip backward, jam (stuck with its force outside the friction cone) or air; the air
+phase relaxes in closed form; the start is the quasi-static equilibrium reached by a load ramp
+with a one-at-a-time active-set rule. Plain Python + NumPy + SciPy, written to be read and
+checked against MODEL.md, not to be fast. It does not use the ciliahop package and shares no
+code with it.
+
+Equation numbers in comments are the paper's (eqs. 1-12). Sections of MODEL.md are quoted in
+double quotes.
+
+Integration: SciPy's DOP853 is driven one step at a time. After every accepted step each mode's
+event functions (positive while the mode holds) are checked at the step's end and at the RK
+stages; a function that fell below -eps at a stage but not at the end is searched for at 15
+interior points of the dense output. A function that fell below -eps is located at its zero by
+the Illinois method on the dense output; the step ends at the far side of the earliest bracket,
+every cilium whose function has crossed by then switches, and the solver restarts there.
+
+State vector:
+
+    y = [X_G, Z_G, theta, Xdot, Zdot, thetadot, Omega, omega, I_M, xi_0 .. xi_{n-1},
+         W_ecc, W_tau, D_dampers, D_friction, D_drag]
+
+I_M is a state only with an inductance (otherwise its slot holds the algebraic current). xi_i is
+the anchor of tip i; while the tip is in the air its slot is frozen and meaningless. The last
+five slots are energy quadratures, excluded from the error norm. An airborne cilium's shape is
+not in y: it is the closed form of MODEL.md from the lift-off time and shape kept per cilium.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+from scipy.integrate import DOP853
+
+__all__ = [
+    "COLUMNS",
+    "MODE_NAMES",
+    "default_params",
+    "equilibrium_anchored",
+    "mirror_params",
+    "simulate_anchored_reference",
+]
+
+COLUMNS = (
+    "t_s",
+    "x_m",
+    "z_m",
+    "theta_rad",
+    "vx_m_s",
+    "vz_m_s",
+    "theta_dot_rad_s",
+    "motor_angle_rad",
+    "motor_speed_rad_s",
+    "contacts",
+)
+
+# Tip modes. A jam is a tip held stuck although its force is outside the cone ("Slip" in
+# MODEL.md: where the slip's denominator is not positive a massless tip cannot slide).
+AIR, STICK, SLIP_FWD, SLIP_BWD, JAM = range(5)
+MODE_NAMES = ("air", "stick", "slip_forward", "slip_backward", "jam")
+_MODE_BY_NAME = {name: k for k, name in enumerate(MODE_NAMES)}
+
+# State layout (see the module docstring).
+IX, IZ, ITH, IVX, IVZ, IW_BODY, IOM, IW, II = range(9)
+IXI = 9                      # first anchor slot
+N_ENERGY = 5                 # W_ecc, W_tau, D_dampers, D_friction, D_drag
+
+# Event thresholds (MODEL.md, "Events"): a function fires only when it falls below -eps.
+EPS_LENGTH = 1e-15           # m, the air mode's tip height
+EPS_FORCE = 1e-12            # N, cone margins and normal forces
+EPS_DENOM = 1e-12            # N s/m, the slip denominators D_f, D_b
+EPS_PRODUCT = 1e-14          # N^2 s/m, D * F_z of a jammed tip's slip
+
+# Numeric z0: tips within this distance of the surface start anchored (MODEL.md, "Initial state").
+TOUCH_TOLERANCE = 1e-12      # m
+RAMP_STEPS = 50              # lambda = 1/50 ... 1
+
+_EPS = np.finfo(float).eps
+
+
+# --------------------------------------------------------------------------------------------
+# Parameters
+# --------------------------------------------------------------------------------------------
+
+
+def default_params():
+    """Table I of the paper with MODEL.md's resolutions, anchored law, isotropic tip friction."""
+    n = 8
+    return {
+        "body": {
+            "mass_kg": 1.4,
+            "inertia_kg_m2": 0.02,
+            "x0_m": 0.05,
+            "z0_m": "equilibrium",
+            "theta0_rad": 0.0,
+        },
+        "environment": {"gravity_m_s2": 5.0e-4, "slope_deg": 0.0, "drag_n_s_m": 0.0},
+        "cilia": {
+            "count": n,
+            "length_m": [0.01596] * n,
+            "angle_deg": [70.0] * n,
+            # Erratum: i = 0..n-1, symmetric about the COM (in mm, so each value is the double
+            # nearest its decimal and the set is exactly symmetric).
+            "root_x_m": [(35 - 10 * i) / 1000 for i in range(n)],
+            # Erratum: the roots are below the COM.
+            "root_z_m": [-0.02] * n,
+            "stiffness_n_m": [2e3] * n,
+            "damping_n_s_m": [0.1] * n,
+            "rot_stiffness_n_m_rad": [1e-5] * n,
+            "rot_damping_n_m_s_rad": [1e-5] * n,
+            "friction_mu0": [0.23] * n,
+        },
+        "motor": {
+            "eccentric_mass_kg": 0.0012,
+            "eccentric_radius_m": 0.003,
+            "shaft_offset_m": 0.003,
+            "force_point_x_m": 0.0,
+            "force_point_z_m": 0.0,
+            "back_emf_v_s_rad": 3.39e-3,
+            "torque_constant_n_m_a": 3.39e-3,
+            "resistance_ohm": 11.0,
+            "inductance_h": 0.0,
+            "rotor_inertia_kg_m2": 3.06e-8,
+            "viscous_damping_n_m_s_rad": 0.0,
+            "initial_angle_rad": 0.0,
+            "supply_voltage_v": 3.0,
+            "duty": [[0.0, 1.0]],
+            "reaction_torque": "physical",
+            "gravity_load_torque": False,
+        },
+        "contact": {
+            "law": "anchored",
+            "tip_friction": "isotropic",
+            "friction_law": "coulomb",
+            "smooth_velocity_m_s": 1e-4,
+            "unilateral": True,
+        },
+        "solver": {
+            "method": "dop853",
+            "rtol": 1e-8,
+            "atol": 1e-11,
+            "max_step_s": math.inf,
+            "first_step_s": 0.0,
+            "max_steps": 100_000_000,
+            "fixed_step_s": 1e-5,
+            "event_tolerance_s": 1e-12,
+        },
+    }
+
+
+def mirror_params(params):
+    """The mirror image of a robot (MODEL.md, "Mirror symmetry" and the anchored law's).
+
+    angle -> 180 - angle, root_x -> -root_x, g_mx -> -g_mx, x0 -> -x0, theta0 -> -theta0,
+    V -> -V, Omega0 -> pi - Omega0, slope -> -slope. The mirror follows
+    (-X, Z, -theta, pi - Omega, -omega) with anchors xi -> -xi and forward/backward slip swapped.
+    """
+    p = copy.deepcopy(params)
+    c, m, b, e = p["cilia"], p["motor"], p["body"], p["environment"]
+    c["angle_deg"] = [180.0 - a for a in _per_cilium(c["angle_deg"], int(c["count"]))]
+    c["root_x_m"] = [-x for x in _per_cilium(c["root_x_m"], int(c["count"]))]
+    m["force_point_x_m"] = -m["force_point_x_m"]
+    m["supply_voltage_v"] = -m["supply_voltage_v"]
+    m["initial_angle_rad"] = math.pi - m["initial_angle_rad"]
+    b["x0_m"] = -b["x0_m"]
+    b["theta0_rad"] = -b["theta0_rad"]
+    e["slope_deg"] = -e.get("slope_deg", 0.0)
+    return p
+
+
+def _per_cilium(value, n):
+    """A per-cilium list from a list or a scalar."""
+    if isinstance(value, (list, tuple, np.ndarray)):
+        if len(value) != n:
+            raise ValueError(f"a per-cilium list has {len(value)} entries, cilia.count is {n}")
+        return [float(v) for v in value]
+    return [float(value)] * n
+
+
+class _Robot:
+    """The model's constants, unpacked from a parameter dict, and its force laws."""
+
+    def __init__(self, params):
+        body, env, cil = params["body"], params["environment"], params["cilia"]
+        mot, con = params["motor"], params["contact"]
+        self.params = params
+
+        law = con.get("law", "anchored")
+        if law != "anchored":
+            raise ValueError(f"contact.law = {law!r}: this reference implements 'anchored' only")
+        if con.get("friction_law", "coulomb") != "coulomb":
+            raise ValueError("contact.friction_law = 'smooth' is a printed-law option; "
+                             "the anchored law has Coulomb friction only")
+        if not con.get("unilateral", True):
+            raise ValueError("contact.unilateral = false is a printed-law option; "
+                             "the anchored law's contact is unilateral")
+        self.tip_friction = con.get("tip_friction", "isotropic")
+        if self.tip_friction not in ("isotropic", "eq7"):
+            raise ValueError(f"contact.tip_friction = {self.tip_friction!r}")
+
+        self.M = float(body["mass_kg"])
+        self.J = float(body["inertia_kg_m2"])
+        self.g = float(env["gravity_m_s2"])
+        # A tilted surface: gravity (g sin a, -g cos a) in the surface frame.
+        self.slope = math.radians(float(env.get("slope_deg", 0.0)))
+        self.cd = float(env.get("drag_n_s_m", 0.0))
+
+        n = int(cil["count"])
+        self.n = n
+        self.h = _per_cilium(cil["length_m"], n)
+        self.phi = [math.radians(a) for a in _per_cilium(cil["angle_deg"], n)]
+        self.rx = _per_cilium(cil["root_x_m"], n)
+        self.rz = _per_cilium(cil["root_z_m"], n)
+        self.kh = _per_cilium(cil["stiffness_n_m"], n)
+        self.ch = _per_cilium(cil["damping_n_s_m"], n)
+        self.kp = _per_cilium(cil["rot_stiffness_n_m_rad"], n)
+        self.cp = _per_cilium(cil["rot_damping_n_m_s_rad"], n)
+        mu0 = _per_cilium(cil["friction_mu0"], n)
+        for i in range(n):
+            if not self.ch[i] > 0.0:
+                raise ValueError(
+                    f"cilia.damping_n_s_m = {self.ch[i]!r} (cilium {i}): the anchored law needs "
+                    "c_h > 0 (its slip rate divides by the dampers); use contact.law = 'printed'"
+                )
+            if self.cp[i] < 0.0 or self.kh[i] < 0.0 or self.kp[i] < 0.0 or self.h[i] <= 0.0:
+                raise ValueError(f"cilium {i}: negative stiffness or damping, or length <= 0")
+
+        # Tip friction: mu+ for sliding forward (xi dot > 0), mu- backward.
+        self.mup, self.mum = [], []
+        for i in range(n):
+            if self.tip_friction == "isotropic":
+                self.mup.append(mu0[i])
+                self.mum.append(mu0[i])
+            else:
+                # Eq. 7 with the fixed cilia angle phi_i.
+                t = math.tan(self.phi[i])
+                if mu0[i] * abs(t) >= 1.0:
+                    raise ValueError(
+                        f"cilia {i}: friction_mu0 * |tan(angle)| = {mu0[i] * abs(t):.4g} >= 1, "
+                        "eq. 7 has no meaning (contact.tip_friction = 'eq7')"
+                    )
+                self.mup.append(mu0[i] / (1.0 + mu0[i] * t))
+                self.mum.append(mu0[i] / (1.0 - mu0[i] * t))
+
+        self.m = float(mot["eccentric_mass_kg"])
+        self.re = float(mot["eccentric_radius_m"])
+        self.rm = float(mot["shaft_offset_m"])
+        self.gmx = float(mot["force_point_x_m"])
+        self.gmz = float(mot["force_point_z_m"])
+        self.KE = float(mot["back_emf_v_s_rad"])
+        self.Kt = float(mot["torque_constant_n_m_a"])
+        self.R = float(mot["resistance_ohm"])
+        self.L = float(mot["inductance_h"])
+        self.JM = float(mot["rotor_inertia_kg_m2"])
+        self.nu = float(mot["viscous_damping_n_m_s_rad"])
+        self.Omega0 = float(mot["initial_angle_rad"])
+        self.supply = float(mot["supply_voltage_v"])
+        duty = mot["duty"]
+        if isinstance(duty, (int, float)):
+            duty = [[0.0, float(duty)]]
+        self.duty_t = np.array([float(p[0]) for p in duty])
+        self.duty_v = np.array([float(p[1]) for p in duty])
+        if np.any(np.diff(self.duty_t) <= 0):
+            raise ValueError("motor.duty times must increase")
+        self.reaction = mot["reaction_torque"]
+        if self.reaction not in ("physical", "paper", "off"):
+            raise ValueError(f"motor.reaction_torque = {self.reaction!r}")
+        self.gravity_load = bool(mot.get("gravity_load_torque", False))
+        if self.L < 0 or self.R <= 0 or self.JM <= 0:
+            raise ValueError("motor: need inductance >= 0, resistance > 0, rotor inertia > 0")
+
+    # -- motor, eqs. 8-11 -------------------------------------------------------------------
+
+    def voltage(self, t):
+        """V_M = duty(t) x supply; the duty is piecewise linear, held outside its points."""
+        if len(self.duty_t) == 1:
+            return float(self.duty_v[0]) * self.supply
+        return float(np.interp(t, self.duty_t, self.duty_v)) * self.supply
+
+    def motor(self, t, y):
+        """(I, I dot, omega dot, tau_m, F_mx, F_mz, arm_x, arm_z) at (t, y)."""
+        th, Om, w = y[ITH], y[IOM], y[IW]
+        V = self.voltage(t)
+        if self.L > 0.0:
+            I = y[II]
+            I_dot = (V - self.R * I - self.KE * w) / self.L            # eq. 10
+        else:
+            I = (V - self.KE * w) / self.R                             # eq. 11 (L_M = 0)
+            I_dot = 0.0
+        tau_r = (self.m * self.g * self.re * math.cos(Om + th - self.slope)
+                 if self.gravity_load else 0.0)
+        w_dot = (self.Kt * I - self.nu * w - tau_r) / self.JM          # eq. 9
+        if self.reaction == "physical":
+            tau_m = self.Kt * I - self.nu * w
+        elif self.reaction == "paper":
+            tau_m = self.Kt * I / self.rm
+        else:
+            tau_m = 0.0
+        # Eq. 8, world frame.
+        Fm = self.m * self.re * w * w
+        Fmx = Fm * math.cos(Om + th)
+        Fmz = Fm * math.sin(Om + th)
+        # The force point (g_mx, g_mz), rotated into the world frame.
+        c, s = math.cos(th), math.sin(th)
+        arm_x = self.gmx * c - self.gmz * s
+        arm_z = self.gmx * s + self.gmz * c
+        return I, I_dot, w_dot, tau_m, Fmx, Fmz, arm_x, arm_z
+
+    # -- one cilium -------------------------------------------------------------------------
+
+    def root(self, i, X, Z, th, vx, vz, thd):
+        """Root R_i and its rate: R = (X + r_x cos th - r_z sin th, Z + r_x sin th + r_z cos th)."""
+        c, s = math.cos(th), math.sin(th)
+        ox = self.rx[i] * c - self.rz[i] * s
+        oz = self.rx[i] * s + self.rz[i] * c
+        return X + ox, Z + oz, vx - thd * oz, vz + thd * ox
+
+    def surface(self, i, X, Z, th, vx, vz, thd, xi):
+        """A tip anchored at (xi, 0): shape, and the force on the body split as F = F0 + xidot F1.
+
+        h* = |R - T|, psi* = atan2(R_z, R_x - xi), phi* = psi* - theta; with d = R - T and
+        ddot = Rdot - (xidot, 0): h* dot = d.ddot / h*, psi* dot = (d_x ddot_z - d_z ddot_x) / h*^2.
+        Returns a _Tip.
+        """
+        Rx, Rz, Rdx, Rdz = self.root(i, X, Z, th, vx, vz, thd)
+        dx, dz = Rx - xi, Rz
+        hs = math.hypot(dx, dz)
+        erx, erz = dx / hs, dz / hs                 # e_r = (cos psi*, sin psi*)
+        psi = math.atan2(dz, dx)
+        phis = psi - th
+        # Rates with xidot = 0.
+        hs_dot0 = erx * Rdx + erz * Rdz
+        psi_dot0 = (dx * Rdz - dz * Rdx) / (hs * hs)
+        phis_dot0 = psi_dot0 - thd
+        Fh0 = self.kh[i] * (self.h[i] - hs) - self.ch[i] * hs_dot0
+        Fp0 = (self.kp[i] * (self.phi[i] - phis) - self.cp[i] * phis_dot0) / hs
+        # F = F_h e_r + F_phi e_t, e_t = (-sin psi*, cos psi*)  (eq. 6 with this shape).
+        F0x = Fh0 * erx - Fp0 * erz
+        F0z = Fh0 * erz + Fp0 * erx
+        # F1 = dF/dxidot. d(ddot)/dxidot = (-1, 0), so d(h* dot)/dxidot = -d_x/h* = -cos psi*
+        # and d(psi* dot)/dxidot = d_z/h*^2 = sin psi*/h*; hence dF_h/dxidot = c_h cos psi* and
+        # dF_phi/dxidot = -c_phi sin psi*/h*^2: F1 = c_h cos psi* e_r - (c_phi sin psi*/h*^2) e_t.
+        F1h = self.ch[i] * erx
+        F1p = -self.cp[i] * erz / (hs * hs)
+        F1x = F1h * erx - F1p * erz
+        F1z = F1h * erz + F1p * erx
+        return _Tip(xi, hs, phis, erx, erz, hs_dot0, phis_dot0, F0x, F0z, F1x, F1z)
+
+    def slip_rate(self, i, tip, mode):
+        """xi dot of a tip in the given surface mode (0 for stick and jam)."""
+        if mode == SLIP_FWD:
+            return -(tip.F0x + self.mup[i] * tip.F0z) / (tip.F1x + self.mup[i] * tip.F1z)
+        if mode == SLIP_BWD:
+            return -(tip.F0x - self.mum[i] * tip.F0z) / (tip.F1x - self.mum[i] * tip.F1z)
+        return 0.0
+
+    def air_shape(self, i, t, air):
+        """Closed-form relaxation in the air: (h*, phi*, h* dot, phi* dot).
+
+        h* - h = (h*_L - h) exp(-(t - t_L) k_h/c_h), phi* - phi = (phi*_L - phi) exp(-(t - t_L)
+        k_phi/c_phi), instantly where a damping is 0.
+        """
+        tL, hL, pL = air
+        rate_h = self.kh[i] / self.ch[i]
+        eh = math.exp(-(t - tL) * rate_h)
+        hs = self.h[i] + (hL - self.h[i]) * eh
+        hs_dot = -rate_h * (hs - self.h[i])
+        if self.cp[i] > 0.0:
+            rate_p = self.kp[i] / self.cp[i]
+            ep = math.exp(-(t - tL) * rate_p)
+            ps = self.phi[i] + (pL - self.phi[i]) * ep
+            ps_dot = -rate_p * (ps - self.phi[i])
+        else:
+            ps, ps_dot = self.phi[i], 0.0
+        return hs, ps, hs_dot, ps_dot
+
+    def air_tip(self, i, t, y, air):
+        """Tip position and velocity of an airborne cilium: T = R - h*(cos psi*, sin psi*)."""
+        th, thd = y[ITH], y[IW_BODY]
+        Rx, Rz, Rdx, Rdz = self.root(i, y[IX], y[IZ], th, y[IVX], y[IVZ], thd)
+        hs, ps, hs_dot, ps_dot = self.air_shape(i, t, air)
+        psi, psi_dot = th + ps, thd + ps_dot
+        c, s = math.cos(psi), math.sin(psi)
+        Tx, Tz = Rx - hs * c, Rz - hs * s
+        Tdx = Rdx - hs_dot * c + hs * s * psi_dot
+        Tdz = Rdz - hs_dot * s - hs * c * psi_dot
+        return Tx, Tz, Tdx, Tdz
+
+    def elastic(self, i, hs, phis):
+        """Elastic energy of one cilium, 1/2 k_h (h - h*)^2 + 1/2 k_phi (phi - phi*)^2."""
+        return (0.5 * self.kh[i] * (self.h[i] - hs) ** 2
+                + 0.5 * self.kp[i] * (self.phi[i] - phis) ** 2)
+
+    def undeformed_tip(self, i, X, Z, th):
+        """Eq. 4: the tip of an undeformed cilium."""
+        Rx, Rz, _, _ = self.root(i, X, Z, th, 0.0, 0.0, 0.0)
+        return (Rx - self.h[i] * math.cos(th + self.phi[i]),
+                Rz - self.h[i] * math.sin(th + self.phi[i]))
+
+
+class _Tip:
+    """Shape and force split of an anchored tip (see _Robot.surface)."""
+
+    __slots__ = ("xi", "hs", "phis", "erx", "erz", "hs_dot0", "phis_dot0",
+                 "F0x", "F0z", "F1x", "F1z")
+
+    def __init__(self, xi, hs, phis, erx, erz, hs_dot0, phis_dot0, F0x, F0z, F1x, F1z):
+        self.xi, self.hs, self.phis = xi, hs, phis
+        self.erx, self.erz = erx, erz
+        self.hs_dot0, self.phis_dot0 = hs_dot0, phis_dot0
+        self.F0x, self.F0z, self.F1x, self.F1z = F0x, F0z, F1x, F1z
+
+
+def slip_force_split(params, i, state, xi):
+    """F0 and F1 of tip i anchored at xi, body state (X, Z, theta, Xdot, Zdot, thetadot).
+
+    Exposed for tests: F(xidot) = F0 + xidot F1 exactly. Also returns F(xidot) computed from
+    the formulas directly (no split) for a given xidot, as a function.
+    """
+    robot = _Robot(params)
+    X, Z, th, vx, vz, thd = state
+    tip = robot.surface(i, X, Z, th, vx, vz, thd, xi)
+
+    def direct_force(xidot):
+        # The formulas of MODEL.md evaluated from scratch with ddot = Rdot - (xidot, 0).
+        Rx, Rz, Rdx, Rdz = robot.root(i, X, Z, th, vx, vz, thd)
+        dx, dz = Rx - xi, Rz
+        ddx, ddz = Rdx - xidot, Rdz
+        hs = math.hypot(dx, dz)
+        psi = math.atan2(dz, dx)
+        hs_dot = (dx * ddx + dz * ddz) / hs
+        psi_dot = (dx * ddz - dz * ddx) / hs**2
+        phis, phis_dot = psi - th, psi_dot - thd
+        Fh = robot.kh[i] * (robot.h[i] - hs) - robot.ch[i] * hs_dot
+        Fp = (robot.kp[i] * (robot.phi[i] - phis) - robot.cp[i] * phis_dot) / hs
+        return (Fh * math.cos(psi) - Fp * math.sin(psi), Fh * math.sin(psi) + Fp * math.cos(psi))
+
+    return (tip.F0x, tip.F0z), (tip.F1x, tip.F1z), direct_force
+
+
+# --------------------------------------------------------------------------------------------
+# The quasi-static equilibrium start
+# --------------------------------------------------------------------------------------------
+
+
+def _static_forces(robot, X, Z, th, anchors, modes):
+    """Per-tip (F_x, F_z, torque about the COM) at rest: elastic forces only (all rates 0)."""
+    out = []
+    for i in range(robot.n):
+        if modes[i] == AIR:
+            out.append((0.0, 0.0, 0.0))
+            continue
+        tip = robot.surface(i, X, Z, th, 0.0, 0.0, 0.0, anchors[i])
+        # Torque of the force applied at the tip (xi, 0): (T_x - X) F_z - (T_z - Z) F_x.
+        torque = (anchors[i] - X) * tip.F0z + Z * tip.F0x
+        out.append((tip.F0x, tip.F0z, torque))
+    return out
+
+
+def _static_residual(robot, lam, X, Z, th, anchors, modes):
+    """Force and torque balance at load fraction lam, then each sliding tip's edge condition."""
+    forces = _static_forces(robot, X, Z, th, anchors, modes)
+    gx = lam * robot.M * robot.g * math.sin(robot.slope)
+    gz = -lam * robot.M * robot.g * math.cos(robot.slope)
+    r = [gx + sum(f[0] for f in forces), gz + sum(f[1] for f in forces),
+         sum(f[2] for f in forces)]
+    for i in range(robot.n):
+        Fx, Fz, _ = forces[i]
+        if modes[i] == SLIP_FWD:
+            r.append(Fx + robot.mup[i] * Fz)          # on the forward edge: F_x = -mu+ F_z
+        elif modes[i] == SLIP_BWD:
+            r.append(Fx - robot.mum[i] * Fz)          # on the backward edge: F_x = mu- F_z
+    return np.array(r), forces
+
+
+def _solve_static(robot, lam, X, Z, th, anchors, modes):
+    """Newton's method for X, Z, theta and the sliding tips' anchors (all rates zero).
+
+    The Jacobian is a central difference. Returns (X, Z, theta, anchors, residual vector).
+    """
+    sliding = [i for i in range(robot.n) if modes[i] in (SLIP_FWD, SLIP_BWD)]
+    # Unknowns as increments from the start, in metres (theta times a body length).
+    length = max(max(abs(v) for v in robot.rx), max(abs(v) for v in robot.rz), 1e-3)
+    base = [X, Z, th] + [anchors[i] for i in sliding]
+
+    def unpack(u):
+        a = list(anchors)
+        for k, i in enumerate(sliding):
+            a[i] = base[3 + k] + u[3 + k]
+        return base[0] + u[0], base[1] + u[1], base[2] + u[2] / length, a
+
+    def residual(u):
+        Xu, Zu, thu, au = unpack(u)
+        r, _ = _static_residual(robot, lam, Xu, Zu, thu, au, modes)
+        r[2] /= length                                 # torque as a force
+        return r
+
+    m = 3 + len(sliding)
+    u = np.zeros(m)
+    r = residual(u)
+    best_u, best_norm = u.copy(), np.max(np.abs(r))
+    stalled = 0
+    for _ in range(60):
+        step = 1e-9
+        jac = np.empty((m, m))
+        for k in range(m):
+            e = np.zeros(m)
+            e[k] = step
+            jac[:, k] = (residual(u + e) - residual(u - e)) / (2.0 * step)
+        du = np.linalg.solve(jac, -r)
+        u = u + du
+        r = residual(u)
+        norm = np.max(np.abs(r))
+        if norm < best_norm:
+            best_u, best_norm, stalled = u.copy(), norm, 0
+        else:
+            stalled += 1
+        if np.max(np.abs(du)) < 1e-19 or stalled >= 3:
+            break
+    Xu, Zu, thu, au = unpack(best_u)
+    r, _ = _static_residual(robot, lam, Xu, Zu, thu, au, modes)
+    return Xu, Zu, thu, au, r
+
+
+def _violations(robot, X, Z, th, anchors, prev_anchors, modes, forces, tol_f, tol_l):
+    """Violations of the static tip rules: a list of (size, tip, new mode)."""
+    out = []
+    for i in range(robot.n):
+        Fx, Fz, _ = forces[i]
+        mode = modes[i]
+        if mode == AIR:
+            _, Tz = robot.undeformed_tip(i, X, Z, th)
+            if Tz < -tol_l:                          # a free tip below the surface
+                out.append((robot.kh[i] * -Tz, i, STICK))
+            continue
+        if mode == STICK:
+            # Outside the cone (under tension it is outside both edges: the larger counts).
+            fwd = -(Fx + robot.mup[i] * Fz)          # beyond the forward edge
+            bwd = Fx - robot.mum[i] * Fz             # beyond the backward edge
+            if max(fwd, bwd) > tol_f:
+                out.append((fwd, i, SLIP_FWD) if fwd >= bwd else (bwd, i, SLIP_BWD))
+        else:
+            dxi = anchors[i] - prev_anchors[i]
+            sign = 1.0 if mode == SLIP_FWD else -1.0
+            if Fz < -tol_f:                          # a sliding tip under tension comes free
+                out.append((-Fz, i, AIR))
+            elif sign * dxi < -tol_l:                # the anchor moved the wrong way
+                out.append((robot.kh[i] * abs(dxi), i, STICK))
+    return out
+
+
+def _consistent_set(robot, lam, X, Z, th, anchors, modes):
+    """The tip set at load fraction lam, from the previous step's set and anchors.
+
+    One tip changes at a time, the largest violation first (MODEL.md). Where that path runs
+    into a set already tried, or into one without a static solution (every anchored tip
+    sliding leaves the body free to translate), the search backs up and takes the next largest
+    violation: a depth-first search in the greedy order, which is the plain greedy path
+    whenever that path succeeds. Returns (modes, X, Z, theta, anchors, residual, changes)
+    or None.
+    """
+    # Tolerances: relative to the weight, with a floor at the round-off of the elastic forces
+    # (k_h times the spacing of doubles near h).
+    weight = robot.M * robot.g
+    noise = max(k * np.spacing(h) for k, h in zip(robot.kh, robot.h))
+    tol_f = 1e-12 * weight + 10.0 * noise          # N
+    tol_l = 1e-15                                  # m
+    converged = 1e-9 * weight + 100.0 * robot.n * noise
+
+    def key(node_modes, node_prev):
+        return tuple(node_modes), tuple(None if a != a else a for a in node_prev)
+
+    # A node: (modes, anchors at the start of this load step, warm start, changes so far).
+    stack = [(list(modes), list(anchors), (X, Z, th), 0)]
+    visited = set()
+    solves = 0
+    while stack:
+        node_modes, prev, (Xw, Zw, thw), depth = stack.pop()
+        k = key(node_modes, prev)
+        if k in visited:
+            continue
+        visited.add(k)
+        anchored = [i for i in range(robot.n) if node_modes[i] != AIR]
+        if anchored and all(node_modes[i] != STICK for i in anchored):
+            continue                                   # free to translate: no rest
+        solves += 1
+        if solves > 3 ** robot.n + 10:
+            return None
+        try:
+            Xs, Zs, ths, a_s, r = _solve_static(robot, lam, Xw, Zw, thw, prev, node_modes)
+        except np.linalg.LinAlgError:
+            continue
+        if not np.max(np.abs(r)) <= converged:
+            continue
+        _, forces = _static_residual(robot, lam, Xs, Zs, ths, a_s, node_modes)
+        bad = _violations(robot, Xs, Zs, ths, a_s, prev, node_modes, forces, tol_f, tol_l)
+        if not bad:
+            return node_modes, Xs, Zs, ths, a_s, r, depth
+        # Children, pushed so that the largest violation (ties: lowest index) is tried first.
+        for _, i, new in sorted(bad, key=lambda v: (v[0], -v[1])):
+            child_modes, child_prev = list(node_modes), list(prev)
+            if new == STICK and node_modes[i] == AIR:
+                # A free tip that would go through the surface anchors where it is.
+                child_prev[i] = robot.undeformed_tip(i, Xs, Zs, ths)[0]
+            if new == AIR:
+                child_prev[i] = math.nan
+            # Sliding starts and stick restarts from the anchor of the previous load step.
+            child_modes[i] = new
+            stack.append((child_modes, child_prev, (Xs, Zs, ths), depth + 1))
+    return None
+
+
+def equilibrium_anchored(params):
+    """The quasi-static start of MODEL.md ("Initial state" under the anchored law).
+
+    Lower the robot at x0, theta0 with undeformed cilia until the first tip touches; anchor
+    each tip where it touches; ramp the gravity vector by lambda = 1/50 ... 1; at each lambda
+    solve X, Z, theta statically with each tip stuck, sliding (on a cone edge, anchor unknown
+    with the slip's sign) or free, the set found by changing one tip at a time, the largest
+    violation first. Violations are compared as forces: cone excess and tension in N, a wrong-way
+    slide or a penetration of a free tip as k_h times the distance.
+
+    Returns a dict: x_m, z_m, theta_rad, anchors_m (nan for free tips), modes, z_touch_m,
+    forces_x_n, forces_z_n, residual_n (max |force or torque imbalance|, N and N m),
+    edge_residual_n, psi_rad (per tip, nan when free), anchor_shift_m (anchor minus touch point),
+    ramp_changes (number of tip changes over the ramp).
+    """
+    robot = _Robot(params)
+    body = params["body"]
+    x0, th0 = float(body["x0_m"]), float(body["theta0_rad"])
+    tips = [robot.undeformed_tip(i, x0, 0.0, th0) for i in range(robot.n)]
+    heights = [tz for _, tz in tips]
+    if th0 != 0.0 or max(heights) - min(heights) > TOUCH_TOLERANCE:
+        raise ValueError(
+            "body.z0_m = 'equilibrium' needs the undeformed tips level at body.theta0_rad "
+            "(theta0 = 0 and equal cilia.length_m, cilia.angle_deg, cilia.root_z_m): "
+            "give a numeric body.z0_m"
+        )
+    z_touch = -min(heights)
+    modes = [STICK] * robot.n
+    anchors = [tx for tx, _ in tips]
+    touch = list(anchors)
+    X, Z, th = x0, z_touch, th0
+    changes = 0
+    r = np.zeros(3)
+    for k in range(1, RAMP_STEPS + 1):
+        lam = k / RAMP_STEPS
+        found = _consistent_set(robot, lam, X, Z, th, anchors, modes)
+        if found is None:
+            raise ValueError(f"body.z0_m = 'equilibrium': no consistent tip set at load "
+                             f"fraction {lam:g}; give a numeric z0")
+        modes, X, Z, th, new_anchors, r, n_changes = found
+        for i in range(robot.n):
+            if modes[i] != AIR and not anchors[i] == anchors[i]:
+                touch[i] = new_anchors[i]          # a free tip anchored again
+        anchors = new_anchors
+        changes += n_changes
+
+    forces = _static_forces(robot, X, Z, th, anchors, modes)
+    psi = []
+    for i in range(robot.n):
+        if modes[i] == AIR:
+            psi.append(math.nan)
+            continue
+        Rx, Rz, _, _ = robot.root(i, X, Z, th, 0.0, 0.0, 0.0)
+        psi.append(math.atan2(Rz, Rx - anchors[i]))
+    return {
+        "x_m": X,
+        "z_m": Z,
+        "theta_rad": th,
+        "anchors_m": [a if modes[i] != AIR else math.nan for i, a in enumerate(anchors)],
+        "modes": [MODE_NAMES[m] for m in modes],
+        "z_touch_m": z_touch,
+        "forces_x_n": [f[0] for f in forces],
+        "forces_z_n": [f[1] for f in forces],
+        "residual_n": float(np.max(np.abs(r[:3]))),
+        "edge_residual_n": float(np.max(np.abs(r[3:]))) if len(r) > 3 else 0.0,
+        "psi_rad": psi,
+        "anchor_shift_m": [anchors[i] - touch[i] if modes[i] != AIR else math.nan
+                           for i in range(robot.n)],
+        "ramp_changes": changes,
+    }
+
+
+# --------------------------------------------------------------------------------------------
+# The simulation
+# --------------------------------------------------------------------------------------------
+
+
+class _Simulation:
+    def __init__(self, robot, rtol, atol):
+        self.robot = robot
+        n = robot.n
+        self.n = n
+        self.n_state = IXI + n + N_ENERGY
+        self.IE = IXI + n                   # first energy slot
+        solver = robot.params.get("solver", {})
+        self.event_tol = float(solver.get("event_tolerance_s", 1e-12))
+        self.max_step = float(solver.get("max_step_s", math.inf))
+        self.first_step = float(solver.get("first_step_s", 0.0))
+        self.max_steps = int(solver.get("max_steps", 100_000_000))
+
+        self.modes = [AIR] * n
+        self.jam_side = [0] * n             # +1 forward, -1 backward (the violated edge)
+        self.jam_sub = [0] * n              # 1: its slip's D <= 0; 2: D > 0, that slip's F_z < 0
+        self.air = [(0.0, robot.h[i], robot.phi[i]) for i in range(n)]   # (t_L, h*_L, phi*_L)
+        self.air_energy = [0.0] * n         # elastic energy at lift-off
+        self.air_loss = 0.0                 # closed-form damper loss of finished air phases
+        self.touch_downs = 0
+        self.lift_offs = 0
+        self.jams = 0
+        self.inconsistent_starts = 0
+        self.rhs_evaluations = 0
+        self.steps = 0
+        self.event_times = []
+        self.mode_log = []
+
+        # Error norm: RMS over the mechanical and motor states and the anchors. The energy
+        # quadratures (and the current slot when it is algebraic) get an infinite scale; the
+        # tolerances are scaled so that SciPy's RMS over all slots equals the RMS over the
+        # controlled ones. Omega's scale is atol + rtol*pi (only its phase matters): its
+        # relative tolerance is zero, set on each solver after construction.
+        controlled = ([IX, IZ, ITH, IVX, IVZ, IW_BODY, IOM, IW] + ([II] if robot.L > 0 else [])
+                      + list(range(IXI, IXI + n)))
+        k = math.sqrt(len(controlled) / self.n_state)
+        self.rtol = np.full(self.n_state, rtol * k)
+        self.atol = np.full(self.n_state, math.inf)
+        self.atol[controlled] = atol * k
+        self.rtol[IOM] = 0.0
+        self.atol[IOM] = (atol + rtol * math.pi) * k
+        self.rtol_validated = np.maximum(self.rtol, 100 * _EPS)
+
+        # Watched functions: 4 slots per cilium, +inf where unused.
+        self.recording = False
+        self.stage_min = np.full((n, 4), math.inf)
+
+    # -- one cilium, all of its terms -----------------------------------------------------
+
+    def cilium(self, i, t, y):
+        """Everything cilium i contributes at (t, y) in its current mode.
+
+        Returns (F_x, F_z, torque, xi dot, damper power, friction power, watch), watch being the
+        4 event functions of the mode (positive while the mode holds, +inf where unused).
+        """
+        robot = self.robot
+        mode = self.modes[i]
+        inf = math.inf
+        if mode == AIR:
+            _, Tz, _, _ = robot.air_tip(i, t, y, self.air[i])
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, (Tz, inf, inf, inf)
+        X, Z, th = y[IX], y[IZ], y[ITH]
+        xi = y[IXI + i]
+        tip = robot.surface(i, X, Z, th, y[IVX], y[IVZ], y[IW_BODY], xi)
+        mup, mum = robot.mup[i], robot.mum[i]
+        F0x, F0z, F1x, F1z = tip.F0x, tip.F0z, tip.F1x, tip.F1z
+        fwd_margin = F0x + mup * F0z              # >= 0 inside the forward edge
+        bwd_margin = mum * F0z - F0x              # >= 0 inside the backward edge
+        if mode == STICK or mode == JAM:
+            xidot = 0.0
+        else:
+            xidot = robot.slip_rate(i, tip, mode)
+        Fx = F0x + xidot * F1x
+        Fz = F0z + xidot * F1z
+        hs_dot = tip.hs_dot0 - xidot * tip.erx
+        phis_dot = tip.phis_dot0 + xidot * tip.erz / tip.hs
+        p_damp = robot.ch[i] * hs_dot * hs_dot + robot.cp[i] * phis_dot * phis_dot
+        p_fric = -Fx * xidot
+        # The force acts at the tip (xi, 0): torque (T_x - X) F_z - (T_z - Z) F_x.
+        torque = (xi - X) * Fz + Z * Fx
+        if mode == STICK:
+            watch = (fwd_margin, bwd_margin, F0z, inf)
+        elif mode == SLIP_FWD:
+            watch = (-fwd_margin, Fz, F1x + mup * F1z, inf)
+        elif mode == SLIP_BWD:
+            watch = (-bwd_margin, Fz, F1x - mum * F1z, inf)
+        else:                                     # JAM
+            if self.jam_side[i] > 0:
+                D, num = F1x + mup * F1z, fwd_margin
+                margin = -fwd_margin
+            else:
+                D, num = F1x - mum * F1z, -bwd_margin
+                margin = -bwd_margin
+            # The slip's F_z times D: D F0_z - num F1_z (num = the slip rate's numerator).
+            product = D * F0z - num * F1z
+            if self.jam_sub[i] == 1:              # D <= 0 at the segment's start
+                watch = (margin, F0z, -D, inf)
+            else:                                 # D > 0 but that slip's F_z < 0
+                watch = (margin, F0z, D, -product)
+        return Fx, Fz, torque, xidot, p_damp, p_fric, watch
+
+    def rhs(self, t, y):
+        self.rhs_evaluations += 1
+        robot = self.robot
+        X, Z, th, vx, vz, thd = y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY]
+        w = y[IW]
+        I, I_dot, w_dot, tau_m, Fmx, Fmz, arm_x, arm_z = robot.motor(t, y)
+        M, J, g = robot.M, robot.J, robot.g
+
+        # Eqs. 1-3 under the anchored law.
+        Ax = Fmx + M * g * math.sin(robot.slope) - robot.cd * vx
+        Az = Fmz - M * g * math.cos(robot.slope) - robot.cd * vz
+        Ath = arm_x * Fmz - arm_z * Fmx - tau_m
+        dxi = [0.0] * self.n
+        p_damp = p_fric = 0.0
+        record = self.recording
+        for i in range(self.n):
+            Fx, Fz, torque, xidot, pd, pf, watch = self.cilium(i, t, y)
+            Ax += Fx
+            Az += Fz
+            Ath += torque
+            dxi[i] = xidot
+            p_damp += pd
+            p_fric += pf
+            if record:
+                row = self.stage_min[i]
+                for k in range(4):
+                    if watch[k] < row[k]:
+                        row[k] = watch[k]
+
+        p_ecc = Fmx * (vx - thd * arm_z) + Fmz * (vz + thd * arm_x)
+        p_tau = -tau_m * thd
+        p_drag = robot.cd * (vx * vx + vz * vz)
+        return np.array([vx, vz, thd, Ax / M, Az / M, Ath / J, w, w_dot, I_dot] + dxi
+                        + [p_ecc, p_tau, p_damp, p_fric, p_drag])
+
+    def watch_values(self, t, y):
+        return np.array([self.cilium(i, t, y)[6] for i in range(self.n)])
+
+    def watch_value(self, i, k, t, y):
+        return self.cilium(i, t, y)[6][k]
+
+    @staticmethod
+    def eps_table(modes):
+        """The threshold eps of every slot, by mode."""
+        rows = []
+        for m in modes:
+            if m == AIR:
+                rows.append((EPS_LENGTH, math.inf, math.inf, math.inf))
+            elif m == JAM:
+                rows.append((EPS_FORCE, EPS_FORCE, EPS_DENOM, EPS_PRODUCT))
+            else:
+                rows.append((EPS_FORCE, EPS_FORCE, EPS_DENOM, math.inf))
+        return np.array(rows)
+
+    # -- energy -------------------------------------------------------------------------------
+
+    def mechanical_energy(self, t, y):
+        """Kinetic + gravity potential (surface frame) + every cilium's elastic energy."""
+        robot = self.robot
+        E = (0.5 * robot.M * (y[IVX] ** 2 + y[IVZ] ** 2) + 0.5 * robot.J * y[IW_BODY] ** 2
+             + robot.M * robot.g * (y[IZ] * math.cos(robot.slope) - y[IX] * math.sin(robot.slope)))
+        for i in range(self.n):
+            E += self.cilium_elastic(i, t, y)
+        return E
+
+    def cilium_elastic(self, i, t, y):
+        robot = self.robot
+        if self.modes[i] == AIR:
+            hs, ps, _, _ = robot.air_shape(i, t, self.air[i])
+            return robot.elastic(i, hs, ps)
+        tip = robot.surface(i, y[IX], y[IZ], y[ITH], 0.0, 0.0, 0.0, y[IXI + i])
+        return robot.elastic(i, tip.hs, tip.phis)
+
+    # -- mode decisions -------------------------------------------------------------------------
+
+    def decide_surface(self, i, t, y, tol=0.0, prefer=0.0):
+        """The mode of a tip anchored at y[xi_i]: stick, slip, air (lift-off) or jam.
+
+        Stick if F0 is in the cone (within tol); else the slip whose direction the stuck force
+        violates, if its denominator is positive and its F_z >= 0 (both: the direction of
+        `prefer`, the tip's velocity); else lift-off if F0_z <= 0; else a jam.
+        """
+        robot = self.robot
+        tip = robot.surface(i, y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY], y[IXI + i])
+        mup, mum = robot.mup[i], robot.mum[i]
+        fwd_margin = tip.F0x + mup * tip.F0z
+        bwd_margin = mum * tip.F0z - tip.F0x
+        if fwd_margin >= -tol and bwd_margin >= -tol:
+            return STICK, 0
+        Df = tip.F1x + mup * tip.F1z
+        Db = tip.F1x - mum * tip.F1z
+        fwd_ok = bwd_ok = False
+        if fwd_margin < 0.0 and Df > 0.0:
+            fwd_ok = tip.F0z + robot.slip_rate(i, tip, SLIP_FWD) * tip.F1z >= 0.0
+        if bwd_margin < 0.0 and Db > 0.0:
+            bwd_ok = tip.F0z + robot.slip_rate(i, tip, SLIP_BWD) * tip.F1z >= 0.0
+        if fwd_ok and bwd_ok:
+            if prefer == 0.0:
+                prefer = 1.0 if -fwd_margin >= -bwd_margin else -1.0
+            return (SLIP_FWD if prefer > 0.0 else SLIP_BWD), 0
+        if fwd_ok:
+            return SLIP_FWD, 0
+        if bwd_ok:
+            return SLIP_BWD, 0
+        if tip.F0z <= 0.0:
+            return AIR, 0
+        return JAM, (1 if fwd_margin < 0.0 else -1)
+
+    def set_mode(self, i, t, y, mode, side=0):
+        """Switch cilium i, with the book-keeping of lift-offs, touch-downs and jams."""
+        old = self.modes[i]
+        robot = self.robot
+        if mode == AIR and old != AIR:
+            # Lift-off: the air phase starts from the current shape.
+            tip = robot.surface(i, y[IX], y[IZ], y[ITH], 0.0, 0.0, 0.0, y[IXI + i])
+            self.air[i] = (t, tip.hs, tip.phis)
+            self.air_energy[i] = robot.elastic(i, tip.hs, tip.phis)
+            self.lift_offs += 1
+        if mode == JAM and old != JAM:
+            self.jams += 1
+        self.modes[i] = mode
+        self.jam_side[i] = side if mode == JAM else 0
+
+    def touch_down(self, i, t, y):
+        """The tip anchors where it touches; the mode by the stick/slip rule at that instant."""
+        robot = self.robot
+        Tx, _, Tdx, _ = robot.air_tip(i, t, y, self.air[i])
+        hs, ps, _, _ = robot.air_shape(i, t, self.air[i])
+        self.air_loss += self.air_energy[i] - robot.elastic(i, hs, ps)
+        y[IXI + i] = Tx
+        self.modes[i] = STICK                 # provisional, so the surface rule applies
+        mode, side = self.decide_surface(i, t, y, prefer=Tdx)
+        if mode == AIR:
+            # Nothing admissible (possible only where a slip denominator is not positive):
+            # the tip is held, counted as a jam.
+            mode, side = JAM, (1 if Tdx > 0.0 else -1)
+        self.touch_downs += 1
+        self.modes[i] = STICK
+        self.set_mode(i, t, y, mode, side)
+
+    def switch(self, i, t, y, crossed):
+        """Cilium i's watched slots `crossed` have crossed at (t, y): its new mode."""
+        mode = self.modes[i]
+        if mode == AIR:
+            self.touch_down(i, t, y)
+            return
+        if mode in (SLIP_FWD, SLIP_BWD):
+            if 1 in crossed:                  # F_z of the slip reached 0: lift-off
+                self.set_mode(i, t, y, AIR)
+                return
+            if 2 in crossed and 0 not in crossed:
+                # The denominator reached 0: stick if F0 is in the cone or on its edge.
+                new, side = self.decide_surface(i, t, y, tol=EPS_FORCE)
+                if new != STICK:
+                    new, side = JAM, (1 if mode == SLIP_FWD else -1)
+                self.set_mode(i, t, y, new, side)
+                return
+            new, side = self.decide_surface(i, t, y)
+            self.set_mode(i, t, y, new, side)
+            return
+        if mode == JAM:
+            if 1 in crossed:                  # F0_z reached 0: lift-off
+                self.set_mode(i, t, y, AIR)
+                return
+            if 0 in crossed:                  # F0 back on the violated edge
+                new, side = self.decide_surface(i, t, y)
+                self.set_mode(i, t, y, new, side)
+                return
+            # The denominator turned positive or that slip's F_z reached 0: slip if admissible.
+            new, side = self.decide_surface(i, t, y)
+            slip = SLIP_FWD if self.jam_side[i] > 0 else SLIP_BWD
+            if new == slip:
+                self.set_mode(i, t, y, new)
+            return
+        # STICK
+        new, side = self.decide_surface(i, t, y)
+        self.set_mode(i, t, y, new, side)
+
+    def segment_setup(self, t, y):
+        """Jam sub-states, watched values and location levels at a segment's start."""
+        robot = self.robot
+        self.jam_sub = [0] * self.n
+        for i in range(self.n):
+            if self.modes[i] == JAM:
+                tip = robot.surface(i, y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY],
+                                    y[IXI + i])
+                if self.jam_side[i] > 0:
+                    D = tip.F1x + robot.mup[i] * tip.F1z
+                else:
+                    D = tip.F1x - robot.mum[i] * tip.F1z
+                self.jam_sub[i] = 1 if D <= 0.0 else 2
+        u = self.watch_values(t, y)
+        eps = self.eps_table(self.modes)
+        # A function is located at its zero; one that starts at or below 0 (it has just been
+        # switched to) at -eps; one that starts below -eps is inconsistent and not watched.
+        level = np.where(u > 0.0, 0.0, -eps)
+        bad = (u < -eps) & np.isfinite(eps)
+        if np.any(bad):
+            self.inconsistent_starts += int(np.count_nonzero(bad))
+            level[bad] = -math.inf
+        return u, eps, level
+
+    def log_modes(self, t):
+        self.mode_log.append((float(t), tuple(MODE_NAMES[m] for m in self.modes)))
+
+    # -- events ---------------------------------------------------------------------------------
+
+    def locate(self, i, k, level, dense, t_lo, u_lo, t_hi, u_hi):
+        """Illinois method for watch[i][k] = level; returns the far side of the final bracket."""
+        f_lo, f_hi = u_lo - level, u_hi - level
+        last = 0
+        for _ in range(400):
+            if t_hi - t_lo <= max(self.event_tol, 4.0 * np.spacing(t_hi)):
+                break
+            denom = f_hi - f_lo
+            t_c = t_lo - f_lo * (t_hi - t_lo) / denom if denom != 0.0 else 0.5 * (t_lo + t_hi)
+            if not (t_lo < t_c < t_hi):
+                t_c = 0.5 * (t_lo + t_hi)
+            f_c = self.watch_value(i, k, t_c, dense(t_c)) - level
+            if f_c < 0.0:
+                t_hi, f_hi = t_c, f_c
+                if last == 1:
+                    f_lo *= 0.5
+                last = 1
+            else:
+                t_lo, f_lo = t_c, f_c
+                if last == -1:
+                    f_hi *= 0.5
+                last = -1
+        return t_hi
+
+    # -- the run ------------------------------------------------------------------------------
+
+    def initial_state(self):
+        robot = self.robot
+        body = robot.params["body"]
+        n = self.n
+        y = np.zeros(self.n_state)
+        z0 = body["z0_m"]
+        self.equilibrium = None
+        if isinstance(z0, str):
+            if z0 != "equilibrium":
+                raise ValueError(f"body.z0_m = {z0!r}")
+            eq = equilibrium_anchored(robot.params)
+            self.equilibrium = eq
+            y[IX], y[IZ], y[ITH] = eq["x_m"], eq["z_m"], eq["theta_rad"]
+            for i in range(n):
+                if eq["modes"][i] == "air":
+                    self.modes[i] = AIR
+                    self.air[i] = (0.0, robot.h[i], robot.phi[i])
+                else:
+                    y[IXI + i] = eq["anchors_m"][i]
+                    self.modes[i] = STICK
+        else:
+            y[IX], y[IZ], y[ITH] = float(body["x0_m"]), float(z0), float(body["theta0_rad"])
+            for i in range(n):
+                Tx, Tz = robot.undeformed_tip(i, y[IX], y[IZ], y[ITH])
+                if Tz < -TOUCH_TOLERANCE:
+                    raise ValueError(
+                        f"body.z0_m = {float(z0)!r} puts tip {i} {-Tz:.3g} m below the surface: "
+                        "the anchored law has no penetration (use contact.law = 'printed' for "
+                        "Table I's printed 0.0345 m)"
+                    )
+                self.air[i] = (0.0, robot.h[i], robot.phi[i])
+                if Tz <= TOUCH_TOLERANCE:
+                    y[IXI + i] = Tx
+                    self.modes[i] = STICK
+                else:
+                    self.modes[i] = AIR
+        y[IOM] = robot.Omega0
+        if robot.L == 0.0:
+            y[II] = (robot.voltage(0.0) - robot.KE * y[IW]) / robot.R
+        # Modes at t = 0: a tip within eps of a cone edge starts stuck; touch-down rule otherwise.
+        for i in range(n):
+            if self.modes[i] != AIR:
+                mode, side = self.decide_surface(i, 0.0, y, tol=EPS_FORCE)
+                if mode == AIR:
+                    mode, side = JAM, 1
+                self.modes[i] = STICK
+                self.set_mode(i, 0.0, y, mode, side)
+        return y
+
+    def record(self, t, y):
+        anchors = [y[IXI + i] if self.modes[i] != AIR else math.nan for i in range(self.n)]
+        contacts = sum(1 for m in self.modes if m != AIR)
+        row = (t, y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY], y[IOM], y[IW], contacts)
+        return row, anchors, list(self.modes)
+
+    def run(self, duration_s, rate_hz):
+        robot = self.robot
+        T = float(duration_s)
+        n_samples = int(math.floor(T * rate_hz * (1.0 + 1e-12))) + 1
+        sample_t = [k / rate_hz for k in range(n_samples)]
+        rows, anchors, modes_out = [], [], []
+
+        def keep(sample):
+            rows.append(sample[0])
+            anchors.append(sample[1])
+            modes_out.append(sample[2])
+
+        breakpoints = sorted(float(b) for b in robot.duty_t if 0.0 < b < T)
+        y = self.initial_state()
+        t = 0.0
+        self.energy_start = self.mechanical_energy(t, y)
+        self.log_modes(t)
+        keep(self.record(t, y))
+        next_sample = 1
+        h_next = self.first_step if self.first_step > 0 else None
+
+        while t < T:
+            t_bound = next((b for b in breakpoints if b > t), T)
+            y = np.array(y, dtype=float)
+            if robot.L == 0.0:
+                y[II] = (robot.voltage(t) - robot.KE * y[IW]) / robot.R
+            first = None if h_next is None else min(h_next, t_bound - t)
+            solver = DOP853(self.rhs, t, y, t_bound, max_step=self.max_step,
+                            rtol=self.rtol_validated, atol=self.atol, first_step=first)
+            solver.rtol = self.rtol                     # Omega: no relative part
+            u_start, eps, level = self.segment_setup(t, y)
+            watched = np.isfinite(level)
+            while True:
+                self.stage_min.fill(math.inf)
+                self.recording = True
+                message = solver.step()
+                self.recording = False
+                if solver.status == "failed":
+                    raise RuntimeError(f"integration failed at t = {solver.t!r} s: {message}")
+                self.steps += 1
+                if self.steps > self.max_steps:
+                    raise RuntimeError(f"more than {self.max_steps} steps at t = {solver.t} s")
+                if not np.all(np.isfinite(solver.y)):
+                    bad = int(np.flatnonzero(~np.isfinite(solver.y))[0])
+                    raise RuntimeError(f"non-finite state component {bad} at t = {solver.t} s")
+                t0, t1, y1 = solver.t_old, solver.t, solver.y
+                u_end = self.watch_values(t1, y1)
+                brackets = {}
+                for i, k in zip(*np.nonzero(watched & (u_end < -eps))):
+                    brackets[(i, k)] = (t1, u_end[i, k])
+                dense = None
+                # Dips inside the step: seen at a stage, searched for on the dense output.
+                dipped = watched & (self.stage_min < -eps) & ~(u_end < -eps)
+                for i, k in zip(*np.nonzero(dipped)):
+                    if dense is None:
+                        dense = solver.dense_output()
+                    for j in range(1, 16):
+                        t_probe = t0 + (t1 - t0) * j / 16.0
+                        u_probe = self.watch_value(i, k, t_probe, dense(t_probe))
+                        if u_probe < -eps[i, k]:
+                            brackets[(i, k)] = (t_probe, u_probe)
+                            break
+                if brackets:
+                    if dense is None:
+                        dense = solver.dense_output()
+                    t_event = min(
+                        self.locate(i, k, level[i, k], dense, t0, u_start[i, k], *brackets[(i, k)])
+                        for (i, k) in brackets
+                    )
+                    t_end = t_event
+                    y_end = y1 if t_event == t1 else dense(t_event)
+                else:
+                    t_end, y_end = t1, y1
+
+                # Samples in (t0, t_end] of this (possibly shortened) step.
+                while next_sample < n_samples and sample_t[next_sample] <= t_end:
+                    ts = sample_t[next_sample]
+                    if ts == t_end:
+                        ys = y_end
+                    else:
+                        if dense is None:
+                            dense = solver.dense_output()
+                        ys = dense(ts)
+                    keep(self.record(ts, ys))
+                    next_sample += 1
+
+                if brackets:
+                    # Every function that has crossed by t_event switches its cilium now.
+                    y_event = np.array(y_end, dtype=float)
+                    u_event = self.watch_values(t_end, y_event)
+                    crossed = watched & (u_event < level)
+                    by_cilium = {}
+                    for i, k in zip(*np.nonzero(crossed)):
+                        by_cilium.setdefault(int(i), set()).add(int(k))
+                    for i in sorted(by_cilium):
+                        self.switch(i, t_end, y_event, by_cilium[i])
+                    self.event_times.append(t_end)
+                    self.log_modes(t_end)
+                    h_next = solver.h_abs
+                    t, y = t_end, y_event
+                    break
+                u_start = u_end
+                if solver.status == "finished":
+                    h_next = solver.h_abs
+                    t, y = t1, np.array(y1, dtype=float)
+                    break
+
+        # A last sample that rounding put a hair beyond T.
+        while next_sample < n_samples:
+            keep(self.record(sample_t[next_sample], y))
+            next_sample += 1
+
+        # Energy audit (MODEL.md, "The energy audit").
+        self.t_end, self.y_end = t, y
+        loss_open = sum(
+            self.air_energy[i] - self.cilium_elastic(i, t, y)
+            for i in range(self.n) if self.modes[i] == AIR
+        )
+        IE = self.IE
+        W_ecc, W_tau, D_damp, D_fric, D_drag = (float(v) for v in y[IE:IE + N_ENERGY])
+        D_damp += self.air_loss + loss_open
+        E_end = self.mechanical_energy(t, y)
+        self.energy = {
+            "work_eccentric_j": W_ecc,
+            "work_reaction_torque_j": W_tau,
+            "dissipated_dampers_j": D_damp,
+            "dissipated_friction_j": D_fric,
+            "dissipated_drag_j": D_drag,
+            "mechanical_energy_start_j": self.energy_start,
+            "mechanical_energy_end_j": E_end,
+            "energy_created_j": (E_end - self.energy_start) - W_ecc - W_tau
+                                + D_damp + D_fric + D_drag,
+        }
+        return rows, anchors, modes_out
+
+
+def simulate_anchored_reference(params, duration_s, rate_hz=1000.0, rtol=1e-10, atol=1e-13,
+                                info=None):
+    """Run the anchored law for duration_s and sample it at t = k / rate_hz (dense output).
+
+    Returns a dict of NumPy arrays keyed by COLUMNS, plus "anchor_m" (samples x n, nan in the
+    air) and "mode" (samples x n mode names; "jam" is a tip held stuck outside its cone). A
+    sample at an event instant shows the modes before the switch.
+
+    If `info` is a dict it receives touch_downs, lift_offs, jams, mode_log (time and the tuple
+    of mode names at t = 0 and after every event instant), energy (the audit), equilibrium
+    (equilibrium_anchored's dict, or None for a numeric z0), rhs_evaluations, steps, events,
+    event_times_s, final_modes and inconsistent_starts (event functions that started a segment
+    below -eps and were therefore not watched; 0 in a healthy run).
+    """
+    robot = _Robot(params)
+    sim = _Simulation(robot, rtol, atol)
+    rows, anchors, modes = sim.run(duration_s, rate_hz)
+    data = np.array(rows, dtype=float).reshape(-1, len(COLUMNS))
+    out = {name: data[:, j].copy() for j, name in enumerate(COLUMNS)}
+    out["contacts"] = out["contacts"].astype(np.int32)
+    out["anchor_m"] = np.array(anchors, dtype=float).reshape(-1, robot.n)
+    out["mode"] = np.array([[MODE_NAMES[m] for m in row] for row in modes],
+                           dtype="<U13").reshape(-1, robot.n)
+    if info is not None:
+        info["touch_downs"] = sim.touch_downs
+        info["lift_offs"] = sim.lift_offs
+        info["jams"] = sim.jams
+        info["mode_log"] = sim.mode_log
+        info["energy"] = dict(sim.energy)
+        info["equilibrium"] = sim.equilibrium
+        info["rhs_evaluations"] = sim.rhs_evaluations
+        info["steps"] = sim.steps
+        info["events"] = len(sim.event_times)
+        info["event_times_s"] = np.array(sim.event_times)
+        info["final_modes"] = [MODE_NAMES[m] for m in sim.modes]
+        info["inconsistent_starts"] = sim.inconsistent_starts
+    return out
