@@ -37,7 +37,10 @@ def test_result_columns_and_samples(run):
     assert list(run.columns[: len(STATE_COLUMNS)]) == STATE_COLUMNS
     assert len(run) == 101  # t = 0, 5 ms, ..., 0.5 s
     np.testing.assert_allclose(run["t_s"], np.arange(101) / 200.0, rtol=0, atol=1e-15)
-    assert run["x_m"][0] == 0.05
+    # The anchored rest: 0.8146 mm forward of X_G0 = 0.05 m (docs/model.md).
+    assert abs(run["x_m"][0] - 0.05081459791941925) < 1e-15
+    assert run.contact_law == "anchored"
+    assert run.start["modes"] == ["stick"] * 7 + ["slip_forward"]
     assert run.status == "ok" and run.ok and run.error is None
     assert run.params == load_params()
     assert run.summary["duration_s"] == 0.5

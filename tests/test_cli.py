@@ -267,10 +267,10 @@ def test_params_toml_round_trip(tmp_path):
         "--set",
         "contact.friction_law=smooth",
     ]
-    result = invoke("params", "--preset", "table1-printed", *sets, "--toml", str(path))
+    result = invoke("params", "--preset", "paper-literal", *sets, "--toml", str(path))
     assert result.exit_code == 0, result.output
     expected = load_params(
-        "table1-printed",
+        "paper-literal",
         overrides={
             "cilia.count": 4,
             "cilia.root_x_m": [0.03, 0.01, -0.01, -0.03],

@@ -49,12 +49,14 @@ TABLE_1 = {
     "motor.duty": 1.0,
     "motor.reaction_torque": "physical",
     "motor.gravity_load_torque": False,
+    "contact.law": "anchored",
+    "contact.tip_friction": "isotropic",
     "contact.friction_law": "coulomb",
     "contact.smooth_velocity_m_s": 1.0e-4,
     "contact.unilateral": True,
     "solver.method": "dop853",
-    "solver.rtol": 1e-8,
-    "solver.atol": 1e-11,
+    "solver.rtol": 1e-10,
+    "solver.atol": 1e-13,
     "solver.max_step_s": math.inf,
     "solver.first_step_s": 0.0,
     "solver.max_steps": 100_000_000,
@@ -106,16 +108,19 @@ def test_model_defaults_equal_the_table1_preset():
     assert load_params(preset=None) == load_params("table1") == Params()
 
 
-def test_table1_printed_differs_only_in_the_start_height():
-    printed = load_params("table1-printed")
-    assert printed.body.z0_m == 0.0345
-    assert printed == load_params(overrides={"body.z0_m": 0.0345})
+def test_paper_presets_differ_from_table1_in_the_law_tolerances_and_start():
+    paper = load_params("paper")
+    printed = {"contact.law": "printed", "solver.rtol": 1e-8, "solver.atol": 1e-11}
+    assert paper == load_params(overrides=printed)
+    literal = load_params("paper-literal")
+    assert literal.body.z0_m == 0.0345
+    assert literal == load_params(overrides={**printed, "body.z0_m": 0.0345})
 
 
 def test_unknown_preset_lists_the_valid_ones():
     err = refusal(preset="tabel1")
     assert err.key == "preset"
-    assert '"tabel1"' in str(err) and '"table1"' in str(err) and '"table1-printed"' in str(err)
+    assert '"tabel1"' in str(err) and '"table1"' in str(err) and '"paper-literal"' in str(err)
 
 
 def test_core_dict_layout():
@@ -163,7 +168,7 @@ def test_the_core_accepts_the_resolved_dict():
 
     _core.validate(load_params().to_core_dict())
     _core.validate(
-        load_params("table1-printed", overrides={"motor.duty": [[0, 0.5], [1, 1]]}).to_core_dict()
+        load_params("paper-literal", overrides={"motor.duty": [[0, 0.5], [1, 1]]}).to_core_dict()
     )
 
 
@@ -174,7 +179,7 @@ def test_precedence_preset_then_config_then_overrides(tmp_path):
     config = write(
         tmp_path, "[body]\nmass_kg = 2.0\ninertia_kg_m2 = 0.03\n[cilia]\nangle_deg = 60\n"
     )
-    params = load_params("table1-printed", config=config, overrides={"body.mass_kg": 3.0})
+    params = load_params("paper-literal", config=config, overrides={"body.mass_kg": 3.0})
     assert params.body.mass_kg == 3.0  # override over config
     assert params.body.inertia_kg_m2 == 0.03  # config over preset
     assert params.cilia.angle_deg == 60.0
@@ -488,7 +493,7 @@ def test_toml_round_trip(tmp_path, overrides):
     assert load_params(config=path) == params
     assert load_params(config=path).to_core_dict() == params.to_core_dict()
     # the file is complete: no preset under it changes the result
-    assert load_params(preset="table1-printed", config=path) == params
+    assert load_params(preset="paper-literal", config=path) == params
     tomllib.loads(text)
 
 

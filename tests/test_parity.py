@@ -44,7 +44,9 @@ CASES = {
 
 @pytest.mark.parametrize("overrides", CASES.values(), ids=CASES.keys())
 def test_core_matches_the_reference(overrides):
-    result = ciliahop.simulate(DURATION_S, overrides={**overrides, **TIGHT}, rate_hz=RATE_HZ)
+    result = ciliahop.simulate(
+        DURATION_S, preset="paper", overrides={**overrides, **TIGHT}, rate_hz=RATE_HZ
+    )
     info: dict = {}
     reference = rm.simulate_reference(
         result.params.to_core_dict(), DURATION_S, rate_hz=RATE_HZ, info=info

@@ -1,5 +1,5 @@
-"""Properties over random valid robots (hypothesis): mirror symmetry, determinism, batches
-equal to single runs, and sane summaries."""
+"""Properties over random valid robots under both contact laws (hypothesis): mirror symmetry,
+determinism, batches equal to single runs, and sane summaries."""
 
 from __future__ import annotations
 
@@ -28,7 +28,11 @@ robots = st.fixed_dictionaries(
         "motor.initial_angle_rad": st.floats(0.0, 2 * math.pi),
         "body.theta0_rad": st.floats(-0.01, 0.01),
         "environment.gravity_m_s2": st.sampled_from([5e-4, 1e-2, 0.1]),
+        "contact.law": st.sampled_from(["anchored", "printed"]),
     }
+).map(
+    # The anchored rest is defined for level tips: θ0 = 0 under that law.
+    lambda r: {**r, "body.theta0_rad": 0.0} if r["contact.law"] == "anchored" else r
 )
 
 # Derandomized: the same examples every run, so that CI cannot turn on a lucky draw.
@@ -85,6 +89,12 @@ def test_summaries_are_consistent_with_the_columns(robot):
     # Dissipation never decreases (to the round-off of the dense output between steps).
     dissipated = r["energy_dissipated_j"]
     assert np.all(np.diff(dissipated) >= -4 * np.finfo(float).eps * dissipated.max())
+    # The energy audit: its running column ends at the summary's figure, and under the anchored
+    # law nothing is created beyond integration error.
+    assert math.isclose(r["energy_created_j"][-1], s["energy_created_j"], rel_tol=1e-9, abs_tol=1e-18)
+    if robot["contact.law"] == "anchored":
+        budget = s["work_eccentric_j"] + s["dissipated_dampers_j"] + s["dissipated_friction_j"]
+        assert abs(s["energy_created_j"]) <= 1e-6 * budget + 1e-16
     flying = r["contacts"] == 0
     if np.any(flying):
         assert s["max_hop_height_m"] == max(0.0, np.max(r["clearance_m"][flying]))

@@ -234,20 +234,33 @@ impl<'a, S: Stepper> Driver<'a, S> {
             if !(g0 >= 0.0 && (g1 < 0.0 || minimum < 0.0)) {
                 continue;
             }
+            // Slots that read a few components interpolate only those.
+            let inputs = self.model.law.slot_inputs(k);
+            let stepper = &self.stepper;
+            let interpolate = |theta: f64, y: &mut Vec<f64>| match &inputs {
+                Some(ix) => stepper.dense_components(theta, ix, y),
+                None => stepper.dense(theta, y),
+            };
             let mut hi = theta_event.min(1.0);
             let mut g_hi = if hi < 1.0 {
-                self.stepper.dense(hi, y_dense);
+                interpolate(hi, y_dense);
                 self.model.event_value(t + hi * h_try, y_dense, k, dy)
             } else {
                 g1
             };
+            // A function that crosses by the step's end but not by an earlier event crosses after
+            // it; the printed law (whole evaluations) still looks for a double crossing there.
+            let dips_only = g1 >= 0.0 || inputs.is_none();
+            if !events::crossed(g0, g_hi) && !dips_only {
+                continue;
+            }
             if !events::crossed(g0, g_hi) {
                 // Only a stage went below zero: look for the dip on the dense output.
                 const PROBES: usize = 16;
                 let mut found = false;
                 for j in 1..PROBES {
                     let theta = hi * j as f64 / PROBES as f64;
-                    self.stepper.dense(theta, y_dense);
+                    interpolate(theta, y_dense);
                     let g = self.model.event_value(t + theta * h_try, y_dense, k, dy);
                     if events::crossed(g0, g) {
                         hi = theta;
@@ -260,11 +273,10 @@ impl<'a, S: Stepper> Driver<'a, S> {
                     continue;
                 }
             }
-            let stepper = &self.stepper;
             let model = &mut self.model;
             let root = events::locate(
                 |theta| {
-                    stepper.dense(theta, y_dense);
+                    interpolate(theta, y_dense);
                     model.event_value(t + theta * h_try, y_dense, k, dy)
                 },
                 0.0,

@@ -6,6 +6,9 @@
 
 use std::fmt;
 
+/// The most cilia bundles a robot may have.
+pub const MAX_CILIA: usize = 64;
+
 /// Where the body starts vertically.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum InitialHeight {
@@ -403,8 +406,8 @@ impl Params {
                 );
             }
         }
-        if self.cilia.is_empty() {
-            return bad("cilia.count", "= 0: must be an integer ≥ 1".into());
+        if self.cilia.is_empty() || self.cilia.len() > MAX_CILIA {
+            return bad("cilia.count", format!("= {}: must be an integer from 1 to {MAX_CILIA}", self.cilia.len()));
         }
         for (i, c) in self.cilia.iter().enumerate() {
             let key = |k: &str| format!("cilia.{k}[{i}]");

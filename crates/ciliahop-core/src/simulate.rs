@@ -159,7 +159,15 @@ pub fn simulate(params: &Params, options: &RunOptions, progress: &mut dyn FnMut(
     let dimension = model.dimension();
     match params.solver.method {
         Method::Dopri5 => Driver::new(model, options, Dopri5::new(dimension)).run(y0, start, progress),
-        Method::Dop853 => Driver::new(model, options, Dop853::new(dimension)).run(y0, start, progress),
+        // The smallest compiled size that holds the state (the printed law: 16; eight anchored
+        // cilia: 24), else the largest.
+        Method::Dop853 => match dimension {
+            0..=16 => Driver::new(model, options, Dop853::<16>::new(dimension)).run(y0, start, progress),
+            17..=24 => Driver::new(model, options, Dop853::<24>::new(dimension)).run(y0, start, progress),
+            25..=32 => Driver::new(model, options, Dop853::<32>::new(dimension)).run(y0, start, progress),
+            _ => Driver::new(model, options, Dop853::<{ BASE + crate::params::MAX_CILIA }>::new(dimension))
+                .run(y0, start, progress),
+        },
         Method::Rk4 => Driver::new(model, options, Rk4::new(dimension)).run(y0, start, progress),
     }
 }

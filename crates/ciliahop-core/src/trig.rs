@@ -65,9 +65,54 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
+/// atan2(y, x) for the small angles of a bent cilium: for x > 0 and |y| ≤ x/4 the Taylor series
+/// of atan(y/x) to z^25 (truncation below 1e-17); anything else goes to libm.
+#[inline]
+pub fn atan2_small(y: f64, x: f64) -> f64 {
+    if !(x > 0.0 && y.abs() <= 0.25 * x) {
+        return y.atan2(x);
+    }
+    let z = y / x;
+    let w = z * z;
+    // Horner in w: z (1 − w/3 + w²/5 − …), 13 terms.
+    const INVERSE_ODD: [f64; 13] = [
+        1.0,
+        1.0 / 3.0,
+        1.0 / 5.0,
+        1.0 / 7.0,
+        1.0 / 9.0,
+        1.0 / 11.0,
+        1.0 / 13.0,
+        1.0 / 15.0,
+        1.0 / 17.0,
+        1.0 / 19.0,
+        1.0 / 21.0,
+        1.0 / 23.0,
+        1.0 / 25.0,
+    ];
+    let mut acc = INVERSE_ODD[12];
+    for k in (0..12).rev() {
+        acc = INVERSE_ODD[k] - w * acc;
+    }
+    z * acc
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn atan2_small_matches_libm_to_an_ulp_or_two() {
+        let mut worst: f64 = 0.0;
+        for k in -2000..=2000 {
+            let y = k as f64 * 1.3e-4;
+            let x = 1.0 + 0.37 * (k as f64 * 0.01).sin();
+            let (ours, libm) = (atan2_small(y, x), y.atan2(x));
+            worst = worst.max((ours - libm).abs() / libm.abs().max(1e-300));
+        }
+        assert!(worst < 5e-16, "{worst}");
+        assert_eq!(atan2_small(1.0, -1.0), 1.0f64.atan2(-1.0));
+    }
 
     #[test]
     fn agrees_with_libm_to_about_an_ulp() {

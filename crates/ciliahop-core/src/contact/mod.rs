@@ -118,6 +118,15 @@ impl ContactLaw {
         }
     }
 
+    /// The state components slot k reads, where `slot_value` can evaluate it alone.
+    pub fn slot_inputs(&self, k: usize) -> Option<[usize; 7]> {
+        use crate::model::idx::*;
+        match self {
+            ContactLaw::Printed(_) => None,
+            ContactLaw::Anchored(_) => Some([X, Z, THETA, VX, VZ, THETA_DOT, anchored::anchor_index(k / 3)]),
+        }
+    }
+
     /// Cilia on the surface (the printed law: at or below it).
     pub fn contacts(&self) -> usize {
         match self {

@@ -93,7 +93,7 @@ impl PrintedLaw {
     }
 
     /// Eqs. 1-3's cilia terms: F_ix + f_i, F_iz and their torques, into `load`.
-    #[allow(clippy::too_many_arguments)]
+    #[inline]
     pub fn contribute(&mut self, p: &Params, surface: &Surface, pose: &Pose, load: &mut BodyLoad) {
         let unilateral = p.contact.unilateral;
         let n = p.cilia.len();

@@ -219,57 +219,76 @@ pub fn coupling() -> [[f64; EXTENDED]; EXTENDED] {
     a
 }
 
-pub struct Dop853 {
+/// DOP853 on states of up to `N` components (the run's `dimension` ≤ N; the rest is padding
+/// that stays zero). N is a compile-time size so that the stage loops unroll and vectorise;
+/// `simulate` picks the smallest of a few sizes that fits.
+pub struct Dop853<const N: usize = 16> {
     a: [[f64; EXTENDED]; EXTENDED],
+    dim: usize,
     /// k[0..12] the stages, k[12] = f(y1), k[13..16] the dense-output stages.
-    k: Vec<Vec<f64>>,
+    k: [[f64; N]; EXTENDED],
     t: f64,
-    y0: Vec<f64>,
-    y1: Vec<f64>,
+    y0: [f64; N],
+    y1: [f64; N],
     h: f64,
     dense_ready: bool,
     /// The 7 interpolation terms of the last step.
-    terms: Vec<Vec<f64>>,
-    /// Scratch: the weighted sum of the stages and the stage's state.
-    sum: Vec<f64>,
-    stage_y: Vec<f64>,
+    terms: [[f64; N]; 7],
+    stage_y: [f64; N],
 }
 
-impl Dop853 {
+impl<const N: usize> Dop853<N> {
     pub fn new(dimension: usize) -> Self {
+        assert!(dimension <= N, "DOP853<{N}> cannot hold {dimension} components");
         Dop853 {
             a: coupling(),
-            k: vec![vec![0.0; dimension]; EXTENDED],
+            dim: dimension,
+            k: [[0.0; N]; EXTENDED],
             t: 0.0,
-            y0: vec![0.0; dimension],
-            y1: vec![0.0; dimension],
+            y0: [0.0; N],
+            y1: [0.0; N],
             h: 0.0,
             dense_ready: false,
-            terms: vec![vec![0.0; dimension]; 7],
-            sum: vec![0.0; dimension],
-            stage_y: vec![0.0; dimension],
+            terms: [[0.0; N]; 7],
+            stage_y: [0.0; N],
         }
     }
 
     fn stage<F: FnMut(f64, &[f64], &mut [f64])>(&mut self, rhs: &mut F, i: usize) {
-        let dim = self.y0.len();
-        self.sum.fill(0.0);
+        let mut sum = [0.0; N];
         for (j, &aij) in self.a[i][..i].iter().enumerate() {
             if aij != 0.0 {
                 let k = &self.k[j];
-                for n in 0..dim {
-                    self.sum[n] += aij * k[n];
+                for n in 0..N {
+                    sum[n] += aij * k[n];
                 }
             }
         }
-        for n in 0..dim {
-            self.stage_y[n] = self.y0[n] + self.h * self.sum[n];
+        for n in 0..N {
+            self.stage_y[n] = self.y0[n] + self.h * sum[n];
         }
-        rhs(self.t + C[i] * self.h, &self.stage_y, &mut self.k[i]);
+        let dim = self.dim;
+        rhs(self.t + C[i] * self.h, &self.stage_y[..dim], &mut self.k[i][..dim]);
     }
 }
 
-impl Stepper for Dop853 {
+impl<const N: usize> Dop853<N> {
+    /// Component n of the 7th-order dense output at θ.
+    #[inline(always)]
+    fn interpolate(&self, theta: f64, n: usize) -> f64 {
+        debug_assert!(self.dense_ready, "prepare_dense must run before dense");
+        let th1 = 1.0 - theta;
+        let r = &self.terms;
+        self.y0[n]
+            + theta
+                * (r[0][n]
+                    + th1
+                        * (r[1][n]
+                            + theta * (r[2][n] + th1 * (r[3][n] + theta * (r[4][n] + th1 * (r[5][n] + theta * r[6][n]))))))
+    }
+}
+
+impl<const N: usize> Stepper for Dop853<N> {
     const ORDER: u32 = 8;
     const ADAPTIVE: bool = true;
     const ERROR_ORDER: u32 = 7;
@@ -287,47 +306,54 @@ impl Stepper for Dop853 {
         y1: &mut [f64],
         f1: &mut [f64],
     ) {
-        let dim = y.len();
+        let dim = self.dim;
         self.t = t;
         self.h = h;
-        self.y0.copy_from_slice(y);
-        self.k[0].copy_from_slice(f0);
+        self.y0[..dim].copy_from_slice(y);
+        self.k[0][..dim].copy_from_slice(f0);
         for i in 1..STAGES {
             self.stage(rhs, i);
         }
-        y1.copy_from_slice(y);
+        let mut y_new = self.y0;
         for (j, bj) in self.a[STAGES][..STAGES].iter().enumerate() {
             if *bj != 0.0 {
-                for n in 0..dim {
-                    y1[n] += h * bj * self.k[j][n];
+                for n in 0..N {
+                    y_new[n] += h * bj * self.k[j][n];
                 }
             }
         }
-        rhs(t + h, y1, &mut self.k[STAGES]);
-        f1.copy_from_slice(&self.k[STAGES]);
-        self.y1.copy_from_slice(y1);
+        rhs(t + h, &y_new[..dim], &mut self.k[STAGES][..dim]);
+        self.y1 = y_new;
+        y1.copy_from_slice(&y_new[..dim]);
+        f1.copy_from_slice(&self.k[STAGES][..dim]);
         self.dense_ready = false;
     }
 
     /// Hairer's combination of the 5th- and 3rd-order estimates (DOP853's `err`).
     fn error(&self, rtol: f64, atol: f64, scale: &[ErrorScale]) -> f64 {
+        // Component-wise sums over the stages, vectorised along the state.
+        let (mut err5, mut err3) = ([0.0; N], [0.0; N]);
+        for j in 0..STAGES {
+            let (e5, b) = (E5[j], self.a[STAGES][j]);
+            let k = &self.k[j];
+            for n in 0..N {
+                err5[n] += e5 * k[n];
+                err3[n] += b * k[n];
+            }
+        }
+        for &(j, v) in &BHH {
+            for n in 0..N {
+                err3[n] -= v * self.k[j][n];
+            }
+        }
         let (mut e5, mut e3) = (0.0, 0.0);
         let mut count = 0usize;
-        for n in 0..self.y0.len() {
-            let Some(sc) = tolerance_scale(self.y0[n], self.y1[n], rtol, atol, scale[n]) else {
-                continue;
-            };
-            let (mut err5, mut err3) = (0.0, 0.0);
-            for j in 0..STAGES {
-                err5 += E5[j] * self.k[j][n];
-                err3 += self.a[STAGES][j] * self.k[j][n];
+        for n in 0..self.dim {
+            if let Some(sc) = tolerance_scale(self.y0[n], self.y1[n], rtol, atol, scale[n]) {
+                count += 1;
+                e5 += (err5[n] / sc).powi(2);
+                e3 += (err3[n] / sc).powi(2);
             }
-            for &(j, v) in &BHH {
-                err3 -= v * self.k[j][n];
-            }
-            count += 1;
-            e5 += (err5 / sc).powi(2);
-            e3 += (err3 / sc).powi(2);
         }
         if e5 == 0.0 && e3 == 0.0 {
             return 0.0;
@@ -343,7 +369,7 @@ impl Stepper for Dop853 {
             self.stage(rhs, i);
         }
         let h = self.h;
-        for n in 0..self.y0.len() {
+        for n in 0..N {
             let dy = self.y1[n] - self.y0[n];
             let bspl = h * self.k[0][n] - dy;
             self.terms[0][n] = dy;
@@ -351,32 +377,31 @@ impl Stepper for Dop853 {
             self.terms[2][n] = dy - h * self.k[STAGES][n] - bspl;
         }
         for (row, d) in D.iter().enumerate() {
-            for n in 0..self.y0.len() {
-                let mut acc = 0.0;
-                for (j, &dj) in d.iter().enumerate() {
-                    if dj != 0.0 {
-                        acc += dj * self.k[j][n];
+            let mut acc = [0.0; N];
+            for (j, &dj) in d.iter().enumerate() {
+                if dj != 0.0 {
+                    let k = &self.k[j];
+                    for n in 0..N {
+                        acc[n] += dj * k[n];
                     }
                 }
-                self.terms[3 + row][n] = h * acc;
+            }
+            for n in 0..N {
+                self.terms[3 + row][n] = h * acc[n];
             }
         }
         self.dense_ready = true;
     }
 
     fn dense(&self, theta: f64, out: &mut [f64]) {
-        debug_assert!(self.dense_ready, "prepare_dense must run before dense");
-        let th1 = 1.0 - theta;
-        let r = &self.terms;
-        for n in 0..self.y0.len() {
-            out[n] = self.y0[n]
-                + theta
-                    * (r[0][n]
-                        + th1
-                            * (r[1][n]
-                                + theta
-                                    * (r[2][n]
-                                        + th1 * (r[3][n] + theta * (r[4][n] + th1 * (r[5][n] + theta * r[6][n]))))));
+        for (n, o) in out.iter_mut().enumerate().take(self.dim) {
+            *o = self.interpolate(theta, n);
+        }
+    }
+
+    fn dense_components(&self, theta: f64, indices: &[usize], out: &mut [f64]) {
+        for &n in indices {
+            out[n] = self.interpolate(theta, n);
         }
     }
 }

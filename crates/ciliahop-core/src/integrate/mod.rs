@@ -46,6 +46,16 @@ pub trait Stepper {
 
     /// The state at t + θh, θ ∈ [0, 1], of the last attempted step.
     fn dense(&self, theta: f64, out: &mut [f64]);
+
+    /// Only the components `indices` of `dense` (the others of `out` are left as they are):
+    /// event functions that read a few components locate cheaply.
+    fn dense_components(&self, theta: f64, indices: &[usize], out: &mut [f64]) {
+        let mut all = out.to_vec();
+        self.dense(theta, &mut all);
+        for &n in indices {
+            out[n] = all[n];
+        }
+    }
 }
 
 /// The per-component scale atol + rtol·|y| of SciPy's norm (0 for ignored components).
@@ -160,7 +170,7 @@ mod tests {
         let mut global = vec![];
         let mut dense = vec![];
         for steps in [4, 6, 8, 12] {
-            let (e, d) = fixed_step_error(&mut Dop853::new(2), steps, t_end);
+            let (e, d) = fixed_step_error(&mut Dop853::<2>::new(2), steps, t_end);
             global.push((t_end / steps as f64, e));
             dense.push((t_end / steps as f64, d));
         }

@@ -87,7 +87,7 @@ impl<'a> Model<'a> {
     }
 
     /// Eqs. 8-11 at (t, y): voltage, current, torques and the centrifugal force.
-    #[inline]
+    #[inline(always)]
     pub fn motor_output(&self, t_s: f64, y: &[f64]) -> motor::MotorOutput {
         let p = self.params;
         motor::evaluate(

@@ -161,7 +161,7 @@ impl AnchoredShape {
 }
 
 /// Eq. 6 with the shape of a cilium whose root is at `root` and whose tip is at (x, z).
-#[inline]
+#[inline(always)]
 pub fn anchored_shape(c: &Cilium, pose: &Pose, root: &Root, tip_x_m: f64, tip_z_m: f64) -> AnchoredShape {
     let (dx, dz) = (root.x_m - tip_x_m, root.z_m - tip_z_m);
     let length_m = (dx * dx + dz * dz).sqrt();
@@ -170,7 +170,7 @@ pub fn anchored_shape(c: &Cilium, pose: &Pose, root: &Root, tip_x_m: f64, tip_z_
     let (st, ct) = (pose.sin_theta, pose.cos_theta);
     let ux = ct * c.cos_angle - st * c.sin_angle;
     let uz = st * c.cos_angle + ct * c.sin_angle;
-    let bend_rad = (ux * sin_psi - uz * cos_psi).atan2(ux * cos_psi + uz * sin_psi);
+    let bend_rad = crate::trig::atan2_small(ux * sin_psi - uz * cos_psi, ux * cos_psi + uz * sin_psi);
     let length_rate0_m_s = cos_psi * root.vx_m_s + sin_psi * root.vz_m_s;
     let psi_rate0 = (cos_psi * root.vz_m_s - sin_psi * root.vx_m_s) / length_m;
     let bend_rate0_rad_s = psi_rate0 - pose.theta_dot_rad_s;
@@ -196,8 +196,11 @@ pub fn elastic_energy_j(c: &Cilium, length_m: f64, bend_rad: f64) -> f64 {
 #[inline]
 pub fn relaxed_shape(c: &Cilium, lift_length_m: f64, lift_bend_rad: f64, elapsed_s: f64) -> (f64, f64) {
     let decay = |stiffness: f64, damping: f64| {
-        if damping > 0.0 {
-            (-elapsed_s * stiffness / damping).exp()
+        let exponent = elapsed_s * stiffness / damping;
+        // Beyond 50 time constants the rest (2e-22 of the lift-off deflection) is below any
+        // tolerance; exp's slow underflow path is not worth it.
+        if damping > 0.0 && exponent < 50.0 {
+            (-exponent).exp()
         } else {
             0.0
         }

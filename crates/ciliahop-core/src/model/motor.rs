@@ -28,7 +28,7 @@ pub struct MotorOutput {
 
 /// Eqs. 8-11 at motor angle Ω, speed ω, current I (used only with an inductance) and pitch θ.
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 pub fn evaluate(
     m: &Motor,
     voltage_v: f64,

@@ -1,0 +1,45 @@
+"""Parity of the Rust core's anchored law with the slow, independent NumPy/SciPy reference
+(tests/reference_anchored.py, which never calls the core), on several parameter sets."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import ciliahop
+import numpy as np
+import pytest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import reference_anchored as ra  # noqa: E402
+
+DURATION_S = 2.0
+RATE_HZ = 100.0
+TIGHT = {"solver.rtol": 1e-11, "solver.atol": 1e-14}
+
+CASES = {
+    "table1": {},
+    "slope 5° downhill": {"environment.slope_deg": 5.0, "environment.gravity_m_s2": 2e-3},
+    "four cilia": {"cilia.count": 4, "cilia.root_x_m": [0.03, 0.01, -0.01, -0.03]},
+    "eq7 tip friction": {"contact.tip_friction": "eq7"},
+    "reversed motor, 60°": {"motor.supply_voltage_v": -2.5, "cilia.angle_deg": 60.0},
+    "soft bending cilium": {"cilia.rot_stiffness_n_m_rad": 3e-6, "cilia.rot_damping_n_m_s_rad": 3e-6},
+}
+
+
+@pytest.mark.parametrize("overrides", CASES.values(), ids=CASES.keys())
+def test_anchored_core_matches_the_reference(overrides):
+    result = ciliahop.simulate(DURATION_S, overrides={**overrides, **TIGHT}, rate_hz=RATE_HZ)
+    assert result.ok, result.error
+    info: dict = {}
+    reference = ra.simulate_anchored_reference(
+        result.params.to_core_dict(), DURATION_S, rate_hz=RATE_HZ, rtol=1e-11, atol=1e-14, info=info
+    )
+    assert len(reference["t_s"]) == len(result)
+    for name, tolerance in [("x_m", 1e-6), ("z_m", 1e-6), ("theta_rad", 1e-5)]:
+        error = np.max(np.abs(np.asarray(reference[name]) - result[name]))
+        assert error < tolerance, f"{name}: {error:.3e}"
+    assert info["touch_downs"] == result.stats["touch_down_events"]
+    assert info["lift_offs"] == result.stats["lift_off_events"]
+    assert result.stats["touch_down_events"] > 100
