@@ -10,8 +10,9 @@ import json
 import math
 import os
 import secrets
+import time
 import tomllib
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -22,6 +23,7 @@ import numpy.typing as npt
 from . import _core
 from .config import DEFAULT_PRESET, Params, load_params
 from .errors import ConfigError, SimulationError
+from .limits import check_memory, run_bytes, run_columns
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -200,6 +202,7 @@ def simulate(
     record_forces: bool = False,
     record_accelerations: bool = False,
     progress: Callable[[float], object] | None = None,
+    max_wall_s: float | None = None,
 ) -> Result:
     """Simulate one robot for `duration_s` seconds.
 
@@ -215,6 +218,9 @@ def simulate(
         record_accelerations: also record the body's accelerations (``ax_m_s2``, ``az_m_s2``,
             ``theta_ddot_rad_s2``), evaluated from the model at each sample.
         progress: called with the simulated time t_s about ten times a second of wall time.
+        max_wall_s: a wall-time budget (s): the run stops after it, as a `SimulationError`
+            of kind "WallTimeBudget" holding what was computed. None: no budget. (The step
+            budget is the config key `solver.max_steps`.)
 
     Returns:
         The `Result`, with ``status == "ok"``.
@@ -222,19 +228,27 @@ def simulate(
     Raises:
         ConfigError: for an invalid parameter or argument, before any work.
         SimulationError: when the integration fails (non-finite state, step size too small,
-            too many steps) or is interrupted; its `.result` holds every sample recorded up to
-            then.
+            too many steps), is interrupted (Ctrl-C) or exceeds `max_wall_s`; its `.result`
+            holds every sample recorded up to then.
     """
     duration_s, rate_hz = _check_run_arguments(duration_s, rate_hz)
     if progress is not None and not callable(progress):
         raise ConfigError("`progress` must be callable (it is called with t_s)", key="progress")
+    budget = _wall_budget(max_wall_s)
     params = load_params(preset, config, overrides)
+    _check_run_memory(params, duration_s, rate_hz, record_forces, record_accelerations)
     raised: list[BaseException] = []
+    started = time.perf_counter()
 
     def report(t_s: float) -> None:
         # the core stops the run when the callback raises; keep the exception to re-raise it
+        if budget is not None and time.perf_counter() - started > budget:
+            raised.append(_BudgetReached())
+            raise raised[-1]
+        if progress is None:
+            return
         try:
-            progress(t_s)  # type: ignore[misc]
+            progress(t_s)
         except BaseException as err:
             raised.append(err)
             raise
@@ -245,10 +259,17 @@ def simulate(
             duration_s,
             rate_hz,
             bool(record_forces),
-            None if progress is None else report,
+            None if progress is None and budget is None else report,
             record_accelerations=bool(record_accelerations),
         )
-    if raised:
+    if raised and isinstance(raised[0], _BudgetReached) and raw.get("error"):
+        raw["error"] = {
+            **raw["error"],
+            "kind": "WallTimeBudget",
+            "message": f"wall-time budget of {budget:g} s reached at t = "
+            f"{raw['error']['time_s']:.9f} s",
+        }
+    elif raised:
         raise raised[0]
     result = Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
     if result.status != "ok":
@@ -266,6 +287,7 @@ def simulate_batch(
     record_forces: bool = False,
     record_accelerations: bool = False,
     keep_samples: bool = True,
+    max_wall_s: float | None = None,
 ) -> list[Result]:
     """Simulate many variants of one robot in parallel (on the core's thread pool; set
     RAYON_NUM_THREADS to bound it).
@@ -279,6 +301,9 @@ def simulate_batch(
     with ``status == "failed"``, its `error` set and the samples recorded up to the failure,
     so that one bad point does not discard a whole sweep. Check `Result.ok`.
 
+    `max_wall_s` is a wall-time budget for each run (s): a run over it ends "failed" with the
+    error kind "WallTimeBudget". Ctrl-C stops every run and raises KeyboardInterrupt.
+
     With ``keep_samples=False`` no columns are kept (each result has zero rows) but the summary
     and statistics are those of a full run, sampled at `rate_hz`: the form for large sweeps.
 
@@ -287,10 +312,15 @@ def simulate_batch(
             or argument, before any run.
     """
     duration_s, rate_hz = _check_run_arguments(duration_s, rate_hz)
-    if isinstance(overrides_list, (Mapping, str, bytes)):
+    budget = _wall_budget(max_wall_s)
+    if isinstance(overrides_list, (Mapping, str, bytes)) or not isinstance(
+        overrides_list, Iterable
+    ):
         raise ConfigError(
-            "`overrides_list` must be a list of override dicts, one per run",
+            f"`overrides_list` = {overrides_list!r:.40}: must be a list of override dicts "
+            f"(or Params), one per run, not {type(overrides_list).__name__}",
             key="overrides_list",
+            value=overrides_list,
         )
     entries = list(overrides_list)
     base = load_params(preset, config) if any(not isinstance(e, Params) for e in entries) else None
@@ -311,6 +341,19 @@ def simulate_batch(
             raise err.prefixed(f"overrides[{i}]: ") from None
     if not params_list:
         return []
+    if keep_samples:
+        samples = (math.floor(duration_s * rate_hz) + 1) * len(params_list)
+        cilia = max(p.cilia.count for p in params_list)
+        columns = run_columns(
+            cilia, record_forces=record_forces, record_accelerations=record_accelerations
+        )
+        check_memory(
+            run_bytes(samples, columns),
+            f"{len(params_list)} runs × {samples // len(params_list):,} samples × {columns} "
+            "columns",
+            key="rate_hz",
+            hint="lower `rate_hz` or pass keep_samples=False",
+        )
     with _core_errors():
         raws = _core.simulate_batch(
             [p.to_core_dict() for p in params_list],
@@ -319,6 +362,7 @@ def simulate_batch(
             bool(record_forces),
             keep_samples=bool(keep_samples),
             record_accelerations=bool(record_accelerations),
+            max_wall_s=budget,
         )
     results = [
         Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
@@ -344,6 +388,30 @@ def _check_run_arguments(duration_s: Any, rate_hz: Any) -> tuple[float, float]:
             value=rate_hz,
         )
     return duration, rate
+
+
+class _BudgetReached(Exception):
+    """Raised in the progress callback to stop a run at its wall-time budget."""
+
+
+def _wall_budget(max_wall_s: Any) -> float | None:
+    return None if max_wall_s is None else _positive_finite("max_wall_s", max_wall_s, "s")
+
+
+def _check_run_memory(
+    params: Params, duration_s: float, rate_hz: float, record_forces: bool, accelerations: bool
+) -> None:
+    samples = math.floor(duration_s * rate_hz) + 1
+    columns = run_columns(
+        params.cilia.count, record_forces=record_forces, record_accelerations=accelerations
+    )
+    check_memory(
+        run_bytes(samples, columns),
+        f"`duration_s` × `rate_hz` = {duration_s:g} s × {rate_hz:g} Hz: {samples:,} samples × "
+        f"{columns} columns",
+        key="rate_hz",
+        hint="lower the rate",
+    )
 
 
 def _positive_finite(name: str, value: Any, unit: str) -> float:
@@ -418,6 +486,10 @@ def read_parquet(path: str | os.PathLike[str]) -> Result:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
+    if not isinstance(path, (str, os.PathLike)):
+        raise ConfigError(
+            f"`path` must be a file name, not {type(path).__name__}", key="path", value=path
+        )
     file = Path(path)
     if file.is_dir():
         raise ConfigError("is a directory, not a Parquet file", file=file)

@@ -22,6 +22,7 @@ from __future__ import annotations
 import difflib
 import json
 import math
+import os
 import re
 import textwrap
 import tomllib
@@ -33,7 +34,9 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
 
+from . import _toml
 from .errors import ConfigError
+from .ranges import check_ranges, range_text
 
 __all__ = [
     "DEFAULT_PRESET",
@@ -64,7 +67,7 @@ def format_value(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, int):
-        return str(value)
+        return str(value) if abs(value) < 10**21 else f"an integer of {len(f'{value:x}')} hex digits"
     if isinstance(value, float):
         if math.isnan(value):
             return "nan"
@@ -682,9 +685,16 @@ def load_params(
         layers.append(_Layer("config", config.to_dict()))
     elif isinstance(config, Mapping):
         layers.append(_Layer("config", _plain(dict(config))))
-    elif config is not None:
+    elif isinstance(config, (str, os.PathLike)):
         path = Path(config)
         layers.append(_read_toml(path, label=str(path), file=path))
+    elif config is not None:
+        raise ConfigError(
+            f"`config` = {config!r:.40}: must be a TOML file name, a dict of sections or a "
+            f"Params, not {type(config).__name__}",
+            key="config",
+            value=config,
+        )
     if overrides:
         if not isinstance(overrides, Mapping):
             raise ConfigError(
@@ -710,7 +720,7 @@ def _read_toml(path: Path, *, label: str, file: Path | None) -> _Layer:
     except OSError as err:
         raise ConfigError(f"cannot read the config file: {err.strerror}", file=shown) from None
     try:
-        data = tomllib.loads(text)
+        data = _toml.loads(text)
     except tomllib.TOMLDecodeError as err:
         msg = str(err)
         # tomllib (3.11) puts the position only in the message: "... (at line 3, column 7)"
@@ -760,6 +770,7 @@ def _resolve(layers: list[_Layer]) -> Params:
         raise locate(_translate(exc)) from None
     try:
         _check_consistency(params, origin)
+        check_ranges(params)
     except ConfigError as err:
         raise locate(err) from None
     return params
@@ -885,6 +896,14 @@ def parse_assignment(text: str) -> tuple[str, Any]:
     """Parse a command-line "key=value": the value is read as a TOML value (``0.5``, ``true``,
     ``[0.03, 0.01]``, ``"smooth"``), and a bare word that is not TOML is taken as a string
     (``contact.friction_law=smooth``)."""
+    if any(ord(ch) < 32 and ch != "\t" for ch in text):
+        bad = text.partition("=")[0].strip()
+        raise ConfigError(
+            f"`{bad}`: the value {text.partition('=')[2]!r} holds a newline or control "
+            "character; give one value on one line",
+            key=bad or None,
+            value=text,
+        )
     key, eq, raw = text.partition("=")
     key, raw = key.strip(), raw.strip()
     if not eq or not key:
@@ -892,11 +911,14 @@ def parse_assignment(text: str) -> tuple[str, Any]:
             f'"{text}" is not of the form key=value (e.g. motor.duty=0.5)', key=key or None
         )
     try:
-        value = tomllib.loads(f"v = {raw}")["v"]
-    except tomllib.TOMLDecodeError:
+        value = _toml.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError as err:
+        if _toml.is_limit_error(err):
+            raise ConfigError(f"`{key}`: {_toml.reason(err)}", key=key) from None
         if not _BARE_WORD.fullmatch(raw):
+            shown = raw if len(raw) <= 60 else raw[:40] + "…"
             raise ConfigError(
-                f'`{key}`: the value "{raw}" is not a TOML value '
+                f'`{key}`: the value "{shown}" is not a TOML value '
                 '(numbers: 0.5, 1e-3; lists: [0.03, 0.01]; strings: "smooth" or smooth)',
                 key=key,
                 value=raw,
@@ -1024,16 +1046,27 @@ def reference_markdown() -> str:
         "numbers. This page is generated from `ciliahop.config`",
         "(`ciliahop.config.reference_markdown()`); a test keeps it current.",
         "",
+        "Each numeric key is checked against its plausible range (`ciliahop.ranges`) before any",
+        "work, and so are the time scales of the dynamics (contact period, damper, motor time",
+        "constants, no-load revolution: each ≥ 1e-6 s, and rk4's fixed step ≤ 1/10 of the",
+        "shortest), a numeric `body.z0_m` (the centre of mass and every cilium root at z ≥ 0, no",
+        "tip pressed in by more than half its length) and `motor.eccentric_mass_kg` <",
+        "`body.mass_kg`. TOML integers must fit in 64 bits and tables and arrays may nest 32 deep.",
+        "",
     ]
     for section, model in SECTIONS.items():
         lines += [f"## [{section}]", "", " ".join((model.__doc__ or "").split()), ""]
-        lines += ["| key | symbol | default | unit | meaning |", "|---|---|---|---|---|"]
+        lines += [
+            "| key | symbol | default | unit | plausible range | meaning |",
+            "|---|---|---|---|---|---|",
+        ]
         for name in model.model_fields:
             info = key_info(f"{section}.{name}")
             default = "computed" if info.default is None else format_value(info.default)
             doc = info.doc.replace("|", "\\|")
             lines.append(
-                f"| `{section}.{name}` | {info.symbol} | `{default}` | {info.unit} | {doc} |"
+                f"| `{section}.{name}` | {info.symbol} | `{default}` | {info.unit} | "
+                f"{range_text(info.key, info.unit)} | {doc} |"
             )
         lines.append("")
     return "\n".join(lines)

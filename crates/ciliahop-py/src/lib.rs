@@ -2,6 +2,8 @@
 //! released while the core runs. All validation that names config keys for users lives in
 //! Python (`ciliahop.config`); this layer only converts types.
 
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{channel, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
 use ciliahop_core::events::EventKind;
@@ -12,9 +14,10 @@ use ciliahop_core::params::{
 };
 use ciliahop_core::{Run, RunOptions};
 use numpy::IntoPyArray;
-use pyo3::exceptions::{PyKeyError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
+use rayon::prelude::*;
 
 fn section<'py>(params: &Bound<'py, PyDict>, name: &str) -> PyResult<Bound<'py, PyDict>> {
     params
@@ -318,9 +321,72 @@ fn simulate<'py>(
     to_python(py, run)
 }
 
-/// Many runs in parallel on the rayon pool, GIL released.
+/// Raised by `cancel`: every run in progress sees it at its next progress check and stops.
+static CANCEL_GENERATION: AtomicU64 = AtomicU64::new(0);
+
+/// Stop every batch run now in progress, in any thread (they end as "Interrupted").
 #[pyfunction]
-#[pyo3(signature = (params_list, duration_s, rate_hz, record_forces = false, *, keep_samples = true, record_accelerations = false))]
+fn cancel() {
+    CANCEL_GENERATION.fetch_add(1, Ordering::SeqCst);
+}
+
+/// The runs of a batch on the rayon pool, from a helper thread, while this thread checks for
+/// signals every 50 ms of wall time (Ctrl-C stops every run and raises KeyboardInterrupt). A run
+/// longer than `max_wall_s` stops as interrupted; the flag beside it says so.
+fn batch_interruptible(
+    py: Python<'_>,
+    all: &[Params],
+    options: &RunOptions,
+    max_wall_s: Option<f64>,
+) -> PyResult<Vec<(Run, bool)>> {
+    let generation = CANCEL_GENERATION.load(Ordering::SeqCst);
+    let budget = max_wall_s.filter(|s| s.is_finite() && *s > 0.0).map(Duration::from_secs_f64);
+    let stop = AtomicBool::new(false);
+    let mut signal: PyResult<()> = Ok(());
+    let joined = std::thread::scope(|scope| {
+        let (tx, rx) = channel::<()>();
+        let stop = &stop;
+        let handle = scope.spawn(move || {
+            let runs: Vec<(Run, bool)> = all
+                .par_iter()
+                .map(|p| {
+                    let started = Instant::now();
+                    let mut over_budget = false;
+                    let run = ciliahop_core::simulate(p, options, &mut |_| {
+                        if stop.load(Ordering::Relaxed) || CANCEL_GENERATION.load(Ordering::Relaxed) != generation {
+                            return false;
+                        }
+                        over_budget = budget.is_some_and(|b| started.elapsed() > b);
+                        !over_budget
+                    });
+                    (run, over_budget)
+                })
+                .collect();
+            let _ = tx.send(());
+            runs
+        });
+        let signal = &mut signal;
+        py.detach(move || {
+            while let Err(RecvTimeoutError::Timeout) = rx.recv_timeout(Duration::from_millis(50)) {
+                if signal.is_ok() {
+                    *signal = Python::attach(|py| py.check_signals());
+                    if signal.is_err() {
+                        stop.store(true, Ordering::Relaxed);
+                    }
+                }
+            }
+            handle.join()
+        })
+    });
+    signal?;
+    joined.map_err(|_| PyRuntimeError::new_err("a run of the batch panicked"))
+}
+
+/// Many runs in parallel on the rayon pool, GIL released; Ctrl-C raises KeyboardInterrupt.
+/// `max_wall_s` bounds each run's wall time: a run over it fails with kind "WallTimeBudget".
+#[pyfunction]
+#[pyo3(signature = (params_list, duration_s, rate_hz, record_forces = false, *, keep_samples = true, record_accelerations = false, max_wall_s = None))]
+#[allow(clippy::too_many_arguments)]
 fn simulate_batch<'py>(
     py: Python<'py>,
     params_list: &Bound<'py, PyList>,
@@ -329,6 +395,7 @@ fn simulate_batch<'py>(
     record_forces: bool,
     keep_samples: bool,
     record_accelerations: bool,
+    max_wall_s: Option<f64>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
     let all: Vec<Params> = params_list
         .iter()
@@ -341,8 +408,21 @@ fn simulate_batch<'py>(
         })
         .collect::<PyResult<_>>()?;
     let options = run_options(duration_s, rate_hz, keep_samples, record_forces, record_accelerations)?;
-    let runs = py.detach(|| ciliahop_core::simulate_batch(&all, &options));
-    runs.into_iter().map(|r| to_python(py, r)).collect()
+    let runs = batch_interruptible(py, &all, &options, max_wall_s)?;
+    runs.into_iter()
+        .map(|(run, over_budget)| {
+            let out = to_python(py, run)?;
+            if over_budget {
+                if let Some(err) = out.get_item("error")?.and_then(|e| e.downcast_into::<PyDict>().ok()) {
+                    let t_s: f64 = err.get_item("time_s")?.map_or(Ok(f64::NAN), |t| t.extract())?;
+                    err.set_item("kind", "WallTimeBudget")?;
+                    let budget = max_wall_s.unwrap_or(f64::NAN);
+                    err.set_item("message", format!("wall-time budget of {budget} s reached at t = {t_s:.9} s"))?;
+                }
+            }
+            Ok(out)
+        })
+        .collect()
 }
 
 #[pymodule]
@@ -352,5 +432,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(equilibrium_height, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(cancel, m)?)?;
     Ok(())
 }

@@ -31,6 +31,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from .. import _toml
 from ..config import KEYS, Params, format_value, key_info, unknown_key_message
 from ..errors import ConfigError
 
@@ -361,7 +362,7 @@ def load_spec(path: str | Path) -> DesignSpec:
 def parse_spec(text: str, *, file: str | None = None) -> DesignSpec:
     """Validate spec `text` (TOML); `file` names it in error messages."""
     try:
-        data = tomllib.loads(text)
+        data = _toml.loads(text)
     except tomllib.TOMLDecodeError as err:
         msg = str(err)
         m = re.search(r"\(at line (\d+), column (\d+)\)", msg)

@@ -1,0 +1,293 @@
+"""The plausible range of every numeric config key, and the checks across keys that keep a run
+within what the integrator can resolve.
+
+`RANGES` is keyed by the dotted key. A key the table does not list is not range-checked (only
+its type and sign, by `ciliahop.config`), so that keys added to the config later need no entry
+to work. The ranges are wide — they hold every robot of the paper's kind from a few milligrams
+to a few hundred kilograms, on any body of the solar system — and are there to refuse
+magnitudes nobody means (``body.mass_kg = 1e300``) by the key that holds them, before any work,
+rather than as a non-finite state or a run that takes hours. `docs/config.md` lists them beside
+each key's unit (`range_text`).
+
+`check_ranges(params)` raises `ConfigError` naming the key (and the cilium index), the value,
+the range and, where there is one, the physical reason.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from .errors import ConfigError
+
+__all__ = ["MIN_TIMESCALE_S", "RANGES", "Range", "check_ranges", "range_text"]
+
+MIN_TIMESCALE_S = 1.0e-6
+"""The shortest time scale of the dynamics accepted (s): contact period, damper, motor
+electrical and mechanical time constants. An explicit integrator needs several steps within it,
+so below it a run takes millions of steps per simulated second (and rk4 needs its fixed step
+well under it)."""
+
+RK4_STEPS_PER_TIMESCALE = 10
+"""rk4's fixed step must be at most this fraction of the shortest time scale."""
+
+
+@dataclass(frozen=True)
+class Range:
+    """A closed interval [low, high] (or open at a bound where `*_open`), with the reason."""
+
+    low: float
+    high: float
+    reason: str = ""
+    low_open: bool = False
+
+    def contains(self, x: float) -> bool:
+        above = x > self.low if self.low_open else x >= self.low
+        return above and x <= self.high
+
+    def text(self, unit: str = "") -> str:
+        lo = f"{_num(self.low)}"
+        left = "(" if self.low_open else "["
+        shown_unit = f" {unit}" if unit and unit not in ("–", "state units") else ""
+        return f"{left}{lo}, {_num(self.high)}]{shown_unit}"
+
+
+def _num(x: float) -> str:
+    if isinstance(x, int) and not isinstance(x, bool):
+        return f"{x:.3g}" if abs(x) >= 1e6 else str(x)
+    if x == math.inf:
+        return "inf"
+    if x == -math.inf:
+        return "-inf"
+    if x == 0:
+        return "0"
+    if abs(x) >= 1e5 or abs(x) < 1e-3:
+        return f"{x:.3g}"
+    return f"{x:.6g}"
+
+
+def _value(x: Any) -> str:
+    """A value for a message, short even for a 4000-digit integer."""
+    if isinstance(x, bool):
+        return "true" if x else "false"
+    if isinstance(x, int):
+        return str(x) if abs(x) < 10**15 else f"{float(x):.3g}" if abs(x) < 10**300 else "a huge integer"
+    if isinstance(x, float):
+        return repr(x) if len(repr(x)) <= 12 else f"{x:.6g}"
+    return repr(x)
+
+
+RANGES: dict[str, Range] = {
+    # body
+    "body.mass_kg": Range(1e-6, 1e3),
+    "body.inertia_kg_m2": Range(1e-12, 1e3),
+    "body.x0_m": Range(-1e4, 1e4),
+    "body.z0_m": Range(0.0, 100.0, "the centre of mass starts above the surface"),
+    "body.theta0_rad": Range(-2 * math.pi, 2 * math.pi),
+    # environment
+    "environment.gravity_m_s2": Range(0.0, 100.0, "Earth is 9.81, Jupiter's cloud tops 24.8"),
+    "environment.slope_deg": Range(-90.0, 90.0),
+    "environment.drag_n_s_m": Range(0.0, 1e3),
+    # cilia
+    "cilia.count": Range(1, 256, "each bundle is integrated at every step"),
+    "cilia.length_m": Range(1e-5, 1.0),
+    "cilia.angle_deg": Range(-360.0, 360.0),
+    "cilia.root_x_m": Range(-1.0, 1.0),
+    "cilia.root_z_m": Range(-1.0, 1.0),
+    "cilia.stiffness_n_m": Range(0.0, 1e7),
+    "cilia.damping_n_s_m": Range(0.0, 1e4),
+    "cilia.rot_stiffness_n_m_rad": Range(0.0, 10.0),
+    "cilia.rot_damping_n_m_s_rad": Range(0.0, 10.0),
+    "cilia.friction_mu0": Range(0.0, 10.0),
+    # motor
+    "motor.eccentric_mass_kg": Range(0.0, 10.0),
+    "motor.eccentric_radius_m": Range(0.0, 0.1),
+    "motor.shaft_offset_m": Range(0.0, 1.0),
+    "motor.force_point_x_m": Range(-1.0, 1.0),
+    "motor.force_point_z_m": Range(-1.0, 1.0),
+    "motor.back_emf_v_s_rad": Range(0.0, 10.0),
+    "motor.torque_constant_n_m_a": Range(0.0, 10.0),
+    "motor.resistance_ohm": Range(1e-3, 1e5),
+    "motor.inductance_h": Range(0.0, 10.0),
+    "motor.rotor_inertia_kg_m2": Range(1e-12, 1.0),
+    "motor.viscous_damping_n_m_s_rad": Range(0.0, 1.0),
+    "motor.initial_angle_rad": Range(-1e3, 1e3),
+    "motor.supply_voltage_v": Range(-1e3, 1e3),
+    # contact
+    "contact.smooth_velocity_m_s": Range(1e-9, 1.0),
+    "contact.tip_friction": Range(0.0, 10.0),
+    # solver
+    "solver.rtol": Range(1e-14, 0.1, "double precision cannot meet a tighter relative tolerance"),
+    "solver.atol": Range(0.0, 1.0),
+    "solver.max_step_s": Range(1e-9, math.inf),
+    "solver.first_step_s": Range(0.0, 1.0),
+    "solver.max_steps": Range(1, 10**12),
+    "solver.fixed_step_s": Range(1e-9, 0.1),
+    "solver.event_tolerance_s": Range(1e-15, 1e-3),
+}
+
+
+def range_text(key: str, unit: str = "") -> str:
+    """The range of `key` as written in docs/config.md, or "–" for a key without one."""
+    found = RANGES.get(key)
+    return "–" if found is None else found.text(unit)
+
+
+def _unit(key: str) -> str:
+    try:
+        from .config import key_info
+
+        return key_info(key).unit
+    except (KeyError, ImportError):
+        return ""
+
+
+def _refuse(key: str, value: Any, message: str) -> ConfigError:
+    return ConfigError(f"`{key}` = {_value(value)}: {message}", key=key, value=value)
+
+
+def _get(params: Any, key: str) -> Any:
+    section, _, name = key.partition(".")
+    part = getattr(params, section, None)
+    return getattr(part, name, None) if part is not None else None
+
+
+def check_ranges(params: Any) -> None:
+    """Refuse the first value outside its plausible range, then the cross-key checks."""
+    for key, allowed in RANGES.items():
+        value = _get(params, key)
+        items = list(enumerate(value)) if isinstance(value, (list, tuple)) else [(None, value)]
+        if key == "motor.duty":
+            continue
+        for index, item in items:
+            if isinstance(item, bool) or not isinstance(item, (int, float)):
+                continue  # a string choice, "equilibrium", None: not a magnitude
+            x = float(item) if abs(item) < 1e308 else math.copysign(math.inf, item)
+            if allowed.contains(x):
+                continue
+            shown = key if index is None else f"{key}[{index}]"
+            reason = f" ({allowed.reason})" if allowed.reason else ""
+            raise _refuse(
+                shown,
+                item,
+                f"outside the plausible range {allowed.text(_unit(key))}{reason}",
+            )
+    _check_start_height(params)
+    _check_timescales(params)
+
+
+def _per_cilium(params: Any, name: str) -> list[float]:
+    return list(params.cilia.values(name))
+
+
+def _check_start_height(params: Any) -> None:
+    """A numeric `body.z0_m` must start the body above the surface: the centre of mass and
+    every cilium root at z ≥ 0, and no undeformed tip pressed in by more than half its length
+    (Table I's printed 0.0345 m presses them in by 0.5 mm of 16 mm: allowed, preset
+    "table1-printed")."""
+    z0 = params.body.z0_m
+    if isinstance(z0, str):
+        return
+    theta = params.body.theta0_rad
+    st, ct = math.sin(theta), math.cos(theta)
+    rx, rz = _per_cilium(params, "root_x_m"), _per_cilium(params, "root_z_m")
+    lengths, angles = _per_cilium(params, "length_m"), _per_cilium(params, "angle_deg")
+    for i, (x, z, h, phi) in enumerate(zip(rx, rz, lengths, angles, strict=True)):
+        root = z0 + x * st + z * ct
+        if root < 0.0:
+            raise _refuse(
+                "body.z0_m",
+                z0,
+                f"starts the root of cilium {i} at z = {root:.6g} m, below the surface (z < 0); "
+                f'give a height ≥ {z0 - root:.6g} m or "equilibrium"',
+            )
+        tip = root - h * math.sin(math.radians(phi) + theta)
+        pressed = -tip / max(abs(math.sin(math.radians(phi) + theta)), 1e-12)
+        if tip < 0.0 and pressed > 0.5 * h:
+            need = z0 - tip - 0.5 * h * abs(math.sin(math.radians(phi) + theta))
+            raise _refuse(
+                "body.z0_m",
+                z0,
+                f"starts the tip of cilium {i} at z = {tip:.6g} m, pressed into the surface by "
+                f"more than half its length ({h:.6g} m); give a height ≥ {need:.6g} m or "
+                '"equilibrium"',
+            )
+
+
+def _check_timescales(params: Any) -> None:
+    """The fastest time scale of the dynamics must be ≥ MIN_TIMESCALE_S (and resolved by rk4's
+    fixed step): a stiffness whose contact period the integrator cannot resolve is refused by
+    the stiffness key, and likewise the damping and the motor's constants."""
+    mass = params.body.mass_kg
+    k_sum = sum(_per_cilium(params, "stiffness_n_m"))
+    c_sum = sum(_per_cilium(params, "damping_n_s_m"))
+    m = params.motor
+    scales: list[tuple[str, Any, str, float]] = []
+    if k_sum > 0:
+        period = 2 * math.pi * math.sqrt(mass / k_sum)
+        scales.append(
+            ("cilia.stiffness_n_m", params.cilia.stiffness_n_m, "the contact period 2π√(M/Σk_h)", period)
+        )
+    if c_sum > 0:
+        scales.append(
+            ("cilia.damping_n_s_m", params.cilia.damping_n_s_m, "the damper time M/Σc_h", mass / c_sum)
+        )
+    if m.inductance_h > 0:
+        scales.append(
+            (
+                "motor.inductance_h",
+                m.inductance_h,
+                "the electrical time constant L_M/R_M",
+                m.inductance_h / m.resistance_ohm,
+            )
+        )
+    if m.back_emf_v_s_rad * m.torque_constant_n_m_a > 0:
+        scales.append(
+            (
+                "motor.rotor_inertia_kg_m2",
+                m.rotor_inertia_kg_m2,
+                "the motor's mechanical time constant J_M R_M/(K_E K_τ)",
+                m.rotor_inertia_kg_m2
+                * m.resistance_ohm
+                / (m.back_emf_v_s_rad * m.torque_constant_n_m_a),
+            )
+        )
+    if m.back_emf_v_s_rad > 0 and m.supply_voltage_v != 0:
+        scales.append(
+            (
+                "motor.supply_voltage_v",
+                m.supply_voltage_v,
+                "the no-load revolution 2π K_E/|V|",
+                2 * math.pi * m.back_emf_v_s_rad / abs(m.supply_voltage_v),
+            )
+        )
+    rk4 = getattr(params.solver, "method", None) == "rk4"
+    for key, value, what, scale in scales:
+        if scale < MIN_TIMESCALE_S:
+            raise _refuse(
+                key,
+                value,
+                f"makes {what} = {scale:.3g} s, shorter than {MIN_TIMESCALE_S:g} s: the "
+                "integrator cannot resolve it in a reasonable number of steps",
+            )
+        if rk4 and params.solver.fixed_step_s > scale / RK4_STEPS_PER_TIMESCALE:
+            raise _refuse(
+                "solver.fixed_step_s",
+                params.solver.fixed_step_s,
+                f"rk4 cannot resolve {what} = {scale:.3g} s (set by `{key}`) with this step; "
+                f"give a step ≤ {scale / RK4_STEPS_PER_TIMESCALE:.3g} s",
+            )
+    if m.eccentric_mass_kg >= mass:
+        raise _refuse(
+            "motor.eccentric_mass_kg",
+            m.eccentric_mass_kg,
+            f"must be less than `body.mass_kg` = {_value(mass)} kg (the eccentric mass is part "
+            "of the robot)",
+        )
+
+
+def describe(ranges: Mapping[str, Range] = RANGES) -> dict[str, str]:
+    """Every listed key with its range as text (for tables)."""
+    return {key: r.text(_unit(key)) for key, r in ranges.items()}
