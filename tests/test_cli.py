@@ -216,13 +216,17 @@ def test_simulate_plot_writes_a_png(tmp_path):
 def test_numerical_failure_writes_what_was_computed_and_exits_2(tmp_path):
     import pandas as pd
 
-    out = tmp_path / "partial.csv"
+    out = tmp_path / "run.csv"
     result = invoke(
         "simulate", "--duration", "1", "--set", "solver.max_steps=200", "--output", str(out)
     )
     stderr = assert_refused(result, "error: simulation failed", "max_steps", "t = ")
     assert stderr.count("\n") == 1
-    frame = pd.read_csv(out)
+    # the partial data go beside the output, marked, never to the output itself
+    partial = tmp_path / "run.partial.csv"
+    assert not out.exists() and "run.partial.csv" in stderr
+    assert partial.read_text().startswith("# partial run: simulation failed")
+    frame = pd.read_csv(partial, comment="#")
     assert 0 < len(frame) < 1001 and frame["t_s"].iloc[-1] < 1.0
     assert "failed" in result.stdout  # the summary is still printed
 

@@ -151,12 +151,17 @@ class Result:
 
         return pd.DataFrame({name: np.array(a) for name, a in self.flat_columns().items()})
 
-    def to_csv(self, path: str | os.PathLike[str]) -> Path:
+    def to_csv(self, path: str | os.PathLike[str], *, comment: str | None = None) -> Path:
         """Write the columns as CSV with a header row, floats at full precision. The file is
-        written under a temporary name and renamed, so a failure never leaves half a file."""
+        written under a temporary name and renamed, so a failure never leaves half a file.
+        `comment` is written first as a ``# `` line (a partial run's mark)."""
         frame = self.to_pandas()
         with atomic_path(Path(path)) as tmp:
-            frame.to_csv(tmp, index=False, float_format=None)
+            if comment:
+                tmp.write_text("# " + " ".join(comment.split()) + "\n", encoding="utf-8")
+                frame.to_csv(tmp, mode="a", index=False, float_format=None)
+            else:
+                frame.to_csv(tmp, index=False, float_format=None)
         return Path(path)
 
     @staticmethod
@@ -451,15 +456,34 @@ def _core_errors() -> Iterator[None]:
 @contextmanager
 def atomic_path(path: Path) -> Iterator[Path]:
     """A temporary path next to `path`, renamed onto it when the block succeeds, removed when
-    it fails: a failed write never leaves half a file."""
+    it fails: a failed write never leaves half a file, and never touches the file already
+    there. A symlink is written through (its target is replaced, the link kept); a device or a
+    FIFO (``/dev/null``, ``/dev/stdout``) is written in place. A write error is an OSError
+    naming `path`."""
+    path = Path(path)
+    if path.exists() and not path.is_file() and not path.is_dir():
+        try:
+            yield path
+        except OSError as err:
+            raise _write_error(path, err) from None
+        return
+    target = Path(os.path.realpath(path)) if path.is_symlink() else path
     # a fresh name rather than mkstemp, so that the file gets the usual (umask) permissions
-    tmp = path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+    tmp = target.parent / f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
     try:
         yield tmp
-        os.replace(tmp, path)
+        os.replace(tmp, target)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise _write_error(path, err) from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def _write_error(path: Path, err: OSError) -> OSError:
+    reason = err.strerror or (str(err).splitlines()[0] if str(err) else type(err).__name__)
+    return OSError(err.errno, f"cannot write it: {reason}", str(path))
 
 
 def jsonable(value: Any) -> Any:

@@ -6,9 +6,15 @@ from __future__ import annotations
 import functools
 import json
 import math
+import os
+import signal
+import stat
 import sys
+import tempfile
+import threading
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, NoReturn, TypeVar
 
@@ -81,6 +87,8 @@ def reports_errors(command: F) -> F:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return command(*args, **kwargs)
+        except KeyboardInterrupt:
+            fail("interrupted (Ctrl-C)", code=EXIT_INTERRUPTED)
         except CiliahopError as err:
             fail(str(err))
         except OSError as err:
@@ -104,11 +112,16 @@ def positive_finite(ctx: click.Context, param: click.Parameter, value: float) ->
 
 
 def check_output_path(path: Path | None, option: str, suffixes: Sequence[str]) -> str | None:
-    """Refuse, before any work, an output path whose extension is not one of `suffixes` or
-    that cannot be a file (a directory, or under a file). Returns the extension (lower case)."""
+    """Refuse, before any work, an output path whose extension is not one of `suffixes`, that
+    cannot be a file (a directory, under a file, a socket or block device), whose directory
+    could not be created (see `make_parent`) or that cannot be written. Returns the extension
+    (lower case). A symlink is written through and a character device or FIFO (/dev/null,
+    /dev/stdout) in place, in the first format of `suffixes` unless its name has another."""
     if path is None:
         return None
     suffix = path.suffix.lower()
+    if suffix not in suffixes and _is_stream(path):
+        return suffixes[0]
     if suffix not in suffixes:
         valid = " or ".join(suffixes)
         shown = f'"{path.suffix}"' if path.suffix else "no extension"
@@ -118,13 +131,91 @@ def check_output_path(path: Path | None, option: str, suffixes: Sequence[str]) -
     for parent in path.parents:
         if parent.exists() and not parent.is_dir():
             fail(f"{option} {path}: {parent} is a file, not a directory")
+    if path.exists():
+        mode = path.stat().st_mode
+        if stat.S_ISCHR(mode) or stat.S_ISFIFO(mode):
+            if not os.access(path, os.W_OK):
+                fail(f"{option} {path}: the device is not writable")
+            return suffix
+        if not stat.S_ISREG(mode):
+            fail(f"{option} {path}: is not a regular file (nor a character device)")
+    target = Path(os.path.realpath(path)) if path.is_symlink() else path
+    directory = target.parent
+    if not directory.exists():
+        _check_creatable(directory, option, path)
+        directory = directory.parent
+    _probe_writable(directory, option, path)
     return suffix
 
 
+def _is_stream(path: Path) -> bool:
+    try:
+        mode = path.stat().st_mode
+    except OSError:
+        return False
+    return stat.S_ISCHR(mode) or stat.S_ISFIFO(mode)
+
+
+def _check_creatable(directory: Path, option: str, path: Path) -> None:
+    """`make_parent` creates one missing directory level, never at the file system's root."""
+    parent = directory.parent
+    if not parent.is_dir():
+        fail(
+            f"{option} {path}: the directory {parent} does not exist (one missing directory "
+            "level is created, not more)"
+        )
+    if parent == Path(parent.anchor or "/") and parent.is_absolute():
+        fail(
+            f"{option} {path}: the directory {directory} does not exist and is not created at "
+            "the root of the file system"
+        )
+
+
+def _probe_writable(directory: Path, option: str, path: Path) -> None:
+    """Create and remove a file in `directory`: permissions, read-only mounts and quotas
+    show here, before the run rather than after it."""
+    try:
+        with tempfile.NamedTemporaryFile(dir=directory, prefix=".ciliahop-probe-"):
+            pass
+    except OSError as err:
+        fail(f"{option} {path}: cannot write in {directory}: {err.strerror or err}")
+
+
 def make_parent(path: Path | None) -> None:
-    """Create the directory of an output file (`--output out/run.parquet`)."""
-    if path is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
+    """Create the directory of an output file (`--output out/run.parquet`): one missing
+    level, never at the root of the file system (`check_output_path` has checked it)."""
+    if path is not None and not path.parent.exists():
+        option = "output"
+        _check_creatable(path.parent, option, path)
+        path.parent.mkdir(exist_ok=True)
+
+
+def partial_path(path: Path) -> Path:
+    """Where a failed or interrupted run's data go: ``run.csv`` → ``run.partial.csv``."""
+    return path.with_name(f"{path.stem}.partial{path.suffix}")
+
+
+@contextmanager
+def finishing_writes(what: str) -> Iterator[dict[str, bool]]:
+    """Let a write in progress finish on the first Ctrl-C (reported once it is done: the
+    returned dict's "interrupted" is set); a second Ctrl-C abandons it (KeyboardInterrupt, the
+    file under its temporary name removed, the old file untouched)."""
+    state = {"interrupted": False}
+    if threading.current_thread() is not threading.main_thread():
+        yield state
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        if state["interrupted"]:
+            raise KeyboardInterrupt
+        state["interrupted"] = True
+        click.echo(f"interrupt: finishing {what} (Ctrl-C again to abandon it)", err=True)
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield state
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def stdout_console() -> Console:
@@ -204,7 +295,12 @@ class ProgressBar:
 
 
 def simulate_with_progress(
-    params: Params, duration_s: float, *, rate_hz: float, record_forces: bool = False
+    params: Params,
+    duration_s: float,
+    *,
+    rate_hz: float,
+    record_forces: bool = False,
+    max_wall_s: float | None = None,
 ) -> tuple[Result, SimulationError | None]:
     """One run under a progress bar. A numerical failure or Ctrl-C does not raise: the partial
     result comes back with the error, so that the caller can still write what was computed."""
@@ -219,6 +315,7 @@ def simulate_with_progress(
                 rate_hz=rate_hz,
                 record_forces=record_forces,
                 progress=progress,
+                max_wall_s=max_wall_s,
             )
         except SimulationError as err:
             return err.result, err

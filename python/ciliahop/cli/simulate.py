@@ -13,8 +13,10 @@ from ._common import (
     check_output_path,
     config_options,
     fail,
+    finishing_writes,
     load_from_options,
     make_parent,
+    partial_path,
     positive_finite,
     print_json,
     reports_errors,
@@ -73,6 +75,18 @@ OUTPUT_SUFFIXES = (".csv", ".parquet")
     help="Plot X (mm; the paper's Fig. 9), Z (mm), θ (rad) and motor ω (rad/s) against time (s).",
 )
 @click.option(
+    "--max-wall-time",
+    "max_wall_s",
+    type=float,
+    default=None,
+    callback=lambda ctx, param, v: None if v is None else positive_finite(ctx, param, v),
+    metavar="SECONDS",
+    help=(
+        "Wall-time budget: stop the run after this long and write what was computed, as "
+        "for a failure (the step budget is --set solver.max_steps=N)."
+    ),
+)
+@click.option(
     "--json",
     "as_json",
     is_flag=True,
@@ -91,6 +105,7 @@ def simulate(
     output: Path | None,
     forces: bool,
     plot: Path | None,
+    max_wall_s: float | None,
     as_json: bool,
 ) -> None:
     """Simulate the robot and print a summary of the run.
@@ -98,7 +113,9 @@ def simulate(
     Parameters come from --preset, then --config, then each --set. Bad input is refused
     before the run with one line on stderr and exit code 2; a numerical failure writes what
     was computed to --output, reports the time and the quantity that failed, and exits with
-    code 2 (130 if interrupted with Ctrl-C).
+    code 2 (130 if interrupted with Ctrl-C). A failed or interrupted run's samples go to
+    FILE.partial.csv (or .parquet) beside --output, never over a previous result; --max-wall-time
+    bounds the run's wall time and `--set solver.max_steps=N` its steps.
 
     \b
     Examples:
@@ -113,19 +130,26 @@ def simulate(
 
     started = time.perf_counter()
     result, failure = simulate_with_progress(
-        params, duration_s, rate_hz=rate_hz, record_forces=forces
+        params, duration_s, rate_hz=rate_hz, record_forces=forces, max_wall_s=max_wall_s
     )
     wall_s = time.perf_counter() - started
 
-    if output is not None:
-        if fmt == ".parquet":
-            result.to_parquet(output)
-        else:
-            result.to_csv(output)
-    if plot is not None and len(result) > 0:
-        from ..plotting import plot_run
+    # a failed or interrupted run never replaces a previous result: its samples go to
+    # FILE.partial.EXT (CSV: with a first "# partial run: ..." line; Parquet: status "failed")
+    written = output if failure is None or output is None else partial_path(output)
+    plot_written = plot if failure is None or plot is None else partial_path(plot)
+    with finishing_writes("writing the results") as writes:
+        if written is not None:
+            if fmt == ".parquet":
+                result.to_parquet(written)
+            else:
+                result.to_csv(
+                    written, comment=None if failure is None else f"partial run: {failure}"
+                )
+        if plot_written is not None and len(result) > 0:
+            from ..plotting import plot_run
 
-        plot_run(result, plot)
+            plot_run(result, plot_written)
 
     if as_json:
         print_json(
@@ -150,12 +174,17 @@ def simulate(
         }
         groups = {"run": run, "summary": result.summary, "solver": result.stats}
         console.print(summary_table(f"Simulated {duration_s:g} s", groups))
-        if output is not None:
-            console.print(f"wrote {len(result)} samples to {output}")
-        if plot is not None and len(result) > 0:
-            console.print(f"wrote the plot to {plot}")
+        if written is not None:
+            console.print(f"wrote {len(result)} samples to {written}")
+        if plot_written is not None and len(result) > 0:
+            console.print(f"wrote the plot to {plot_written}")
 
     if failure is not None:
         code = EXIT_INTERRUPTED if failure.kind == "Interrupted" else EXIT_FAILED
-        saved = f" ({len(result)} samples written to {output})" if output is not None else ""
+        saved = ""
+        if written is not None:
+            kept = f"; {output} left untouched" if output.exists() else ""
+            saved = f" ({len(result)} samples written to {written}{kept})"
         fail(f"{failure}{saved}", code=code)
+    if writes["interrupted"]:
+        fail(f"interrupted (Ctrl-C) after writing {written or plot_written}", code=EXIT_INTERRUPTED)
