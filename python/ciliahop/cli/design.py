@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -31,6 +32,9 @@ if TYPE_CHECKING:
     from ..design.spec import DesignSpec
 
 COMMANDS: list[click.Command] = []
+
+EXIT_BUDGET = 3
+"""Exit code of a sweep stopped by its --max-wall-time (the rest can be resumed)."""
 
 F = Callable[..., Any]
 
@@ -174,6 +178,26 @@ SPEC_ARGUMENT = click.argument(
 @click.option(
     "--resume", is_flag=True, help="Continue the sweep in --out: run only the run ids not there."
 )
+@click.option(
+    "--run-wall-time",
+    "run_wall_s",
+    type=click.FloatRange(min=0.0, min_open=True),
+    metavar="SECONDS",
+    help=(
+        "Wall-time budget of each run: a run over it is a failed row (WallTimeBudget). "
+        "The step budget of each run is --set solver.max_steps=N (or [fixed] in the spec)."
+    ),
+)
+@click.option(
+    "--max-wall-time",
+    "max_wall_s",
+    type=click.FloatRange(min=0.0, min_open=True),
+    metavar="SECONDS",
+    help=(
+        "Wall-time budget of the whole sweep: no batch starts after it, the parts written "
+        "so far are kept and --resume continues (exit code 3)."
+    ),
+)
 @config_options
 @backend_options
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON on stdout.")
@@ -182,6 +206,8 @@ def sweep(
     spec_path: Path,
     out: Path,
     resume: bool,
+    run_wall_s: float | None,
+    max_wall_s: float | None,
     preset: str,
     config: Path | None,
     sets: tuple[str, ...],
@@ -209,7 +235,7 @@ def sweep(
 
     spec, base = _load(spec_path, preset, config, sets)
     plan = SweepPlan.make(spec, base)
-    check_directory(out, plan.manifest(), resume=resume)
+    check_directory(out, plan.manifest(), resume=resume, bad=[] if resume else None)
     backend = _backend(scheduler, cluster, workers, connect_timeout_s)
     written = {"runs": 0}
 
@@ -227,11 +253,19 @@ def sweep(
                 batch_size=batch_size,
                 progress=progress,
                 on_part=count,
+                run_wall_s=run_wall_s,
+                max_wall_s=max_wall_s,
             )
     except KeyboardInterrupt:
         fail(
             f"interrupted: {written['runs']} runs were written to {out}; continue with --resume",
             code=EXIT_INTERRUPTED,
+        )
+    for part in report.unreadable:
+        click.echo(
+            f"warning: {out}: the part {part} was unreadable; set aside as .unreadable-*, its "
+            "points were run again",
+            err=True,
         )
     if as_json:
         print_json(
@@ -248,8 +282,12 @@ def sweep(
                 "wall_time_s": report.wall_s,
                 "runs_per_s": report.runs_per_s if report.ran else None,
                 "backend": report.backend,
+                "unreadable_parts": report.unreadable,
+                "budget_reached": report.budget_reached,
             }
         )
+        if report.budget_reached:
+            sys.exit(EXIT_BUDGET)
         return
     if not report.ran:
         click.echo(f"{out}: all {report.points} runs are done; nothing to run")
@@ -260,6 +298,12 @@ def sweep(
         f"{report.wall_s:.1f} s, {report.runs_per_s:,.1f} runs/s, {report.backend}{resumed}"
     )
     click.echo(f"wrote {report.parts} part{'s' if report.parts != 1 else ''} to {out}")
+    if report.budget_reached:
+        fail(
+            f"the sweep's wall-time budget of {max_wall_s:g} s was reached after {report.ran} of "
+            f"{report.points - report.skipped} runs; continue with --resume",
+            code=EXIT_BUDGET,
+        )
 
 
 COMMANDS.append(sweep)
@@ -550,7 +594,14 @@ def plot_sweep(sweep_dir: Path, x: str, y: str | None, metric: str, output: Path
             f"--metric {metric}: not recorded by the sweep in {sweep_dir} "
             f"(its metrics: {', '.join(metrics)})"
         )
-    frame = load_sweep(sweep_dir)
+    unreadable: list[str] = []
+    frame = load_sweep(sweep_dir, unreadable=unreadable)
+    for part in unreadable:
+        click.echo(
+            f"warning: {sweep_dir}: skipped the unreadable part {part}; "
+            "`ciliahop sweep SPEC --out DIR --resume` runs its points again",
+            err=True,
+        )
     if frame.empty:
         fail(f"{sweep_dir}: the sweep has no rows yet")
     for option, key in (("--x", x), ("--y", y)):

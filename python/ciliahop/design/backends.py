@@ -47,13 +47,14 @@ def run_batch(
     duration_s: float,
     rate_hz: float,
     metrics: Sequence[str],
+    max_wall_s: float | None = None,
 ) -> list[RunOutcome]:
     """Simulate each override dict over `base` (a nested parameter dict) and keep `metrics`.
 
     A point the config refuses (eq. 7's μ0·|tanφ| ≥ 1, a list of the wrong length) is status
     "invalid" with the config's message; a run that fails numerically is "failed" with the
-    core's kind and message. Neither stops the batch. Runs on any worker: it takes and returns
-    plain data only."""
+    core's kind and message (a run over `max_wall_s` of wall time: "WallTimeBudget"). Neither
+    stops the batch. Runs on any worker: it takes and returns plain data only."""
     from ..api import simulate_batch
 
     params = load_params(preset=None, config=dict(base))
@@ -66,7 +67,8 @@ def run_batch(
             outcomes[i] = ("invalid", str(err), [None] * len(metrics))
     try:
         results = simulate_batch(
-            [p for _, p in valid], duration_s, preset=None, rate_hz=rate_hz, keep_samples=False
+            [p for _, p in valid], duration_s, preset=None, rate_hz=rate_hz, keep_samples=False,
+            max_wall_s=max_wall_s,
         )
     except ConfigError:
         # the core refused one entry (its own checks, behind config's): isolate it
@@ -75,7 +77,12 @@ def run_batch(
             try:
                 results.extend(
                     simulate_batch(
-                        [p], duration_s, preset=None, rate_hz=rate_hz, keep_samples=False
+                        [p],
+                        duration_s,
+                        preset=None,
+                        rate_hz=rate_hz,
+                        keep_samples=False,
+                        max_wall_s=max_wall_s,
                     )
                 )
             except ConfigError as err:

@@ -18,6 +18,8 @@ from __future__ import annotations
 import json
 import os
 import re
+import socket
+import sys
 import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -46,6 +48,10 @@ __all__ = [
 ]
 
 MANIFEST = "_sweep.json"
+LOCK = ".sweep.lock"
+"""The lock a running sweep holds on its directory (filelock; released when it ends, also by
+a crash). Beside it, `.sweep.lock.json` names the holder."""
+HOLDER = ".sweep.lock.json"
 FORMAT = "ciliahop-sweep/1"
 _PART = re.compile(r"^part-(\d{6,})\.parquet$")
 DEFAULT_BATCH_SIZE = 256
@@ -53,6 +59,67 @@ DEFAULT_BATCH_SIZE = 256
 
 class SweepDirectoryError(ConfigError):
     """The output directory cannot take this sweep."""
+
+
+class SweepLockedError(SweepDirectoryError):
+    """Another sweep is writing to the directory."""
+
+
+class SweepLock:
+    """An exclusive lock on a sweep directory (`filelock`): a second sweep, or a --resume of
+    this one, is refused while the first runs, with the holder named."""
+
+    def __init__(self, out: Path) -> None:
+        from filelock import FileLock
+
+        self.out = out
+        self._lock = FileLock(str(out / LOCK), timeout=0)
+
+    def acquire(self) -> None:
+        from filelock import Timeout
+
+        try:
+            self._lock.acquire()
+        except Timeout:
+            raise SweepLockedError(
+                f"--out {self.out}: another sweep is writing to it ({self._holder()}); wait "
+                "for it to finish, or choose another --out",
+                key="out",
+            ) from None
+        holder = {
+            "pid": os.getpid(),
+            "host": socket.gethostname(),
+            "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+            "command": " ".join(sys.argv[:1] + sys.argv[1:8]),
+        }
+        try:
+            (self.out / HOLDER).write_text(json.dumps(holder) + "\n", encoding="utf-8")
+        except OSError:
+            pass
+
+    def _holder(self) -> str:
+        try:
+            h = json.loads((self.out / HOLDER).read_text(encoding="utf-8"))
+            return (
+                f"process {h.get('pid')} on {h.get('host')}, started {h.get('started')}: "
+                f"{h.get('command')}"
+            )
+        except (OSError, ValueError):
+            return "its holder is not recorded"
+
+    def release(self) -> None:
+        try:
+            (self.out / HOLDER).unlink(missing_ok=True)
+        except OSError:
+            pass
+        self._lock.release()
+
+    def __enter__(self) -> SweepLock:
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
 
 
 def flat_params(params: Params) -> dict[str, Any]:
@@ -92,6 +159,10 @@ class SweepReport:
     duplicates: int = 0
     """Points of the spec equal to an earlier one (same run id), run once."""
     backend: str = ""
+    unreadable: list[str] = field(default_factory=list)
+    """Parts found unreadable (truncated, corrupt) and set aside; their points ran again."""
+    budget_reached: bool = False
+    """The sweep's wall-time budget stopped it before every point ran (--resume continues)."""
 
     @property
     def runs_per_s(self) -> float:
@@ -181,22 +252,60 @@ def _part_number(path: Path) -> int:
     return int(match.group(1)) if match else -1
 
 
-def _done_ids(out: Path) -> set[str]:
+def _read_part(part: Path, columns: list[str] | None = None) -> pa.Table:
+    """A part's table; SweepPartError for a truncated, corrupt or foreign file."""
     import pyarrow.parquet as pq
 
+    try:
+        return pq.read_table(part, columns=columns)
+    except Exception as err:  # pyarrow raises ArrowInvalid, OSError, KeyError, ...
+        first = (str(err).splitlines() or [type(err).__name__])[0]
+        raise SweepPartError(part, first) from None
+
+
+class SweepPartError(Exception):
+    def __init__(self, part: Path, reason: str) -> None:
+        super().__init__(f"{part.name}: {reason}")
+        self.part = part
+        self.reason = reason
+
+
+def _done_ids(out: Path, bad: list[SweepPartError] | None = None) -> set[str]:
+    """The run ids the readable parts hold; unreadable parts go to `bad` (or raise)."""
     done: set[str] = set()
     for part in _parts(out):
         try:
-            ids = pq.read_table(part, columns=["run_id"]).column("run_id").to_pylist()
-        except Exception as err:  # a foreign file named like a part
-            raise SweepDirectoryError(f"{part}: not a readable sweep part ({err})") from None
+            ids = _read_part(part, ["run_id"]).column("run_id").to_pylist()
+        except SweepPartError as err:
+            if bad is None:
+                raise SweepDirectoryError(
+                    f"{part}: not a readable sweep part ({err.reason}); --resume sets it aside "
+                    "and runs its points again",
+                    key="out",
+                ) from None
+            bad.append(err)
+            continue
         done.update(ids)
     return done
 
 
-def check_directory(out: Path, manifest: Mapping[str, Any], *, resume: bool) -> set[str]:
+def set_aside(err: SweepPartError) -> Path:
+    """Rename an unreadable part to a hidden name that readers skip (kept for inspection)."""
+    target = err.part.with_name(f".unreadable-{err.part.name}")
+    os.replace(err.part, target)
+    return target
+
+
+def check_directory(
+    out: Path,
+    manifest: Mapping[str, Any],
+    *,
+    resume: bool,
+    bad: list[SweepPartError] | None = None,
+) -> set[str]:
     """Check, without writing, that `out` can take the sweep `manifest` describes; returns the
-    run ids its parts already hold."""
+    run ids its parts already hold. With `resume`, unreadable parts are collected in `bad`
+    (their points count as not done); without it they are refused."""
     if out.exists() and not out.is_dir():
         raise SweepDirectoryError(f"--out {out}: is a file, not a directory", key="out")
     if out.is_dir() and (out / MANIFEST).exists():
@@ -208,7 +317,7 @@ def check_directory(out: Path, manifest: Mapping[str, Any], *, resume: bool) -> 
                 "the spec, duration, metrics or base parameters differ): choose another --out",
                 key="out",
             )
-        done = _done_ids(out)
+        done = _done_ids(out, bad if resume else None)
         if done and not resume:
             raise SweepDirectoryError(
                 f"--out {out}: already holds {len(done)} of this sweep's runs: add --resume "
@@ -227,11 +336,14 @@ def check_directory(out: Path, manifest: Mapping[str, Any], *, resume: bool) -> 
     return set()
 
 
-def _prepare_directory(out: Path, manifest: Mapping[str, Any], *, resume: bool) -> set[str]:
-    """`check_directory`, then create the directory and its manifest if new."""
-    done = check_directory(out, manifest, resume=resume)
+def _prepare_directory(
+    out: Path, manifest: Mapping[str, Any], *, resume: bool, bad: list[SweepPartError]
+) -> set[str]:
+    """`check_directory`, then create the manifest if new and set unreadable parts aside."""
+    done = check_directory(out, manifest, resume=resume, bad=bad)
+    for err in bad:
+        set_aside(err)
     if not (out / MANIFEST).exists():
-        out.mkdir(parents=True, exist_ok=True)
         with atomic_path(out / MANIFEST) as tmp:
             tmp.write_text(json.dumps(jsonable(manifest), indent=2) + "\n", encoding="utf-8")
     return done
@@ -264,8 +376,11 @@ class SweepPlan:
 
     @classmethod
     def make(cls, spec: DesignSpec, base: Params) -> SweepPlan:
-        """Apply the spec's [fixed] over `base` and check every value before any work."""
+        """Apply the spec's [fixed] over `base` and check every value, the duration and rate
+        and the memory the points need, before any work."""
         check_sweep_spec(spec)
+        check_run_arguments(spec)
+        check_sweep_memory(spec)
         base = apply_fixed(spec, base)
         check_values(spec, base)
         return cls(spec, base, spec.sweep_hash(base), flat_params(base))
@@ -294,6 +409,40 @@ class SweepPlan:
         }
 
 
+def check_run_arguments(spec: DesignSpec) -> None:
+    """A duration and rate every run can take (the checks of `simulate`), at the spec's line."""
+    from ..api import _check_run_arguments
+
+    try:
+        _check_run_arguments(spec.duration_s, spec.rate_hz)
+    except ConfigError as err:
+        field = err.key if err.key in ("duration_s", "rate_hz") else "duration_s"
+        if "samples" in err.message and spec.duration_s * 1000.0 > 2**31:
+            field = "duration_s"  # too long at any usual rate
+        raise spec.error(err.message, field, key=field, value=err.value) from None
+
+
+def check_sweep_memory(spec: DesignSpec) -> None:
+    """Refuse a sweep whose points would not fit in memory (ids kept per point, and the
+    (n, d) sample matrix of a sampled method) before enumerating them."""
+    from ..limits import BYTES_PER_SWEEP_POINT, check_memory
+
+    points = spec.sweep_size()
+    estimate = float(points) * BYTES_PER_SWEEP_POINT
+    if spec.bounded_keys and spec.sampling.method != "grid":
+        estimate += float(spec.sampling.n or 0) * len(spec.bounded_keys) * 8.0 * 4
+    try:
+        check_memory(
+            estimate,
+            f"{points:.3g} sweep points",
+            key="sampling.n",
+            hint="fewer samples or grid values, or split the sweep",
+        )
+    except ConfigError as err:
+        where = "sampling" if spec.bounded_keys else "parameters"
+        raise spec.error(err.message, where, key=err.key) from None
+
+
 def apply_fixed(spec: DesignSpec, base: Params) -> Params:
     """`base` with the spec's [fixed] applied; a refused value names the spec's line."""
     try:
@@ -315,6 +464,8 @@ def run_sweep(
     batch_size: int = DEFAULT_BATCH_SIZE,
     progress: Callable[[int, int], object] | None = None,
     on_part: Callable[[Path, int], object] | None = None,
+    run_wall_s: float | None = None,
+    max_wall_s: float | None = None,
 ) -> SweepReport:
     """Run every point of `spec` over `base` not yet in `out`, writing a part per batch.
 
@@ -327,16 +478,49 @@ def run_sweep(
         batch_size: runs per batch (per task on Dask); smaller when there are few runs.
         progress: called with (runs completed, runs to do) at the start and after each part.
         on_part: called with (part path, runs in it) after each part is written.
+        run_wall_s: wall-time budget of each run (s): a run over it is a "failed" row
+            (WallTimeBudget). The step budget is the config key `solver.max_steps`.
+        max_wall_s: wall-time budget of the whole sweep (s): no batch starts after it, the
+            batches in flight are stopped and not written, and `report.budget_reached` is set
+            (--resume continues).
 
     Returns:
-        A `SweepReport`. Raises ConfigError before any run for a bad spec or directory.
+        A `SweepReport`. Raises ConfigError before any run for a bad spec or directory, and
+        SweepLockedError while another sweep writes to `out`.
     """
     if batch_size < 1:
         raise ConfigError(f"`batch_size` = {batch_size}: must be ≥ 1", key="batch_size")
     started = time.perf_counter()
     plan = SweepPlan.make(spec, base)
     out = Path(out)
-    done = _prepare_directory(out, plan.manifest(), resume=resume)
+    check_directory(out, plan.manifest(), resume=True, bad=[])  # before creating anything
+    out.mkdir(parents=True, exist_ok=True)
+    lock = SweepLock(out)
+    lock.acquire()
+    try:
+        return _run_locked(
+            plan, out, backend, resume, batch_size, progress, on_part, run_wall_s, max_wall_s,
+            started,
+        )
+    finally:
+        lock.release()
+
+
+def _run_locked(
+    plan: SweepPlan,
+    out: Path,
+    backend: Backend | None,
+    resume: bool,
+    batch_size: int,
+    progress: Callable[[int, int], object] | None,
+    on_part: Callable[[Path, int], object] | None,
+    run_wall_s: float | None,
+    max_wall_s: float | None,
+    started: float,
+) -> SweepReport:
+    spec = plan.spec
+    bad: list[SweepPartError] = []
+    done = _prepare_directory(out, plan.manifest(), resume=resume, bad=bad)
 
     seen: set[str] = set()
     todo: set[int] = set()
@@ -349,6 +533,7 @@ def run_sweep(
         if rid not in done:
             todo.add(index)
     report = SweepReport(out, len(seen), len(seen) - len(todo), duplicates=duplicates)
+    report.unreadable = [f"{e.part.name} ({e.reason})" for e in bad]
     if progress is not None:
         progress(0, len(todo))
     if not todo:
@@ -381,13 +566,17 @@ def run_sweep(
         tag = f"sweep-{digest([rid for _, rid, _ in batch], 20)}"
         batches[tag] = batch
         overrides = [point for _, _, point in batch]
-        return tag, (base_dict, overrides, spec.duration_s, spec.rate_hz, metrics)
+        return tag, (base_dict, overrides, spec.duration_s, spec.rate_hz, metrics, run_wall_s)
 
     import pyarrow as pa
 
     part_index = 1 + max((_part_number(p) for p in _parts(out)), default=-1)
     try:
         for tag, outcomes in backend.imap_unordered(run_batch, tasks()):
+            if max_wall_s is not None and time.perf_counter() - started > max_wall_s:
+                report.budget_reached = True
+                _core.cancel()  # the batches in flight: stopped, not written
+                break
             batch = batches.pop(tag)
             columns: dict[str, list[Any]] = {name: [] for name in arrow_schema.names}
             for (index, rid, point), (status, error, values) in zip(batch, outcomes, strict=True):
@@ -411,6 +600,9 @@ def run_sweep(
                 progress(report.ran, len(todo))
             if on_part is not None:
                 on_part(path, len(batch))
+    except KeyboardInterrupt:
+        _core.cancel()  # stop the batches in flight at once; they are not written
+        raise
     finally:
         report.wall_s = time.perf_counter() - started
         if own_backend:
@@ -418,20 +610,47 @@ def run_sweep(
     return report
 
 
-def load_sweep(out: str | os.PathLike[str]) -> pd.DataFrame:
-    """The rows of a sweep directory as a DataFrame, sorted by point (then run id)."""
+def load_sweep(
+    out: str | os.PathLike[str], *, unreadable: list[str] | None = None
+) -> pd.DataFrame:
+    """The rows of a sweep directory as a DataFrame, sorted by point (then run id), each run
+    id once. A part that cannot be read (truncated, corrupt) is skipped and named in
+    `unreadable` when given, else in a `SweepDataWarning`; ``frame.attrs["unreadable_parts"]``
+    lists them too (`run_sweep(..., resume=True)` runs their points again)."""
+    import warnings
+
     import pandas as pd
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     out = Path(out)
     read_manifest(out)
-    parts = _parts(out)
-    if not parts:
-        return pd.DataFrame()
-    table = pa.concat_tables([pq.read_table(p) for p in parts], promote_options="default")
-    frame = table.to_pandas()
-    return frame.sort_values(["point", "run_id"], kind="stable").reset_index(drop=True)
+    tables, skipped = [], []
+    for part in _parts(out):
+        try:
+            tables.append(_read_part(part))
+        except SweepPartError as err:
+            skipped.append(f"{part.name} ({err.reason})")
+    if skipped:
+        if unreadable is not None:
+            unreadable.extend(skipped)
+        else:
+            warnings.warn(
+                f"{out}: skipped {len(skipped)} unreadable part(s): {'; '.join(skipped)}",
+                SweepDataWarning,
+                stacklevel=2,
+            )
+    if not tables:
+        frame = pd.DataFrame()
+    else:
+        frame = pa.concat_tables(tables, promote_options="default").to_pandas()
+        frame = frame.drop_duplicates("run_id", keep="first")
+        frame = frame.sort_values(["point", "run_id"], kind="stable").reset_index(drop=True)
+    frame.attrs["unreadable_parts"] = skipped
+    return frame
+
+
+class SweepDataWarning(UserWarning):
+    """A sweep directory holds parts that could not be read."""
 
 
 def sweep_columns(out: str | os.PathLike[str]) -> tuple[list[str], list[str]]:
