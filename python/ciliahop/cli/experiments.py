@@ -579,7 +579,7 @@ COMMANDS.append(compare)
     "free",
     multiple=True,
     metavar="KEY=LO:HI",
-    help="A config key to tune within [LO, HI], e.g. --free cilia.friction_mu0=0.1:0.4. "
+    help="A config key to tune within [LO, HI], e.g. --free cilia.friction_mu0=0.1:0.35. "
     "Repeatable; at least one.",
 )
 @click.option(

@@ -57,8 +57,17 @@ class Table:
         line = None if row is None else int(self.lines[row])
         return MeasurementError(message, key=column, value=value, file=self.path, line=line)
 
-    def numbers(self, name: str, *, unit: str = "") -> npt.NDArray[np.float64]:
-        """Column `name` as finite floats; the first entry that is not refuses the file."""
+    def numbers(
+        self,
+        name: str,
+        *,
+        unit: str = "",
+        low: float | None = None,
+        high: float | None = None,
+        reason: str = "",
+    ) -> npt.NDArray[np.float64]:
+        """Column `name` as finite floats within [low, high] when given; the first entry that
+        is not refuses the file (its line, the column and the value)."""
         values = np.empty(len(self), dtype=np.float64)
         shown_unit = f" ({unit})" if unit else ""
         for row, raw in enumerate(self.text[name]):
@@ -75,6 +84,15 @@ class Table:
             if not math.isfinite(x):
                 raise self.error(
                     f"column `{name}` = {format_value(x)}: must be a finite number{shown_unit}",
+                    row=row,
+                    column=name,
+                    value=x,
+                )
+            if (low is not None and x < low) or (high is not None and x > high):
+                why = f" ({reason})" if reason else ""
+                raise self.error(
+                    f"column `{name}` = {format_value(x)}: outside the plausible range "
+                    f"[{low:g}, {high:g}]{shown_unit}{why}",
                     row=row,
                     column=name,
                     value=x,

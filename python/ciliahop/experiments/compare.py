@@ -45,6 +45,15 @@ ALIGN_MODES: tuple[str, ...] = ("fit", "first")
 minimises the RMS difference (the start position estimated from every sample, not from one
 noisy one), "first" onto the first measured sample."""
 
+PLAUSIBLE = {
+    "t_s": (-1e9, 1e9, "about 30 years"),
+    "x_m": (-1e4, 1e4, "the robot's travel, as `body.x0_m`"),
+    "z_m": (-1.0, 100.0, "the robot's height above the surface"),
+    "theta_rad": (-1e3, 1e3, "the robot's pitch"),
+}
+"""The plausible range (low, high, reason) of each trajectory column, in its unit: a value
+outside it is a unit or file mistake (x = 1e300 m), refused with its line."""
+
 MIN_SAMPLES = 16
 """The fewest samples a trajectory may have (the zero-phase filter needs a few periods of
 padding at each end)."""
@@ -111,13 +120,17 @@ def read_trajectory(path: str | os.PathLike[str]) -> Trajectory:
     table = read_table(
         path, ("t_s", "x_m"), ("z_m", "theta_rad"), what="trajectory", min_rows=MIN_SAMPLES
     )
-    t = table.numbers("t_s", unit="s")
+    def column(name: str, unit: str) -> npt.NDArray[np.float64]:
+        low, high, reason = PLAUSIBLE[name]
+        return table.numbers(name, unit=unit, low=low, high=high, reason=reason)
+
+    t = column("t_s", "s")
     _check_times(t, lambda row, msg, value: table.error(msg, row=row, column="t_s", value=value))
     return Trajectory(
         t_s=t,
-        x_m=table.numbers("x_m", unit="m"),
-        z_m=table.numbers("z_m", unit="m") if table.has("z_m") else None,
-        theta_rad=table.numbers("theta_rad", unit="rad") if table.has("theta_rad") else None,
+        x_m=column("x_m", "m"),
+        z_m=column("z_m", "m") if table.has("z_m") else None,
+        theta_rad=column("theta_rad", "rad") if table.has("theta_rad") else None,
         path=table.path,
         lines=table.lines,
     )
@@ -141,6 +154,15 @@ def trajectory(
             raise MeasurementError(
                 f"{name}[{int(bad[0])}] = {float(out[bad[0]]):.10g}: must be finite",
                 key=name,
+            )
+        low, high, reason = PLAUSIBLE[name]
+        bad = np.flatnonzero((out < low) | (out > high))
+        if bad.size:
+            raise MeasurementError(
+                f"{name}[{int(bad[0])}] = {float(out[bad[0]]):.10g}: outside the plausible "
+                f"range [{low:g}, {high:g}] ({reason})",
+                key=name,
+                value=float(out[bad[0]]),
             )
         return out
 

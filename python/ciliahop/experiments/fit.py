@@ -30,7 +30,7 @@ import numpy.typing as npt
 
 from ..api import ConfigArg, atomic_path
 from ..config import DEFAULT_PRESET, KEYS, Params, format_value, load_params
-from ..errors import CiliahopError, ConfigError
+from ..errors import CiliahopError, ConfigError, MeasurementError
 from .compare import (
     Comparison,
     Trajectory,
@@ -72,7 +72,7 @@ def parse_free(texts: Sequence[str], params: Params | None = None) -> list[FreeP
     if not texts:
         raise ConfigError(
             "no free parameter: give at least one --free KEY=LO:HI "
-            "(e.g. --free cilia.friction_mu0=0.1:0.4)",
+            "(e.g. --free cilia.friction_mu0=0.1:0.35)",
             key="free",
         )
     base = params if params is not None else load_params()
@@ -81,7 +81,7 @@ def parse_free(texts: Sequence[str], params: Params | None = None) -> list[FreeP
         match = _FREE.match(text)
         if not match:
             raise ConfigError(
-                f'--free "{text}": must be KEY=LO:HI, e.g. cilia.friction_mu0=0.1:0.4',
+                f'--free "{text}": must be KEY=LO:HI, e.g. cilia.friction_mu0=0.1:0.35',
                 key="free",
                 value=text,
             )
@@ -261,6 +261,50 @@ class _Objective:
         return np.column_stack(columns)
 
 
+MIN_FIT_DURATION_S = 2.0
+"""The shortest trajectory a fit accepts (s): more than one hop of the paper's robot (about
+1.4 s), so that the hop length and timing constrain the parameters."""
+
+MIN_MOTION_M = 1e-6
+"""The least travel of X (peak to peak, m) a fit accepts: below it the data hold no motion for
+any parameter to explain."""
+
+
+def check_fittable(measured: Trajectory, free: Sequence[FreeParameter]) -> None:
+    """Refuse, before any simulation, data that cannot determine the free parameters: too
+    short, too few samples for the number of parameters, or no motion."""
+    n, p = measured.t_s.shape[0], len(free)
+    file = measured.path
+    last = None if measured.lines is None else int(measured.lines[-1])
+    if measured.duration_s < MIN_FIT_DURATION_S:
+        raise MeasurementError(
+            f"the trajectory covers {measured.duration_s:.6g} s; a fit needs at least "
+            f"{MIN_FIT_DURATION_S:g} s (more than one hop, about 1.4 s for the paper's robot)",
+            key="t_s",
+            value=measured.duration_s,
+            file=file,
+            line=last,
+        )
+    needed = max(10 * (p + 1), 16)
+    if n < needed:
+        raise MeasurementError(
+            f"the trajectory has {n} samples; a fit of {p} parameter(s) needs at least {needed}",
+            key="t_s",
+            value=n,
+            file=file,
+            line=last,
+        )
+    travel = float(np.ptp(measured.x_m))
+    if not travel >= MIN_MOTION_M:
+        raise MeasurementError(
+            f"column `x_m` moves by only {travel:.3g} m over the trajectory: motionless data "
+            f"(under {MIN_MOTION_M:g} m) cannot determine any parameter",
+            key="x_m",
+            value=travel,
+            file=file,
+        )
+
+
 def fit_trajectory(
     measured: Trajectory | str | os.PathLike[str],
     free: Sequence[FreeParameter] | Sequence[str],
@@ -321,6 +365,7 @@ def fit_trajectory(
         raise ConfigError(
             f"`jacobian_step` = {jacobian_step!r}: must be in (0, 0.5)", key="jacobian_step"
         )
+    check_fittable(measured, free_list)
     before = compare_with_params(measured, base, cutoff_hz=cutoff_hz, align=align)
     objective = _Objective(measured, base, free_list, align)
 
@@ -330,13 +375,15 @@ def fit_trajectory(
         initial.append(value if f.lo <= value <= f.hi else 0.5 * (f.lo + f.hi))
     u0 = np.asarray([f.to_unit(v) for f, v in zip(free_list, initial, strict=True)])
 
-    # global stage: CMA-ES in unit coordinates, each generation one batch
+    # global stage: CMA-ES in unit coordinates, each generation one batch; pycma does not
+    # run in one dimension, so a single parameter gets a second coordinate that is ignored
     p = len(free_list)
+    dims = max(p, 2)
     strategy = cma.CMAEvolutionStrategy(
-        u0.tolist(),
+        u0.tolist() + [0.5] * (dims - p),
         sigma0,
         {
-            "bounds": [[0.0] * p, [1.0] * p],
+            "bounds": [[0.0] * dims, [1.0] * dims],
             "popsize": popsize,
             "seed": seed,
             "maxiter": generations,
@@ -347,7 +394,7 @@ def fit_trajectory(
     history: list[float] = []
     while not strategy.stop():
         population = strategy.ask()
-        residuals = objective.residuals(population)
+        residuals = objective.residuals([np.asarray(u)[:p] for u in population])
         costs = [math.sqrt(float(np.mean(r**2))) if r is not None else math.inf for r in residuals]
         finite = [c for c in costs if math.isfinite(c)]
         # a failed run is penalised above every run that worked
@@ -355,7 +402,7 @@ def fit_trajectory(
         strategy.tell(population, [c if math.isfinite(c) else penalty for c in costs])
         k = int(np.argmin(costs))
         if costs[k] < best_cost:
-            best_cost, best_u = costs[k], np.asarray(population[k], dtype=float)
+            best_cost, best_u = costs[k], np.asarray(population[k], dtype=float)[:p]
         history.append(best_cost)
     if not math.isfinite(best_cost):
         raise CiliahopError("every simulation of the global stage failed; narrow the bounds")

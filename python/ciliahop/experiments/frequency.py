@@ -268,7 +268,9 @@ def read_frequency_measurements(path: str | os.PathLike[str]) -> FrequencyMeasur
     """
     table = read_table(path, ("duty", "frequency_hz"), what="frequency measurement file")
     duty = table.numbers("duty")
-    freq = table.numbers("frequency_hz", unit="Hz")
+    freq = table.numbers(
+        "frequency_hz", unit="Hz", low=0.0, high=1e5, reason="a motor's vibration frequency"
+    )
     for row, d in enumerate(duty):
         if not 0.0 <= d <= 1.0:
             raise table.error(
