@@ -91,7 +91,9 @@ RANGES: dict[str, Range] = {
     "environment.slope_deg": Range(-90.0, 90.0),
     "environment.drag_n_s_m": Range(0.0, 1e3),
     # cilia
-    "cilia.count": Range(1, 256, "each bundle is integrated at every step"),
+    "cilia.count": Range(
+        1, 64, "a step costs more than the square of the count: 64 bundles take ~70 µs a step"
+    ),
     "cilia.length_m": Range(1e-5, 1.0),
     "cilia.angle_deg": Range(-360.0, 360.0),
     "cilia.root_x_m": Range(-1.0, 1.0),

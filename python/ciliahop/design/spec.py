@@ -153,7 +153,7 @@ class SamplingSection(_Strict):
     """"grid", "random" (uniform), "lhs" (Latin hypercube) or "sobol" (scrambled)."""
     n: int | None = Field(None, ge=1)
     """Number of samples; with "grid", points per bounded axis."""
-    seed: int = Field(0, ge=0)
+    seed: int = Field(0, ge=0, le=2**63 - 1)
     """Seed of the random, LHS and Sobol generators: the same seed gives the same points."""
 
     @field_validator("method")
@@ -198,11 +198,11 @@ class OptimizeSection(_Strict):
     algorithm: Literal["auto", "cmaes", "nsga2", "random"] = "auto"
     """"auto" chooses CMA-ES for one objective and NSGA-II for more; "random" is uniform
     random search (a baseline)."""
-    evaluations: int = Field(200, ge=2)
+    evaluations: int = Field(200, ge=2, le=10**7)
     """Budget of simulations, rounded down to whole generations."""
-    population: int = Field(16, ge=2)
+    population: int = Field(16, ge=2, le=10**5)
     """Simulations per generation (CMA-ES's λ, NSGA-II's population)."""
-    seed: int = Field(0, ge=0)
+    seed: int = Field(0, ge=0, le=2**63 - 1)
     sigma0: float = Field(0.25, gt=0.0, le=1.0)
     """CMA-ES initial step, as a fraction of each parameter's range."""
 
@@ -230,9 +230,9 @@ class OptimizeSection(_Strict):
 class SensitivitySection(_Strict):
     """Sobol indices by Saltelli's scheme (SALib): n × (d + 2) runs for d parameters."""
 
-    n: int = Field(256, ge=2)
-    """Base sample size N, a power of 2."""
-    seed: int = Field(0, ge=0)
+    n: int = Field(256, ge=2, le=2**20)
+    """Base sample size N, a power of 2 (at most 2^20)."""
+    seed: int = Field(0, ge=0, le=2**63 - 1)
     confidence: float = Field(0.95, gt=0.0, lt=1.0)
     """Level of the bootstrap confidence intervals."""
     resamples: int = Field(200, ge=10)

@@ -71,11 +71,15 @@ def sampling_rate_hz(speed: float, fps: float, *, minimum_hz: float = MIN_RATE_H
     return per_frame * max(1, math.ceil(minimum_hz / per_frame - 1e-9))
 
 
+def frame_count(start_s: float, end_s: float, speed: float, fps: float) -> int:
+    """The number of `frame_times`, computed without allocating them."""
+    count = math.floor((end_s - start_s) / (speed / fps) * (1 + 1e-12) + 1e-9) + 1
+    return max(count, 0)
+
+
 def frame_times(start_s: float, end_s: float, speed: float, fps: float) -> npt.NDArray[np.float64]:
     """Simulated times of the frames: start, start + speed/fps, ... up to end (inclusive)."""
-    step = speed / fps
-    count = math.floor((end_s - start_s) / step * (1 + 1e-12) + 1e-9) + 1
-    return start_s + step * np.arange(max(count, 0), dtype=float)
+    return start_s + speed / fps * np.arange(frame_count(start_s, end_s, speed, fps), dtype=float)
 
 
 def _nice(value: float) -> float:
@@ -811,7 +815,7 @@ def check_animation(
             )
     if end < start:
         raise ConfigError(f"`end_s` = {end:g}: before `start_s` = {start:g} s", key="end_s")
-    count = len(frame_times(start, end, speed, fps))
+    count = frame_count(start, end, speed, fps)
     if count > MAX_FRAMES:
         minutes = count / fps / 60
         raise ConfigError(
