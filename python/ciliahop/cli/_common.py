@@ -89,6 +89,8 @@ def reports_errors(command: F) -> F:
             return command(*args, **kwargs)
         except KeyboardInterrupt:
             fail("interrupted (Ctrl-C)", code=EXIT_INTERRUPTED)
+        except SimulationError as err:
+            fail(str(err), code=EXIT_INTERRUPTED if err.kind == "Interrupted" else EXIT_FAILED)
         except CiliahopError as err:
             fail(str(err))
         except OSError as err:

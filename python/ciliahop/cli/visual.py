@@ -19,6 +19,7 @@ from ._common import (
     fail,
     load_from_options,
     make_parent,
+    partial_path,
     reports_errors,
     simulate_with_progress,
     stderr_console,
@@ -386,15 +387,20 @@ def animate(
     if source is not None:
         _rate_note(result, opts["speed"], opts["fps"])
     make_parent(output)
-    info = write_animation(result, output, progress=_frame_progress("rendering"), **opts)
+    # what a failed or interrupted run computed goes beside --output, never over it
+    target = output if failure is None else partial_path(output)
+    info = write_animation(result, target, progress=_frame_progress("rendering"), **opts)
     frames = f"{info.frames} frame{'s' if info.frames != 1 else ''}"
     stdout_console().print(
         f"wrote {frames} ({info.size_px[0]}x{info.size_px[1]}, {info.fps:g} frames/s, "
         f"{info.frames / info.fps:.1f} s of video) of t = {info.start_s:g} to {info.end_s:g} s "
-        f"at {info.speed:g}× real time, vertical ×{info.factor:g}, to {output}"
+        f"at {info.speed:g}× real time, vertical ×{info.factor:g}, to {target}"
     )
     if failure is not None:
-        fail(f"{failure} (animated up to t = {info.end_s:g} s)")
+        fail(
+            f"{failure} (animated up to t = {info.end_s:g} s in {target})",
+            code=_failure_code(failure),
+        )
 
 
 @click.command("report")
@@ -466,21 +472,26 @@ def report(
     if source is not None and animation != "none":
         _rate_note(result, opts["speed"], opts["fps"])
     make_parent(output)
+    target = output if failure is None else partial_path(output)
     _, info = write_report(
         result,
-        output,
+        target,
         source=label,
         animation=animation,
         progress=_frame_progress("rendering"),
         **opts,
     )
-    size_mb = output.stat().st_size / 1e6
+    size_mb = target.stat().st_size / 1e6 if target.is_file() else 0.0
     movie = (
         "" if info is None else f"; animation of {info.frames} frames, vertical ×{info.factor:g}"
     )
-    stdout_console().print(f"wrote the report ({size_mb:.1f} MB{movie}) to {output}")
+    stdout_console().print(f"wrote the report ({size_mb:.1f} MB{movie}) to {target}")
     if failure is not None:
-        fail(failure)
+        fail(f"{failure} (the partial report is {target})", code=_failure_code(failure))
+
+
+def _failure_code(failure: str) -> int:
+    return EXIT_INTERRUPTED if failure.startswith("simulation interrupted") else EXIT_FAILED
 
 
 COMMANDS: list[click.Command] = [animate, report]
