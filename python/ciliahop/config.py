@@ -67,7 +67,8 @@ def format_value(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, int):
-        return str(value) if abs(value) < 10**21 else f"an integer of {len(f'{value:x}')} hex digits"
+        # str() of an integer beyond 4300 digits raises; a huge one is named by its size
+        return str(value) if abs(value) < 10**21 else f"an integer of {value.bit_length()} bits"
     if isinstance(value, float):
         if math.isnan(value):
             return "nan"

@@ -73,7 +73,13 @@ def _value(x: Any) -> str:
     if isinstance(x, bool):
         return "true" if x else "false"
     if isinstance(x, int):
-        return str(x) if abs(x) < 10**15 else f"{float(x):.3g}" if abs(x) < 10**300 else "a huge integer"
+        return (
+            str(x)
+            if abs(x) < 10**15
+            else f"{float(x):.3g}"
+            if abs(x) < 10**300
+            else "a huge integer"
+        )
     if isinstance(x, float):
         return repr(x) if len(repr(x)) <= 12 else f"{x:.6g}"
     return repr(x)
@@ -117,6 +123,7 @@ RANGES: dict[str, Range] = {
     "motor.viscous_damping_n_m_s_rad": Range(0.0, 1.0),
     "motor.initial_angle_rad": Range(-1e3, 1e3),
     "motor.supply_voltage_v": Range(-1e3, 1e3),
+    "motor.duty": Range(0.0, 1.0),  # checked by the config (a constant or a schedule)
     # contact
     "contact.smooth_velocity_m_s": Range(1e-9, 1.0),
     "contact.tip_friction": Range(0.0, 10.0),
@@ -230,11 +237,21 @@ def _check_timescales(params: Any) -> None:
     if k_sum > 0:
         period = 2 * math.pi * math.sqrt(mass / k_sum)
         scales.append(
-            ("cilia.stiffness_n_m", params.cilia.stiffness_n_m, "the contact period 2π√(M/Σk_h)", period)
+            (
+                "cilia.stiffness_n_m",
+                params.cilia.stiffness_n_m,
+                "the contact period 2π√(M/Σk_h)",
+                period,
+            )
         )
     if c_sum > 0:
         scales.append(
-            ("cilia.damping_n_s_m", params.cilia.damping_n_s_m, "the damper time M/Σc_h", mass / c_sum)
+            (
+                "cilia.damping_n_s_m",
+                params.cilia.damping_n_s_m,
+                "the damper time M/Σc_h",
+                mass / c_sum,
+            )
         )
     if m.inductance_h > 0:
         scales.append(

@@ -289,7 +289,7 @@ def sweep(
         if report.budget_reached:
             sys.exit(EXIT_BUDGET)
         return
-    if not report.ran:
+    if not report.ran and not report.budget_reached:
         click.echo(f"{out}: all {report.points} runs are done; nothing to run")
         return
     resumed = f"; {report.skipped} were already done" if report.skipped else ""

@@ -573,10 +573,6 @@ def _run_locked(
     part_index = 1 + max((_part_number(p) for p in _parts(out)), default=-1)
     try:
         for tag, outcomes in backend.imap_unordered(run_batch, tasks()):
-            if max_wall_s is not None and time.perf_counter() - started > max_wall_s:
-                report.budget_reached = True
-                _core.cancel()  # the batches in flight: stopped, not written
-                break
             batch = batches.pop(tag)
             columns: dict[str, list[Any]] = {name: [] for name in arrow_schema.names}
             for (index, rid, point), (status, error, values) in zip(batch, outcomes, strict=True):
@@ -600,6 +596,11 @@ def _run_locked(
                 progress(report.ran, len(todo))
             if on_part is not None:
                 on_part(path, len(batch))
+            over = max_wall_s is not None and time.perf_counter() - started > max_wall_s
+            if over and report.ran < len(todo):
+                report.budget_reached = True
+                _core.cancel()  # the batches in flight: stopped, not written
+                break
     except KeyboardInterrupt:
         _core.cancel()  # stop the batches in flight at once; they are not written
         raise

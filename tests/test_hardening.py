@@ -1,0 +1,518 @@
+"""Hardening: absurd values refused by the key that holds them, Ctrl-C and budgets respected,
+memory estimated before allocating, sweeps safe under concurrency, outputs never clobbered by a
+failure, measured data validated, and the documented exceptions from the Python API.
+
+The exit codes are asserted on real processes where they are the point (Ctrl-C, parse limits,
+devices); the rest goes through click's runner, which runs the same code faster."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+pytest.importorskip("ciliahop._core", reason="the compiled core is not built")
+
+import ciliahop  # noqa: E402
+from ciliahop import ConfigError, load_params  # noqa: E402
+from ciliahop.cli import main  # noqa: E402
+from ciliahop.config import KEYS, key_info, parse_assignment  # noqa: E402
+from ciliahop.ranges import RANGES  # noqa: E402
+
+CLI = [sys.executable, "-c", "from ciliahop.cli import main; main()"]
+
+
+def run_cli(*args: str, cwd: Path | None = None, env: dict[str, str] | None = None, timeout=60):
+    return subprocess.run(
+        [*CLI, *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env={**os.environ, **(env or {})},
+        timeout=timeout,
+    )
+
+
+def invoke(*args: str, env: dict[str, str] | None = None):
+    return CliRunner().invoke(main, list(args), catch_exceptions=False, env=env)
+
+
+def one_line_error(stderr: str, *fragments: str) -> str:
+    assert "Traceback" not in stderr, stderr
+    lines = [line for line in stderr.splitlines() if line.startswith("error: ")]
+    assert len(lines) == 1, stderr
+    for fragment in fragments:
+        assert fragment in lines[0], lines[0]
+    return lines[0]
+
+
+def refused(result, *fragments: str) -> str:
+    """A CliRunner result: exit 2, one error line holding every fragment."""
+    assert result.exit_code == 2, (result.exit_code, result.output)
+    return one_line_error(result.stderr, *fragments)
+
+
+def start_sigint(
+    args: list[str], cwd: Path, wait_s: float = 1.5, ready=None
+) -> tuple[int, float, str, str]:
+    """Start the CLI, send SIGINT `wait_s` after `ready()` holds (polled), return (code,
+    seconds to exit, out, err)."""
+    proc = subprocess.Popen(
+        [*CLI, *args], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    try:
+        deadline = time.perf_counter() + 30
+        while ready is not None and not ready() and time.perf_counter() < deadline:
+            time.sleep(0.05)
+        time.sleep(wait_s)
+        assert proc.poll() is None, proc.communicate()
+        sent = time.perf_counter()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+        return proc.returncode, time.perf_counter() - sent, out, err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+# --- 1. plausible ranges, parse limits --------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("setting", "fragments"),
+    [
+        ("body.mass_kg=1e300", ["`body.mass_kg` = 1e+300", "plausible range [1e-06, 1000] kg"]),
+        ("cilia.stiffness_n_m=1e300", ["`cilia.stiffness_n_m` = 1e+300", "N/m"]),
+        ("cilia.length_m=1e300", ["`cilia.length_m` = 1e+300", "[1e-05, 1] m"]),
+        ("motor.eccentric_mass_kg=1e300", ["`motor.eccentric_mass_kg`", "[0, 10] kg"]),
+        ("cilia.count=10000", ["`cilia.count` = 10000", "[1, 64]"]),
+        ("body.z0_m=-1", ["`body.z0_m` = -1.0", "[0, 100] m", "above the surface"]),
+        ("body.z0_m=0.01", ["`body.z0_m` = 0.01", "root of cilium 0", "below the surface"]),
+        ("body.z0_m=0.025", ["`body.z0_m` = 0.025", "tip of cilium 0", "half its length"]),
+        ("cilia.stiffness_n_m=[2e3,2e3,2e3,2e3,2e3,2e3,2e3,1e9]", ["`cilia.stiffness_n_m[7]`"]),
+        ("motor.inductance_h=1e-12", ["`motor.inductance_h`", "electrical time constant"]),
+        ("solver.rtol=1e-20", ["`solver.rtol`", "double precision"]),
+    ],
+)
+def test_absurd_values_are_refused_by_their_key(setting, fragments):
+    refused(invoke("simulate", "--duration", "1", "--set", setting), *fragments)
+
+
+def test_a_stiffness_the_integrator_cannot_resolve_names_the_reason():
+    with pytest.raises(ConfigError, match="contact period .* shorter than 1e-06 s") as err:
+        load_params(
+            overrides={
+                "body.mass_kg": 1e-6,
+                "motor.eccentric_mass_kg": 0.0,
+                "cilia.stiffness_n_m": 1e7,
+            }
+        )
+    assert err.value.key == "cilia.stiffness_n_m"
+    with pytest.raises(ConfigError, match="rk4 cannot resolve") as err:
+        load_params(overrides={"solver.method": "rk4", "solver.fixed_step_s": 0.01})
+    assert err.value.key == "solver.fixed_step_s"
+
+
+def test_the_printed_start_height_and_equilibrium_still_run():
+    # Table I's 0.0345 m presses the tips in by 0.5 mm of 16 mm: kept (preset table1-printed)
+    assert load_params("table1-printed").body.z0_m == 0.0345
+    assert load_params(overrides={"body.z0_m": 0.05}).body.z0_m == 0.05
+
+
+def test_a_range_refusal_names_the_file_and_line(tmp_path):
+    config = tmp_path / "robot.toml"
+    config.write_text("[body]\nx0_m = 0.0\n\n[cilia]\nlength_m = 1e300\n", encoding="utf-8")
+    with pytest.raises(ConfigError) as err:
+        load_params(config=config)
+    assert str(err.value).startswith(f"{config}:5: `cilia.length_m` = 1e+300")
+
+
+def test_every_numeric_key_has_a_documented_range():
+    text = (Path(__file__).resolve().parent.parent / "docs" / "config.md").read_text()
+    for key in KEYS:
+        default = key_info(key).default
+        numeric = isinstance(default, (int, float)) and not isinstance(default, bool)
+        if numeric or key in ("cilia.root_x_m", "body.z0_m"):
+            assert key in RANGES, key
+            row = next(line for line in text.splitlines() if line.startswith(f"| `{key}` "))
+            assert RANGES[key].text(key_info(key).unit) in row, row
+
+
+def test_the_range_table_tolerates_keys_it_does_not_know_and_lists_the_new_ones():
+    assert RANGES["environment.drag_n_s_m"].high == 1e3
+    assert "contact.tip_friction" in RANGES
+    params = load_params()
+    assert all(params.get(k) is not None or k == "cilia.root_x_m" for k in KEYS)
+
+
+def test_huge_integers_and_deep_nesting_are_one_clean_line(tmp_path):
+    (tmp_path / "big.toml").write_text("[body]\nmass_kg = " + "1" * 5000 + "\n")
+    (tmp_path / "deep.toml").write_text("a = " + "[" * 5000 + "]" * 5000 + "\n")
+    (tmp_path / "long.toml").write_text("[cilia]\ncount = 99999999999999999999\n")
+    for name, fragment in (("big", ":2: "), ("deep", ":1: "), ("long", ":2: ")):
+        result = run_cli("simulate", "--duration", "0.1", "--config", f"{name}.toml", cwd=tmp_path)
+        assert result.returncode == 2, result.stderr
+        line = one_line_error(result.stderr, f"{name}.toml{fragment}")
+        assert len(line) < 200
+    result = run_cli("simulate", "--set", "cilia.count=" + "9" * 5000)
+    assert result.returncode == 2
+    one_line_error(result.stderr, "`cilia.count`", "64-bit")
+
+
+def test_a_set_value_with_a_newline_is_refused():
+    refused(invoke("simulate", "--set", "motor.duty=0.5\ncilia.count=4"), "`motor.duty`", "newline")
+    with pytest.raises(ConfigError, match="newline"):
+        parse_assignment("motor.duty=0.5\r")
+
+
+# --- 2. Ctrl-C and budgets ----------------------------------------------------------------------
+
+
+def test_ctrl_c_stops_a_long_run_within_a_second_and_writes_the_partial_run(tmp_path):
+    old = tmp_path / "run.csv"
+    old.write_text("t_s,x_m\n0.0,0.05\n")
+    code, seconds, _, err = start_sigint(
+        ["simulate", "--duration", "100000", "--rate", "2", "--output", "run.csv"], tmp_path
+    )
+    assert code == 130 and seconds < 1.0, (code, seconds, err)
+    one_line_error(err, "interrupted at t = ", "run.partial.csv", "run.csv left untouched")
+    assert old.read_text() == "t_s,x_m\n0.0,0.05\n"
+    partial = (tmp_path / "run.partial.csv").read_text().splitlines()
+    assert partial[0].startswith("# partial run: simulation interrupted at t = ")
+    assert partial[1].startswith("t_s,x_m,") and len(partial) > 10
+
+
+def test_ctrl_c_stops_a_batch_within_a_second(tmp_path):
+    script = (
+        "import ciliahop\n"
+        "try:\n"
+        "    ciliahop.simulate_batch([{}] * 4, 100000.0, keep_samples=False)\n"
+        "except KeyboardInterrupt:\n"
+        "    raise SystemExit(130)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.PIPE, text=True)
+    time.sleep(1.5)
+    sent = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=30)
+    assert proc.returncode == 130 and time.perf_counter() - sent < 1.0
+
+
+def test_wall_time_budgets_stop_runs_with_what_they_computed(tmp_path):
+    started = time.perf_counter()
+    with pytest.raises(ciliahop.SimulationError) as err:
+        ciliahop.simulate(100000.0, rate_hz=1.0, max_wall_s=0.2)
+    assert time.perf_counter() - started < 1.0
+    assert err.value.kind == "WallTimeBudget" and len(err.value.result) > 10
+    results = ciliahop.simulate_batch([{}, {}], 100000.0, keep_samples=False, max_wall_s=0.2)
+    assert [r.error["kind"] for r in results] == ["WallTimeBudget"] * 2
+    result = invoke(
+        "simulate",
+        "--duration",
+        "100000",
+        "--rate",
+        "1",
+        "--max-wall-time",
+        "0.2",
+        "--output",
+        str(tmp_path / "r.parquet"),
+    )
+    refused(result, "wall-time budget of 0.2 s", "r.partial.parquet")
+    partial = ciliahop.read_parquet(tmp_path / "r.partial.parquet")
+    assert partial.status == "failed" and partial.error["kind"] == "WallTimeBudget"
+
+
+# --- 3. memory ---------------------------------------------------------------------------------
+
+
+def test_memory_is_estimated_before_allocating(tmp_path):
+    line = refused(invoke("simulate", "--duration", "1", "--rate", "1e9"), "would need about")
+    assert "GiB" in line and "CILIAHOP_MEMORY_LIMIT" in line
+    # the limit is overridable
+    small = invoke("simulate", "--duration", "10", env={"CILIAHOP_MEMORY_LIMIT": "1MiB"})
+    refused(small, "more than the limit of 1 MiB")
+    assert (
+        invoke("simulate", "--duration", "0.1", env={"CILIAHOP_MEMORY_LIMIT": "1MiB"}).exit_code
+        == 0
+    )
+    with pytest.raises(ConfigError, match="3 runs"):
+        ciliahop.simulate_batch([{}] * 3, 10.0, rate_hz=1e8)
+    for command in ("animate", "report"):
+        out = tmp_path / ("a.gif" if command == "animate" else "r.html")
+        refused(invoke(command, "--speed", "1e-9", "--output", str(out)), "--speed 1e-09", "frames")
+        assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "body",
+    [
+        '"motor.supply_voltage_v" = { low = 2.0, high = 4.0 }\n'
+        '[sampling]\nmethod = "random"\nn = 1000000000000\n',
+        '"motor.supply_voltage_v" = { low = 2.0, high = 4.0, points = 1000000 }\n'
+        '"cilia.angle_deg" = { low = 50.0, high = 60.0, points = 1000000 }\n'
+        '[sampling]\nmethod = "grid"\n',
+    ],
+)
+def test_a_sweep_of_1e12_points_is_refused_with_the_estimate(tmp_path, body):
+    spec = tmp_path / "s.toml"
+    spec.write_text("duration_s = 1.0\n[parameters]\n" + body)
+    started = time.perf_counter()
+    line = refused(invoke("sweep", str(spec), "--out", str(tmp_path / "out")), "1e+12 sweep points")
+    assert "TiB" in line and f"{spec}:" in line
+    assert time.perf_counter() - started < 5 and not (tmp_path / "out").exists()
+
+
+# --- 4. sweeps under concurrency ---------------------------------------------------------------
+
+SPEC = """\
+duration_s = 0.5
+metrics = ["mean_velocity_m_s"]
+[parameters]
+"motor.supply_voltage_v" = { low = 2.0, high = 4.0 }
+[sampling]
+method = "random"
+n = 12
+seed = 3
+"""
+
+
+def test_a_second_sweep_into_a_locked_directory_is_refused_naming_the_holder(tmp_path):
+    from ciliahop.design.sweep import SweepLock
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(SPEC)
+    out = tmp_path / "out"
+    out.mkdir()
+    with SweepLock(out):
+        result = run_cli("sweep", str(spec), "--out", str(out), "--resume")
+    assert result.returncode == 2
+    one_line_error(result.stderr, "another sweep is writing to it", f"process {os.getpid()}")
+    assert not list(out.glob("part-*"))
+    assert invoke("sweep", str(spec), "--out", str(out)).exit_code == 0  # released
+
+
+def test_an_unreadable_part_is_reported_and_run_again_on_resume(tmp_path):
+    import pandas as pd
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(SPEC)
+    out = tmp_path / "out"
+    assert invoke("sweep", str(spec), "--out", str(out), "--batch-size", "4").exit_code == 0
+    part = out / "part-000001.parquet"
+    part.write_bytes(part.read_bytes()[:100])  # truncated, as by a full disk
+
+    plot = invoke(
+        "plot-sweep", str(out), "--x", "motor.supply_voltage_v", "--metric", "mean_velocity_m_s"
+    )
+    assert plot.exit_code == 0 and "unreadable part part-000001.parquet" in plot.stderr
+    with pytest.warns(UserWarning, match="part-000001"):
+        assert len(ciliahop.design.load_sweep(out)) == 8
+
+    refused(invoke("sweep", str(spec), "--out", str(out)), "part-000001.parquet", "--resume")
+    resumed = invoke("sweep", str(spec), "--out", str(out), "--resume", "--batch-size", "4")
+    assert resumed.exit_code == 0 and "part-000001.parquet" in resumed.stderr
+    assert (out / ".unreadable-part-000001.parquet").exists()
+    frame = pd.read_parquet(out)
+    assert len(frame) == 12 and frame["run_id"].is_unique
+
+
+def test_ctrl_c_in_a_sweep_exits_130_keeping_the_finished_parts(tmp_path):
+    import pandas as pd
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(
+        SPEC.replace("duration_s = 0.5", "duration_s = 5.0").replace("n = 12", "n = 400")
+    )
+    code, seconds, _, err = start_sigint(
+        ["sweep", "s.toml", "--out", "out", "--batch-size", "2"],
+        tmp_path,
+        wait_s=0.1,
+        ready=lambda: any((tmp_path / "out").glob("part-*")),
+    )
+    assert code == 130 and seconds < 1.0, (code, seconds, err)
+    one_line_error(err, "interrupted", "runs were written", "--resume")
+    parts = list((tmp_path / "out").glob("part-*"))
+    assert parts, err
+    assert pd.read_parquet(tmp_path / "out")["run_id"].is_unique
+
+
+def test_a_sweep_whose_duration_or_rate_no_run_could_take_is_refused_before_any_run(tmp_path):
+    for text, where in (
+        (SPEC.replace("duration_s = 0.5", "duration_s = 1e300"), ":1: "),
+        (SPEC.replace("duration_s = 0.5", "duration_s = 0.5\nrate_hz = 1e300"), ":2: "),
+    ):
+        spec = tmp_path / "s.toml"
+        spec.write_text(text)
+        refused(invoke("sweep", str(spec), "--out", str(tmp_path / "o")), where, "samples")
+        assert not (tmp_path / "o").exists()
+
+
+def test_a_sweep_budget_stops_it_and_resume_continues(tmp_path):
+    import pandas as pd
+
+    spec = tmp_path / "s.toml"
+    spec.write_text(SPEC.replace("n = 12", "n = 40").replace("0.5", "5.0"))
+    out = tmp_path / "out"
+    first = invoke(
+        "sweep", str(spec), "--out", str(out), "--batch-size", "2", "--max-wall-time", "0.05"
+    )
+    assert first.exit_code == 3, first.output
+    one_line_error(first.stderr, "wall-time budget", "--resume")
+    assert invoke("sweep", str(spec), "--out", str(out), "--resume").exit_code == 0
+    frame = pd.read_parquet(out)
+    assert len(frame) == 40 and frame["run_id"].is_unique
+
+
+# --- 5. outputs --------------------------------------------------------------------------------
+
+
+def test_a_failed_run_leaves_the_previous_output_untouched(tmp_path):
+    out = tmp_path / "run.csv"
+    assert invoke("simulate", "--duration", "0.2", "--output", str(out)).exit_code == 0
+    good = out.read_bytes()
+    result = invoke(
+        "simulate",
+        "--duration",
+        "1",
+        "--set",
+        "solver.max_steps=200",
+        "--output",
+        str(out),
+        "--plot",
+        str(tmp_path / "run.png"),
+    )
+    refused(result, "max_steps", "run.partial.csv", "run.csv left untouched")
+    assert out.read_bytes() == good
+    assert (tmp_path / "run.partial.csv").read_text().startswith("# partial run: ")
+    assert (tmp_path / "run.partial.png").exists() and not (tmp_path / "run.png").exists()
+
+
+def test_symlinks_are_written_through_and_devices_in_place(tmp_path):
+    target = tmp_path / "target.csv"
+    target.write_text("old\n")
+    link = tmp_path / "link.csv"
+    link.symlink_to(target)
+    assert invoke("simulate", "--duration", "0.1", "--output", str(link)).exit_code == 0
+    assert link.is_symlink() and target.read_text().startswith("t_s,")
+    result = run_cli("simulate", "--duration", "0.1", "--output", "/dev/full")
+    assert result.returncode == 2
+    one_line_error(result.stderr, "/dev/full", "No space left on device")
+    full_link = tmp_path / "full.csv"
+    full_link.symlink_to("/dev/full")
+    result = run_cli("simulate", "--duration", "0.1", "--output", str(full_link))
+    assert result.returncode == 2 and full_link.is_symlink()
+    one_line_error(result.stderr, str(full_link), "No space left on device")
+    assert run_cli("simulate", "--duration", "0.1", "--output", "/dev/null").returncode == 0
+
+
+def test_the_output_location_is_checked_before_the_run_and_before_a_fit(tmp_path):
+    started = time.perf_counter()
+    refused(
+        invoke("simulate", "--duration", "100000", "--output", "/proc/run.csv"),
+        "/proc/run.csv",
+        "cannot write in /proc",
+    )
+    refused(
+        invoke("simulate", "--output", "/no-such-dir-ciliahop/run.csv"),
+        "not created at the root of the file system",
+    )
+    assert not Path("/no-such-dir-ciliahop").exists()
+    refused(
+        invoke("simulate", "--output", str(tmp_path / "a" / "b" / "run.csv")),
+        "does not exist (one missing directory level is created",
+    )
+    data = Path(ciliahop.__file__).parent / "experiments" / "data" / "trajectory.csv"
+    refused(
+        invoke(
+            "fit",
+            str(data),
+            "--free",
+            "cilia.friction_mu0=0.1:0.35",
+            "--output",
+            "/proc/tuned.toml",
+        ),
+        "/proc/tuned.toml",
+    )
+    assert time.perf_counter() - started < 10
+    assert (
+        invoke(
+            "simulate", "--duration", "0.1", "--output", str(tmp_path / "new" / "run.csv")
+        ).exit_code
+        == 0
+    )
+
+
+# --- 6. measured data --------------------------------------------------------------------------
+
+
+def trajectory_file(tmp_path: Path, x: list[float], dt: float = 0.01) -> Path:
+    path = tmp_path / "traj.csv"
+    rows = "".join(f"{i * dt!r},{v!r}\n" for i, v in enumerate(x))
+    path.write_text("t_s,x_m\n" + rows)
+    return path
+
+
+def test_measured_values_outside_the_robots_scale_are_refused_with_the_line(tmp_path):
+    x = [0.05] * 300
+    x[5] = 1e300
+    path = trajectory_file(tmp_path, x)
+    refused(invoke("compare", str(path)), f"{path}:7:", "column `x_m` = 1e+300", "plausible range")
+    with pytest.raises(ConfigError, match=r"x_m\[5\]"):
+        ciliahop.experiments.trajectory(np.arange(300) * 0.01, x)
+
+
+def test_fit_refuses_data_that_cannot_determine_the_parameters(tmp_path):
+    free = ["--free", "cilia.friction_mu0=0.1:0.35"]
+    still = trajectory_file(tmp_path, [0.05] * 400)
+    refused(invoke("fit", str(still), *free), "moves by only 0 m", "motionless")
+    short = trajectory_file(tmp_path, [0.05 + 1e-4 * i for i in range(100)])
+    refused(invoke("fit", str(short), *free), f"{short}:101:", "needs at least 2 s")
+
+
+def test_the_readme_fit_example_is_valid():
+    from ciliahop.experiments.fit import parse_free
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    line = next(line for line in readme.splitlines() if line.startswith("ciliahop fit "))
+    texts = line.split("--free ")[1:]
+    frees = parse_free([t.split()[0] for t in texts], load_params())
+    assert [f.key for f in frees] == ["cilia.friction_mu0", "motor.eccentric_radius_m"]
+
+
+# --- 7. the Python API --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("call", "argument"),
+    [
+        (lambda: ciliahop.simulate(1.0, config=1), "config"),
+        (lambda: ciliahop.simulate(1.0, config=[1, 2]), "config"),
+        (lambda: ciliahop.simulate_batch(5, 1.0), "overrides_list"),
+        (lambda: ciliahop.simulate_batch([{}], 1.0, max_wall_s="x"), "max_wall_s"),
+        (lambda: ciliahop.simulate(1.0, max_wall_s=-1), "max_wall_s"),
+        (lambda: ciliahop.read_parquet(3), "path"),
+        (lambda: ciliahop.load_params(config=object()), "config"),
+        (lambda: ciliahop.simulate("1.0"), "duration_s"),
+    ],
+)
+def test_wrong_types_raise_config_error_naming_the_argument(call, argument):
+    with pytest.raises(ConfigError) as err:
+        call()
+    assert err.value.key == argument and f"`{argument}`" in str(err.value)
+
+
+def test_json_of_a_refused_sweep_is_not_printed(tmp_path):
+    spec = tmp_path / "s.toml"
+    spec.write_text(SPEC.replace("n = 12", "n = 1000000000000"))
+    result = invoke("sweep", str(spec), "--out", str(tmp_path / "o"), "--json")
+    refused(result, "sweep points")
+    assert not result.stdout.strip() or json.loads(result.stdout) is None
