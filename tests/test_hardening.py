@@ -207,6 +207,20 @@ def test_ctrl_c_stops_a_batch_within_a_second(tmp_path):
     assert proc.returncode == 130 and time.perf_counter() - sent < 1.0
 
 
+def test_ctrl_c_during_a_fit_writes_the_best_so_far_as_a_partial_config(tmp_path):
+    data = Path(ciliahop.__file__).parent / "experiments" / "data" / "trajectory.csv"
+    (tmp_path / "tuned.toml").write_text("# an earlier result\n")
+    args = ["fit", str(data), "--free", "cilia.friction_mu0=0.1:0.35", "--generations", "500"]
+    code, seconds, _, err = start_sigint([*args, "--output", "tuned.toml"], tmp_path, 3.0)
+    assert code == 130 and seconds < 1.0, (code, seconds, err)
+    one_line_error(err, "fit interrupted", "tuned.partial.toml")
+    assert (tmp_path / "tuned.toml").read_text() == "# an earlier result\n"
+    partial = tmp_path / "tuned.partial.toml"
+    assert partial.read_text().startswith("# partial: `ciliahop fit` interrupted")
+    mu0 = load_params(config=partial).cilia.friction_mu0
+    assert 0.1 <= mu0 <= 0.35
+
+
 def test_wall_time_budgets_stop_runs_with_what_they_computed(tmp_path):
     started = time.perf_counter()
     with pytest.raises(ciliahop.SimulationError) as err:

@@ -14,12 +14,14 @@ from rich.text import Text
 
 from ..api import atomic_path
 from ._common import (
+    EXIT_INTERRUPTED,
     check_output_path,
     config_options,
     fail,
     format_number,
     load_from_options,
     make_parent,
+    partial_path,
     positive_finite,
     print_json,
     reports_errors,
@@ -676,21 +678,14 @@ def fit(
     free_list = exp.parse_free(list(free), params)
     trajectory = cmp.read_trajectory(measured)
     console = stderr_console()
-    with console.status("fitting", spinner="dots") if console.is_terminal else _Null():
-        result = exp.fit_trajectory(
-            trajectory,
-            free_list,
-            preset=None,
-            config=params,
-            popsize=popsize,
-            generations=generations,
-            sigma0=sigma0,
-            seed=seed,
-            polish=not no_polish,
-            jacobian_step=jacobian_step,
-            cutoff_hz=cutoff_hz,
-            align=align,
-        )
+    try:
+        with console.status("fitting", spinner="dots") if console.is_terminal else _Null():
+            result = _fit(
+                exp, trajectory, free_list, params, popsize, generations, sigma0, seed,
+                no_polish, jacobian_step, cutoff_hz, align,
+            )
+    except exp.FitInterrupted as err:
+        _write_partial_fit(err, output, fmt)
     make_parent(output)
     make_parent(plot)
     if output is not None:
@@ -742,6 +737,53 @@ def fit(
     out.print(metrics)
     out.print(f"{result.evaluations} simulations, {len(result.history)} CMA-ES generations")
     _report_files(out, output, plot, what="tuned config" if fmt == ".toml" else "table")
+
+
+def _fit(
+    exp: Any,
+    trajectory: Any,
+    free_list: Any,
+    params: Any,
+    popsize: int,
+    generations: int,
+    sigma0: float,
+    seed: int,
+    no_polish: bool,
+    jacobian_step: float,
+    cutoff_hz: float,
+    align: str,
+) -> Any:
+    return exp.fit_trajectory(
+        trajectory,
+        free_list,
+        preset=None,
+        config=params,
+        popsize=popsize,
+        generations=generations,
+        sigma0=sigma0,
+        seed=seed,
+        polish=not no_polish,
+        jacobian_step=jacobian_step,
+        cutoff_hz=cutoff_hz,
+        align=align,
+    )
+
+
+def _write_partial_fit(err: Any, output: Path | None, fmt: str | None) -> None:
+    """Ctrl-C during a fit: the best parameters so far go to OUTPUT.partial.toml (a config
+    headed by the mark), never over --output; exit code 130."""
+    written = ""
+    if output is not None and fmt == ".toml" and err.tuned is not None:
+        target = partial_path(output)
+        make_parent(target)
+        head = (
+            f"# partial: `ciliahop fit` interrupted after {err.evaluations} simulations; the "
+            f"best so far (RMS X difference {err.rmse_x_m * 1e3:.4g} mm), not converged\n"
+        )
+        with atomic_path(target) as tmp:
+            tmp.write_text(head + err.tuned.to_toml(), encoding="utf-8")
+        written = f"; the best parameters so far were written to {target}"
+    fail(f"{err}{written}", code=EXIT_INTERRUPTED)
 
 
 class _Null:

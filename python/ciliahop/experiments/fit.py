@@ -217,6 +217,7 @@ class _Objective:
         self.free = free
         self.align = align
         self.evaluations = 0
+        self.best: tuple[float, npt.NDArray[np.float64]] | None = None  # (RMS, u) so far
 
     def params(self, u: npt.ArrayLike) -> Params:
         values = {f.key: f.from_unit(x) for f, x in zip(self.free, np.ravel(u), strict=True)}
@@ -268,6 +269,17 @@ MIN_FIT_DURATION_S = 2.0
 MIN_MOTION_M = 1e-6
 """The least travel of X (peak to peak, m) a fit accepts: below it the data hold no motion for
 any parameter to explain."""
+
+
+class FitInterrupted(CiliahopError):
+    """Ctrl-C during a fit: `tuned` holds the best parameters found so far (None before the
+    first generation), `evaluations` the simulations run, `rmse_x_m` their cost."""
+
+    def __init__(self, tuned: Params | None, evaluations: int, rmse_x_m: float) -> None:
+        super().__init__(f"fit interrupted (Ctrl-C) after {evaluations} simulations")
+        self.tuned = tuned
+        self.evaluations = evaluations
+        self.rmse_x_m = rmse_x_m
 
 
 def check_fittable(measured: Trajectory, free: Sequence[FreeParameter]) -> None:
@@ -343,7 +355,6 @@ def fit_trajectory(
         ConfigError: for a bad free parameter, budget or option.
     """
     import cma
-    from scipy import optimize
 
     _check_align(align)
     if not isinstance(measured, Trajectory):
@@ -392,6 +403,48 @@ def fit_trajectory(
     )
     best_u, best_cost = u0.copy(), math.inf
     history: list[float] = []
+    try:
+        return _search(
+            strategy,
+            objective,
+            measured,
+            free_list,
+            initial,
+            before,
+            history,
+            p,
+            polish,
+            jacobian_step,
+            cutoff_hz,
+            align,
+            best_u,
+            best_cost,
+        )
+    except KeyboardInterrupt:
+        best = objective.best
+        tuned = None if best is None else objective.params(best[1])
+        cost = math.inf if best is None else best[0]
+        raise FitInterrupted(tuned, objective.evaluations, cost) from None
+
+
+def _search(
+    strategy: Any,
+    objective: _Objective,
+    measured: Trajectory,
+    free_list: list[FreeParameter],
+    initial: list[float],
+    before: Any,
+    history: list[float],
+    p: int,
+    polish: bool,
+    jacobian_step: float,
+    cutoff_hz: float,
+    align: str,
+    best_u: npt.NDArray[np.float64],
+    best_cost: float,
+) -> FitResult:
+    from scipy import optimize
+
     while not strategy.stop():
         population = strategy.ask()
         residuals = objective.residuals([np.asarray(u)[:p] for u in population])
@@ -403,6 +456,7 @@ def fit_trajectory(
         k = int(np.argmin(costs))
         if costs[k] < best_cost:
             best_cost, best_u = costs[k], np.asarray(population[k], dtype=float)[:p]
+            objective.best = (best_cost, best_u)
         history.append(best_cost)
     if not math.isfinite(best_cost):
         raise CiliahopError("every simulation of the global stage failed; narrow the bounds")
