@@ -22,6 +22,8 @@ from click.testing import CliRunner
 pytest.importorskip("ciliahop._core", reason="the compiled core is not built")
 
 import ciliahop  # noqa: E402
+import ciliahop.design  # noqa: E402
+import ciliahop.experiments  # noqa: E402
 from ciliahop import ConfigError, load_params  # noqa: E402
 from ciliahop.cli import main  # noqa: E402
 from ciliahop.config import KEYS, key_info, parse_assignment  # noqa: E402
@@ -516,6 +518,8 @@ def test_the_readme_fit_example_is_valid():
         (lambda: ciliahop.read_parquet(3), "path"),
         (lambda: ciliahop.load_params(config=object()), "config"),
         (lambda: ciliahop.simulate("1.0"), "duration_s"),
+        (lambda: ciliahop.experiments.read_trajectory(7), "path"),
+        (lambda: ciliahop.design.load_spec(7), "path"),
     ],
 )
 def test_wrong_types_raise_config_error_naming_the_argument(call, argument):

@@ -23,6 +23,7 @@ import functools
 import hashlib
 import json
 import math
+import os
 import re
 import tomllib
 from collections.abc import Mapping, Sequence
@@ -345,6 +346,10 @@ def digest(payload: Any, length: int = 64) -> str:
 
 def load_spec(path: str | Path) -> DesignSpec:
     """Read and validate a spec file (TOML). Raises ConfigError naming the file and line."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise ConfigError(
+            f"`path` must be a file name, not {type(path).__name__}", key="path", value=path
+        )
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")

@@ -121,6 +121,10 @@ def read_table(
     Raises:
         MeasurementError: naming the file, and the line and column where it applies.
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise MeasurementError(
+            f"`path` must be a file name, not {type(path).__name__}", key="path", value=path
+        )
     file = Path(path)
     try:
         raw = file.read_bytes()
