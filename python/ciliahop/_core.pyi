@@ -77,6 +77,12 @@ def simulate_batch(
     *,
     keep_samples: bool = True,
     record_accelerations: bool = False,
+    max_wall_s: float | None = None,
 ) -> list[RawResult]:
     """Many runs in parallel on the rayon pool (RAYON_NUM_THREADS respected), GIL released;
-    each result equals that of `simulate` with the same parameters, bit for bit."""
+    each result equals that of `simulate` with the same parameters, bit for bit. Signals are
+    checked every 50 ms (Ctrl-C stops every run and raises KeyboardInterrupt); a run longer
+    than `max_wall_s` of wall time fails with kind "WallTimeBudget"."""
+
+def cancel() -> None:
+    """Stop every batch run in progress, from any thread (they end as "Interrupted")."""

@@ -166,10 +166,10 @@ def _get(params: Any, key: str) -> Any:
 def check_ranges(params: Any) -> None:
     """Refuse the first value outside its plausible range, then the cross-key checks."""
     for key, allowed in RANGES.items():
+        if key == "motor.duty":
+            continue  # a constant or a schedule, checked by the config itself
         value = _get(params, key)
         items = list(enumerate(value)) if isinstance(value, (list, tuple)) else [(None, value)]
-        if key == "motor.duty":
-            continue
         for index, item in items:
             if isinstance(item, bool) or not isinstance(item, (int, float)):
                 continue  # a string choice, "equilibrium", None: not a magnitude
@@ -306,7 +306,3 @@ def _check_timescales(params: Any) -> None:
             "of the robot)",
         )
 
-
-def describe(ranges: Mapping[str, Range] = RANGES) -> dict[str, str]:
-    """Every listed key with its range as text (for tables)."""
-    return {key: r.text(_unit(key)) for key, r in ranges.items()}
