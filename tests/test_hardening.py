@@ -62,13 +62,24 @@ def refused(result, *fragments: str) -> str:
     return one_line_error(result.stderr, *fragments)
 
 
+def default_sigint() -> None:
+    """In the child: Ctrl-C as in a terminal, even when the test runner was started with
+    SIGINT ignored (a background job), which Python would otherwise keep."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start_sigint(
     args: list[str], cwd: Path, wait_s: float = 1.5, ready=None
 ) -> tuple[int, float, str, str]:
     """Start the CLI, send SIGINT `wait_s` after `ready()` holds (polled), return (code,
     seconds to exit, out, err)."""
     proc = subprocess.Popen(
-        [*CLI, *args], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        [*CLI, *args],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=default_sigint,
     )
     try:
         deadline = time.perf_counter() + 30
@@ -201,7 +212,12 @@ def test_ctrl_c_stops_a_batch_within_a_second(tmp_path):
         "except KeyboardInterrupt:\n"
         "    raise SystemExit(130)\n"
     )
-    proc = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script],
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=default_sigint,
+    )
     time.sleep(1.5)
     sent = time.perf_counter()
     proc.send_signal(signal.SIGINT)
