@@ -23,6 +23,7 @@ import functools
 import hashlib
 import json
 import math
+import os
 import re
 import tomllib
 from collections.abc import Mapping, Sequence
@@ -31,6 +32,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from .. import _toml
 from ..config import KEYS, Params, format_value, key_info, unknown_key_message
 from ..errors import ConfigError
 
@@ -152,7 +154,7 @@ class SamplingSection(_Strict):
     """"grid", "random" (uniform), "lhs" (Latin hypercube) or "sobol" (scrambled)."""
     n: int | None = Field(None, ge=1)
     """Number of samples; with "grid", points per bounded axis."""
-    seed: int = Field(0, ge=0)
+    seed: int = Field(0, ge=0, le=2**63 - 1)
     """Seed of the random, LHS and Sobol generators: the same seed gives the same points."""
 
     @field_validator("method")
@@ -197,11 +199,11 @@ class OptimizeSection(_Strict):
     algorithm: Literal["auto", "cmaes", "nsga2", "random"] = "auto"
     """"auto" chooses CMA-ES for one objective and NSGA-II for more; "random" is uniform
     random search (a baseline)."""
-    evaluations: int = Field(200, ge=2)
+    evaluations: int = Field(200, ge=2, le=10**7)
     """Budget of simulations, rounded down to whole generations."""
-    population: int = Field(16, ge=2)
+    population: int = Field(16, ge=2, le=10**5)
     """Simulations per generation (CMA-ES's λ, NSGA-II's population)."""
-    seed: int = Field(0, ge=0)
+    seed: int = Field(0, ge=0, le=2**63 - 1)
     sigma0: float = Field(0.25, gt=0.0, le=1.0)
     """CMA-ES initial step, as a fraction of each parameter's range."""
 
@@ -229,9 +231,9 @@ class OptimizeSection(_Strict):
 class SensitivitySection(_Strict):
     """Sobol indices by Saltelli's scheme (SALib): n × (d + 2) runs for d parameters."""
 
-    n: int = Field(256, ge=2)
-    """Base sample size N, a power of 2."""
-    seed: int = Field(0, ge=0)
+    n: int = Field(256, ge=2, le=2**20)
+    """Base sample size N, a power of 2 (at most 2^20)."""
+    seed: int = Field(0, ge=0, le=2**63 - 1)
     confidence: float = Field(0.95, gt=0.0, lt=1.0)
     """Level of the bootstrap confidence intervals."""
     resamples: int = Field(200, ge=10)
@@ -344,6 +346,10 @@ def digest(payload: Any, length: int = 64) -> str:
 
 def load_spec(path: str | Path) -> DesignSpec:
     """Read and validate a spec file (TOML). Raises ConfigError naming the file and line."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise ConfigError(
+            f"`path` must be a file name, not {type(path).__name__}", key="path", value=path
+        )
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -361,7 +367,7 @@ def load_spec(path: str | Path) -> DesignSpec:
 def parse_spec(text: str, *, file: str | None = None) -> DesignSpec:
     """Validate spec `text` (TOML); `file` names it in error messages."""
     try:
-        data = tomllib.loads(text)
+        data = _toml.loads(text)
     except tomllib.TOMLDecodeError as err:
         msg = str(err)
         m = re.search(r"\(at line (\d+), column (\d+)\)", msg)
