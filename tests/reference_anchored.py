@@ -63,7 +63,6 @@ COLUMNS = (
 # MODEL.md: where the slip's denominator is not positive a massless tip cannot slide).
 AIR, STICK, SLIP_FWD, SLIP_BWD, JAM = range(5)
 MODE_NAMES = ("air", "stick", "slip_forward", "slip_backward", "jam")
-_MODE_BY_NAME = {name: k for k, name in enumerate(MODE_NAMES)}
 
 # State layout (see the module docstring).
 IX, IZ, ITH, IVX, IVZ, IW_BODY, IOM, IW, II = range(9)
@@ -557,12 +556,14 @@ def _violations(robot, X, Z, th, anchors, prev_anchors, modes, forces, tol_f, to
 def _consistent_set(robot, lam, X, Z, th, anchors, modes):
     """The tip set at load fraction lam, from the previous step's set and anchors.
 
-    One tip changes at a time, the largest violation first (MODEL.md). Where that path runs
-    into a set already tried, or into one without a static solution (every anchored tip
-    sliding leaves the body free to translate), the search backs up and takes the next largest
-    violation: a depth-first search in the greedy order, which is the plain greedy path
-    whenever that path succeeds. Returns (modes, X, Z, theta, anchors, residual, changes)
-    or None.
+    One tip changes at a time, the largest violation first (MODEL.md). A change that would
+    leave every anchored tip sliding has no static solution (the body would be free to
+    translate), so the wrong-way slide that set would reveal cannot be seen; it is passed
+    through by sticking one sliding tip again, the one that has slid least first. Where the
+    path runs into a set already tried or one whose solve fails, the search backs up and takes
+    the next largest violation: a depth-first search in the greedy order, which is the plain
+    greedy path whenever that path succeeds. Returns (modes, X, Z, theta, anchors, residual,
+    changes) or None.
     """
     # Tolerances: relative to the weight, with a floor at the round-off of the elastic forces
     # (k_h times the spacing of doubles near h).
@@ -585,9 +586,6 @@ def _consistent_set(robot, lam, X, Z, th, anchors, modes):
         if k in visited:
             continue
         visited.add(k)
-        anchored = [i for i in range(robot.n) if node_modes[i] != AIR]
-        if anchored and all(node_modes[i] != STICK for i in anchored):
-            continue                                   # free to translate: no rest
         solves += 1
         if solves > 3 ** robot.n + 10:
             return None
@@ -611,7 +609,19 @@ def _consistent_set(robot, lam, X, Z, th, anchors, modes):
                 child_prev[i] = math.nan
             # Sliding starts and stick restarts from the anchor of the previous load step.
             child_modes[i] = new
-            stack.append((child_modes, child_prev, (Xs, Zs, ths), depth + 1))
+            if any(m == STICK for m in child_modes) or all(m == AIR for m in child_modes):
+                stack.append((child_modes, child_prev, (Xs, Zs, ths), depth + 1))
+                continue
+            # The change leaves every anchored tip sliding: that set has no static solution
+            # (the body would be free to translate), so the wrong-way slide it would reveal
+            # cannot be seen. Pass through it: with each sliding tip stuck again in turn, the
+            # one that has slid least in this load step tried first.
+            slid = sorted((abs(a_s[j] - prev[j]), j) for j in range(robot.n)
+                          if j != i and child_modes[j] in (SLIP_FWD, SLIP_BWD))
+            for _, j in reversed(slid):
+                grand_modes = list(child_modes)
+                grand_modes[j] = STICK
+                stack.append((grand_modes, child_prev, (Xs, Zs, ths), depth + 2))
     return None
 
 
@@ -622,8 +632,11 @@ def equilibrium_anchored(params):
     each tip where it touches; ramp the gravity vector by lambda = 1/50 ... 1; at each lambda
     solve X, Z, theta statically with each tip stuck, sliding (on a cone edge, anchor unknown
     with the slip's sign) or free, the set found by changing one tip at a time, the largest
-    violation first. Violations are compared as forces: cone excess and tension in N, a wrong-way
-    slide or a penetration of a free tip as k_h times the distance.
+    violation first (see _consistent_set for the two additions: passing through a set in which
+    every anchored tip slides, and backing up from a dead end). Violations are compared as
+    forces: a stuck tip's excess beyond the nearer-violated edge (the larger one under tension)
+    and a sliding tip's tension in N; a wrong-way slide or a free tip's penetration as k_h times
+    the distance. A sliding tip under tension comes free; a stuck one slides first.
 
     Returns a dict: x_m, z_m, theta_rad, anchors_m (nan for free tips), modes, z_touch_m,
     forces_x_n, forces_z_n, residual_n (max |force or torque imbalance|, N and N m),
@@ -715,6 +728,7 @@ class _Simulation:
         self.lift_offs = 0
         self.jams = 0
         self.inconsistent_starts = 0
+        self.grazes = 0
         self.rhs_evaluations = 0
         self.steps = 0
         self.event_times = []
@@ -871,9 +885,12 @@ class _Simulation:
     def decide_surface(self, i, t, y, tol=0.0, prefer=0.0):
         """The mode of a tip anchored at y[xi_i]: stick, slip, air (lift-off) or jam.
 
-        Stick if F0 is in the cone (within tol); else the slip whose direction the stuck force
-        violates, if its denominator is positive and its F_z >= 0 (both: the direction of
-        `prefer`, the tip's velocity); else lift-off if F0_z <= 0; else a jam.
+        Stick if F0 is in the cone (within tol). Else each edge that F0 violates offers its
+        slip where the slip's denominator D is positive; the slip is admissible if its F_z >= 0
+        (both admissible, only possible when F0_z < 0: the direction of `prefer`, the tip's
+        velocity, else the larger violation). With none admissible: a jam where a violated
+        edge has D <= 0 and F0_z > 0 (a massless tip cannot slide that way); otherwise the tip
+        leaves the surface (with D > 0, a slip F_z < 0 means the free tip would rise).
         """
         robot = self.robot
         tip = robot.surface(i, y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY], y[IXI + i])
@@ -897,9 +914,12 @@ class _Simulation:
             return SLIP_FWD, 0
         if bwd_ok:
             return SLIP_BWD, 0
-        if tip.F0z <= 0.0:
-            return AIR, 0
-        return JAM, (1 if fwd_margin < 0.0 else -1)
+        if tip.F0z > 0.0:
+            if fwd_margin < 0.0 and Df <= 0.0:
+                return JAM, 1
+            if bwd_margin < 0.0 and Db <= 0.0:
+                return JAM, -1
+        return AIR, 0
 
     def set_mode(self, i, t, y, mode, side=0):
         """Switch cilium i, with the book-keeping of lift-offs, touch-downs and jams."""
@@ -917,21 +937,27 @@ class _Simulation:
         self.jam_side[i] = side if mode == JAM else 0
 
     def touch_down(self, i, t, y):
-        """The tip anchors where it touches; the mode by the stick/slip rule at that instant."""
+        """The tip anchors where it touches; the mode by the stick/slip rule at that instant.
+
+        Returns False (the tip stays in the air, its anchor slot untouched in effect) when no
+        surface mode is consistent, which needs a tip that would rise: a grazing touch.
+        """
         robot = self.robot
         Tx, _, Tdx, _ = robot.air_tip(i, t, y, self.air[i])
         hs, ps, _, _ = robot.air_shape(i, t, self.air[i])
-        self.air_loss += self.air_energy[i] - robot.elastic(i, hs, ps)
+        old_xi = y[IXI + i]
         y[IXI + i] = Tx
         self.modes[i] = STICK                 # provisional, so the surface rule applies
         mode, side = self.decide_surface(i, t, y, prefer=Tdx)
         if mode == AIR:
-            # Nothing admissible (possible only where a slip denominator is not positive):
-            # the tip is held, counted as a jam.
-            mode, side = JAM, (1 if Tdx > 0.0 else -1)
+            self.modes[i] = AIR
+            y[IXI + i] = old_xi
+            self.grazes += 1
+            return False
+        self.air_loss += self.air_energy[i] - robot.elastic(i, hs, ps)
         self.touch_downs += 1
-        self.modes[i] = STICK
         self.set_mode(i, t, y, mode, side)
+        return True
 
     def switch(self, i, t, y, crossed):
         """Cilium i's watched slots `crossed` have crossed at (t, y): its new mode."""
@@ -986,9 +1012,12 @@ class _Simulation:
                 self.jam_sub[i] = 1 if D <= 0.0 else 2
         u = self.watch_values(t, y)
         eps = self.eps_table(self.modes)
-        # A function is located at its zero; one that starts at or below 0 (it has just been
-        # switched to) at -eps; one that starts below -eps is inconsistent and not watched.
-        level = np.where(u > 0.0, 0.0, -eps)
+        # A function is located at its zero. One that starts within eps of 0 (a switch has
+        # just left it there) is located at -eps instead: its zero near the segment's start is
+        # round-off (a tip that has just lifted off grazes the surface, T_z ~ 1e-18 m), and
+        # locating it would re-trigger the switch at the same instant. One that starts below
+        # -eps is inconsistent and not watched.
+        level = np.where(u > eps, 0.0, -eps)
         bad = (u < -eps) & np.isfinite(eps)
         if np.any(bad):
             self.inconsistent_starts += int(np.count_nonzero(bad))
@@ -1070,8 +1099,8 @@ class _Simulation:
             if self.modes[i] != AIR:
                 mode, side = self.decide_surface(i, 0.0, y, tol=EPS_FORCE)
                 if mode == AIR:
-                    mode, side = JAM, 1
-                self.modes[i] = STICK
+                    # Only possible with rates: at t = 0 they are zero and F0 = 0 or at rest.
+                    raise ValueError(f"tip {i} has no consistent mode at t = 0")
                 self.set_mode(i, 0.0, y, mode, side)
         return y
 
@@ -1228,8 +1257,9 @@ def simulate_anchored_reference(params, duration_s, rate_hz=1000.0, rtol=1e-10, 
     If `info` is a dict it receives touch_downs, lift_offs, jams, mode_log (time and the tuple
     of mode names at t = 0 and after every event instant), energy (the audit), equilibrium
     (equilibrium_anchored's dict, or None for a numeric z0), rhs_evaluations, steps, events,
-    event_times_s, final_modes and inconsistent_starts (event functions that started a segment
-    below -eps and were therefore not watched; 0 in a healthy run).
+    event_times_s, final_modes, inconsistent_starts (event functions that started a segment
+    below -eps and were therefore not watched; 0 in a healthy run) and grazes (touch-downs
+    refused because the tip would rise at once; 0 in a healthy run).
     """
     robot = _Robot(params)
     sim = _Simulation(robot, rtol, atol)
@@ -1253,4 +1283,5 @@ def simulate_anchored_reference(params, duration_s, rate_hz=1000.0, rtol=1e-10, 
         info["event_times_s"] = np.array(sim.event_times)
         info["final_modes"] = [MODE_NAMES[m] for m in sim.modes]
         info["inconsistent_starts"] = sim.inconsistent_starts
+        info["grazes"] = sim.grazes
     return out

@@ -276,7 +276,7 @@ def test_default_run_energy_closes(default_run):
 
 def test_default_run_hops(default_run):
     r, info = default_run
-    assert info["jams"] == 0 and info["inconsistent_starts"] == 0
+    assert info["jams"] == 0 and info["inconsistent_starts"] == 0 and info["grazes"] == 0
     # One touch-down per cilium per revolution once the motor is up to speed (141 Hz).
     steady = [m for t, m in info["mode_log"] if t >= 1.0]
     log = [(t, m) for t, m in info["mode_log"] if t >= 1.0]
@@ -338,3 +338,66 @@ def test_mirror_symmetry_short_run():
     assert [[swap[m] for m in row] for row in a["mode"]] == b["mode"].tolist()
     assert a_info["touch_downs"] == b_info["touch_downs"] > 0
     assert a_info["lift_offs"] == b_info["lift_offs"]
+
+
+def test_jam_decision_where_the_backward_denominator_is_negative():
+    """A stuck tip pushed past the backward edge slides back, unless D_b <= 0 (small c_phi with
+    eq. 7's mu- = 0.625): then it jams, and the jam ends by stick once F0 is back in the cone."""
+    results = {}
+    # (c_phi, the body's velocity): moving back, the stuck tip's force leans forward past mu-.
+    for c_phi, velocity in ((1e-5, (-0.01, -0.005)), (1e-6, (-0.2, 0.04))):
+        p = ra.default_params()
+        p["contact"]["tip_friction"] = "eq7"
+        p["cilia"]["rot_damping_n_m_s_rad"] = [c_phi] * 8
+        p["body"]["z0_m"] = 0.1                        # numeric: no equilibrium solve
+        robot = ra._Robot(p)
+        sim = ra._Simulation(robot, 1e-10, 1e-13)
+        i = 2
+        y = np.zeros(sim.n_state)
+        # The tip on the surface at psi* = 67 deg, the cilium's length unchanged.
+        psi, h = math.radians(67.0), robot.h[i]
+        y[ra.IX], y[ra.IZ] = 0.05, 0.02 + h * math.sin(psi)
+        Rx, _, _, _ = robot.root(i, y[ra.IX], y[ra.IZ], 0.0, 0.0, 0.0, 0.0)
+        y[ra.IXI + i] = Rx - h * math.cos(psi)
+        y[ra.IVX], y[ra.IVZ] = velocity
+        sim.modes[i] = ra.STICK
+        tip = robot.surface(i, *y[:6], y[ra.IXI + i])
+        assert tip.F0z > 0 and tip.F0x > robot.mum[i] * tip.F0z
+        Db = tip.F1x - robot.mum[i] * tip.F1z
+        mode, side = sim.decide_surface(i, 0.0, y)
+        results[c_phi] = (mode, side, Db)
+        if mode == ra.JAM:
+            sim.set_mode(i, 0.0, y, mode, side)
+            assert sim.jams == 1
+            sim.segment_setup(0.0, y)
+            assert sim.jam_sub[i] == 1                 # D_b <= 0: watch it turn positive
+            watch = sim.cilium(i, 0.0, y)[6]
+            assert watch[0] > 0 and watch[1] > 0 and watch[2] == pytest.approx(-Db)
+            # The jam is stuck: no slip rate, the force is F0 (outside the cone).
+            Fx, Fz, _, xidot, _, p_fric, _ = sim.cilium(i, 0.0, y)
+            assert xidot == 0.0 and p_fric == 0.0 and Fx == tip.F0x and Fz == tip.F0z
+            # A slower backward motion puts F0 back inside the cone (F0_x/F0_z = 0.55): stick.
+            y[ra.IVX], y[ra.IVZ] = -0.05, 0.005
+            sim.switch(i, 0.0, y, {0})
+            assert sim.modes[i] == ra.STICK
+    assert results[1e-5][:2] == (ra.SLIP_BWD, 0) and results[1e-5][2] > 0
+    assert results[1e-6][:2] == (ra.JAM, -1) and results[1e-6][2] < 0
+
+
+def test_no_slip_with_a_positive_denominator_means_the_tip_leaves():
+    # F0 far outside the cone (F0_x/F0_z = 12, not reachable continuously): with D_b > 0 the
+    # backward slip would need F_z < 0, i.e. the free tip rises: the surface rule says air.
+    p = ra.default_params()
+    p["body"]["z0_m"] = 0.1
+    robot = ra._Robot(p)
+    sim = ra._Simulation(robot, 1e-10, 1e-13)
+    i, psi, h = 2, math.radians(67.0), robot.h[2]
+    y = np.zeros(sim.n_state)
+    y[ra.IX], y[ra.IZ] = 0.05, 0.02 + h * math.sin(psi)
+    y[ra.IXI + i] = robot.root(i, y[ra.IX], y[ra.IZ], 0.0, 0.0, 0.0, 0.0)[0] - h * math.cos(psi)
+    y[ra.IVX], y[ra.IVZ] = -0.5, 0.1
+    sim.modes[i] = ra.STICK
+    tip = robot.surface(i, *y[:6], y[ra.IXI + i])
+    assert tip.F0z > 0 and tip.F0x / tip.F0z > 10
+    assert tip.F1x - robot.mum[i] * tip.F1z > 0
+    assert sim.decide_surface(i, 0.0, y) == (ra.AIR, 0)
