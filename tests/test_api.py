@@ -168,7 +168,7 @@ def test_batch_equals_single_runs_and_returns_failures():
 
 def test_batch_validates_every_entry_first():
     with pytest.raises(ConfigError) as info:
-        ciliahop.simulate_batch([{}, {"cilia.angle_deg": 80}], 0.3)
+        ciliahop.simulate_batch([{}, {"cilia.angle_deg": 80, "contact.law": "printed"}], 0.3)
     assert str(info.value).startswith("overrides[1]: `cilia.angle_deg` = 80")
 
 

@@ -23,6 +23,7 @@ TABLE_1 = {
     "body.theta0_rad": 0.0,
     "environment.gravity_m_s2": 5.0e-4,
     "environment.slope_deg": 0.0,
+    "environment.drag_n_s_m": 0.0,
     "cilia.count": 8,
     "cilia.length_m": 0.01596,
     "cilia.angle_deg": 70.0,
@@ -351,8 +352,34 @@ def test_a_section_alone_is_not_a_key():
 # --- eq. 7: μ0·|tan φ| < 1 --------------------------------------------------------------------
 
 
+def test_eq7_binds_only_where_the_law_uses_it():
+    # The isotropic anchored law has no eq. 7 limit; eq. 7 at the tip brings it back.
+    assert load_params(overrides={"cilia.angle_deg": 85.0}).cilia.angle_deg == 85.0
+    err = refusal(overrides={"cilia.angle_deg": 80.0, "contact.tip_friction": "eq7"})
+    assert err.key == "cilia.angle_deg" and "eq. 7" in str(err)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "key", "fragment"),
+    [
+        ({"cilia.damping_n_s_m": 0.0}, "cilia.damping_n_s_m", "axial damping > 0"),
+        ({"contact.friction_law": "smooth"}, "contact.friction_law", "printed-law option"),
+        ({"contact.unilateral": False}, "contact.unilateral", "printed-law option"),
+        ({"body.z0_m": 0.0345}, "body.z0_m", "below the surface"),
+    ],
+)
+def test_anchored_law_refusals_name_the_key_and_the_way_out(overrides, key, fragment):
+    err = refusal(overrides=overrides)
+    assert err.key == key, str(err)
+    assert fragment in str(err) and 'contact.law` = "printed"' in str(err).replace(
+        'contact.law = "printed"', 'contact.law` = "printed"'
+    )
+    # The same values are the printed law's to take.
+    load_params(overrides={**overrides, "contact.law": "printed"})
+
+
 def test_the_paper_example_message():
-    err = refusal(overrides={"cilia.angle_deg": 80})
+    err = refusal(preset="paper", overrides={"cilia.angle_deg": 80})
     assert str(err) == (
         "`cilia.angle_deg` = 80 makes μ0·|tanφ| = 1.30 ≥ 1 (eq. 7 undefined for |φ| between "
         "77.0° and 103.0° at μ0 = 0.23)"
@@ -368,7 +395,7 @@ def test_angles_outside_the_undefined_band_are_accepted(angle):
 
 @pytest.mark.parametrize("angle", [77.1, 90.0, 102.9, -77.1, 257.1])
 def test_angles_inside_the_undefined_band_are_refused(angle):
-    err = refusal(overrides={"cilia.angle_deg": angle})
+    err = refusal(preset="paper", overrides={"cilia.angle_deg": angle})
     assert err.key == "cilia.angle_deg"
     assert f"`cilia.angle_deg` = {angle:g} makes μ0·|tanφ| = " in str(err)
     assert "≥ 1" in str(err) and "77.0°" in str(err) and "103.0°" in str(err)
@@ -376,7 +403,7 @@ def test_angles_inside_the_undefined_band_are_refused(angle):
 
 def test_one_bad_cilium_is_named_by_index():
     angles = [70.0, 70.0, 70.0, 77.1, 70.0, 70.0, 70.0, 70.0]
-    err = refusal(overrides={"cilia.angle_deg": angles})
+    err = refusal(preset="paper", overrides={"cilia.angle_deg": angles})
     assert err.key == "cilia.angle_deg[3]"
     assert "`cilia.angle_deg[3]` = 77.1" in str(err)
 
@@ -384,13 +411,13 @@ def test_one_bad_cilium_is_named_by_index():
 def test_the_band_moves_with_mu0():
     # μ0 = 0.1: the band starts at atan(10) = 84.3°
     assert load_params(overrides={"cilia.friction_mu0": 0.1, "cilia.angle_deg": 84.0})
-    err = refusal(overrides={"cilia.friction_mu0": 0.1, "cilia.angle_deg": 84.5})
+    err = refusal(preset="paper", overrides={"cilia.friction_mu0": 0.1, "cilia.angle_deg": 84.5})
     assert "between 84.3° and 95.7° at μ0 = 0.1" in str(err)
 
 
 def test_the_key_set_last_is_blamed(tmp_path):
     config = write(tmp_path, "[cilia]\nangle_deg = 70\n")
-    err = refusal(config=config, overrides={"cilia.friction_mu0": 0.5})
+    err = refusal(preset="paper", config=config, overrides={"cilia.friction_mu0": 0.5})
     assert err.key == "cilia.friction_mu0"
     assert "`cilia.friction_mu0` = 0.5 makes μ0·|tanφ| = 1.37 ≥ 1 at `cilia.angle_deg` = 70" in str(
         err
@@ -440,7 +467,7 @@ def test_the_key_set_last_is_blamed(tmp_path):
 )
 def test_file_errors_name_the_file_and_line(tmp_path, text, line, key, fragment):
     path = write(tmp_path, text)
-    err = refusal(config=path)
+    err = refusal(preset="paper", config=path)
     assert err.file == str(path)
     assert err.line == line
     assert err.key == key
@@ -460,7 +487,7 @@ def test_missing_config_file(tmp_path):
 
 def test_a_key_changed_by_an_override_is_not_blamed_on_the_file(tmp_path):
     path = write(tmp_path, "[cilia]\nangle_deg = 70\n")
-    err = refusal(config=path, overrides={"cilia.angle_deg": 80})
+    err = refusal(preset="paper", config=path, overrides={"cilia.angle_deg": 80})
     assert err.file is None and err.line is None
 
 
@@ -468,7 +495,7 @@ def test_a_key_changed_by_an_override_is_not_blamed_on_the_file(tmp_path):
 
 VARIANTS = [
     {},
-    {"body.z0_m": 0.0345, "solver.method": "rk4", "solver.max_step_s": 1e-3},
+    {"body.z0_m": 0.036, "solver.method": "rk4", "solver.max_step_s": 1e-3},
     {
         "cilia.count": 4,
         "cilia.root_x_m": [0.03, 0.01, -0.01, -0.03],
@@ -478,6 +505,7 @@ VARIANTS = [
         "motor.supply_voltage_v": -2.7,
         "motor.reaction_torque": "paper",
         "motor.gravity_load_torque": True,
+        "contact.law": "printed",
         "contact.friction_law": "smooth",
         "contact.unilateral": False,
         "solver.max_steps": 12345,

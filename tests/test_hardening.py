@@ -111,13 +111,17 @@ def start_sigint(
         ("body.z0_m=-1", ["`body.z0_m` = -1.0", "[0, 100] m", "above the surface"]),
         ("body.z0_m=0.01", ["`body.z0_m` = 0.01", "root of cilium 0", "below the surface"]),
         ("body.z0_m=0.025", ["`body.z0_m` = 0.025", "tip of cilium 0", "half its length"]),
+        ("body.z0_m=0.03", ["`body.z0_m` = 0.03", "tips of cilia [0, 1", "contact.law"]),
         ("cilia.stiffness_n_m=[2e3,2e3,2e3,2e3,2e3,2e3,2e3,1e9]", ["`cilia.stiffness_n_m[7]`"]),
         ("motor.inductance_h=1e-12", ["`motor.inductance_h`", "electrical time constant"]),
         ("solver.rtol=1e-20", ["`solver.rtol`", "double precision"]),
     ],
 )
 def test_absurd_values_are_refused_by_their_key(setting, fragments):
-    refused(invoke("simulate", "--duration", "1", "--set", setting), *fragments)
+    # The printed law takes tips below the surface; its own limits are the ones shown here,
+    # except for the last z0 case, which the anchored law (no penetration) refuses.
+    preset = "table1" if setting == "body.z0_m=0.03" else "paper"
+    refused(invoke("simulate", "--preset", preset, "--duration", "1", "--set", setting), *fragments)
 
 
 def test_a_stiffness_the_integrator_cannot_resolve_names_the_reason():
@@ -136,8 +140,8 @@ def test_a_stiffness_the_integrator_cannot_resolve_names_the_reason():
 
 
 def test_the_printed_start_height_and_equilibrium_still_run():
-    # Table I's 0.0345 m presses the tips in by 0.5 mm of 16 mm: kept (preset table1-printed)
-    assert load_params("table1-printed").body.z0_m == 0.0345
+    # Table I's 0.0345 m presses the tips in by 0.5 mm of 16 mm: kept (preset paper-literal)
+    assert load_params("paper-literal").body.z0_m == 0.0345
     assert load_params(overrides={"body.z0_m": 0.05}).body.z0_m == 0.05
 
 
@@ -228,7 +232,8 @@ def test_ctrl_c_stops_a_batch_within_a_second(tmp_path):
 def test_ctrl_c_during_a_fit_writes_the_best_so_far_as_a_partial_config(tmp_path):
     data = Path(ciliahop.__file__).parent / "experiments" / "data" / "trajectory.csv"
     (tmp_path / "tuned.toml").write_text("# an earlier result\n")
-    args = ["fit", str(data), "--free", "cilia.friction_mu0=0.1:0.35", "--generations", "500"]
+    args = ["fit", str(data), "--preset", "paper", "--free", "cilia.friction_mu0=0.1:0.35"]
+    args += ["--generations", "500"]
     code, seconds, _, err = start_sigint([*args, "--output", "tuned.toml"], tmp_path, 3.0)
     assert code == 130 and seconds < 1.0, (code, seconds, err)
     one_line_error(err, "fit interrupted", "tuned.partial.toml")
@@ -242,7 +247,7 @@ def test_ctrl_c_during_a_fit_writes_the_best_so_far_as_a_partial_config(tmp_path
 def test_wall_time_budgets_stop_runs_with_what_they_computed(tmp_path):
     started = time.perf_counter()
     with pytest.raises(ciliahop.SimulationError) as err:
-        ciliahop.simulate(100000.0, rate_hz=1.0, max_wall_s=0.2)
+        ciliahop.simulate(100000.0, preset="paper", rate_hz=1.0, max_wall_s=0.2)
     assert time.perf_counter() - started < 1.0
     assert err.value.kind == "WallTimeBudget" and len(err.value.result) > 10
     results = ciliahop.simulate_batch([{}, {}], 100000.0, keep_samples=False, max_wall_s=0.2)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import secrets
 import time
 import tomllib
@@ -460,6 +461,9 @@ def _failure(result: Result) -> SimulationError | ConfigError:
     message = str(error.get("message", kind))
     if kind == "InvalidParameter":
         # the core's own validation, behind ciliahop.config's: a config error, not a failure
+        named = re.match(r"invalid parameter `([^`]+)`: (.*)", message, re.S)
+        if named:
+            return ConfigError(f"`{named[1]}` {named[2]}", key=named[1])
         return ConfigError(f"the core refused the parameters: {message}")
     if "t = " not in message:
         message += f" (at t = {time_s:.9g} s)"

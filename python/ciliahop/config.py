@@ -793,6 +793,7 @@ def _resolve(layers: list[_Layer]) -> Params:
     try:
         _check_consistency(params, origin)
         check_ranges(params)
+        _check_anchored_placement(params)
     except ConfigError as err:
         raise locate(err) from None
     return params
@@ -912,6 +913,21 @@ def _check_anchored(params: Params, origin: Mapping[str, _Layer]) -> None:
             key="contact.unilateral",
             value=False,
         )
+
+
+
+def _check_anchored_placement(params: Params) -> None:
+    """A numeric start under the anchored law must not put a tip below the surface: the core's
+    own placement check (the equilibrium is solved per run)."""
+    if params.contact.law != "anchored" or params.body.z0_m == "equilibrium":
+        return
+    from . import _core
+
+    try:
+        _core.start_state(params.to_core_dict())
+    except ValueError as err:
+        text = str(err).removeprefix("invalid parameter ").removeprefix("`body.z0_m`: ")
+        raise ConfigError(f"`body.z0_m` {text}", key="body.z0_m", value=params.body.z0_m) from None
 
 
 # ---------------------------------------------------------------------------------------------
