@@ -31,10 +31,17 @@ DOCUMENTED_COLUMNS = [
     "motor_current_a",
     "energy_drawn_j",
     "energy_dissipated_j",
+    "work_eccentric_j",
+    "work_reaction_torque_j",
+    "dissipated_dampers_j",
+    "dissipated_friction_j",
+    "dissipated_drag_j",
     "motor_torque_n_m",
     "voltage_v",
     "contacts",
     "clearance_m",
+    "mechanical_energy_j",
+    "energy_created_j",
 ]
 
 
@@ -59,7 +66,7 @@ def assert_refused(result, *fragments: str) -> str:
     ("args", "fragments"),
     [
         (
-            ["--set", "cilia.angle_deg=80"],
+            ["--preset", "paper", "--set", "cilia.angle_deg=80"],
             ["error: `cilia.angle_deg` = 80 makes μ0·|tanφ| = 1.30 ≥ 1"],
         ),
         (
@@ -106,7 +113,10 @@ def test_simulate_creates_the_output_directory(tmp_path):
 
 def test_bad_config_file_names_file_and_line(tmp_path):
     path = tmp_path / "robot.toml"
-    path.write_text("[body]\nmass_kg = 1.4\n\n[cilia]\nangle_deg = 80\n", encoding="utf-8")
+    path.write_text(
+        '[body]\nmass_kg = 1.4\n\n[cilia]\nangle_deg = 80\n\n[contact]\nlaw = "printed"\n',
+        encoding="utf-8",
+    )
     assert_refused(
         invoke("simulate", "--config", str(path)), f"error: {path}:5: `cilia.angle_deg` = 80"
     )
@@ -132,7 +142,8 @@ def test_click_usage_errors_exit_2_without_traceback(args):
 @pytest.mark.parametrize("command", ["params", "bench"])
 def test_other_commands_share_the_error_report(command):
     stderr = assert_refused(
-        invoke(command, "--set", "cilia.angle_deg=80"), "error: `cilia.angle_deg` = 80"
+        invoke(command, "--preset", "paper", "--set", "cilia.angle_deg=80"),
+        "error: `cilia.angle_deg` = 80",
     )
     assert stderr.count("\n") == 1
 
@@ -175,23 +186,34 @@ def test_simulate_writes_parquet_with_forces_and_metadata(tmp_path):
         "0.2",
         "--forces",
         "--set",
+        "contact.law=printed",
+        "--set",
         "contact.friction_law=smooth",
         "-o",
         str(out),
     )
     assert result.exit_code == 0, result.output
     table = pq.read_table(out)
-    forces = (
-        [f"normal_force_n_{i}" for i in range(8)]
-        + [f"tangential_force_n_{i}" for i in range(8)]
-        + [f"friction_force_n_{i}" for i in range(8)]
-    )
+    forces = [
+        f"{name}_{i}"
+        for name in (
+            "normal_force_n",
+            "tangential_force_n",
+            "friction_force_n",
+            "mode",
+            "anchor_m",
+            "tip_x_m",
+            "tip_z_m",
+        )
+        for i in range(8)
+    ]
     assert table.column_names == DOCUMENTED_COLUMNS + forces
     assert table.num_rows == 201
     meta = table.schema.metadata
     saved = tmp_path / "params.toml"
     saved.write_bytes(meta[b"ciliahop.params"])
-    assert load_params(config=saved) == load_params(overrides={"contact.friction_law": "smooth"})
+    printed = {"contact.law": "printed", "contact.friction_law": "smooth"}
+    assert load_params(config=saved) == load_params(overrides=printed)
     assert json.loads(meta[b"ciliahop.summary"])["duration_s"] == 0.2
 
 
@@ -342,7 +364,7 @@ def test_installed_entry_point(tmp_path):
     assert (tmp_path / "run.csv").exists()
 
     bad = subprocess.run(
-        [exe, "simulate", "--set", "cilia.angle_deg=80"],
+        [exe, "simulate", "--preset", "paper", "--set", "cilia.angle_deg=80"],
         capture_output=True,
         text=True,
         timeout=120,

@@ -306,7 +306,10 @@ def bad_files(tmp_path_factory) -> dict[str, Path]:
             ["animate", "--from", "PLAIN", "--set", "motor.duty=0.5", "-o", "OUT.gif"],
             ["--from", "--set"],
         ),
-        (["animate", "--set", "cilia.angle_deg=80", "-o", "OUT.gif"], ["`cilia.angle_deg` = 80"]),
+        (
+            ["animate", "--preset", "paper", "--set", "cilia.angle_deg=80", "-o", "OUT.gif"],
+            ["`cilia.angle_deg` = 80"],
+        ),
         (["animate", "--duration", "0", "-o", "OUT.gif"], ["--duration 0", "> 0"]),
         (["animate", "--speed", "0", "-o", "OUT.gif"], ["--speed 0", "> 0"]),
         (["animate", "--speed", "-0.5", "-o", "OUT.gif"], ["--speed -0.5", "> 0"]),
