@@ -232,3 +232,28 @@ fn numeric_start_below_the_surface_is_refused_and_touching_tips_anchor() {
     assert_eq!(r.stats.event_counts.get(EventKind::TouchDown), 0);
     let _ = Contact::anchored();
 }
+
+fn at_angle(angle_deg: f64) -> Params {
+    let mut p = Params::table1();
+    p.cilia = p
+        .cilia
+        .iter()
+        .map(|c| Cilium::new(c.length_m, angle_deg, c.root_x_m, c.root_z_m, 2e3, 0.1, 1e-5, 1e-5, 0.23))
+        .collect();
+    p
+}
+
+#[test]
+fn the_rest_exists_over_the_range_of_angles_and_matches_the_documented_set_at_50_degrees() {
+    for angle in [35.0, 40.0, 45.0, 50.0, 55.0, 60.0, 65.0, 70.0, 75.0, 80.0, 85.0] {
+        let s = start::anchored_equilibrium(&at_angle(angle)).unwrap_or_else(|e| panic!("{angle}°: {e}"));
+        assert!(s.residual < 1e-12, "{angle}°: residual {}", s.residual);
+    }
+    // MODEL.md: at 50°, tips 0-1 at the backward edge, 2 stuck, 3-7 forward.
+    let s = start::anchored_equilibrium(&at_angle(50.0)).unwrap();
+    use mode_code::*;
+    assert_eq!(
+        s.modes,
+        vec![SLIP_BACKWARD, SLIP_BACKWARD, STICK, SLIP_FORWARD, SLIP_FORWARD, SLIP_FORWARD, SLIP_FORWARD, SLIP_FORWARD]
+    );
+}

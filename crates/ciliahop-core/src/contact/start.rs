@@ -267,6 +267,165 @@ fn refuse(message: String) -> InvalidParameter {
     InvalidParameter { field: "body.z0_m".into(), message }
 }
 
+/// One load step of the ramp: finds the consistent set from the previous one.
+struct Ramp<'a> {
+    params: &'a Params,
+    statics: &'a Statics<'a>,
+    /// Anchors at the previous load step: a sliding tip's increment must have its slip's sign.
+    previous: &'a [f64],
+    load: [f64; 2],
+    /// Violations below this (N) are round-off.
+    threshold: f64,
+}
+
+/// A set tried on the way, its anchors and solution, and the changes tried from it.
+struct Trial {
+    rest: Vec<Rest>,
+    xi: Vec<f64>,
+    start: [f64; 3],
+    tried: Vec<(usize, Rest)>,
+}
+
+impl Ramp<'_> {
+    /// Solve the statics of `rest`: the pose, the anchors with sliding ones updated, and the
+    /// residual; None when Newton does not reach round-off.
+    fn solve(&self, rest: &[Rest], xi: &[f64], start: [f64; 3]) -> Option<([f64; 3], Vec<f64>, f64)> {
+        let mut u = start.to_vec();
+        for (i, r) in rest.iter().enumerate() {
+            if matches!(r, Rest::SlidingForward | Rest::SlidingBackward) {
+                u.push(xi[i]);
+            }
+        }
+        let (solution, size) = self.statics.solve(&u, xi, rest, self.load)?;
+        if !(size <= 10.0 * self.threshold) {
+            return None;
+        }
+        let mut trial = xi.to_vec();
+        let mut k = 3;
+        for (i, r) in rest.iter().enumerate() {
+            if matches!(r, Rest::SlidingForward | Rest::SlidingBackward) {
+                trial[i] = solution[k];
+                k += 1;
+            }
+        }
+        Some(([solution[0], solution[1], solution[2]], trial, size))
+    }
+
+    /// The inconsistencies of a solved set, largest first: (tip, new role, size in N).
+    fn violations(&self, rest: &[Rest], pose3: [f64; 3], xi: &[f64]) -> Vec<(usize, Rest, f64)> {
+        let statics = self.statics;
+        let (pose, forces) = statics.forces(pose3[0], pose3[1], pose3[2], xi, rest);
+        let undeformed = undeformed_tips(self.params, &pose);
+        let mut out = vec![];
+        for i in 0..rest.len() {
+            let [fx, fz] = forces[i];
+            let (mu_f, mu_b) = (statics.mu_forward[i], statics.mu_backward[i]);
+            let k_h = self.params.cilia[i].stiffness_n_m;
+            let t = self.threshold;
+            match rest[i] {
+                Rest::Stuck => {
+                    // A stuck tip pulled or past an edge slides along the more violated edge.
+                    let (forward, backward) = (-mu_f * fz - fx, fx - mu_b * fz);
+                    if forward > t && forward >= backward {
+                        out.push((i, Rest::SlidingForward, forward));
+                    } else if backward > t {
+                        out.push((i, Rest::SlidingBackward, backward));
+                    } else if fz < -t {
+                        out.push((i, Rest::Free, -fz));
+                    }
+                }
+                Rest::SlidingForward | Rest::SlidingBackward => {
+                    let moved = xi[i] - self.previous[i];
+                    let wrong = if rest[i] == Rest::SlidingForward { -moved } else { moved };
+                    if fz < -t {
+                        out.push((i, Rest::Free, -fz));
+                    } else if wrong * k_h > t {
+                        out.push((i, Rest::Stuck, wrong * k_h));
+                    }
+                }
+                Rest::Free => {
+                    let depth = statics.surface.height_m(undeformed[i][0]) - undeformed[i][1];
+                    if depth * k_h > t {
+                        out.push((i, Rest::Stuck, depth * k_h));
+                    }
+                }
+            }
+        }
+        out.sort_by(|a, b| b.2.total_cmp(&a.2));
+        out
+    }
+
+    /// Change one tip at a time, the largest violation first, until the set is consistent
+    /// (MODEL.md). A change that leaves no tip stuck (the body would be free to slide) passes
+    /// instead through re-sticking the sliding tip that moved least; a set without a static
+    /// solution is backed out of, and the next violation is tried.
+    fn consistent_set(&self, rest: &mut Vec<Rest>, xi: &mut Vec<f64>, start: [f64; 3]) -> Option<(f64, f64, f64, f64)> {
+        let n = rest.len();
+        let mut history: Vec<Trial> = vec![];
+        let mut current = Trial { rest: rest.clone(), xi: xi.clone(), start, tried: vec![] };
+        let mut visited: Vec<Vec<Rest>> = vec![rest.clone()];
+        for _ in 0..(40 * n + 40) {
+            let solved = self.solve(&current.rest, &current.xi, current.start);
+            let Some((pose3, trial_xi, size)) = solved else {
+                // No static solution: back out to the set before and try its next change.
+                current = history.pop()?;
+                continue;
+            };
+            let violations: Vec<_> = self
+                .violations(&current.rest, pose3, &trial_xi)
+                .into_iter()
+                .filter(|&(i, to, _)| !current.tried.contains(&(i, to)))
+                .collect();
+            let Some(&(i, to, _)) = violations.first() else {
+                if self.violations(&current.rest, pose3, &trial_xi).is_empty() {
+                    *rest = current.rest;
+                    *xi = trial_xi;
+                    return Some((pose3[0], pose3[1], pose3[2], size));
+                }
+                current = history.pop()?;
+                continue;
+            };
+            current.tried.push((i, to));
+            let mut next_rest = current.rest.clone();
+            let mut next_xi = trial_xi.clone();
+            match (next_rest[i], to) {
+                (Rest::Free, Rest::Stuck) => {
+                    let pose = at_rest(pose3[0], pose3[1], pose3[2]);
+                    next_xi[i] = undeformed_tips(self.params, &pose)[i][0];
+                }
+                (Rest::SlidingForward | Rest::SlidingBackward, Rest::Stuck) => next_xi[i] = self.previous[i],
+                _ => {}
+            }
+            next_rest[i] = to;
+            let none_stuck = next_rest.iter().all(|&r| r != Rest::Stuck);
+            if none_stuck && next_rest.iter().any(|&r| r != Rest::Free) {
+                // Pass through: keep stuck, at its last anchor, the sliding tip that moved least
+                // among those sliding the other way than the changed tip (the stuck tip sits
+                // between the two groups), else among all.
+                let moved = |j: usize| (trial_xi[j] - self.previous[j]).abs();
+                let sliding = |j: usize| j != i && matches!(next_rest[j], Rest::SlidingForward | Rest::SlidingBackward);
+                let least = |other_way: bool| {
+                    (0..n)
+                        .filter(|&j| sliding(j) && (!other_way || next_rest[j] != to))
+                        .min_by(|&a, &b| moved(a).total_cmp(&moved(b)))
+                };
+                if let Some(j) = least(true).or_else(|| least(false)) {
+                    next_rest[j] = Rest::Stuck;
+                    next_xi[j] = self.previous[j];
+                }
+            }
+            if visited.contains(&next_rest) {
+                // A set met before on this path: do not cycle; try the next change instead.
+                continue;
+            }
+            visited.push(next_rest.clone());
+            let next = Trial { rest: next_rest, xi: next_xi, start: pose3, tried: vec![] };
+            history.push(std::mem::replace(&mut current, next));
+        }
+        None
+    }
+}
+
 /// The quasi-static rest of MODEL.md under the anchored law.
 pub fn anchored_equilibrium(params: &Params) -> Result<StartReport, InvalidParameter> {
     let b = &params.body;
@@ -317,100 +476,23 @@ pub fn anchored_equilibrium(params: &Params) -> Result<StartReport, InvalidParam
         let load = [lambda * weight[0], lambda * weight[1]];
         let scale = (load[0].abs() + load[1].abs()).max(1e-300);
         let previous = xi.clone();
-        let mut changes = 0;
-        loop {
-            let mut u = vec![x, z, theta];
-            for (i, r) in rest.iter().enumerate() {
-                if matches!(r, Rest::SlidingForward | Rest::SlidingBackward) {
-                    u.push(xi[i]);
-                }
-            }
-            let (solution, size) = statics.solve(&u, &xi, &rest, load).ok_or_else(|| {
-                refuse(format!("= \"equilibrium\": no static rest found at {:.0} % of the load", 100.0 * lambda))
-            })?;
-            let (xs, zs, ts) = (solution[0], solution[1], solution[2]);
-            let mut trial = xi.clone();
-            let mut k = 3;
-            for (i, r) in rest.iter().enumerate() {
-                if matches!(r, Rest::SlidingForward | Rest::SlidingBackward) {
-                    trial[i] = solution[k];
-                    k += 1;
-                }
-            }
-            if touch - zs > deepest || rest.iter().all(|&r| r == Rest::Free) {
-                return Err(refuse(format!(
-                    "= \"equilibrium\": the cilia cannot carry the weight M g = {:.4e} N (the body sinks more \
-                     than half a cilium length); stiffen or add cilia, lower the gravity, or give a height in metres",
-                    (weight[0].powi(2) + weight[1].powi(2)).sqrt()
-                )));
-            }
-            // The worst inconsistency of this set, in newtons (displacements through k_h).
-            let (pose, forces) = statics.forces(xs, zs, ts, &trial, &rest);
-            let undeformed = undeformed_tips(params, &pose);
-            let mut worst: Option<(usize, Rest, f64)> = None;
-            let threshold = 1e-9 * scale;
-            for i in 0..n {
-                let [fx, fz] = forces[i];
-                let (mu_f, mu_b) = (statics.mu_forward[i], statics.mu_backward[i]);
-                let k_h = params.cilia[i].stiffness_n_m;
-                let candidate = match rest[i] {
-                    Rest::Stuck => {
-                        if fz < -threshold {
-                            Some((Rest::Free, -fz))
-                        } else if -mu_f * fz - fx > threshold {
-                            Some((Rest::SlidingForward, -mu_f * fz - fx))
-                        } else if fx - mu_b * fz > threshold {
-                            Some((Rest::SlidingBackward, fx - mu_b * fz))
-                        } else {
-                            None
-                        }
-                    }
-                    Rest::SlidingForward | Rest::SlidingBackward => {
-                        let moved = trial[i] - previous[i];
-                        let wrong = if rest[i] == Rest::SlidingForward { -moved } else { moved };
-                        if fz < -threshold {
-                            Some((Rest::Free, -fz))
-                        } else if wrong * k_h > threshold {
-                            Some((Rest::Stuck, wrong * k_h))
-                        } else {
-                            None
-                        }
-                    }
-                    Rest::Free => {
-                        let depth = statics.surface.height_m(undeformed[i][0]) - undeformed[i][1];
-                        (depth * k_h > threshold).then_some((Rest::Stuck, depth * k_h))
-                    }
-                };
-                if let Some((to, v)) = candidate {
-                    if worst.is_none_or(|(_, _, w)| v > w) {
-                        worst = Some((i, to, v));
-                    }
-                }
-            }
-            match worst {
-                None => {
-                    (x, z, theta) = (xs, zs, ts);
-                    xi = trial;
-                    residual = size;
-                    break;
-                }
-                Some((i, to, _)) => {
-                    changes += 1;
-                    if changes > 20 * n + 20 {
-                        return Err(refuse(format!(
-                            "= \"equilibrium\": no consistent set of stuck, sliding and free tips at {:.0} % of \
-                             the load; give a height in metres",
-                            100.0 * lambda
-                        )));
-                    }
-                    match (rest[i], to) {
-                        (Rest::Free, Rest::Stuck) => xi[i] = undeformed[i][0],
-                        (Rest::SlidingForward | Rest::SlidingBackward, Rest::Stuck) => xi[i] = previous[i],
-                        _ => {}
-                    }
-                    rest[i] = to;
-                }
-            }
+        // Round-off of a force is about k_h·1e-18 m per cilium (h − h* cancels): 1e-13 N.
+        let ramp = Ramp { params, statics: &statics, previous: &previous, load, threshold: 1e-13 + 1e-9 * scale };
+        let solved = ramp.consistent_set(&mut rest, &mut xi, [x, z, theta]).ok_or_else(|| {
+            refuse(format!(
+                "= \"equilibrium\": no consistent set of stuck, sliding and free tips at {:.0} % of the \
+                 load (the cilia may not carry it: stiffen their bending, lower the gravity, or give a \
+                 height in metres)",
+                100.0 * lambda
+            ))
+        })?;
+        (x, z, theta, residual) = solved;
+        if touch - z > deepest || rest.iter().all(|&r| r == Rest::Free) {
+            return Err(refuse(format!(
+                "= \"equilibrium\": the cilia cannot carry the weight M g = {:.4e} N (the body sinks more \
+                 than half a cilium length); stiffen or add cilia, lower the gravity, or give a height in metres",
+                (weight[0].powi(2) + weight[1].powi(2)).sqrt()
+            )));
         }
     }
     use super::mode_code::*;

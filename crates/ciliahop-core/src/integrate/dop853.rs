@@ -284,7 +284,8 @@ impl<const N: usize> Dop853<N> {
                 * (r[0][n]
                     + th1
                         * (r[1][n]
-                            + theta * (r[2][n] + th1 * (r[3][n] + theta * (r[4][n] + th1 * (r[5][n] + theta * r[6][n]))))))
+                            + theta
+                                * (r[2][n] + th1 * (r[3][n] + theta * (r[4][n] + th1 * (r[5][n] + theta * r[6][n]))))))
     }
 }
 
