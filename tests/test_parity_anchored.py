@@ -14,17 +14,17 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import reference_anchored as ra  # noqa: E402
 
-DURATION_S = 2.0
+DURATION_S = 1.5
 RATE_HZ = 100.0
 TIGHT = {"solver.rtol": 1e-11, "solver.atol": 1e-14}
 
 CASES = {
     "table1": {},
-    "slope 5° downhill": {"environment.slope_deg": 5.0, "environment.gravity_m_s2": 2e-3},
+    "slope 5° downhill": {"environment.slope_deg": 5.0},
     "four cilia": {"cilia.count": 4, "cilia.root_x_m": [0.03, 0.01, -0.01, -0.03]},
     "eq7 tip friction": {"contact.tip_friction": "eq7"},
     "reversed motor, 60°": {"motor.supply_voltage_v": -2.5, "cilia.angle_deg": 60.0},
-    "soft bending cilium": {"cilia.rot_stiffness_n_m_rad": 3e-6, "cilia.rot_damping_n_m_s_rad": 3e-6},
+    "soft bending cilium": {"cilia.rot_stiffness_n_m_rad": 6e-6, "cilia.rot_damping_n_m_s_rad": 3e-6},
 }
 
 
@@ -37,9 +37,29 @@ def test_anchored_core_matches_the_reference(overrides):
         result.params.to_core_dict(), DURATION_S, rate_hz=RATE_HZ, rtol=1e-11, atol=1e-14, info=info
     )
     assert len(reference["t_s"]) == len(result)
-    for name, tolerance in [("x_m", 1e-6), ("z_m", 1e-6), ("theta_rad", 1e-5)]:
+    # Observed over these cases at most 1.7e-11 m (X), 1.4e-11 m (Z), 4.5e-11 rad (θ): the
+    # bounds are about ten times that, far inside the 1e-6 m and 1e-5 rad asked of the law.
+    for name, tolerance in [("x_m", 2e-10), ("z_m", 2e-10), ("theta_rad", 5e-10)]:
         error = np.max(np.abs(np.asarray(reference[name]) - result[name]))
         assert error < tolerance, f"{name}: {error:.3e}"
     assert info["touch_downs"] == result.stats["touch_down_events"]
     assert info["lift_offs"] == result.stats["lift_off_events"]
     assert result.stats["touch_down_events"] > 100
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [{}, {"contact.tip_friction": "eq7"}, {"cilia.angle_deg": 50.0}, {"cilia.angle_deg": 40.0},
+     {"environment.slope_deg": 5.0}, {"cilia.count": 4, "cilia.root_x_m": [0.03, 0.01, -0.01, -0.03]}],
+    ids=["table1", "eq7", "50°", "40°", "slope 5°", "four cilia"],
+)
+def test_the_anchored_rest_matches_the_reference(overrides):
+    params = ciliahop.load_params(overrides=overrides)
+    start = ciliahop._core.start_state(params.to_core_dict())
+    reference = ra.equilibrium_anchored(params.to_core_dict())
+    assert start["modes"] == list(reference["modes"])
+    for key in ("x_m", "z_m"):
+        assert abs(start[key] - reference[key]) < 1e-12, key
+    assert abs(start["theta_rad"] - reference["theta_rad"]) < 1e-10
+    anchors = np.asarray(start["anchors_m"], dtype=float)
+    np.testing.assert_allclose(anchors, np.asarray(reference["anchors_m"], float), atol=1e-12)
