@@ -70,7 +70,11 @@ def test_mirror_image_follows_the_mirrored_trajectory(robot):
     assert np.max(np.abs(a["z_m"] - b["z_m"])) < bound
     assert np.max(np.abs(a["theta_rad"] + b["theta_rad"])) < bound
     assert np.max(np.abs(a["motor_speed_rad_s"] + b["motor_speed_rad_s"])) < 1e-7
-    np.testing.assert_array_equal(a["contacts"], b["contacts"])
+    if robot["contact.law"] == "anchored":
+        # A switch within 1e-12 s of a sample may fall on either side of it in the mirror.
+        assert np.count_nonzero(a["contacts"] != b["contacts"]) <= 2
+    else:
+        np.testing.assert_array_equal(a["contacts"], b["contacts"])
 
 
 @SETTINGS
