@@ -253,7 +253,8 @@ def test_output_directory_of_another_sweep_is_refused(tmp_path):
 
 def test_sweep_rows_equal_single_simulate_runs(tmp_path):
     spec = parse_spec(MIXED_SPEC)
-    report = run_sweep(spec, load_params(), tmp_path / "out")
+    # The printed law: its eq. 7 makes the 80° points invalid.
+    report = run_sweep(spec, load_params("paper"), tmp_path / "out")
     assert (report.points, report.ran, report.ok, report.invalid, report.failed) == (
         12,
         12,
@@ -268,25 +269,25 @@ def test_sweep_rows_equal_single_simulate_runs(tmp_path):
     for row in frame.to_dict("records"):
         point = {k: canonical_value(k, row[k]) for k in spec.parameters}
         if row["status"] == "ok":
-            summary = ciliahop.simulate(0.5, overrides=point).summary
+            summary = ciliahop.simulate(0.5, preset="paper", overrides=point).summary
             for name in metrics:  # bit for bit: the batch is the single run
                 assert row[name] == summary[name], name
             assert row["error"] is None or pd.isna(row["error"])
         elif row["status"] == "invalid":
             assert point["cilia.angle_deg"] == 80.0
             with pytest.raises(ConfigError) as refused:
-                load_params(overrides=point)
+                load_params("paper", overrides=point)
             assert row["error"] == str(refused.value)
             assert "μ0·|tanφ| = 1.30 ≥ 1" in row["error"]
             assert all(pd.isna(row[m]) for m in metrics)
         else:
             assert row["status"] == "failed" and point["solver.max_steps"] == 40
             with pytest.raises(SimulationError) as failed:
-                ciliahop.simulate(0.5, overrides=point)
+                ciliahop.simulate(0.5, preset="paper", overrides=point)
             assert failed.value.kind == "TooManySteps"
             assert row["error"].startswith("TooManySteps: more than solver.max_steps = 40 steps")
     # the run id depends on the parameters only
-    again = run_sweep(spec, load_params(), tmp_path / "again")
+    again = run_sweep(spec, load_params("paper"), tmp_path / "again")
     assert again.ran == 12
     assert load_sweep(tmp_path / "again").equals(frame)
 
@@ -340,14 +341,16 @@ def test_cli_sweep_then_plots(tmp_path):
         MIXED_SPEC.replace('"solver.max_steps" = { values = [100000000, 40] }\n', ""),
     )
     out = tmp_path / "out"
-    result = invoke("sweep", str(spec), "--out", str(out), "--set", "motor.duty=0.8")
+    result = invoke(
+        "sweep", str(spec), "--out", str(out), "--preset", "paper", "--set", "motor.duty=0.8"
+    )
     assert result.exit_code == 0, result.output
     assert "ran 6 of 6 runs (3 ok, 3 invalid)" in result.output
     frame = pd.read_parquet(out)  # a plain Parquet dataset for other tools
     assert len(frame) == 6 and set(frame["status"]) == {"ok", "invalid"}
     row = frame.sort_values("point").iloc[0]
     point = {k: float(row[k]) for k in ("cilia.angle_deg", "motor.supply_voltage_v")}
-    single = ciliahop.simulate(0.5, overrides={"motor.duty": 0.8, **point})
+    single = ciliahop.simulate(0.5, preset="paper", overrides={"motor.duty": 0.8, **point})
     assert row["mean_velocity_m_s"] == single.summary["mean_velocity_m_s"]
 
     line = invoke("plot-sweep", str(out), "--x", "motor.supply_voltage_v", "--metric", "hop_count")
@@ -418,7 +421,7 @@ def test_dask_sweep_survives_a_killed_worker(tmp_path, design_dask_cluster):
 
     _, client = design_dask_cluster
     spec = parse_spec(KILL_SPEC)
-    reference = run_sweep(spec, load_params(), tmp_path / "local", batch_size=8)
+    reference = run_sweep(spec, load_params("paper"), tmp_path / "local", batch_size=8)
     assert reference.ran == 240
 
     killed: dict[str, int] = {}
@@ -440,7 +443,7 @@ def test_dask_sweep_survives_a_killed_worker(tmp_path, design_dask_cluster):
     backend = DaskBackend(client=client)
     report = run_sweep(
         spec,
-        load_params(),
+        load_params("paper"),
         tmp_path / "dask",
         backend=backend,
         batch_size=8,
@@ -568,8 +571,8 @@ seed = 0
 
 def test_cmaes_beats_equal_budget_random_search_on_the_robot(tmp_path):
     spec = parse_spec(ROBOT_OPTIMIZE, file="robot.toml")
-    cma = optimize_spec(spec, load_params())
-    rnd = optimize_spec(spec, load_params(), algorithm="random")
+    cma = optimize_spec(spec, load_params("paper"))
+    rnd = optimize_spec(spec, load_params("paper"), algorithm="random")
     assert len(cma.history) == len(rnd.history) == 96
     best_cma = cma.history.loc[cma.best[0]]
     best_rnd = rnd.history.loc[rnd.best[0]]
