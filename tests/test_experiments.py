@@ -30,7 +30,12 @@ from ciliahop.experiments import (
     trajectory,
 )
 from ciliahop.experiments.compare import compare_with_params
-from ciliahop.experiments.friction import SlopeAngles, angle_from_mu0, identify_mu0
+from ciliahop.experiments.friction import (
+    SlopeAngles,
+    anchored_onset_deg,
+    angle_from_mu0,
+    identify_mu0,
+)
 
 K_E = 3.39e-3  # Table I, V·s/rad
 PHI_DEG = 70.0  # Table I
@@ -173,7 +178,10 @@ def test_rest_state_carries_the_weight_component_normal_to_the_slope():
     [(0.23, 70.0, "slide"), (0.26, 70.0, "tip"), (0.23, 60.0, "slide")],
 )
 def test_simulated_slope_test_matches_the_derived_onsets(mu0, phi, backward_mode):
-    params = ciliahop.load_params(overrides={"cilia.friction_mu0": mu0, "cilia.angle_deg": phi})
+    # The printed law: its slanted springs push the robot forward at rest.
+    params = ciliahop.load_params(
+        "paper", overrides={"cilia.friction_mu0": mu0, "cilia.angle_deg": phi}
+    )
     t, cot = math.tan(math.radians(phi)), 1 / math.tan(math.radians(phi))
     # docs/experiments.md: held while −μ− ≤ tan α + cot φ ≤ μ+, i.e.
     # tan α_f = −cot φ / (1 + μ0 tan φ), tan |α_b| = cot φ / (1 − μ0 tan φ)
@@ -199,6 +207,30 @@ def test_simulated_slope_test_matches_the_derived_onsets(mu0, phi, backward_mode
     # and neither is the paper's tan α = μ±: forward below zero, backward steeper
     assert test.onset_forward_deg < 0 < prediction.paper_forward_deg
     assert test.onset_backward_deg > prediction.paper_backward_deg + 5.0
+
+
+@pytest.mark.parametrize("tip_friction", ["isotropic", "eq7"])
+def test_anchored_slope_test_onsets_are_the_tip_friction_angles(tip_friction):
+    # A massless cilium passes the surface's force to the body: the robot is held while
+    # tan α stays inside the tips' cone, whatever the cilia angle (docs/experiments.md).
+    params = ciliahop.load_params(overrides={"contact.tip_friction": tip_friction})
+    mu0, t = 0.23, math.tan(math.radians(70.0))
+    if tip_friction == "isotropic":
+        forward = backward = math.degrees(math.atan(mu0))  # 12.953°
+    else:
+        forward = math.degrees(math.atan(mu0 / (1 + mu0 * t)))  # 8.03°
+        backward = math.degrees(math.atan(mu0 / (1 - mu0 * t)))  # 32.0°
+    assert anchored_onset_deg(params) == pytest.approx((forward, backward), abs=1e-12)
+    test = slope_test(params, step_deg=2.0, tolerance_deg=1e-3)
+    print(f"{tip_friction}: anchored {test.onset_forward_deg:.4f}° / {test.onset_backward_deg:.4f}°")
+    assert test.onset_forward_deg == pytest.approx(forward, abs=1.5e-3)
+    if tip_friction == "isotropic":
+        assert test.onset_backward_deg == pytest.approx(backward, abs=1.5e-3)
+    else:
+        # Backward on eq. 7's steep μ− the front tips unload and the robot tips over its rear
+        # tip before the cone's 32.0°: the rest ends at 29.10° (converged to 1e-3°).
+        assert test.onset_backward_deg == pytest.approx(29.1035, abs=2e-3)
+        assert test.onset_backward_deg < backward - 2.0
 
 
 # --- Figs. 4b and 9: velocity and comparison -----------------------------------------------------

@@ -340,6 +340,39 @@ fn start_state<'py>(py: Python<'py>, params: &Bound<'py, PyDict>) -> PyResult<Bo
     start_dict(py, &start)
 }
 
+/// The printed law's static geometry at rest (all rates zero) at height z and pitch θ, per
+/// cilium: the tip offsets a_i, b_i of eq. 4 and the transmitted forces F_ix, F_iz of eq. 6
+/// (zero in the air and, with unilateral contact, where eq. 6 pulls).
+#[pyfunction]
+fn printed_static_forces(
+    params: &Bound<'_, PyDict>,
+    z_m: f64,
+    theta_rad: f64,
+) -> PyResult<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)> {
+    let p = to_params(params)?;
+    let (sin_theta, cos_theta) = theta_rad.sin_cos();
+    let pose = ciliahop_core::model::cilia::Pose {
+        x_m: 0.0,
+        z_m,
+        sin_theta,
+        cos_theta,
+        vx_m_s: 0.0,
+        vz_m_s: 0.0,
+        theta_dot_rad_s: 0.0,
+    };
+    let (mut a, mut b, mut fx, mut fz) = (vec![], vec![], vec![], vec![]);
+    for c in &p.cilia {
+        let tip = ciliahop_core::model::cilia::tip(c, &pose);
+        let f = ciliahop_core::model::cilia::contact_force(c, &pose, &tip);
+        let off = tip.pz_m > 0.0 || (p.contact.unilateral && f.fz_n < 0.0);
+        a.push(tip.a_m);
+        b.push(tip.b_m);
+        fx.push(if off { 0.0 } else { f.fx_n });
+        fz.push(if off { 0.0 } else { f.fz_n });
+    }
+    Ok((a, b, fx, fz))
+}
+
 /// Raise ValueError naming the first invalid field.
 #[pyfunction]
 fn validate(params: &Bound<'_, PyDict>) -> PyResult<()> {
@@ -517,6 +550,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(validate, m)?)?;
     m.add_function(wrap_pyfunction!(equilibrium_height, m)?)?;
     m.add_function(wrap_pyfunction!(start_state, m)?)?;
+    m.add_function(wrap_pyfunction!(printed_static_forces, m)?)?;
     m.add_function(wrap_pyfunction!(schema, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_batch, m)?)?;

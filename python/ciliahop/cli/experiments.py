@@ -451,8 +451,8 @@ def friction(
     console.print(table)
     if test is not None and prediction is not None:
         onset = Table(
-            title=f"Simulated slope test (motor off, μ0 = {test.mu0:.5g}): tilt in the sliding "
-            "direction at the onset (deg)",
+            title=f"Simulated slope test ({test_params.contact.law} law, motor off, "
+            f"μ0 = {test.mu0:.5g}): tilt in the sliding direction at the onset (deg)",
             title_justify="left",
         )
         for name in ("direction", "simulated", "predicted", "paper: tan α = μ±"):

@@ -30,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import optimize, stats
 
+from .. import _core
 from ..api import atomic_path, simulate_batch
 from ..config import Params, format_value
 from ..errors import CiliahopError, ConfigError, SimulationError
@@ -281,17 +282,17 @@ def identify_mu0(angles: SlopeAngles, phi_deg: float) -> FrictionIdentification:
 
 @dataclass(frozen=True)
 class _Cilia:
-    """Per-cilium arrays of the resolved parameters (all shape (n,))."""
+    """Per-cilium arrays of the resolved parameters (all shape (n,)) and the core's static
+    forces of the printed law."""
 
-    root_x: npt.NDArray[np.float64]
+    params: Params
+    core: dict[str, Any]
     root_z: npt.NDArray[np.float64]
     length: npt.NDArray[np.float64]
     phi: npt.NDArray[np.float64]
     k_h: npt.NDArray[np.float64]
-    k_phi: npt.NDArray[np.float64]
     mu_plus: npt.NDArray[np.float64]
     mu_minus: npt.NDArray[np.float64]
-    unilateral: bool
 
     @classmethod
     def of(cls, params: Params) -> _Cilia:
@@ -300,42 +301,21 @@ class _Cilia:
         mu0 = np.asarray(c.values("friction_mu0"))
         t = np.tan(phi)
         return cls(
-            root_x=np.asarray(c.values("root_x_m")),
+            params=params,
+            core=params.with_overrides({"contact.law": "printed"}).to_core_dict(),
             root_z=np.asarray(c.values("root_z_m")),
             length=np.asarray(c.values("length_m")),
             phi=phi,
             k_h=np.asarray(c.values("stiffness_n_m")),
-            k_phi=np.asarray(c.values("rot_stiffness_n_m_rad")),
             mu_plus=mu0 / (1.0 + mu0 * t),  # eq. 7, sliding toward +X
             mu_minus=mu0 / (1.0 - mu0 * t),  # eq. 7, toward −X
-            unilateral=params.contact.unilateral,
         )
 
     def static_forces(self, z_m: float, theta: float) -> tuple[npt.NDArray[np.float64], ...]:
-        """Tip offsets (a_i, b_i) of eq. 4 and the root forces (F_ix, F_iz) of eq. 6 with all
-        rates zero (the dampers carry nothing at rest)."""
-        a = (
-            self.root_x * math.cos(theta)
-            - self.root_z * math.sin(theta)
-            - self.length * np.cos(theta + self.phi)
-        )
-        b = (
-            self.root_x * math.sin(theta)
-            + self.root_z * math.cos(theta)
-            - self.length * np.sin(theta + self.phi)
-        )
-        pz = z_m + b
-        s, c = np.sin(theta + self.phi), np.cos(theta + self.phi)
-        h_star = self.length + pz * s
-        phi_star = self.phi + pz * c / self.length
-        f_h = self.k_h * (self.length - h_star)
-        f_phi = self.k_phi * (self.phi - phi_star) / h_star
-        fx = f_h * np.cos(theta + phi_star) - f_phi * np.sin(theta + phi_star)
-        fz = f_h * np.sin(theta + phi_star) + f_phi * np.cos(theta + phi_star)
-        off = pz > 0.0  # eq. 5: in the air
-        if self.unilateral:
-            off |= fz < 0.0
-        return a, b, np.where(off, 0.0, fx), np.where(off, 0.0, fz)
+        """Tip offsets (a_i, b_i) of eq. 4 and the transmitted forces (F_ix, F_iz) of eq. 6
+        with all rates zero, from the core (the dampers carry nothing at rest)."""
+        a, b, fx, fz = _core.printed_static_forces(self.core, float(z_m), float(theta))
+        return np.asarray(a), np.asarray(b), np.asarray(fx), np.asarray(fz)
 
 
 @dataclass(frozen=True)
@@ -547,6 +527,22 @@ def _tip_limit(params: Params, rigid_deg: float, sign: float) -> float:
     return 0.5 * (inner + outer)
 
 
+def anchored_onset_deg(params: Params) -> tuple[float, float]:
+    """The anchored law's onsets in closed form (forward, backward; deg, in the moving
+    direction). A massless cilium passes to the body exactly the force the surface exerts on
+    its tip, so at rest the tips together carry the load (M g sin α, M g cos α): the robot is
+    held while tan α stays inside the tips' friction cone, whatever the cilia angle. It slides
+    forward at atan μ+ and backward at atan μ−: atan μ0 both ways with isotropic tips, eq. 7's
+    coefficients with `contact.tip_friction = "eq7"`."""
+    mu0 = np.asarray(params.cilia.values("friction_mu0"))
+    if params.contact.tip_friction == "eq7":
+        cilia = _Cilia.of(params)
+        plus, minus = float(cilia.mu_plus.min()), float(cilia.mu_minus.min())
+    else:
+        plus = minus = float(mu0.min())
+    return math.degrees(math.atan(plus)), math.degrees(math.atan(minus))
+
+
 def predicted_onset(params: Params) -> OnsetPrediction:
     """The tilts at which the model, at rest with the motor off, starts to move each way.
 
@@ -555,9 +551,29 @@ def predicted_onset(params: Params) -> OnsetPrediction:
     sides scale with cos α, which is why the slope enters through tan α. κ depends on α only
     through the cilia's depth and the pitch of the rest state, solved by `rest_state`. The
     torque balance (eq. 3) adds the tipping limits; whichever limit comes first is the onset.
+    Under the anchored law the onsets are `anchored_onset_deg`'s closed form.
     """
     cilia = _Cilia.of(params)
     mu_plus, mu_minus = float(cilia.mu_plus.min()), float(cilia.mu_minus.min())
+    if params.contact.law == "anchored":
+        forward, backward = anchored_onset_deg(params)
+        return OnsetPrediction(
+            forward_deg=forward,
+            backward_deg=backward,
+            forward_mode="slide",
+            backward_mode="slide",
+            slide_forward_deg=forward,
+            slide_backward_deg=backward,
+            slide_forward_closed_deg=forward,
+            slide_backward_closed_deg=backward,
+            tip_forward_deg=math.nan,
+            tip_backward_deg=math.nan,
+            paper_forward_deg=math.degrees(math.atan(mu_plus)),
+            paper_backward_deg=math.degrees(math.atan(mu_minus)),
+            kappa=math.nan,
+            mu_plus=mu_plus,
+            mu_minus=mu_minus,
+        )
 
     def excess(alpha_deg: float, bound: float) -> float:
         state = rest_state(params, alpha_deg)
@@ -693,10 +709,23 @@ def slope_test(
     g = base.environment.gravity_m_s2
     threshold_m = 1e-6 * 0.5 * g * hold_s**2
     done: dict[float, tuple[float, int]] = {}
+    anchored = base.contact.law == "anchored"
 
     def run(tilts: Sequence[float]) -> None:
         todo = [float(a) for a in tilts if float(a) not in done]
         if not todo:
+            return
+        if anchored:
+            # The quasi-static plate: the robot is held at α exactly when the core finds its
+            # anchored rest there (the weight ramped on at that tilt); with the motor off a
+            # rest stays a rest. Past the onset there is none: it slides downhill.
+            for alpha in todo:
+                tilted = base.with_overrides({"environment.slope_deg": alpha})
+                try:
+                    _core.start_state(tilted.to_core_dict())
+                    done[alpha] = (0.0, 0)
+                except ValueError:
+                    done[alpha] = (math.nan, 1 if alpha > 0 else -1)
             return
         entries = []
         for alpha in todo:

@@ -61,7 +61,7 @@ def _header(lines: Sequence[str]) -> str:
 
 
 def write_frequency(directory: Path, rng: np.random.Generator) -> Path:
-    sweep = frequency_sweep(FREQUENCY_DUTIES, overrides=TRUTH)
+    sweep = frequency_sweep(FREQUENCY_DUTIES, preset=PRESET, overrides=TRUTH)
     measured = sweep.frequency_hz + rng.normal(0.0, FREQUENCY_NOISE_HZ, sweep.duty.shape)
     path = directory / "frequency.csv"
     header = _header(
@@ -79,7 +79,7 @@ def write_frequency(directory: Path, rng: np.random.Generator) -> Path:
 
 def write_slope_angles(directory: Path, rng: np.random.Generator) -> Path:
     mu0 = TRUTH["cilia.friction_mu0"]
-    phi = float(load_params(overrides=TRUTH).cilia.angle_deg)  # type: ignore[arg-type]
+    phi = float(load_params(PRESET, overrides=TRUTH).cilia.angle_deg)  # type: ignore[arg-type]
     rows = []
     trial = 1
     for direction in ("forward", "backward"):
@@ -100,8 +100,14 @@ def write_slope_angles(directory: Path, rng: np.random.Generator) -> Path:
     return path
 
 
+# The law the shipped files were made with (fitting them under both laws is the tutorial's point).
+PRESET = "paper"
+
+
 def write_trajectory(directory: Path, rng: np.random.Generator) -> Path:
-    result = simulate(TRAJECTORY_DURATION_S, overrides=TRUTH, rate_hz=TRAJECTORY_RATE_HZ)
+    result = simulate(
+        TRAJECTORY_DURATION_S, preset=PRESET, overrides=TRUTH, rate_hz=TRAJECTORY_RATE_HZ
+    )
     t = np.asarray(result["t_s"])
     noisy = {
         name: np.asarray(result[name]) + rng.normal(0.0, sigma, t.shape)
@@ -135,7 +141,8 @@ These files are **synthetic**: the paper publishes no measurements, so they were
 ciliahop itself from the parameters below plus Gaussian noise, with the seed {SEED}. They
 serve the tutorial in `docs/experiments.md` and the tests; they are not test-bed data.
 
-The synthetic test bed is Table I (preset `table1`) with:
+The synthetic test bed is Table I with the printed contact law (preset `{PRESET}`, the law of
+the earlier default under which these files were made) and:
 
 | key | value |
 |---|---|
