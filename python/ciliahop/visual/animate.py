@@ -25,7 +25,7 @@ import numpy.typing as npt
 from ..api import Result, atomic_path
 from ..api import read_parquet as read_run
 from ..errors import ConfigError
-from .scene import Robot, State, force_columns, scene, vertical_excursion_m
+from .scene import Robot, State, force_columns, scene, tip_columns, vertical_excursion_m
 
 __all__ = [
     "FORMATS",
@@ -55,6 +55,7 @@ MIN_RATE_HZ = 1000.0
 # colours of the frame, also used by the report
 CONTACT_COLOUR = "#d62728"
 FREE_COLOUR = "#7f7f7f"
+SLIP_COLOUR = "#ff7f0e"
 FORCE_COLOUR = "#2ca02c"
 TRAIL_COLOUR = "#1f77b4"
 BODY_COLOUR = "#c6d4e1"
@@ -182,6 +183,14 @@ class FrameRenderer:
             else zeros
         )
         self._forces = force_columns(result)
+        self._tips = tip_columns(result)
+        self._anchored = result.params.contact.law == "anchored"
+        if self._anchored and self._tips is None:
+            raise ConfigError(
+                "the run has no per-cilium tips: the anchored law's tips are tracked by the core "
+                "and recorded with the forces (`simulate --forces`, `record_forces=True`)",
+                key="record_forces",
+            )
         excursion = vertical_excursion_m(self.robot, self._z[i0:i1], self._theta[i0:i1])
         body_height = float(np.ptp(self.robot.outline_m[:, 1]))
         if factor is None:
@@ -308,9 +317,15 @@ class FrameRenderer:
                 [],
                 color=CONTACT_COLOUR,
                 linewidth=2.2,
-                label="cilium in contact (p$_{iz}$ ≤ 0)",
+                label="tip on the surface, stuck"
+                if self._anchored
+                else "cilium in contact (p$_{iz}$ ≤ 0)",
             ),
         ]
+        if self._anchored:
+            handles.append(
+                Line2D([], [], color=SLIP_COLOUR, linewidth=2.2, label="tip sliding")
+            )
         if self._forces is not None:
             fx, fz = self._forces
             magnitude = float(np.max(np.hypot(fx[i0:i1], fz[i0:i1]))) if i1 > i0 else 0.0
@@ -481,6 +496,8 @@ class FrameRenderer:
         self.cursor = strip.axvline(float(t[0]), color="black", linewidth=1.0)
 
     def _lowest_tip(self, i: int) -> float:
+        if self._tips is not None:
+            return float(self._tips[0][i][:, 1].min())  # the core's tips above the surface
         from .scene import deflections
 
         return float(deflections(self.robot, self._z[i], self._theta[i])[0].min())
@@ -510,7 +527,12 @@ class FrameRenderer:
         self.body.set_xy(geometry.outline)
         segments = np.stack([geometry.roots, geometry.tips], axis=1)
         self.cilia.set_segments(list(segments))
-        self.cilia.set_colors([CONTACT_COLOUR if c else FREE_COLOUR for c in geometry.in_contact])
+        self.cilia.set_colors(
+            [
+                SLIP_COLOUR if slip else CONTACT_COLOUR if c else FREE_COLOUR
+                for c, slip in zip(geometry.in_contact, geometry.sliding, strict=True)
+            ]
+        )
         self.root_dots.set_data(geometry.roots[:, 0], geometry.roots[:, 1])
         self.orbit.set_center(tuple(geometry.shaft))
         self.arm.set_data(
@@ -615,6 +637,8 @@ class FrameRenderer:
             motor_speed_rad_s=float(self._motor_speed[index]),
             force_x_n=None if self._forces is None else self._forces[0][index],
             force_z_n=None if self._forces is None else self._forces[1][index],
+            tip_m=None if self._tips is None else self._tips[0][index],
+            mode=None if self._tips is None else self._tips[1][index],
         )
 
     def render(self, index: int) -> npt.NDArray[np.uint8]:

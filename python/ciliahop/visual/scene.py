@@ -32,6 +32,7 @@ __all__ = [
     "deflections",
     "exaggerate",
     "force_columns",
+    "tip_columns",
     "roots",
     "scene",
     "tip_offsets",
@@ -124,11 +125,15 @@ class State:
     motor_speed_rad_s: float = 0.0
     force_x_n: Array | None = None
     force_z_n: Array | None = None
+    tip_m: Array | None = None
+    mode: npt.NDArray[np.int64] | None = None
 
     @classmethod
     def from_result(cls, result: Result, index: int) -> State:
-        """The state of sample `index` of a run."""
+        """The state of sample `index` of a run; with the core's per-cilium columns the tips
+        are where the core put them (the anchored law's tracked tips)."""
         forces = force_columns(result)
+        tips = tip_columns(result)
 
         def at(name: str) -> float:
             return float(result[name][index]) if name in result else 0.0
@@ -142,7 +147,22 @@ class State:
             motor_speed_rad_s=at("motor_speed_rad_s"),
             force_x_n=None if forces is None else forces[0][index],
             force_z_n=None if forces is None else forces[1][index],
+            tip_m=None if tips is None else tips[0][index],
+            mode=None if tips is None else tips[1][index],
         )
+
+
+def tip_columns(result: Result) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]] | None:
+    """The core's per-cilium tips and modes: (samples, n, 2) positions (m) and (samples, n)
+    mode codes (`MODE_NAMES`); None when the run did not record them (`simulate --forces`)."""
+    n = int(result.params.cilia.count)
+    names = [f"{base}_{i}" for base in ("tip_x_m", "tip_z_m", "mode") for i in range(n)]
+    if not all(name in result for name in names):
+        return None
+    x = np.column_stack([np.asarray(result[f"tip_x_m_{i}"], dtype=float) for i in range(n)])
+    z = np.column_stack([np.asarray(result[f"tip_z_m_{i}"], dtype=float) for i in range(n)])
+    mode = np.column_stack([np.asarray(result[f"mode_{i}"], dtype=np.int64) for i in range(n)])
+    return np.stack([x, z], axis=-1), mode
 
 
 def force_columns(result: Result) -> tuple[Array, Array] | None:
@@ -212,9 +232,12 @@ class Scene:
         outline: the body outline, closed polygon (k, 2).
         com: the centre of mass (2,).
         roots: the cilia roots (n, 2).
-        tips: the drawn tips (n, 2): eq. 4's undeformed tip in the air, the deflected tip
+        tips: the drawn tips (n, 2): the core's recorded tips where the run has them (the
+            anchored law's tracked tips, relaxing in the air); otherwise, for the printed law,
+            eq. 4's undeformed tip in the air and the deflected tip
             root − h* (cos(θ+φ*), sin(θ+φ*)) in contact.
-        in_contact: (n,) bool, p_iz ≤ 0.
+        in_contact: (n,) bool: on the surface (printed: p_iz ≤ 0).
+        sliding: (n,) bool: the tip slides (the core's mode slip_forward or slip_backward).
         p_z_m: eq. 4's undeformed tip heights, true scale (n,).
         h_star_m, phi_star_rad: deflected lengths and angles, true scale (n,).
         shaft: the motor shaft (2,); mass: the eccentric mass, at the world angle Ω + θ of
@@ -230,6 +253,7 @@ class Scene:
     roots: Array
     tips: Array
     in_contact: npt.NDArray[np.bool_]
+    sliding: npt.NDArray[np.bool_]
     p_z_m: Array
     h_star_m: Array
     phi_star_rad: Array
@@ -257,9 +281,19 @@ def scene(robot: Robot, state: State, factor: float = 1.0) -> Scene:
     root = roots(robot, x, z, theta)
     root_rest = z_rest + robot.root_z_m
     p_z, h_star, phi_star = deflections(robot, z, theta)
-    tilt = theta + phi_star
-    tips = root - h_star[:, None] * np.column_stack([np.cos(tilt), np.sin(tilt)])
     tip_rest = root_rest - robot.length_m * np.sin(robot.angle_rad)
+    if state.tip_m is not None and state.mode is not None:
+        tips = np.asarray(state.tip_m, dtype=float)
+        in_contact = np.asarray(state.mode) != 0  # MODE_NAMES[0] = "air"
+        sliding = np.isin(np.asarray(state.mode), (2, 3))  # slip_forward, slip_backward
+        delta = tips - root
+        h_star = np.hypot(delta[:, 0], delta[:, 1])
+        phi_star = np.arctan2(-delta[:, 1], -delta[:, 0]) - theta
+    else:
+        tilt = theta + phi_star
+        tips = root - h_star[:, None] * np.column_stack([np.cos(tilt), np.sin(tilt)])
+        in_contact = p_z <= 0.0
+        sliding = np.zeros(robot.count, dtype=bool)
 
     shaft_drawn = exaggerate(shaft, shaft_rest, factor)
     angle = state.motor_angle_rad + theta  # eq. 8: the force, and the mass, at Ω + θ
@@ -276,7 +310,8 @@ def scene(robot: Robot, state: State, factor: float = 1.0) -> Scene:
         com=exaggerate(com, com_rest, factor),
         roots=exaggerate(root, root_rest, factor),
         tips=exaggerate(tips, tip_rest, factor),
-        in_contact=p_z <= 0.0,
+        in_contact=in_contact,
+        sliding=sliding,
         p_z_m=p_z,
         h_star_m=h_star,
         phi_star_rad=phi_star,
