@@ -15,7 +15,50 @@ from matplotlib.figure import Figure
 
 from .api import Result, atomic_path
 
-__all__ = ["plot_run"]
+__all__ = ["AUDIT_COLUMNS", "draw_energy_audit", "plot_run"]
+
+# The energy audit's running terms (J), as the core records them, with their labels.
+AUDIT_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("work_eccentric_j", "work of the eccentric force"),
+    ("work_reaction_torque_j", "work of the reaction torque"),
+    ("dissipated_dampers_j", "dissipated by the dampers"),
+    ("dissipated_friction_j", "dissipated by friction"),
+    ("dissipated_drag_j", "dissipated by drag"),
+)
+
+
+def draw_energy_audit(ax_terms, ax_created, result: Result) -> bool:  # type: ignore[no-untyped-def]
+    """Draw the body's energy audit (docs/model.md): on `ax_terms` the works, dissipations and
+    the change of mechanical energy (µJ, cumulative), on `ax_created` the residual
+    `energy_created_j` (J). False when the run has no audit columns."""
+    needed = [name for name, _ in AUDIT_COLUMNS] + ["mechanical_energy_j", "energy_created_j"]
+    if not all(name in result for name in needed):
+        return False
+    t = np.asarray(result["t_s"])
+    for k, (name, label) in enumerate(AUDIT_COLUMNS):
+        values = np.asarray(result[name])
+        if name == "dissipated_drag_j" and not np.any(values):
+            continue
+        ax_terms.plot(t, values * 1e6, linewidth=0.9, color=f"C{k}", label=label)
+    mechanical = np.asarray(result["mechanical_energy_j"])
+    if len(mechanical):
+        ax_terms.plot(
+            t, (mechanical - mechanical[0]) * 1e6, linewidth=0.9, color="black",
+            linestyle="--", label="change of mechanical energy",
+        )
+    ax_terms.set_ylabel("energy (µJ)")
+    ax_terms.legend(fontsize=7, loc="upper left")
+    ax_terms.grid(True, linewidth=0.3)
+    ax_created.plot(t, np.asarray(result["energy_created_j"]), linewidth=0.9, color="C3")
+    ax_created.set_ylabel("energy created (J)")
+    ax_created.grid(True, linewidth=0.3)
+    law = result.contact_law
+    ax_created.set_title(
+        f"{law} law: " + ("integration error only" if law == "anchored"
+                          else "the work its F_ix does with no source"),
+        fontsize=8,
+    )
+    return True
 
 # (column, axis label, scale to the plotted unit)
 _PANELS: tuple[tuple[str, str, float], ...] = (
@@ -28,8 +71,9 @@ _PANELS: tuple[tuple[str, str, float], ...] = (
 
 def plot_run(result: Result, path: str | os.PathLike[str], *, title: str | None = None) -> Path:
     """Write a PNG of a run: X(t) of the centre of mass on top, as in the paper's Fig. 9 (in mm
-    here, the paper plots m), with the height Z(t) (mm), the pitch θ(t) (rad) and the motor
-    speed ω(t) (rad/s) beneath on a shared time axis (s).
+    here, the paper plots m), with the height Z(t) (mm), the pitch θ(t) (rad), the motor
+    speed ω(t) (rad/s) and the energy audit (works and dissipations, µJ, and the energy
+    created, J) beneath on a shared time axis (s).
 
     Args:
         result: a `Result` with the columns t_s, x_m, z_m, theta_rad and motor_speed_rad_s.
@@ -45,10 +89,14 @@ def plot_run(result: Result, path: str | os.PathLike[str], *, title: str | None 
             f"plot_run needs the columns {missing}; the result has {list(result.columns)}"
         )
     t = np.asarray(result["t_s"])
-    figure = Figure(figsize=(8.0, 9.0), dpi=120, layout="constrained")
+    audit = all(name in result for name, _ in AUDIT_COLUMNS)
+    rows = len(_PANELS) + (2 if audit else 0)
+    figure = Figure(figsize=(8.0, 9.0 + (3.5 if audit else 0.0)), dpi=120, layout="constrained")
     FigureCanvasAgg(figure)
-    axes = figure.subplots(len(_PANELS), 1, sharex=True)
-    for ax, (name, label, scale) in zip(axes, _PANELS, strict=True):
+    axes = figure.subplots(rows, 1, sharex=True)
+    if audit:
+        draw_energy_audit(axes[len(_PANELS)], axes[len(_PANELS) + 1], result)
+    for ax, (name, label, scale) in zip(axes, _PANELS, strict=False):
         ax.plot(t, np.asarray(result[name]) * scale, linewidth=0.8, color="C0")
         ax.set_ylabel(label)
         ax.grid(True, linewidth=0.3)
@@ -70,8 +118,8 @@ def _default_title(result: Result) -> str:
     motor = result.params.motor
     duty = f"duty {motor.duty:g}" if isinstance(motor.duty, float) else "scheduled duty"
     text = (
-        f"{result.duration_s:g} s at {duty}, supply {motor.supply_voltage_v:g} V, "
-        f"$Z_{{G0}}$ = {result.z0_m * 1e3:.3f} mm"
+        f"{result.contact_law} law, {result.duration_s:g} s at {duty}, supply "
+        f"{motor.supply_voltage_v:g} V, $Z_{{G0}}$ = {result.z0_m * 1e3:.3f} mm"
     )
     if result.error is not None:
         text += f" — {result.error['kind']} at t = {result.error['time_s']:.6g} s"

@@ -27,6 +27,7 @@ from .. import _core
 from ..api import Result, atomic_path
 from ..config import format_value
 from ..errors import ConfigError
+from ..plotting import draw_energy_audit
 from ..units import format_number, unit_of
 from .animate import AnimationInfo, check_animation, run_span_s, write_animation
 from .scene import force_columns
@@ -103,12 +104,13 @@ def plot_forces(result: Result, path: str | os.PathLike[str]) -> Path | None:
 
 
 def plot_energy(result: Result, path: str | os.PathLike[str]) -> Path:
-    """Write a PNG of the energy over time: the electrical energy drawn and the energy dissipated
-    (J, cumulative), the rotor's kinetic energy ½ J_M ω² (mJ) and the body's mechanical energy
-    ½M(Ẋ² + Ż²) + ½Jθ̇² + its potential in the surface's gravity, from its start value (µJ)."""
+    """Write a PNG of the energy over time: the electrical energy drawn and the energy
+    dissipated (J, cumulative), the rotor's kinetic energy ½ J_M ω² (mJ), and the body's
+    energy audit from the core's columns: works, dissipations and the change of mechanical
+    energy (µJ), and the energy created (J; docs/model.md)."""
     t = np.asarray(result["t_s"])
     p = result.params
-    figure, axes = _figure(3, 7.0)
+    figure, axes = _figure(4, 9.0)
     for name, label, colour in (
         ("energy_drawn_j", "drawn from the supply", "C0"),
         ("energy_dissipated_j", "dissipated", "C3"),
@@ -123,18 +125,9 @@ def plot_energy(result: Result, path: str | os.PathLike[str]) -> Path:
             t, 0.5 * p.motor.rotor_inertia_kg_m2 * omega**2 * 1e3, linewidth=0.9, color="C1"
         )
     axes[1].set_ylabel("rotor ½$J_M\\omega^2$ (mJ)")
-    if all(name in result for name in ("vx_m_s", "vz_m_s", "theta_dot_rad_s")):
-        m, j = p.body.mass_kg, p.body.inertia_kg_m2
-        g, slope = p.environment.gravity_m_s2, math.radians(p.environment.slope_deg)
-        vx, vz = np.asarray(result["vx_m_s"]), np.asarray(result["vz_m_s"])
-        w = np.asarray(result["theta_dot_rad_s"])
-        x, z = np.asarray(result["x_m"]), np.asarray(result["z_m"])
-        # gravity is (g sin α, −g cos α) in the surface frame
-        potential = m * g * (z * math.cos(slope) - x * math.sin(slope))
-        body = 0.5 * m * (vx**2 + vz**2) + 0.5 * j * w**2 + potential
-        axes[2].plot(t, (body - body[0]) * 1e6, linewidth=0.8, color="C4")
-    axes[2].set_ylabel("body, from start (µJ)")
-    figure.suptitle("Energy", fontsize=10)
+    if not draw_energy_audit(axes[2], axes[3], result):
+        axes[2].set_ylabel("audit: not recorded")
+    figure.suptitle(f"Energy ({result.contact_law} law)", fontsize=10)
     return _finish(figure, axes, t, path)
 
 
