@@ -1,8 +1,10 @@
-"""Speed and memory of the core on the default robot (preset table1).
+"""Speed and memory of the core on the default robot (preset table1, the anchored law) beside
+the printed law (preset paper).
 
     python benchmarks/bench_core.py [--duration 30] [--repeat 5] [--batch 16] [--long 1000]
 
-Prints: wall time per simulated second of one run (best of --repeat); the speed-up of
+Prints, for each law side by side: wall time per simulated second of one run (best of
+--repeat), steps, right-hand-side evaluations and events per simulated second; the speed-up of
 `simulate_batch` on 2 threads over 1 (RAYON_NUM_THREADS, each in a fresh process since the
 thread pool is sized once); and the peak resident memory of a --long second run at 1 kHz.
 """
@@ -61,20 +63,23 @@ def main(argv: list[str] | None = None) -> None:
     import ciliahop
 
     ciliahop.simulate(0.1)  # load the extension before timing
-    walls = []
-    for _ in range(args.repeat):
-        start = time.perf_counter()
-        result = ciliahop.simulate(args.duration)
-        walls.append(time.perf_counter() - start)
-    best = min(walls)
-    stats = result.stats
     print(f"one run, {args.duration:g} s simulated at 1 kHz output (best of {args.repeat}):")
-    print(f"  {best:.4f} s wall = {1e3 * best / args.duration:.3f} ms per simulated second")
-    print(
-        f"  {stats['steps']} steps, {stats['rhs_evaluations']} right-hand-side evaluations "
-        f"({stats['rhs_evaluations'] / args.duration:.0f} per simulated second, "
-        f"{1e9 * best / stats['rhs_evaluations']:.0f} ns each all included), {stats['events']} events"
-    )
+    for preset, law in (("table1", "anchored"), ("paper", "printed")):
+        walls = []
+        for _ in range(args.repeat):
+            start = time.perf_counter()
+            result = ciliahop.simulate(args.duration, preset=preset)
+            walls.append(time.perf_counter() - start)
+        best = min(walls)
+        stats = result.stats
+        per_s = {k: stats[k] / args.duration for k in ("steps", "rhs_evaluations", "events")}
+        print(
+            f"  {law:8s} ({preset}): {best:.4f} s wall = {1e3 * best / args.duration:.3f} ms per "
+            f"simulated second; per simulated second {per_s['steps']:.0f} steps, "
+            f"{per_s['rhs_evaluations']:.0f} RHS evaluations "
+            f"({1e9 * best / stats['rhs_evaluations']:.0f} ns each all included), "
+            f"{per_s['events']:.0f} events; energy created {result.summary['energy_created_j']:.2e} J"
+        )
 
     one = _child("batch", args.batch_duration, args.batch, threads=1)["wall_s"]
     two = _child("batch", args.batch_duration, args.batch, threads=2)["wall_s"]

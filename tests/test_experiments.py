@@ -278,14 +278,17 @@ FREE = [
 
 
 def test_fit_recovers_two_parameters_within_its_uncertainty():
-    run = ciliahop.simulate(10.0, rate_hz=100.0, overrides=TRUTH)
+    # The fit's statistics on the printed law (fast); the commands' test runs the anchored law.
+    run = ciliahop.simulate(10.0, preset="paper", rate_hz=100.0, overrides=TRUTH)
     truth = np.asarray(list(TRUTH.values()))
     stderr = {}
     for sigma_m in (4e-4, 1e-4):
         rng = np.random.default_rng(11)
         noisy = run["x_m"] + rng.normal(0.0, sigma_m, run["x_m"].shape)
         # starts from Table I: μ0 = 0.23, r_e = 3 mm
-        fit = fit_trajectory(trajectory(run["t_s"], noisy), FREE, popsize=8, generations=10)
+        fit = fit_trajectory(
+            trajectory(run["t_s"], noisy), FREE, preset="paper", popsize=8, generations=10
+        )
         assert np.all(np.abs(fit.values - truth) < 3 * fit.stderr), (fit.values, fit.stderr)
         assert fit.residual_std_m == pytest.approx(sigma_m, rel=0.05)
         assert fit.after.rmse_x_m < fit.before.rmse_x_m
