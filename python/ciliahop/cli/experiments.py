@@ -553,6 +553,7 @@ def compare(
     if plot is not None:
         exp.plot_comparison([("simulated", comparison)], plot)
     payload = {
+        "contact_law": params.contact.law,
         **comparison.metrics(),
         "x_offset_m": comparison.x_offset_m,
         "duration_s": trajectory.duration_s,
@@ -565,7 +566,10 @@ def compare(
         return
     console = stdout_console()
     console.print(
-        summary_table(f"{trajectory.name}: simulated against measured", {"metrics": payload})
+        summary_table(
+            f"{trajectory.name}: simulated ({params.contact.law} law) against measured",
+            {"metrics": {k: v for k, v in payload.items() if k != "contact_law"}},
+        )
     )
     _report_files(console, output, plot)
 
@@ -710,12 +714,12 @@ def fit(
             title=f"{trajectory.name}: X(t) before and after tuning "
             + ", ".join(f.key for f in result.free),
         )
-    payload = result.as_dict()
+    payload = {"contact_law": params.contact.law, **result.as_dict()}
     if as_json:
         print_json(_lists(payload))
         return
     out = stdout_console()
-    table = Table(title="Tuned parameters", title_justify="left")
+    table = Table(title=f"Tuned parameters ({params.contact.law} law)", title_justify="left")
     for name in ("key", "value", "stderr", "initial", "bounds"):
         table.add_column(name, justify="left" if name == "key" else "right")
     for key, row in result.params_dict().items():
