@@ -534,7 +534,10 @@ def test_eq7_is_respected_by_construction():
     )
     keys = spec.bounded_keys
     U = np.random.default_rng(0).random((2000, 2))
-    points, notes = coupled_overrides(keys, spec.parameters, load_params(), U, strict=False)
+    # Eq. 7 binds under the printed law; the isotropic anchored law maps the box as it is.
+    free, none = coupled_overrides(keys, spec.parameters, load_params(), U, strict=False)
+    assert none == [] and max(p["cilia.angle_deg"] for p in free) > 77.1
+    points, notes = coupled_overrides(keys, spec.parameters, load_params("paper"), U, strict=False)
     products = [
         p["cilia.friction_mu0"] * math.tan(math.radians(p["cilia.angle_deg"])) for p in points
     ]
@@ -545,12 +548,12 @@ def test_eq7_is_respected_by_construction():
     )
     assert "cut to [60, 84.2" in notes[0]
     for point in points[:50]:
-        load_params(overrides=point)  # every design is a valid config
+        load_params("paper", overrides=point)  # every design is a valid config
     straddle = parse_spec(
         'duration_s = 1.0\n[parameters]\n"cilia.angle_deg" = { low = 60.0, high = 120.0 }\n'
     )
     with pytest.raises(ConfigError, match="straddle the band from 77.0° to 103.0°"):
-        coupled_overrides(["cilia.angle_deg"], straddle.parameters, load_params(), U, strict=False)
+        coupled_overrides(["cilia.angle_deg"], straddle.parameters, load_params("paper"), U, strict=False)
 
 
 ROBOT_OPTIMIZE = """\
@@ -605,7 +608,7 @@ def test_cli_optimize_writes_a_pareto_set_that_simulate_runs(tmp_path):
         """,
     )
     out = tmp_path / "opt"
-    result = invoke("optimize", str(spec), "--out", str(out))
+    result = invoke("optimize", str(spec), "--preset", "paper", "--out", str(out))
     assert result.exit_code == 0, result.output
     assert "bounds cut to [50, 77.0347]" in result.stderr  # eq. 7, by construction
     history = pd.read_parquet(out / "history.parquet")
@@ -685,8 +688,9 @@ def test_cli_sensitivity_on_the_robot(tmp_path):
         "wide.toml",
         'duration_s = 0.5\n[parameters]\n"cilia.angle_deg" = { low = 50, high = 85 }\n',
     )
+    # Eq. 7 binds under the printed law (the anchored law's isotropic tips have no such band).
     assert_refused(
-        invoke("sensitivity", str(wide), "--out", str(tmp_path / "w")),
+        invoke("sensitivity", str(wide), "--preset", "paper", "--out", str(tmp_path / "w")),
         "wide.toml:3:",
         "Sobol indices need every point valid",
         "[50, 77.0347]",

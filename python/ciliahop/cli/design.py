@@ -295,7 +295,8 @@ def sweep(
     resumed = f"; {report.skipped} were already done" if report.skipped else ""
     click.echo(
         f"ran {report.ran} of {report.points} runs ({describe_counts(report)}) in "
-        f"{report.wall_s:.1f} s, {report.runs_per_s:,.1f} runs/s, {report.backend}{resumed}"
+        f"{report.wall_s:.1f} s, {report.runs_per_s:,.1f} runs/s, {report.backend}, "
+        f"{base.contact.law} law{resumed}"
     )
     click.echo(f"wrote {report.parts} part{'s' if report.parts != 1 else ''} to {out}")
     if report.budget_reached:
@@ -373,6 +374,7 @@ def optimize(
 
     notes = RobotProblem(spec, base).notes
     console = stdout_console()
+    click.echo(f"optimizing the {base.contact.law} law's robot", err=True)
     for note in notes:
         click.echo(f"note: {note}", err=True)
     backend = _backend(scheduler, cluster, workers, connect_timeout_s)

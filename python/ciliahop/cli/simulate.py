@@ -156,7 +156,9 @@ def simulate(
             {
                 "status": result.status,
                 "error": result.error,
+                "contact_law": result.contact_law,
                 "z0_m": result.z0_m,
+                "start": result.start,
                 "duration_s": duration_s,
                 "samples": len(result),
                 "wall_time_s": wall_s,
@@ -168,6 +170,7 @@ def simulate(
         console = stdout_console()
         run = {
             "status": result.status,
+            "contact_law": result.contact_law,
             "z0_m": result.z0_m,
             "samples": len(result),
             "wall_time_s": wall_s,

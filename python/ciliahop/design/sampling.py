@@ -230,8 +230,16 @@ def coupled_overrides(
     angle. With `strict` (the sensitivity analysis, whose inputs must stay independent) a box
     that needs any cut is refused instead.
 
+    Eq. 7 binds only where the law uses it (the printed law, or anchored tips with
+    `contact.tip_friction = "eq7"`): the isotropic anchored law maps the box as it is.
+
     Returns the overrides and notes describing each cut."""
     notes: list[str] = []
+    if base.contact.law == "anchored" and base.contact.tip_friction == "isotropic":
+        return [
+            {key: canonical_value(key, _mapped(key, axes[key], row[j])) for j, key in enumerate(keys)}
+            for row in np.atleast_2d(unit)
+        ], notes
     angle_axis = axes.get(ANGLE_KEY) if ANGLE_KEY in keys else None
     mu_axis = axes.get(MU0_KEY) if MU0_KEY in keys else None
     mu_low = mu_axis.low if mu_axis is not None else max(base_values(base, MU0_KEY))
