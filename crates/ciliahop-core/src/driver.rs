@@ -303,10 +303,23 @@ impl<'a, S: Stepper> Driver<'a, S> {
         if *touching {
             self.contact_time_s += t_event - t0;
         }
-        // Which functions have crossed by the event, in the old modes.
-        self.model.derivatives(t_event, &y_event, &mut self.dy);
+        // Which functions have crossed by the event, in the old modes: one slot at a time
+        // where the law can, else one evaluation.
+        let per_slot = self.model.law.slot_inputs(0).is_some();
+        if !per_slot {
+            self.model.derivatives(t_event, &y_event, &mut self.dy);
+        }
         for k in 0..self.g_start.len() {
-            self.fired[k] = events::crossed(self.g_start[k], self.model.law.events()[k]);
+            let g = if per_slot {
+                if self.g_start[k] >= 0.0 && self.g_end[k].min(self.model.stage_minima[k]) < 0.0 {
+                    self.model.event_value(t_event, &y_event, k, &mut self.dy)
+                } else {
+                    f64::INFINITY // no crossing anywhere in the step
+                }
+            } else {
+                self.model.law.events()[k]
+            };
+            self.fired[k] = events::crossed(self.g_start[k], g);
             if self.fired[k] {
                 let (cilium, kind) = self.model.law.describe(k);
                 self.stats.event_counts.add(kind);

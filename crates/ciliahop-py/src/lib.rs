@@ -340,6 +340,9 @@ fn start_state<'py>(py: Python<'py>, params: &Bound<'py, PyDict>) -> PyResult<Bo
     start_dict(py, &start)
 }
 
+/// (a_i, b_i, F_ix, F_iz) per cilium.
+type StaticForces = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
 /// The printed law's static geometry at rest (all rates zero) at height z and pitch θ, per
 /// cilium: the tip offsets a_i, b_i of eq. 4 and the transmitted forces F_ix, F_iz of eq. 6
 /// (zero in the air and, with unilateral contact, where eq. 6 pulls).
@@ -348,7 +351,7 @@ fn printed_static_forces(
     params: &Bound<'_, PyDict>,
     z_m: f64,
     theta_rad: f64,
-) -> PyResult<(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)> {
+) -> PyResult<StaticForces> {
     let p = to_params(params)?;
     let (sin_theta, cos_theta) = theta_rad.sin_cos();
     let pose = ciliahop_core::model::cilia::Pose {

@@ -167,14 +167,11 @@ impl ContactLaw {
 }
 
 /// New modes at (t, y) after the slots in `fired` crossed (afresh when `initial`). The anchored
-/// law writes touch-down anchors into y. Leaves the law evaluated in the new modes.
+/// law writes touch-down anchors into y. The caller evaluates the right-hand side next (the
+/// printed law's active set has already done so).
 pub fn decide_modes(model: &mut Model, t_s: f64, y: &mut [f64], fired: &[bool], initial: bool) {
     match &mut model.law {
         ContactLaw::Printed(_) => printed::decide_modes(model, t_s, y, fired, initial),
-        ContactLaw::Anchored(l) => {
-            l.decide(model.params, &model.surface, t_s, y, fired, initial);
-            let mut dy = vec![0.0; model.dimension()];
-            model.derivatives(t_s, y, &mut dy);
-        }
+        ContactLaw::Anchored(l) => l.decide(model.params, &model.surface, t_s, y, fired, initial),
     }
 }
