@@ -22,7 +22,8 @@ test: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/bench_core.py
-	$(BIN)/python benchmarks/bench_vs_scipy.py --duration 30 --scipy-duration 10
+	$(BIN)/python benchmarks/bench_vs_scipy.py --law printed --duration 30 --scipy-duration 10
+	$(BIN)/python benchmarks/bench_vs_scipy.py --law anchored --duration 30 --scipy-duration 2
 
 bench-sweep: $(VENV)/.installed
 	$(BIN)/python benchmarks/bench_sweep.py

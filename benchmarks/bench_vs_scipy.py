@@ -1,11 +1,13 @@
-"""Wall time of ciliahop against the independent SciPy reference on the default robot.
+"""Wall time of ciliahop against the independent SciPy references on the Table I robot.
 
-    python benchmarks/bench_vs_scipy.py [--duration 30] [--scipy-duration D] [--rtol 1e-8]
-                                        [--atol 1e-11]
+    python benchmarks/bench_vs_scipy.py [--law printed|anchored] [--duration 30]
+                                        [--scipy-duration D] [--rtol R] [--atol A]
 
-The core runs `--duration` seconds; the reference (tests/reference_model.py, SciPy DOP853)
-runs `--scipy-duration` seconds (default: the same) on the core's resolved parameters, and its
-time is scaled linearly to `--duration` when shorter.
+`--law printed` (preset paper, tests/reference_model.py; rtol 1e-8, atol 1e-11 unless given)
+or `--law anchored` (preset table1, tests/reference_anchored.py; rtol 1e-10, atol 1e-13). The
+core runs `--duration` seconds; the reference (SciPy DOP853 with a NumPy right-hand side, the
+same equations and events) runs `--scipy-duration` seconds (default: the same) on the core's
+resolved parameters, and its time is scaled linearly to `--duration` when shorter.
 """
 
 from __future__ import annotations
@@ -20,7 +22,20 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
 
+import reference_anchored  # noqa: E402
 import reference_model  # noqa: E402
+
+LAWS = {
+    # law: (preset, reference module, its simulate, default rtol, atol)
+    "printed": ("paper", reference_model, reference_model.simulate_reference, 1e-8, 1e-11),
+    "anchored": (
+        "table1",
+        reference_anchored,
+        reference_anchored.simulate_anchored_reference,
+        1e-10,
+        1e-13,
+    ),
+}
 
 
 def _column(result, name):
@@ -57,15 +72,19 @@ def main(argv=None):
     parser.add_argument("--duration", type=float, default=30.0, help="simulated time (s)")
     parser.add_argument("--scipy-duration", type=float, default=None,
                         help="simulated time of the SciPy run (s), default: --duration")
-    parser.add_argument("--rtol", type=float, default=1e-8)
-    parser.add_argument("--atol", type=float, default=1e-11)
+    parser.add_argument("--law", choices=sorted(LAWS), default="printed")
+    parser.add_argument("--rtol", type=float, default=None)
+    parser.add_argument("--atol", type=float, default=None)
     parser.add_argument("--rate-hz", type=float, default=1000.0)
     args = parser.parse_args(argv)
+    preset, reference, simulate_reference, rtol, atol = LAWS[args.law]
+    args.rtol = rtol if args.rtol is None else args.rtol
+    args.atol = atol if args.atol is None else args.atol
     T = args.duration
     T_ref = T if args.scipy_duration is None else min(args.scipy_duration, T)
     overrides = {"solver.rtol": args.rtol, "solver.atol": args.atol}
 
-    print(f"default robot (preset table1), rtol {args.rtol:g}, atol {args.atol:g}, "
+    print(f"{args.law} law (preset {preset}), rtol {args.rtol:g}, atol {args.atol:g}, "
           f"{args.rate_hz:g} Hz samples")
 
     try:
@@ -74,27 +93,27 @@ def main(argv=None):
         ciliahop = None
         print(f"ciliahop: not importable ({exc}); running the SciPy reference only")
 
-    params = reference_model.default_params()
+    params = reference.default_params()
     core = None
     if ciliahop is not None:
-        ciliahop.simulate(0.01, preset="table1", overrides=overrides)          # warm-up
+        ciliahop.simulate(0.01, preset=preset, overrides=overrides)          # warm-up
         # The best of a few runs: the core's run is short enough for scheduler noise to show.
         core_wall = math.inf
         for _ in range(5):
             start = time.perf_counter()
-            core = ciliahop.simulate(T, preset="table1", overrides=overrides, rate_hz=args.rate_hz)
+            core = ciliahop.simulate(T, preset=preset, overrides=overrides, rate_hz=args.rate_hz)
             core_wall = min(core_wall, time.perf_counter() - start)
         params = core.params.to_core_dict()
-        differing = _param_differences(params, reference_model.default_params())
+        differing = _param_differences(params, reference.default_params())
         if differing:
-            print("  note: the preset differs from reference_model.default_params() in: "
+            print(f"  note: the preset differs from {reference.__name__}.default_params() in: "
                   + ", ".join(differing))
 
     info = {}
     start = time.perf_counter()
-    ref = reference_model.simulate_reference(
-        params, T_ref, rate_hz=args.rate_hz, rtol=args.rtol, atol=args.atol,
-        method="DOP853", info=info,
+    extra = {"method": "DOP853"} if args.law == "printed" else {}
+    ref = simulate_reference(
+        params, T_ref, rate_hz=args.rate_hz, rtol=args.rtol, atol=args.atol, info=info, **extra
     )
     ref_wall = time.perf_counter() - start
     scaled = T_ref < T
@@ -112,7 +131,7 @@ def main(argv=None):
           f"({1e3 * ref_wall / T_ref:.3f} ms per simulated s)")
     print(f"            steps {info['steps']}, rhs evaluations {info['rhs_evaluations']} "
           f"({info['rhs_evaluations'] / T_ref:.0f} per simulated s), "
-          f"mode changes {info['events']}")
+          f"mode changes {info.get('events')}")
     if scaled:
         print(f"            scaled linearly to {T:g} s: {ref_wall_T:.3f} s wall "
               f"(the SciPy run covered {T_ref:g} s only)")
