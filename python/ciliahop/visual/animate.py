@@ -184,7 +184,8 @@ class FrameRenderer:
         )
         self._forces = force_columns(result)
         self._tips = tip_columns(result)
-        self._anchored = result.params.contact.law == "anchored"
+        self._law = result.params.contact.law
+        self._anchored = self._law == "anchored"
         if self._anchored and self._tips is None:
             raise ConfigError(
                 "the run has no per-cilium tips: the anchored law's tips are tracked by the core "
@@ -438,7 +439,7 @@ class FrameRenderer:
         fig.text(
             0.30,
             0.975,
-            f"playback {self.speed:g}× real time, {self.fps:g} frames/s",
+            f"{self._law} law, playback {self.speed:g}× real time, {self.fps:g} frames/s",
             fontsize=font * 0.85,
             va="top",
             ha="left",
