@@ -58,19 +58,22 @@ def _with_roots(robot: dict) -> dict:
 @SETTINGS
 @given(robots)
 def test_mirror_image_follows_the_mirrored_trajectory(robot):
-    a = ciliahop.simulate(DURATION_S, overrides=_with_roots(robot), rate_hz=200.0)
+    # The anchored law at rtol 1e-12: its switches make the mirror's integration-error
+    # difference grow (to 3e-7 rad at the default 1e-10 on some robots, 2e-11 at 1e-12).
+    anchored = robot["contact.law"] == "anchored"
+    tight = {"solver.rtol": 1e-12, "solver.atol": 1e-15} if anchored else {}
+    a = ciliahop.simulate(DURATION_S, overrides={**_with_roots(robot), **tight}, rate_hz=200.0)
     mirrored = rm.mirror_params(a.params.to_core_dict())
     b = ciliahop.simulate(DURATION_S, preset=None, config=mirrored, rate_hz=200.0)
     # Printed law, round-off grown over the run: over 300 random robots the worst were 1e-11 m
     # (X), 6e-11 m (Z), 5e-11 rad (θ) and 7e-9 rad/s (ω). The anchored law holds the mirror to
-    # integration tolerance (its thousands of switches a second are located to 1e-12 s, not
-    # bit for bit): the worst here 2.7e-8 rad at the default rtol 1e-10, 2e-11 rad at 1e-12.
-    bound = 2e-7 if robot["contact.law"] == "anchored" else 1e-9
+    # integration tolerance (its switches are located to 1e-12 s, not bit for bit).
+    bound = 1e-8 if anchored else 1e-9
     assert np.max(np.abs(a["x_m"] + b["x_m"])) < bound
     assert np.max(np.abs(a["z_m"] - b["z_m"])) < bound
     assert np.max(np.abs(a["theta_rad"] + b["theta_rad"])) < bound
     assert np.max(np.abs(a["motor_speed_rad_s"] + b["motor_speed_rad_s"])) < 1e-7
-    if robot["contact.law"] == "anchored":
+    if anchored:
         # A switch within 1e-12 s of a sample may fall on either side of it in the mirror.
         assert np.count_nonzero(a["contacts"] != b["contacts"]) <= 2
     else:

@@ -374,6 +374,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
                 break;
             }
             let t = self.t;
+            self.model.law.begin_step(params, t);
             let t_stop = stops[stop_index];
             let mut h_try = self.control.h.min(solver.max_step_s);
             let lands_on_stop = t + h_try >= t_stop * (1.0 - 1e-15) - 1e-300 || t + 1.01 * h_try >= t_stop;

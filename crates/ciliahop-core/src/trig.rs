@@ -97,9 +97,29 @@ pub fn atan2_small(y: f64, x: f64) -> f64 {
     z * acc
 }
 
+/// e^x, by its Taylor series to x^7 for |x| ≤ 0.01 (truncation below 3e-18 relative), else
+/// libm: the slow bend relaxation of airborne cilia over one step.
+#[inline]
+pub fn exp_small(x: f64) -> f64 {
+    if x.abs() > 0.01 {
+        return x.exp();
+    }
+    1.0 + x
+        * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0 + x * (1.0 / 720.0 + x / 5040.0))))))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn exp_small_matches_libm() {
+        for k in -100..=100 {
+            let x = k as f64 * 1.37e-4;
+            assert!((exp_small(x) - x.exp()).abs() <= 2.0 * f64::EPSILON * x.exp(), "{x}");
+        }
+        assert_eq!(exp_small(0.5), 0.5f64.exp());
+    }
 
     #[test]
     fn atan2_small_matches_libm_to_an_ulp_or_two() {

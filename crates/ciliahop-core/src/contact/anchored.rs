@@ -43,6 +43,16 @@ pub struct Flight {
     pub lift_off_s: f64,
     pub length_m: f64,
     pub bend_rad: f64,
+    /// The bend at the law's reference time (`AnchoredLaw::begin_step`): within a step the
+    /// slow bend relaxation (k_φ/c_φ, 1 /s for Table I) is this times e^(−(t − t_ref)k_φ/c_φ),
+    /// a short series instead of an exp from the lift-off.
+    pub bend_at_reference_rad: f64,
+}
+
+impl Flight {
+    pub fn new(lift_off_s: f64, length_m: f64, bend_rad: f64) -> Self {
+        Flight { lift_off_s, length_m, bend_rad, bend_at_reference_rad: bend_rad }
+    }
 }
 
 /// What each of a cilium's three event slots watches in each mode.
@@ -93,6 +103,8 @@ pub struct AnchoredLaw {
     /// Elastic energy the dampers dissipated in flights that have ended (J).
     pub finished_flight_loss_j: f64,
     pub jams: u64,
+    /// The time each flight's `bend_at_reference_rad` refers to (s).
+    pub reference_s: f64,
 }
 
 /// Index of cilium i's anchor in the state.
@@ -114,17 +126,14 @@ impl AnchoredLaw {
             .unzip();
         AnchoredLaw {
             modes: vec![TipMode::Air; n],
-            flights: params
-                .cilia
-                .iter()
-                .map(|c| Flight { lift_off_s: 0.0, length_m: c.length_m, bend_rad: 0.0 })
-                .collect(),
+            flights: params.cilia.iter().map(|c| Flight::new(0.0, c.length_m, 0.0)).collect(),
             mu_forward,
             mu_backward,
             events: vec![f64::INFINITY; 3 * n],
             tips: vec![TipState::default(); n],
             finished_flight_loss_j: 0.0,
             jams: 0,
+            reference_s: 0.0,
         }
     }
 
@@ -133,11 +142,28 @@ impl AnchoredLaw {
         (i as i32, slot_kind(self.modes[i], k % 3))
     }
 
+    /// Move the reference time of the airborne bends to t (the start of a step).
+    pub fn begin_step(&mut self, p: &Params, t_s: f64) {
+        for (i, c) in p.cilia.iter().enumerate() {
+            if self.modes[i] == TipMode::Air {
+                let f = &mut self.flights[i];
+                f.bend_at_reference_rad = cilia::relaxed_shape(c, f.length_m, f.bend_rad, t_s - f.lift_off_s).1;
+            }
+        }
+        self.reference_s = t_s;
+    }
+
     /// Shape of an airborne cilium at t: the relaxed shape and the tip.
-    #[inline]
+    #[inline(always)]
     fn airborne(&self, c: &Cilium, i: usize, pose: &Pose, root: &cilia::Root, t_s: f64) -> (f64, f64, [f64; 2]) {
         let f = &self.flights[i];
-        let (length, bend) = cilia::relaxed_shape(c, f.length_m, f.bend_rad, t_s - f.lift_off_s);
+        let length = cilia::relaxed_length(c, f.length_m, t_s - f.lift_off_s);
+        let rate = cilia::relaxation_rate(c.rot_stiffness_n_m_rad, c.rot_damping_n_m_s_rad);
+        let bend = if rate.is_finite() {
+            f.bend_at_reference_rad * crate::trig::exp_small(-(t_s - self.reference_s) * rate)
+        } else {
+            0.0
+        };
         // ψ* = θ + φ + bend.
         let (sb, cb) = crate::trig::sin_cos(bend);
         let (st, ct) = (pose.sin_theta, pose.cos_theta);
@@ -337,7 +363,11 @@ impl AnchoredLaw {
                 self.classify(i, &s, prefer)
             };
             if new == TipMode::Air {
-                self.flights[i] = Flight { lift_off_s: t_s, length_m: s.length_m, bend_rad: s.bend_rad };
+                // Its bend at the reference time, so that at t it is the lift-off bend.
+                let rate = cilia::relaxation_rate(c.rot_stiffness_n_m_rad, c.rot_damping_n_m_s_rad);
+                let back = if rate.is_finite() { crate::trig::exp_small((t_s - self.reference_s) * rate) } else { 0.0 };
+                self.flights[i] =
+                    Flight { bend_at_reference_rad: s.bend_rad * back, ..Flight::new(t_s, s.length_m, s.bend_rad) };
             }
             if new == TipMode::Jam && mode != TipMode::Jam {
                 self.jams += 1;

@@ -109,6 +109,14 @@ impl ContactLaw {
         }
     }
 
+    /// A step starts at t (the anchored law moves its airborne bends' reference time there).
+    #[inline]
+    pub fn begin_step(&mut self, p: &Params, t_s: f64) {
+        if let ContactLaw::Anchored(l) = self {
+            l.begin_step(p, t_s);
+        }
+    }
+
     /// Event slot k at (t, y) without a whole evaluation, where the law can (None: evaluate).
     #[inline]
     pub fn slot_value(&self, p: &Params, surface: &Surface, t_s: f64, y: &[f64], k: usize) -> Option<f64> {

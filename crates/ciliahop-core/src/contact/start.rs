@@ -70,7 +70,7 @@ pub fn initial_state(params: &Params, law: &mut ContactLaw) -> Result<(Vec<f64>,
             for i in 0..n {
                 let on_surface = solved.modes[i] != super::mode_code::AIR;
                 l.modes[i] = if on_surface { TipMode::Stick } else { TipMode::Air };
-                l.flights[i] = Flight { lift_off_s: 0.0, length_m: params.cilia[i].length_m, bend_rad: 0.0 };
+                l.flights[i] = Flight::new(0.0, params.cilia[i].length_m, 0.0);
                 y[anchor_index(i)] = if on_surface { solved.anchors_m[i] } else { 0.0 };
             }
             Ok((y, solved))

@@ -191,6 +191,27 @@ pub fn elastic_energy_j(c: &Cilium, length_m: f64, bend_rad: f64) -> f64 {
     0.5 * c.stiffness_n_m * dh * dh + 0.5 * c.rot_stiffness_n_m_rad * bend_rad * bend_rad
 }
 
+/// h* in the air, relaxing from the lift-off length at k_h/c_h (`relaxed_shape`'s length).
+#[inline]
+pub fn relaxed_length(c: &Cilium, lift_length_m: f64, elapsed_s: f64) -> f64 {
+    let exponent = elapsed_s * c.stiffness_n_m / c.damping_n_s_m;
+    if c.damping_n_s_m > 0.0 && exponent < 50.0 {
+        c.length_m + (lift_length_m - c.length_m) * (-exponent).exp()
+    } else {
+        c.length_m
+    }
+}
+
+/// k/c of a spring-damper pair: the rate of its relaxation (1/s); infinite without damping.
+#[inline]
+pub fn relaxation_rate(stiffness: f64, damping: f64) -> f64 {
+    if damping > 0.0 {
+        stiffness / damping
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// A massless cilium in the air relaxes through its dampers: h* − h and φ* − φ decay at
 /// k_h/c_h and k_φ/c_φ from their values at lift-off (instantly without damping).
 #[inline]
