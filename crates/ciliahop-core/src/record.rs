@@ -243,6 +243,42 @@ pub struct Summary {
     pub audit: EnergyAudit,
 }
 
+/// One figure of the summary: a real number or a count.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Figure {
+    Real(f64),
+    Count(u64),
+}
+
+impl Summary {
+    /// Every figure with its output name, in the documented order (docs/results.md): the one
+    /// list the binding, the design tools and the docs read.
+    pub fn figures(&self) -> Vec<(&'static str, Figure)> {
+        use Figure::{Count, Real};
+        let a = &self.audit;
+        vec![
+            ("duration_s", Real(self.duration_s)),
+            ("mean_velocity_m_s", Real(self.mean_velocity_m_s)),
+            ("displacement_m", Real(self.displacement_m)),
+            ("hop_count", Count(self.hop_count)),
+            ("max_hop_height_m", Real(self.max_hop_height_m)),
+            ("contact_fraction", Real(self.contact_fraction)),
+            ("energy_drawn_j", Real(self.energy_drawn_j)),
+            ("energy_dissipated_j", Real(self.energy_dissipated_j)),
+            ("energy_per_metre_j_m", Real(self.energy_per_metre_j_m)),
+            ("max_abs_pitch_rad", Real(self.max_abs_pitch_rad)),
+            ("mean_motor_speed_rad_s", Real(self.mean_motor_speed_rad_s)),
+            ("work_eccentric_j", Real(a.work_eccentric_j)),
+            ("work_reaction_torque_j", Real(a.work_reaction_torque_j)),
+            ("dissipated_dampers_j", Real(a.dissipated_dampers_j)),
+            ("dissipated_friction_j", Real(a.dissipated_friction_j)),
+            ("dissipated_drag_j", Real(a.dissipated_drag_j)),
+            ("mechanical_energy_change_j", Real(a.mechanical_energy_end_j - a.mechanical_energy_start_j)),
+            ("energy_created_j", Real(a.energy_created_j)),
+        ]
+    }
+}
+
 /// What the driver counted over a run, for the summary.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RunTotals {

@@ -10,6 +10,7 @@ use ciliahop_core::contact::start::StartReport;
 use ciliahop_core::contact::MODE_NAMES;
 use ciliahop_core::events::EventKind;
 use ciliahop_core::model::idx;
+use ciliahop_core::record::{Figure, Summary};
 use ciliahop_core::params::{
     Body, Cilium, Contact, ContactLawKind, DutySchedule, FrictionLaw, InitialHeight, Method, Motor, Params,
     ReactionTorque, SolverOptions, TipFriction,
@@ -255,27 +256,13 @@ fn to_python<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> {
     }
     out.set_item("columns", columns)?;
 
-    let s = &run.summary;
     let summary = PyDict::new(py);
-    summary.set_item("duration_s", s.duration_s)?;
-    summary.set_item("mean_velocity_m_s", s.mean_velocity_m_s)?;
-    summary.set_item("displacement_m", s.displacement_m)?;
-    summary.set_item("hop_count", s.hop_count)?;
-    summary.set_item("max_hop_height_m", s.max_hop_height_m)?;
-    summary.set_item("contact_fraction", s.contact_fraction)?;
-    summary.set_item("energy_drawn_j", s.energy_drawn_j)?;
-    summary.set_item("energy_dissipated_j", s.energy_dissipated_j)?;
-    summary.set_item("energy_per_metre_j_m", s.energy_per_metre_j_m)?;
-    summary.set_item("max_abs_pitch_rad", s.max_abs_pitch_rad)?;
-    summary.set_item("mean_motor_speed_rad_s", s.mean_motor_speed_rad_s)?;
-    let a = &s.audit;
-    summary.set_item("work_eccentric_j", a.work_eccentric_j)?;
-    summary.set_item("work_reaction_torque_j", a.work_reaction_torque_j)?;
-    summary.set_item("dissipated_dampers_j", a.dissipated_dampers_j)?;
-    summary.set_item("dissipated_friction_j", a.dissipated_friction_j)?;
-    summary.set_item("dissipated_drag_j", a.dissipated_drag_j)?;
-    summary.set_item("mechanical_energy_change_j", a.mechanical_energy_end_j - a.mechanical_energy_start_j)?;
-    summary.set_item("energy_created_j", a.energy_created_j)?;
+    for (name, figure) in run.summary.figures() {
+        match figure {
+            Figure::Real(v) => summary.set_item(name, v)?,
+            Figure::Count(v) => summary.set_item(name, v)?,
+        }
+    }
     out.set_item("summary", summary)?;
     out.set_item("contact_law", run.law.name())?;
     out.set_item("start", start_dict(py, &run.start)?)?;
@@ -397,6 +384,12 @@ fn schema<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("state", idx::NAMES.to_vec())?;
     d.set_item("modes", MODE_NAMES.to_vec())?;
     d.set_item("event_kinds", EventKind::NAMES.to_vec())?;
+    let figures: Vec<(&str, &str)> = Summary::default()
+        .figures()
+        .into_iter()
+        .map(|(name, f)| (name, if matches!(f, Figure::Count(_)) { "int" } else { "float" }))
+        .collect();
+    d.set_item("summary", figures)?;
     Ok(d)
 }
 

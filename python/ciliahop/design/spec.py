@@ -59,13 +59,11 @@ MU0_KEY = "cilia.friction_mu0"
 
 @functools.cache
 def summary_metrics() -> dict[str, type]:
-    """The names of the run summary (the metrics a spec may record) and their types.
+    """The names of the run summary (the metrics a spec may record) and their types, as the
+    core declares them (`_core.schema()`)."""
+    from .. import _core
 
-    Read from a 1 ms run of the default robot, so that the list is the core's own."""
-    from ..api import simulate_batch
-
-    (result,) = simulate_batch([{}], 1e-3, keep_samples=False)
-    return {name: int if isinstance(v, int) else float for name, v in result.summary.items()}
+    return {name: int if kind == "int" else float for name, kind in _core.schema()["summary"]}
 
 
 def canonical_value(key: str, value: Any) -> Any:
