@@ -60,8 +60,10 @@ def _param_differences(a, b, prefix=""):
         elif isinstance(a[key], dict) and isinstance(b[key], dict):
             out += _param_differences(a[key], b[key], name + ".")
         elif a[key] != b[key] and not (
-            isinstance(a[key], float) and isinstance(b[key], float)
-            and math.isinf(a[key]) and a[key] == b[key]
+            isinstance(a[key], float)
+            and isinstance(b[key], float)
+            and math.isinf(a[key])
+            and a[key] == b[key]
         ):
             out.append(name)
     return out
@@ -70,8 +72,12 @@ def _param_differences(a, b, prefix=""):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=30.0, help="simulated time (s)")
-    parser.add_argument("--scipy-duration", type=float, default=None,
-                        help="simulated time of the SciPy run (s), default: --duration")
+    parser.add_argument(
+        "--scipy-duration",
+        type=float,
+        default=None,
+        help="simulated time of the SciPy run (s), default: --duration",
+    )
     parser.add_argument("--law", choices=sorted(LAWS), default="printed")
     parser.add_argument("--rtol", type=float, default=None)
     parser.add_argument("--atol", type=float, default=None)
@@ -84,8 +90,10 @@ def main(argv=None):
     T_ref = T if args.scipy_duration is None else min(args.scipy_duration, T)
     overrides = {"solver.rtol": args.rtol, "solver.atol": args.atol}
 
-    print(f"{args.law} law (preset {preset}), rtol {args.rtol:g}, atol {args.atol:g}, "
-          f"{args.rate_hz:g} Hz samples")
+    print(
+        f"{args.law} law (preset {preset}), rtol {args.rtol:g}, atol {args.atol:g}, "
+        f"{args.rate_hz:g} Hz samples"
+    )
 
     try:
         import ciliahop
@@ -96,7 +104,7 @@ def main(argv=None):
     params = reference.default_params()
     core = None
     if ciliahop is not None:
-        ciliahop.simulate(0.01, preset=preset, overrides=overrides)          # warm-up
+        ciliahop.simulate(0.01, preset=preset, overrides=overrides)  # warm-up
         # The best of a few runs: the core's run is short enough for scheduler noise to show.
         core_wall = math.inf
         for _ in range(5):
@@ -106,8 +114,10 @@ def main(argv=None):
         params = core.params.to_core_dict()
         differing = _param_differences(params, reference.default_params())
         if differing:
-            print(f"  note: the preset differs from {reference.__name__}.default_params() in: "
-                  + ", ".join(differing))
+            print(
+                f"  note: the preset differs from {reference.__name__}.default_params() in: "
+                + ", ".join(differing)
+            )
 
     info = {}
     start = time.perf_counter()
@@ -122,26 +132,40 @@ def main(argv=None):
     print()
     if core is not None:
         stats = core.stats
-        print(f"ciliahop  : {core_wall:10.3f} s wall for {T:g} s simulated "
-              f"({1e3 * core_wall / T:.3f} ms per simulated s)")
-        print(f"            steps {stats.get('steps')}, rhs evaluations "
-              f"{stats.get('rhs_evaluations')} "
-              f"({stats.get('rhs_evaluations', 0) / T:.0f} per simulated s)")
-    print(f"SciPy ref : {ref_wall:10.3f} s wall for {T_ref:g} s simulated "
-          f"({1e3 * ref_wall / T_ref:.3f} ms per simulated s)")
-    print(f"            steps {info['steps']}, rhs evaluations {info['rhs_evaluations']} "
-          f"({info['rhs_evaluations'] / T_ref:.0f} per simulated s), "
-          f"mode changes {info.get('events')}")
+        print(
+            f"ciliahop  : {core_wall:10.3f} s wall for {T:g} s simulated "
+            f"({1e3 * core_wall / T:.3f} ms per simulated s)"
+        )
+        print(
+            f"            steps {stats.get('steps')}, rhs evaluations "
+            f"{stats.get('rhs_evaluations')} "
+            f"({stats.get('rhs_evaluations', 0) / T:.0f} per simulated s)"
+        )
+    print(
+        f"SciPy ref : {ref_wall:10.3f} s wall for {T_ref:g} s simulated "
+        f"({1e3 * ref_wall / T_ref:.3f} ms per simulated s)"
+    )
+    print(
+        f"            steps {info['steps']}, rhs evaluations {info['rhs_evaluations']} "
+        f"({info['rhs_evaluations'] / T_ref:.0f} per simulated s), "
+        f"mode changes {info.get('events')}"
+    )
     if scaled:
-        print(f"            scaled linearly to {T:g} s: {ref_wall_T:.3f} s wall "
-              f"(the SciPy run covered {T_ref:g} s only)")
+        print(
+            f"            scaled linearly to {T:g} s: {ref_wall_T:.3f} s wall "
+            f"(the SciPy run covered {T_ref:g} s only)"
+        )
     if core is not None:
-        print(f"ratio     : SciPy / ciliahop = {ref_wall_T / core_wall:.1f}"
-              + (" (with the scaled SciPy time)" if scaled else ""))
+        print(
+            f"ratio     : SciPy / ciliahop = {ref_wall_T / core_wall:.1f}"
+            + (" (with the scaled SciPy time)" if scaled else "")
+        )
         x_core = _value_at(_column(core, "t_s"), _column(core, "x_m"), T_ref)
         x_ref = ref["x_m"][-1]
-        print(f"final X at t = {T_ref:g} s: ciliahop {x_core:.15g} m, SciPy {x_ref:.15g} m, "
-              f"difference {x_core - x_ref:.3e} m")
+        print(
+            f"final X at t = {T_ref:g} s: ciliahop {x_core:.15g} m, SciPy {x_ref:.15g} m, "
+            f"difference {x_core - x_ref:.3e} m"
+        )
     else:
         print(f"final X at t = {T_ref:g} s: SciPy {ref['x_m'][-1]:.15g} m")
     return 0

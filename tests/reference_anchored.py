@@ -66,18 +66,18 @@ MODE_NAMES = ("air", "stick", "slip_forward", "slip_backward", "jam")
 
 # State layout (see the module docstring).
 IX, IZ, ITH, IVX, IVZ, IW_BODY, IOM, IW, II = range(9)
-IXI = 9                      # first anchor slot
-N_ENERGY = 5                 # W_ecc, W_tau, D_dampers, D_friction, D_drag
+IXI = 9  # first anchor slot
+N_ENERGY = 5  # W_ecc, W_tau, D_dampers, D_friction, D_drag
 
 # Event thresholds (MODEL.md, "Events"): a function fires only when it falls below -eps.
-EPS_LENGTH = 1e-15           # m, the air mode's tip height
-EPS_FORCE = 1e-12            # N, cone margins and normal forces
-EPS_DENOM = 1e-12            # N s/m, the slip denominators D_f, D_b
-EPS_PRODUCT = 1e-14          # N^2 s/m, D * F_z of a jammed tip's slip
+EPS_LENGTH = 1e-15  # m, the air mode's tip height
+EPS_FORCE = 1e-12  # N, cone margins and normal forces
+EPS_DENOM = 1e-12  # N s/m, the slip denominators D_f, D_b
+EPS_PRODUCT = 1e-14  # N^2 s/m, D * F_z of a jammed tip's slip
 
 # Numeric z0: tips within this distance of the surface start anchored (MODEL.md, "Initial state").
-TOUCH_TOLERANCE = 1e-12      # m
-RAMP_STEPS = 50              # lambda = 1/50 ... 1
+TOUCH_TOLERANCE = 1e-12  # m
+RAMP_STEPS = 50  # lambda = 1/50 ... 1
 
 _EPS = np.finfo(float).eps
 
@@ -193,11 +193,15 @@ class _Robot:
         if law != "anchored":
             raise ValueError(f"contact.law = {law!r}: this reference implements 'anchored' only")
         if con.get("friction_law", "coulomb") != "coulomb":
-            raise ValueError("contact.friction_law = 'smooth' is a printed-law option; "
-                             "the anchored law has Coulomb friction only")
+            raise ValueError(
+                "contact.friction_law = 'smooth' is a printed-law option; "
+                "the anchored law has Coulomb friction only"
+            )
         if not con.get("unilateral", True):
-            raise ValueError("contact.unilateral = false is a printed-law option; "
-                             "the anchored law's contact is unilateral")
+            raise ValueError(
+                "contact.unilateral = false is a printed-law option; "
+                "the anchored law's contact is unilateral"
+            )
         self.tip_friction = con.get("tip_friction", "isotropic")
         if self.tip_friction not in ("isotropic", "eq7"):
             raise ValueError(f"contact.tip_friction = {self.tip_friction!r}")
@@ -287,13 +291,14 @@ class _Robot:
         V = self.voltage(t)
         if self.L > 0.0:
             I = y[II]
-            I_dot = (V - self.R * I - self.KE * w) / self.L            # eq. 10
+            I_dot = (V - self.R * I - self.KE * w) / self.L  # eq. 10
         else:
-            I = (V - self.KE * w) / self.R                             # eq. 11 (L_M = 0)
+            I = (V - self.KE * w) / self.R  # eq. 11 (L_M = 0)
             I_dot = 0.0
-        tau_r = (self.m * self.g * self.re * math.cos(Om + th - self.slope)
-                 if self.gravity_load else 0.0)
-        w_dot = (self.Kt * I - self.nu * w - tau_r) / self.JM          # eq. 9
+        tau_r = (
+            self.m * self.g * self.re * math.cos(Om + th - self.slope) if self.gravity_load else 0.0
+        )
+        w_dot = (self.Kt * I - self.nu * w - tau_r) / self.JM  # eq. 9
         if self.reaction == "physical":
             tau_m = self.Kt * I - self.nu * w
         elif self.reaction == "paper":
@@ -329,7 +334,7 @@ class _Robot:
         Rx, Rz, Rdx, Rdz = self.root(i, X, Z, th, vx, vz, thd)
         dx, dz = Rx - xi, Rz
         hs = math.hypot(dx, dz)
-        erx, erz = dx / hs, dz / hs                 # e_r = (cos psi*, sin psi*)
+        erx, erz = dx / hs, dz / hs  # e_r = (cos psi*, sin psi*)
         psi = math.atan2(dz, dx)
         phis = psi - th
         # Rates with xidot = 0.
@@ -392,21 +397,35 @@ class _Robot:
 
     def elastic(self, i, hs, phis):
         """Elastic energy of one cilium, 1/2 k_h (h - h*)^2 + 1/2 k_phi (phi - phi*)^2."""
-        return (0.5 * self.kh[i] * (self.h[i] - hs) ** 2
-                + 0.5 * self.kp[i] * (self.phi[i] - phis) ** 2)
+        return (
+            0.5 * self.kh[i] * (self.h[i] - hs) ** 2 + 0.5 * self.kp[i] * (self.phi[i] - phis) ** 2
+        )
 
     def undeformed_tip(self, i, X, Z, th):
         """Eq. 4: the tip of an undeformed cilium."""
         Rx, Rz, _, _ = self.root(i, X, Z, th, 0.0, 0.0, 0.0)
-        return (Rx - self.h[i] * math.cos(th + self.phi[i]),
-                Rz - self.h[i] * math.sin(th + self.phi[i]))
+        return (
+            Rx - self.h[i] * math.cos(th + self.phi[i]),
+            Rz - self.h[i] * math.sin(th + self.phi[i]),
+        )
 
 
 class _Tip:
     """Shape and force split of an anchored tip (see _Robot.surface)."""
 
-    __slots__ = ("xi", "hs", "phis", "erx", "erz", "hs_dot0", "phis_dot0",
-                 "F0x", "F0z", "F1x", "F1z")
+    __slots__ = (
+        "xi",
+        "hs",
+        "phis",
+        "erx",
+        "erz",
+        "hs_dot0",
+        "phis_dot0",
+        "F0x",
+        "F0z",
+        "F1x",
+        "F1z",
+    )
 
     def __init__(self, xi, hs, phis, erx, erz, hs_dot0, phis_dot0, F0x, F0z, F1x, F1z):
         self.xi, self.hs, self.phis = xi, hs, phis
@@ -466,14 +485,13 @@ def _static_residual(robot, lam, X, Z, th, anchors, modes):
     forces = _static_forces(robot, X, Z, th, anchors, modes)
     gx = lam * robot.M * robot.g * math.sin(robot.slope)
     gz = -lam * robot.M * robot.g * math.cos(robot.slope)
-    r = [gx + sum(f[0] for f in forces), gz + sum(f[1] for f in forces),
-         sum(f[2] for f in forces)]
+    r = [gx + sum(f[0] for f in forces), gz + sum(f[1] for f in forces), sum(f[2] for f in forces)]
     for i in range(robot.n):
         Fx, Fz, _ = forces[i]
         if modes[i] == SLIP_FWD:
-            r.append(Fx + robot.mup[i] * Fz)          # on the forward edge: F_x = -mu+ F_z
+            r.append(Fx + robot.mup[i] * Fz)  # on the forward edge: F_x = -mu+ F_z
         elif modes[i] == SLIP_BWD:
-            r.append(Fx - robot.mum[i] * Fz)          # on the backward edge: F_x = mu- F_z
+            r.append(Fx - robot.mum[i] * Fz)  # on the backward edge: F_x = mu- F_z
     return np.array(r), forces
 
 
@@ -496,7 +514,7 @@ def _solve_static(robot, lam, X, Z, th, anchors, modes):
     def residual(u):
         Xu, Zu, thu, au = unpack(u)
         r, _ = _static_residual(robot, lam, Xu, Zu, thu, au, modes)
-        r[2] /= length                                 # torque as a force
+        r[2] /= length  # torque as a force
         return r
 
     m = 3 + len(sliding)
@@ -534,21 +552,21 @@ def _violations(robot, X, Z, th, anchors, prev_anchors, modes, forces, tol_f, to
         mode = modes[i]
         if mode == AIR:
             _, Tz = robot.undeformed_tip(i, X, Z, th)
-            if Tz < -tol_l:                          # a free tip below the surface
+            if Tz < -tol_l:  # a free tip below the surface
                 out.append((robot.kh[i] * -Tz, i, STICK))
             continue
         if mode == STICK:
             # Outside the cone (under tension it is outside both edges: the larger counts).
-            fwd = -(Fx + robot.mup[i] * Fz)          # beyond the forward edge
-            bwd = Fx - robot.mum[i] * Fz             # beyond the backward edge
+            fwd = -(Fx + robot.mup[i] * Fz)  # beyond the forward edge
+            bwd = Fx - robot.mum[i] * Fz  # beyond the backward edge
             if max(fwd, bwd) > tol_f:
                 out.append((fwd, i, SLIP_FWD) if fwd >= bwd else (bwd, i, SLIP_BWD))
         else:
             dxi = anchors[i] - prev_anchors[i]
             sign = 1.0 if mode == SLIP_FWD else -1.0
-            if Fz < -tol_f:                          # a sliding tip under tension comes free
+            if Fz < -tol_f:  # a sliding tip under tension comes free
                 out.append((-Fz, i, AIR))
-            elif sign * dxi < -tol_l:                # the anchor moved the wrong way
+            elif sign * dxi < -tol_l:  # the anchor moved the wrong way
                 out.append((robot.kh[i] * abs(dxi), i, STICK))
     return out
 
@@ -569,8 +587,8 @@ def _consistent_set(robot, lam, X, Z, th, anchors, modes):
     # (k_h times the spacing of doubles near h).
     weight = robot.M * robot.g
     noise = max(k * np.spacing(h) for k, h in zip(robot.kh, robot.h))
-    tol_f = 1e-12 * weight + 10.0 * noise          # N
-    tol_l = 1e-15                                  # m
+    tol_f = 1e-12 * weight + 10.0 * noise  # N
+    tol_l = 1e-15  # m
     converged = 1e-9 * weight + 100.0 * robot.n * noise
 
     def key(node_modes, node_prev):
@@ -587,7 +605,7 @@ def _consistent_set(robot, lam, X, Z, th, anchors, modes):
             continue
         visited.add(k)
         solves += 1
-        if solves > 3 ** robot.n + 10:
+        if solves > 3**robot.n + 10:
             return None
         try:
             Xs, Zs, ths, a_s, r = _solve_static(robot, lam, Xw, Zw, thw, prev, node_modes)
@@ -616,8 +634,11 @@ def _consistent_set(robot, lam, X, Z, th, anchors, modes):
             # (the body would be free to translate), so the wrong-way slide it would reveal
             # cannot be seen. Pass through it: with each sliding tip stuck again in turn, the
             # one that has slid least in this load step tried first.
-            slid = sorted((abs(a_s[j] - prev[j]), j) for j in range(robot.n)
-                          if j != i and child_modes[j] in (SLIP_FWD, SLIP_BWD))
+            slid = sorted(
+                (abs(a_s[j] - prev[j]), j)
+                for j in range(robot.n)
+                if j != i and child_modes[j] in (SLIP_FWD, SLIP_BWD)
+            )
             for _, j in reversed(slid):
                 grand_modes = list(child_modes)
                 grand_modes[j] = STICK
@@ -665,12 +686,14 @@ def equilibrium_anchored(params):
         lam = k / RAMP_STEPS
         found = _consistent_set(robot, lam, X, Z, th, anchors, modes)
         if found is None:
-            raise ValueError(f"body.z0_m = 'equilibrium': no consistent tip set at load "
-                             f"fraction {lam:g}; give a numeric z0")
+            raise ValueError(
+                f"body.z0_m = 'equilibrium': no consistent tip set at load "
+                f"fraction {lam:g}; give a numeric z0"
+            )
         modes, X, Z, th, new_anchors, r, n_changes = found
         for i in range(robot.n):
             if modes[i] != AIR and not anchors[i] == anchors[i]:
-                touch[i] = new_anchors[i]          # a free tip anchored again
+                touch[i] = new_anchors[i]  # a free tip anchored again
         anchors = new_anchors
         changes += n_changes
 
@@ -694,8 +717,9 @@ def equilibrium_anchored(params):
         "residual_n": float(np.max(np.abs(r[:3]))),
         "edge_residual_n": float(np.max(np.abs(r[3:]))) if len(r) > 3 else 0.0,
         "psi_rad": psi,
-        "anchor_shift_m": [anchors[i] - touch[i] if modes[i] != AIR else math.nan
-                           for i in range(robot.n)],
+        "anchor_shift_m": [
+            anchors[i] - touch[i] if modes[i] != AIR else math.nan for i in range(robot.n)
+        ],
         "ramp_changes": changes,
     }
 
@@ -711,7 +735,7 @@ class _Simulation:
         n = robot.n
         self.n = n
         self.n_state = IXI + n + N_ENERGY
-        self.IE = IXI + n                   # first energy slot
+        self.IE = IXI + n  # first energy slot
         solver = robot.params.get("solver", {})
         self.event_tol = float(solver.get("event_tolerance_s", 1e-12))
         self.max_step = float(solver.get("max_step_s", math.inf))
@@ -719,11 +743,11 @@ class _Simulation:
         self.max_steps = int(solver.get("max_steps", 100_000_000))
 
         self.modes = [AIR] * n
-        self.jam_side = [0] * n             # +1 forward, -1 backward (the violated edge)
-        self.jam_sub = [0] * n              # 1: its slip's D <= 0; 2: D > 0, that slip's F_z < 0
-        self.air = [(0.0, robot.h[i], robot.phi[i]) for i in range(n)]   # (t_L, h*_L, phi*_L)
-        self.air_energy = [0.0] * n         # elastic energy at lift-off
-        self.air_loss = 0.0                 # closed-form damper loss of finished air phases
+        self.jam_side = [0] * n  # +1 forward, -1 backward (the violated edge)
+        self.jam_sub = [0] * n  # 1: its slip's D <= 0; 2: D > 0, that slip's F_z < 0
+        self.air = [(0.0, robot.h[i], robot.phi[i]) for i in range(n)]  # (t_L, h*_L, phi*_L)
+        self.air_energy = [0.0] * n  # elastic energy at lift-off
+        self.air_loss = 0.0  # closed-form damper loss of finished air phases
         self.touch_downs = 0
         self.lift_offs = 0
         self.jams = 0
@@ -739,8 +763,11 @@ class _Simulation:
         # tolerances are scaled so that SciPy's RMS over all slots equals the RMS over the
         # controlled ones. Omega's scale is atol + rtol*pi (only its phase matters): its
         # relative tolerance is zero, set on each solver after construction.
-        controlled = ([IX, IZ, ITH, IVX, IVZ, IW_BODY, IOM, IW] + ([II] if robot.L > 0 else [])
-                      + list(range(IXI, IXI + n)))
+        controlled = (
+            [IX, IZ, ITH, IVX, IVZ, IW_BODY, IOM, IW]
+            + ([II] if robot.L > 0 else [])
+            + list(range(IXI, IXI + n))
+        )
         k = math.sqrt(len(controlled) / self.n_state)
         self.rtol = np.full(self.n_state, rtol * k)
         self.atol = np.full(self.n_state, math.inf)
@@ -772,8 +799,8 @@ class _Simulation:
         tip = robot.surface(i, X, Z, th, y[IVX], y[IVZ], y[IW_BODY], xi)
         mup, mum = robot.mup[i], robot.mum[i]
         F0x, F0z, F1x, F1z = tip.F0x, tip.F0z, tip.F1x, tip.F1z
-        fwd_margin = F0x + mup * F0z              # >= 0 inside the forward edge
-        bwd_margin = mum * F0z - F0x              # >= 0 inside the backward edge
+        fwd_margin = F0x + mup * F0z  # >= 0 inside the forward edge
+        bwd_margin = mum * F0z - F0x  # >= 0 inside the backward edge
         if mode == STICK or mode == JAM:
             xidot = 0.0
         else:
@@ -792,7 +819,7 @@ class _Simulation:
             watch = (-fwd_margin, Fz, F1x + mup * F1z, inf)
         elif mode == SLIP_BWD:
             watch = (-bwd_margin, Fz, F1x - mum * F1z, inf)
-        else:                                     # JAM
+        else:  # JAM
             if self.jam_side[i] > 0:
                 D, num = F1x + mup * F1z, fwd_margin
                 margin = -fwd_margin
@@ -801,9 +828,9 @@ class _Simulation:
                 margin = -bwd_margin
             # The slip's F_z times D: D F0_z - num F1_z (num = the slip rate's numerator).
             product = D * F0z - num * F1z
-            if self.jam_sub[i] == 1:              # D <= 0 at the segment's start
+            if self.jam_sub[i] == 1:  # D <= 0 at the segment's start
                 watch = (margin, F0z, -D, inf)
-            else:                                 # D > 0 but that slip's F_z < 0
+            else:  # D > 0 but that slip's F_z < 0
                 watch = (margin, F0z, D, -product)
         return Fx, Fz, torque, xidot, p_damp, p_fric, watch
 
@@ -839,8 +866,11 @@ class _Simulation:
         p_ecc = Fmx * (vx - thd * arm_z) + Fmz * (vz + thd * arm_x)
         p_tau = -tau_m * thd
         p_drag = robot.cd * (vx * vx + vz * vz)
-        return np.array([vx, vz, thd, Ax / M, Az / M, Ath / J, w, w_dot, I_dot] + dxi
-                        + [p_ecc, p_tau, p_damp, p_fric, p_drag])
+        return np.array(
+            [vx, vz, thd, Ax / M, Az / M, Ath / J, w, w_dot, I_dot]
+            + dxi
+            + [p_ecc, p_tau, p_damp, p_fric, p_drag]
+        )
 
     def watch_values(self, t, y):
         return np.array([self.cilium(i, t, y)[6] for i in range(self.n)])
@@ -866,8 +896,11 @@ class _Simulation:
     def mechanical_energy(self, t, y):
         """Kinetic + gravity potential (surface frame) + every cilium's elastic energy."""
         robot = self.robot
-        E = (0.5 * robot.M * (y[IVX] ** 2 + y[IVZ] ** 2) + 0.5 * robot.J * y[IW_BODY] ** 2
-             + robot.M * robot.g * (y[IZ] * math.cos(robot.slope) - y[IX] * math.sin(robot.slope)))
+        E = (
+            0.5 * robot.M * (y[IVX] ** 2 + y[IVZ] ** 2)
+            + 0.5 * robot.J * y[IW_BODY] ** 2
+            + robot.M * robot.g * (y[IZ] * math.cos(robot.slope) - y[IX] * math.sin(robot.slope))
+        )
         for i in range(self.n):
             E += self.cilium_elastic(i, t, y)
         return E
@@ -947,7 +980,7 @@ class _Simulation:
         hs, ps, _, _ = robot.air_shape(i, t, self.air[i])
         old_xi = y[IXI + i]
         y[IXI + i] = Tx
-        self.modes[i] = STICK                 # provisional, so the surface rule applies
+        self.modes[i] = STICK  # provisional, so the surface rule applies
         mode, side = self.decide_surface(i, t, y, prefer=Tdx)
         if mode == AIR:
             self.modes[i] = AIR
@@ -966,7 +999,7 @@ class _Simulation:
             self.touch_down(i, t, y)
             return
         if mode in (SLIP_FWD, SLIP_BWD):
-            if 1 in crossed:                  # F_z of the slip reached 0: lift-off
+            if 1 in crossed:  # F_z of the slip reached 0: lift-off
                 self.set_mode(i, t, y, AIR)
                 return
             if 2 in crossed and 0 not in crossed:
@@ -980,10 +1013,10 @@ class _Simulation:
             self.set_mode(i, t, y, new, side)
             return
         if mode == JAM:
-            if 1 in crossed:                  # F0_z reached 0: lift-off
+            if 1 in crossed:  # F0_z reached 0: lift-off
                 self.set_mode(i, t, y, AIR)
                 return
-            if 0 in crossed:                  # F0 back on the violated edge
+            if 0 in crossed:  # F0 back on the violated edge
                 new, side = self.decide_surface(i, t, y)
                 self.set_mode(i, t, y, new, side)
                 return
@@ -1003,8 +1036,7 @@ class _Simulation:
         self.jam_sub = [0] * self.n
         for i in range(self.n):
             if self.modes[i] == JAM:
-                tip = robot.surface(i, y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY],
-                                    y[IXI + i])
+                tip = robot.surface(i, y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY], y[IXI + i])
                 if self.jam_side[i] > 0:
                     D = tip.F1x + robot.mup[i] * tip.F1z
                 else:
@@ -1137,9 +1169,17 @@ class _Simulation:
             if robot.L == 0.0:
                 y[II] = (robot.voltage(t) - robot.KE * y[IW]) / robot.R
             first = None if h_next is None else min(h_next, t_bound - t)
-            solver = DOP853(self.rhs, t, y, t_bound, max_step=self.max_step,
-                            rtol=self.rtol_validated, atol=self.atol, first_step=first)
-            solver.rtol = self.rtol                     # Omega: no relative part
+            solver = DOP853(
+                self.rhs,
+                t,
+                y,
+                t_bound,
+                max_step=self.max_step,
+                rtol=self.rtol_validated,
+                atol=self.atol,
+                first_step=first,
+            )
+            solver.rtol = self.rtol  # Omega: no relative part
             u_start, eps, level = self.segment_setup(t, y)
             watched = np.isfinite(level)
             while True:
@@ -1226,10 +1266,11 @@ class _Simulation:
         self.t_end, self.y_end = t, y
         loss_open = sum(
             self.air_energy[i] - self.cilium_elastic(i, t, y)
-            for i in range(self.n) if self.modes[i] == AIR
+            for i in range(self.n)
+            if self.modes[i] == AIR
         )
         IE = self.IE
-        W_ecc, W_tau, D_damp, D_fric, D_drag = (float(v) for v in y[IE:IE + N_ENERGY])
+        W_ecc, W_tau, D_damp, D_fric, D_drag = (float(v) for v in y[IE : IE + N_ENERGY])
         D_damp += self.air_loss + loss_open
         E_end = self.mechanical_energy(t, y)
         self.energy = {
@@ -1240,14 +1281,19 @@ class _Simulation:
             "dissipated_drag_j": D_drag,
             "mechanical_energy_start_j": self.energy_start,
             "mechanical_energy_end_j": E_end,
-            "energy_created_j": (E_end - self.energy_start) - W_ecc - W_tau
-                                + D_damp + D_fric + D_drag,
+            "energy_created_j": (E_end - self.energy_start)
+            - W_ecc
+            - W_tau
+            + D_damp
+            + D_fric
+            + D_drag,
         }
         return rows, anchors, modes_out
 
 
-def simulate_anchored_reference(params, duration_s, rate_hz=1000.0, rtol=1e-10, atol=1e-13,
-                                info=None):
+def simulate_anchored_reference(
+    params, duration_s, rate_hz=1000.0, rtol=1e-10, atol=1e-13, info=None
+):
     """Run the anchored law for duration_s and sample it at t = k / rate_hz (dense output).
 
     Returns a dict of NumPy arrays keyed by COLUMNS, plus "anchor_m" (samples x n, nan in the
@@ -1268,8 +1314,9 @@ def simulate_anchored_reference(params, duration_s, rate_hz=1000.0, rtol=1e-10, 
     out = {name: data[:, j].copy() for j, name in enumerate(COLUMNS)}
     out["contacts"] = out["contacts"].astype(np.int32)
     out["anchor_m"] = np.array(anchors, dtype=float).reshape(-1, robot.n)
-    out["mode"] = np.array([[MODE_NAMES[m] for m in row] for row in modes],
-                           dtype="<U13").reshape(-1, robot.n)
+    out["mode"] = np.array([[MODE_NAMES[m] for m in row] for row in modes], dtype="<U13").reshape(
+        -1, robot.n
+    )
     if info is not None:
         info["touch_downs"] = sim.touch_downs
         info["lift_offs"] = sim.lift_offs

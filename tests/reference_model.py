@@ -162,8 +162,15 @@ class _Robot:
         n = int(cil["count"])
         self.n = n
         for key in (
-            "length_m", "angle_deg", "root_x_m", "root_z_m", "stiffness_n_m", "damping_n_s_m",
-            "rot_stiffness_n_m_rad", "rot_damping_n_m_s_rad", "friction_mu0",
+            "length_m",
+            "angle_deg",
+            "root_x_m",
+            "root_z_m",
+            "stiffness_n_m",
+            "damping_n_s_m",
+            "rot_stiffness_n_m_rad",
+            "rot_damping_n_m_s_rad",
+            "friction_mu0",
         ):
             if len(cil[key]) != n:
                 raise ValueError(f"cilia.{key} has {len(cil[key])} entries, count is {n}")
@@ -252,13 +259,13 @@ class _Robot:
         """Eq. 6 as printed (no unilateral clamp): (F_ix, F_iz, h* dot, phi* dot)."""
         h, phi = self.h[i], self.phi[i]
         s, c = math.sin(th + phi), math.cos(th + phi)
-        h_s = h + pz * s                              # equivalent deformation
-        phi_s = phi + pz * c / h                      # equivalent rotation angle
+        h_s = h + pz * s  # equivalent deformation
+        phi_s = phi + pz * c / h  # equivalent rotation angle
         h_s_dot = vpz * s + pz * c * thd
         phi_s_dot = (vpz * c - pz * s * thd) / h
-        F_h = self.kh[i] * (h - h_s) - self.ch[i] * h_s_dot        # erratum: rate of h*
+        F_h = self.kh[i] * (h - h_s) - self.ch[i] * h_s_dot  # erratum: rate of h*
         F_phi = (self.kphi[i] * (phi - phi_s) - self.cphi[i] * phi_s_dot) / h_s
-        Fx = F_h * math.cos(th + phi_s) - F_phi * math.sin(th + phi_s)   # eq. 6
+        Fx = F_h * math.cos(th + phi_s) - F_phi * math.sin(th + phi_s)  # eq. 6
         Fz = F_h * math.sin(th + phi_s) + F_phi * math.cos(th + phi_s)
         return Fx, Fz, h_s_dot, phi_s_dot
 
@@ -286,13 +293,14 @@ class _Robot:
         V = self.voltage(t)
         if self.L > 0.0:
             I = y[II]
-            I_dot = (V - self.R * I - self.KE * w) / self.L          # eq. 10
+            I_dot = (V - self.R * I - self.KE * w) / self.L  # eq. 10
         else:
-            I = (V - self.KE * w) / self.R                           # eq. 11 (L_M = 0)
+            I = (V - self.KE * w) / self.R  # eq. 11 (L_M = 0)
             I_dot = 0.0
-        tau_r = (self.m * self.g * self.re * math.cos(Om + th - self.slope)
-                 if self.gravity_load else 0.0)
-        w_dot = (self.Kt * I - self.nu * w - tau_r) / self.JM        # eq. 9
+        tau_r = (
+            self.m * self.g * self.re * math.cos(Om + th - self.slope) if self.gravity_load else 0.0
+        )
+        w_dot = (self.Kt * I - self.nu * w - tau_r) / self.JM  # eq. 9
         if self.reaction == "physical":
             tau_m = self.Kt * I - self.nu * w
         elif self.reaction == "paper":
@@ -308,32 +316,35 @@ class _Robot:
         # Eqs. 1-3 without the stick group's friction: A_x, A_z, A_theta.
         Ax = Fmx + M * self.g * math.sin(self.slope)
         Az = Fmz - M * self.g * math.cos(self.slope)
-        Ath = ((self.gmx * math.cos(th) - self.gmz * math.sin(th)) * Fmz
-               - (self.gmx * math.sin(th) + self.gmz * math.cos(th)) * Fmx - tau_m)
+        Ath = (
+            (self.gmx * math.cos(th) - self.gmz * math.sin(th)) * Fmz
+            - (self.gmx * math.sin(th) + self.gmz * math.cos(th)) * Fmx
+            - tau_m
+        )
         dissipated = self.R * I * I + self.nu * w * w
         W = Wa = Wb = 0.0
         for i in range(self.n):
             mode = modes[i]
             if mode == AIR or mode == UNLOADED:
-                continue                                             # eq. 5 / unilateral
+                continue  # eq. 5 / unilateral
             a, b, pz, vpx, vpz = self.tip(i, X, Z, th, vx, vz, thd)
             Fx, Fz, h_s_dot, phi_s_dot = self.cilium_force(i, th, thd, pz, vpz)
             if mode == SLIP_FWD:
-                f = -self.mu_plus[i] * Fz                            # eq. 7, p_ix dot > 0
+                f = -self.mu_plus[i] * Fz  # eq. 7, p_ix dot > 0
             elif mode == SLIP_BWD:
-                f = self.mu_minus[i] * Fz                            # eq. 7, p_ix dot < 0
+                f = self.mu_minus[i] * Fz  # eq. 7, p_ix dot < 0
             elif mode == SMOOTH:
                 mu = self.mu_plus[i] if vpx >= 0.0 else self.mu_minus[i]
                 f = -math.tanh(vpx / self.vs) * mu * Fz
-            else:                                                    # STICK: rho F_iz below
+            else:  # STICK: rho F_iz below
                 f = 0.0
                 W += Fz
                 Wa += Fz * a
                 Wb += Fz * b
-            Ax += Fx + f                                             # eq. 1
-            Az += Fz                                                 # eq. 2
-            Ath += a * Fz - b * (Fx + f)                             # eq. 3
-            dissipated += self.ch[i] * h_s_dot ** 2 + self.cphi[i] * phi_s_dot ** 2
+            Ax += Fx + f  # eq. 1
+            Az += Fz  # eq. 2
+            Ath += a * Fz - b * (Fx + f)  # eq. 3
+            dissipated += self.ch[i] * h_s_dot**2 + self.cphi[i] * phi_s_dot**2
             if mode != STICK:
                 dissipated += abs(f * vpx)
 
@@ -389,7 +400,7 @@ def equilibrium_height(params):
         depth *= 2.0
         if depth > min(robot.h):
             raise ValueError("no equilibrium height: the cilia cannot carry the weight")
-    lo, hi = z_touch - depth, z_touch                # excess(lo) > 0 >= excess(hi)
+    lo, hi = z_touch - depth, z_touch  # excess(lo) > 0 >= excess(hi)
     z = brentq(excess, lo, hi, xtol=1e-300, rtol=4 * _EPS, maxiter=500)
     # Finish by bisection down to two adjacent floats.
     if excess(z) > 0.0:
@@ -467,22 +478,22 @@ class _Simulation:
         watch = []
         for i, mode in enumerate(modes):
             if mode == AIR:
-                watch.append(("pz", i, 1.0, True))            # p_iz falls to 0
+                watch.append(("pz", i, 1.0, True))  # p_iz falls to 0
                 continue
-            watch.append(("pz", i, -1.0, False))              # p_iz rises above 0
+            watch.append(("pz", i, -1.0, False))  # p_iz rises above 0
             if mode == UNLOADED:
-                watch.append(("fz", i, -1.0, True))           # F_iz rises to 0
+                watch.append(("fz", i, -1.0, True))  # F_iz rises to 0
                 continue
             if unilateral:
-                watch.append(("fz", i, 1.0, False))           # F_iz falls below 0
+                watch.append(("fz", i, 1.0, False))  # F_iz falls below 0
             if mode == SLIP_FWD:
-                watch.append(("slip", i, 1.0, True))          # p_ix dot falls to 0
+                watch.append(("slip", i, 1.0, True))  # p_ix dot falls to 0
             elif mode == SLIP_BWD:
-                watch.append(("slip", i, -1.0, True))         # p_ix dot rises to 0
+                watch.append(("slip", i, -1.0, True))  # p_ix dot rises to 0
         group = self.stick_group(modes)
         if group:
-            watch.append(("rho_lo", -1, 1.0, False))          # rho < -min mu+
-            watch.append(("rho_hi", -1, 1.0, False))          # rho > min mu-
+            watch.append(("rho_lo", -1, 1.0, False))  # rho < -min mu+
+            watch.append(("rho_hi", -1, 1.0, False))  # rho > min mu-
         return watch
 
     def watched_value(self, item, t, y):
@@ -509,7 +520,8 @@ class _Simulation:
         """Watched functions that entered their exit region at one of the step's stage
         states y0 + h Σ a_sj k_j (s = 1…11) although not at its end."""
         candidates = [
-            k for k, item in enumerate(watch)
+            k
+            for k, item in enumerate(watch)
             if k not in fired and not _in_exit(u_start[k], item[3])
         ]
         if not candidates:
@@ -526,8 +538,12 @@ class _Simulation:
             kind, i, sign, closed = watch[k]
             if kind == "pz":
                 # Eq. 4 for every stage (the common case: tips in the air), vectorised.
-                pz = (Z + robot.rx[i] * np.sin(th) + robot.rz[i] * np.cos(th)
-                      - robot.h[i] * np.sin(th + robot.phi[i]))
+                pz = (
+                    Z
+                    + robot.rx[i] * np.sin(th)
+                    + robot.rz[i] * np.cos(th)
+                    - robot.h[i] * np.sin(th + robot.phi[i])
+                )
                 values = sign * pz
                 hit = np.any(values <= 0.0) if closed else np.any(values < 0.0)
             else:
@@ -602,7 +618,7 @@ class _Simulation:
                 break
             _, rho = robot.evaluate(t, y, modes)
             worst, worst_violation = -1, 0.0
-            for j in group:                                   # index order: ties keep lowest
+            for j in group:  # index order: ties keep lowest
                 violation = max(-rho - robot.mu_plus[j], rho - robot.mu_minus[j])
                 if violation > worst_violation:
                     worst, worst_violation = j, violation
@@ -634,9 +650,20 @@ class _Simulation:
         robot = self.robot
         contacts = sum(1 for i in range(robot.n) if robot.cilium_state(i, y)[0] <= 0.0)
         return (
-            t, y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY],
-            y[IOM], y[IW], robot.current(t, y), robot.voltage(t),
-            contacts, y[IED], y[IEX],
+            t,
+            y[IX],
+            y[IZ],
+            y[ITH],
+            y[IVX],
+            y[IVZ],
+            y[IW_BODY],
+            y[IOM],
+            y[IW],
+            robot.current(t, y),
+            robot.voltage(t),
+            contacts,
+            y[IED],
+            y[IEX],
         )
 
     def run(self, duration_s, rate_hz):
@@ -663,10 +690,16 @@ class _Simulation:
                 y[II] = robot.current(t, y)
             first = None if h_next is None else min(h_next, t_bound - t)
             solver = self.method(
-                self.rhs, t, y, t_bound, max_step=self.max_step, rtol=self.rtol_validated,
-                atol=self.atol, first_step=first,
+                self.rhs,
+                t,
+                y,
+                t_bound,
+                max_step=self.max_step,
+                rtol=self.rtol_validated,
+                atol=self.atol,
+                first_step=first,
             )
-            solver.rtol = self.rtol                         # Omega: no relative part
+            solver.rtol = self.rtol  # Omega: no relative part
             watch = self.watch_list(self.modes)
             u_start = self.watched_values(watch, t, y)
             while True:
@@ -682,7 +715,8 @@ class _Simulation:
                 t0, t1, y1 = solver.t_old, solver.t, solver.y
                 u_end = self.watched_values(watch, t1, y1)
                 fired = [
-                    k for k, item in enumerate(watch)
+                    k
+                    for k, item in enumerate(watch)
                     if not _in_exit(u_start[k], item[3]) and _in_exit(u_end[k], item[3])
                 ]
                 brackets = {k: (t1, u_end[k]) for k in fired}
@@ -704,8 +738,7 @@ class _Simulation:
                     if dense is None:
                         dense = solver.dense_output()
                     t_event = min(
-                        self.locate(watch[k], dense, t0, u_start[k], *brackets[k])
-                        for k in fired
+                        self.locate(watch[k], dense, t0, u_start[k], *brackets[k]) for k in fired
                     )
                     # At the step's end its own state: the crossing was seen there.
                     t_end = t_event
@@ -753,8 +786,9 @@ class _Simulation:
         return rows
 
 
-def simulate_reference(params, duration_s, rate_hz=1000.0, rtol=1e-10, atol=1e-13,
-                       method="DOP853", info=None):
+def simulate_reference(
+    params, duration_s, rate_hz=1000.0, rtol=1e-10, atol=1e-13, method="DOP853", info=None
+):
     """Run the model for duration_s and sample it at t = k / rate_hz from the dense output.
 
     Returns a dict of NumPy arrays keyed by COLUMNS. If `info` is a dict it receives

@@ -553,7 +553,9 @@ def test_eq7_is_respected_by_construction():
         'duration_s = 1.0\n[parameters]\n"cilia.angle_deg" = { low = 60.0, high = 120.0 }\n'
     )
     with pytest.raises(ConfigError, match="straddle the band from 77.0° to 103.0°"):
-        coupled_overrides(["cilia.angle_deg"], straddle.parameters, load_params("paper"), U, strict=False)
+        coupled_overrides(
+            ["cilia.angle_deg"], straddle.parameters, load_params("paper"), U, strict=False
+        )
 
 
 ROBOT_OPTIMIZE = """\

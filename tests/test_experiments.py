@@ -222,7 +222,9 @@ def test_anchored_slope_test_onsets_are_the_tip_friction_angles(tip_friction):
         backward = math.degrees(math.atan(mu0 / (1 - mu0 * t)))  # 32.0°
     assert anchored_onset_deg(params) == pytest.approx((forward, backward), abs=1e-12)
     test = slope_test(params, step_deg=2.0, tolerance_deg=1e-3)
-    print(f"{tip_friction}: anchored {test.onset_forward_deg:.4f}° / {test.onset_backward_deg:.4f}°")
+    print(
+        f"{tip_friction}: anchored {test.onset_forward_deg:.4f}° / {test.onset_backward_deg:.4f}°"
+    )
     assert test.onset_forward_deg == pytest.approx(forward, abs=1.5e-3)
     if tip_friction == "isotropic":
         assert test.onset_backward_deg == pytest.approx(backward, abs=1.5e-3)

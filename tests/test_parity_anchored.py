@@ -24,7 +24,10 @@ CASES = {
     "four cilia": {"cilia.count": 4, "cilia.root_x_m": [0.03, 0.01, -0.01, -0.03]},
     "eq7 tip friction": {"contact.tip_friction": "eq7"},
     "reversed motor, 60°": {"motor.supply_voltage_v": -2.5, "cilia.angle_deg": 60.0},
-    "soft bending cilium": {"cilia.rot_stiffness_n_m_rad": 6e-6, "cilia.rot_damping_n_m_s_rad": 3e-6},
+    "soft bending cilium": {
+        "cilia.rot_stiffness_n_m_rad": 6e-6,
+        "cilia.rot_damping_n_m_s_rad": 3e-6,
+    },
 }
 
 
@@ -49,8 +52,14 @@ def test_anchored_core_matches_the_reference(overrides):
 
 @pytest.mark.parametrize(
     "overrides",
-    [{}, {"contact.tip_friction": "eq7"}, {"cilia.angle_deg": 50.0}, {"cilia.angle_deg": 40.0},
-     {"environment.slope_deg": 5.0}, {"cilia.count": 4, "cilia.root_x_m": [0.03, 0.01, -0.01, -0.03]}],
+    [
+        {},
+        {"contact.tip_friction": "eq7"},
+        {"cilia.angle_deg": 50.0},
+        {"cilia.angle_deg": 40.0},
+        {"environment.slope_deg": 5.0},
+        {"cilia.count": 4, "cilia.root_x_m": [0.03, 0.01, -0.01, -0.03]},
+    ],
     ids=["table1", "eq7", "50°", "40°", "slope 5°", "four cilia"],
 )
 def test_the_anchored_rest_matches_the_reference(overrides):

@@ -33,15 +33,17 @@ robots = st.fixed_dictionaries(
 ).map(
     # The anchored rest is defined for level tips (θ0 = 0), and soft-bending cilia at shallow
     # angles or under heavy loads collapse (a refusal, tested elsewhere): robots that stand.
-    lambda r: {
-        **r,
-        "body.theta0_rad": 0.0,
-        "cilia.angle_deg": max(r["cilia.angle_deg"], 55.0),
-        "cilia.count": max(r["cilia.count"], 4),
-        "environment.gravity_m_s2": 5e-4,
-    }
-    if r["contact.law"] == "anchored"
-    else r
+    lambda r: (
+        {
+            **r,
+            "body.theta0_rad": 0.0,
+            "cilia.angle_deg": max(r["cilia.angle_deg"], 55.0),
+            "cilia.count": max(r["cilia.count"], 4),
+            "environment.gravity_m_s2": 5e-4,
+        }
+        if r["contact.law"] == "anchored"
+        else r
+    )
 )
 
 # Derandomized: the same examples every run, so that CI cannot turn on a lucky draw.
@@ -111,7 +113,9 @@ def test_summaries_are_consistent_with_the_columns(robot):
     assert np.all(np.diff(dissipated) >= -4 * np.finfo(float).eps * dissipated.max())
     # The energy audit: its running column ends at the summary's figure, and under the anchored
     # law nothing is created beyond integration error.
-    assert math.isclose(r["energy_created_j"][-1], s["energy_created_j"], rel_tol=1e-9, abs_tol=1e-18)
+    assert math.isclose(
+        r["energy_created_j"][-1], s["energy_created_j"], rel_tol=1e-9, abs_tol=1e-18
+    )
     if anchored:
         budget = s["work_eccentric_j"] + s["dissipated_dampers_j"] + s["dissipated_friction_j"]
         assert abs(s["energy_created_j"]) <= 1e-6 * budget + 1e-16

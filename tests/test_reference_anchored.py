@@ -55,13 +55,16 @@ def test_mirror_params_is_an_involution():
     assert m["cilia"]["angle_deg"] == [110.0] * 8
 
 
-@pytest.mark.parametrize("change, key", [
-    (("cilia", "damping_n_s_m", [0.0] * 8), "cilia.damping_n_s_m"),
-    (("contact", "friction_law", "smooth"), "contact.friction_law"),
-    (("contact", "unilateral", False), "contact.unilateral"),
-    (("body", "theta0_rad", 0.01), "body.z0_m"),
-    (("body", "z0_m", 0.0345), "body.z0_m"),
-])
+@pytest.mark.parametrize(
+    "change, key",
+    [
+        (("cilia", "damping_n_s_m", [0.0] * 8), "cilia.damping_n_s_m"),
+        (("contact", "friction_law", "smooth"), "contact.friction_law"),
+        (("contact", "unilateral", False), "contact.unilateral"),
+        (("body", "theta0_rad", 0.01), "body.z0_m"),
+        (("body", "z0_m", 0.0345), "body.z0_m"),
+    ],
+)
 def test_refusals_name_the_key(change, key):
     p = ra.default_params()
     section, name, value = change
@@ -81,7 +84,7 @@ def test_slip_force_is_affine_with_model_F1():
     i = 5
     robot = ra._Robot(p)
     Rx, Rz, _, _ = robot.root(i, *state)
-    xi = Rx - 0.0155 * math.cos(1.17)               # a tip bent to psi* near 67 degrees
+    xi = Rx - 0.0155 * math.cos(1.17)  # a tip bent to psi* near 67 degrees
     (F0x, F0z), (F1x, F1z), force = ra.slip_force_split(p, i, state, xi)
     # The split reproduces the formulas evaluated from scratch, and F1 is their derivative.
     for xidot in (0.0, 1e-3, -2.5e-3):
@@ -101,10 +104,11 @@ def test_slip_force_is_affine_with_model_F1():
     assert np.allclose([F1x, F1z], F1, rtol=1e-13, atol=0)
     # The backward denominator D_b = F1_x - mu- F1_z in MODEL.md's form.
     mu = 0.23
-    Db = math.cos(psi) ** 2 * (ch * (1 - mu * math.tan(psi))
-                               + cp / hs**2 * (math.tan(psi) ** 2 + mu * math.tan(psi)))
+    Db = math.cos(psi) ** 2 * (
+        ch * (1 - mu * math.tan(psi)) + cp / hs**2 * (math.tan(psi) ** 2 + mu * math.tan(psi))
+    )
     assert F1x - mu * F1z == pytest.approx(Db, rel=1e-12)
-    assert Db > 0                                    # Table I: no jams
+    assert Db > 0  # Table I: no jams
 
 
 # -- the equilibrium start --------------------------------------------------------------------
@@ -234,8 +238,10 @@ def test_free_fall_then_all_eight_touch_together():
     before = r["t_s"] < t_touch
     assert np.all(r["contacts"][before] == 0) and r["contacts"][-1] == 8
     assert np.all(np.isnan(r["anchor_m"][before]))
-    assert np.max(np.abs(r["z_m"][before] - (p["body"]["z0_m"] - 0.5 * g * r["t_s"][before] ** 2))
-                  ) < 1e-16
+    assert (
+        np.max(np.abs(r["z_m"][before] - (p["body"]["z0_m"] - 0.5 * g * r["t_s"][before] ** 2)))
+        < 1e-16
+    )
     assert abs(info["energy"]["energy_created_j"]) < 1e-15
     # The anchors are the undeformed tips' x at touch-down: a sample just after it.
     T = t_touch + 2e-6
@@ -252,10 +258,12 @@ def test_air_relaxation_closed_form():
     air = (0.25, 0.0155, math.radians(66.0))
     for dt in (0.0, 1e-5, 5e-5, 3e-4, 0.5, 2.0):
         hs, ps, hs_dot, ps_dot = robot.air_shape(0, 0.25 + dt, air)
-        assert hs - robot.h[0] == pytest.approx((0.0155 - robot.h[0]) * math.exp(-dt / 5e-5),
-                                                rel=1e-12, abs=1e-300)
+        assert hs - robot.h[0] == pytest.approx(
+            (0.0155 - robot.h[0]) * math.exp(-dt / 5e-5), rel=1e-12, abs=1e-300
+        )
         assert ps - robot.phi[0] == pytest.approx(
-            (math.radians(66.0) - robot.phi[0]) * math.exp(-dt), rel=1e-12)
+            (math.radians(66.0) - robot.phi[0]) * math.exp(-dt), rel=1e-12
+        )
         # A massless cilium in the air: k (h - h*) = c h* dot, k_phi (phi - phi*) = c_phi phi* dot.
         assert 2e3 * (robot.h[0] - hs) == pytest.approx(0.1 * hs_dot, rel=1e-12, abs=1e-300)
         assert 1e-5 * (robot.phi[0] - ps) == pytest.approx(1e-5 * ps_dot, rel=1e-12)
@@ -267,9 +275,15 @@ def test_default_run_energy_closes(default_run):
     assert e["work_eccentric_j"] > 3e-6
     assert e["dissipated_dampers_j"] > 0 and e["dissipated_friction_j"] > 0
     assert e["dissipated_drag_j"] == 0.0
-    balance = (e["mechanical_energy_end_j"] - e["mechanical_energy_start_j"]
-               - e["work_eccentric_j"] - e["work_reaction_torque_j"]
-               + e["dissipated_dampers_j"] + e["dissipated_friction_j"] + e["dissipated_drag_j"])
+    balance = (
+        e["mechanical_energy_end_j"]
+        - e["mechanical_energy_start_j"]
+        - e["work_eccentric_j"]
+        - e["work_reaction_torque_j"]
+        + e["dissipated_dampers_j"]
+        + e["dissipated_friction_j"]
+        + e["dissipated_drag_j"]
+    )
     assert e["energy_created_j"] == pytest.approx(balance, rel=1e-9, abs=1e-20)
     assert abs(e["energy_created_j"]) < 1e-7 * e["work_eccentric_j"]
 
@@ -280,8 +294,9 @@ def test_default_run_hops(default_run):
     # One touch-down per cilium per revolution once the motor is up to speed (141 Hz).
     steady = [m for t, m in info["mode_log"] if t >= 1.0]
     log = [(t, m) for t, m in info["mode_log"] if t >= 1.0]
-    touch = sum(1 for (_, a), (_, b) in zip(log, log[1:])
-                for x, y in zip(a, b) if x == "air" and y != "air")
+    touch = sum(
+        1 for (_, a), (_, b) in zip(log, log[1:]) for x, y in zip(a, b) if x == "air" and y != "air"
+    )
     assert 0.2 * 900 < touch < 0.2 * 1200
     assert abs(info["touch_downs"] - info["lift_offs"]) <= 8
     assert steady
@@ -333,8 +348,13 @@ def test_mirror_symmetry_short_run():
     # Anchors of sliding tips carry integration error of their fast slip relaxation (a few
     # 1e-10 m at rtol 1e-10, shrinking with the tolerance; the body barely feels it).
     assert np.allclose(b["anchor_m"][on], -a["anchor_m"][on], rtol=0, atol=2e-9)
-    swap = {"air": "air", "stick": "stick", "jam": "jam",
-            "slip_forward": "slip_backward", "slip_backward": "slip_forward"}
+    swap = {
+        "air": "air",
+        "stick": "stick",
+        "jam": "jam",
+        "slip_forward": "slip_backward",
+        "slip_backward": "slip_forward",
+    }
     assert [[swap[m] for m in row] for row in a["mode"]] == b["mode"].tolist()
     assert a_info["touch_downs"] == b_info["touch_downs"] > 0
     assert a_info["lift_offs"] == b_info["lift_offs"]
@@ -349,7 +369,7 @@ def test_jam_decision_where_the_backward_denominator_is_negative():
         p = ra.default_params()
         p["contact"]["tip_friction"] = "eq7"
         p["cilia"]["rot_damping_n_m_s_rad"] = [c_phi] * 8
-        p["body"]["z0_m"] = 0.1                        # numeric: no equilibrium solve
+        p["body"]["z0_m"] = 0.1  # numeric: no equilibrium solve
         robot = ra._Robot(p)
         sim = ra._Simulation(robot, 1e-10, 1e-13)
         i = 2
@@ -370,7 +390,7 @@ def test_jam_decision_where_the_backward_denominator_is_negative():
             sim.set_mode(i, 0.0, y, mode, side)
             assert sim.jams == 1
             sim.segment_setup(0.0, y)
-            assert sim.jam_sub[i] == 1                 # D_b <= 0: watch it turn positive
+            assert sim.jam_sub[i] == 1  # D_b <= 0: watch it turn positive
             watch = sim.cilium(i, 0.0, y)[6]
             assert watch[0] > 0 and watch[1] > 0 and watch[2] == pytest.approx(-Db)
             # The jam is stuck: no slip rate, the force is F0 (outside the cone).

@@ -17,14 +17,20 @@ def _tip_b(params, i, theta):
     """z offset b_i of tip i from the COM (eq. 4)."""
     c = params["cilia"]
     phi = math.radians(c["angle_deg"][i])
-    return (c["root_x_m"][i] * math.sin(theta) + c["root_z_m"][i] * math.cos(theta)
-            - c["length_m"][i] * math.sin(theta + phi))
+    return (
+        c["root_x_m"][i] * math.sin(theta)
+        + c["root_z_m"][i] * math.cos(theta)
+        - c["length_m"][i] * math.sin(theta + phi)
+    )
 
 
 def _motor_constants(params):
     m = params["motor"]
-    tau = m["rotor_inertia_kg_m2"] * m["resistance_ohm"] / (
-        m["torque_constant_n_m_a"] * m["back_emf_v_s_rad"])
+    tau = (
+        m["rotor_inertia_kg_m2"]
+        * m["resistance_ohm"]
+        / (m["torque_constant_n_m_a"] * m["back_emf_v_s_rad"])
+    )
     return m, tau
 
 
@@ -54,7 +60,7 @@ def test_default_params_table1():
 
 def test_invalid_friction_angle_rejected():
     p = rm.default_params()
-    p["cilia"]["angle_deg"][3] = 80.0          # mu0 tan(80 deg) = 1.30 >= 1
+    p["cilia"]["angle_deg"][3] = 80.0  # mu0 tan(80 deg) = 1.30 >= 1
     with pytest.raises(ValueError, match="eq. 7"):
         rm.simulate_reference(p, 0.001)
 
@@ -106,7 +112,7 @@ def test_motor_speed_matches_eq12_in_free_flight():
     V, KE, R = m["supply_voltage_v"], m["back_emf_v_s_rad"], m["resistance_ohm"]
     r = rm.simulate_reference(p, 0.2, rate_hz=500.0)
     t = r["t_s"]
-    w_exact = V / KE * (1.0 - np.exp(-t / tau))                      # eq. 12
+    w_exact = V / KE * (1.0 - np.exp(-t / tau))  # eq. 12
     i_exact = V / R * np.exp(-t / tau)
     assert np.max(np.abs(r["motor_speed_rad_s"] - w_exact)) < 1e-9 * V / KE
     assert np.max(np.abs(r["motor_current_a"] - i_exact)) < 1e-9 * V / R
@@ -123,7 +129,7 @@ def test_motor_speed_matches_eq12_in_free_flight():
 
 def test_second_order_motor_matches_linear_solution():
     p = _free_flight(rm.default_params())
-    p["motor"]["inductance_h"] = 2e-3                                 # L/R = 0.18 ms
+    p["motor"]["inductance_h"] = 2e-3  # L/R = 0.18 ms
     m = p["motor"]
     JM, KT, KE = m["rotor_inertia_kg_m2"], m["torque_constant_n_m_a"], m["back_emf_v_s_rad"]
     R, L, V = m["resistance_ohm"], m["inductance_h"], m["supply_voltage_v"]
@@ -148,10 +154,9 @@ def test_duty_ramp_then_hold():
     t = r["t_s"]
     # d w/dt = (V(t)/K_E - w)/tau with V = s t, then held at V.
     s = V / 0.05
-    ramp = lambda u: s / KE * (u - tau * (1.0 - np.exp(-u / tau)))   # noqa: E731
+    ramp = lambda u: s / KE * (u - tau * (1.0 - np.exp(-u / tau)))  # noqa: E731
     w1 = ramp(0.05)
-    w_exact = np.where(t <= 0.05, ramp(t),
-                       V / KE + (w1 - V / KE) * np.exp(-(t - 0.05) / tau))
+    w_exact = np.where(t <= 0.05, ramp(t), V / KE + (w1 - V / KE) * np.exp(-(t - 0.05) / tau))
     assert np.max(np.abs(r["motor_speed_rad_s"] - w_exact)) < 1e-9 * V / KE
     assert np.allclose(r["voltage_v"], np.minimum(s * t, V), rtol=0, atol=1e-14)
 
@@ -165,7 +170,7 @@ def test_free_fall_contact_time():
     p["body"]["z0_m"] = z0
     g = p["environment"]["gravity_m_s2"]
     tips = [z0 + _tip_b(p, i, theta0) for i in range(8)]
-    lowest = int(np.argmin(tips))                                     # the rear one, 7
+    lowest = int(np.argmin(tips))  # the rear one, 7
     h = tips[lowest]
     t_contact = math.sqrt(2.0 * h / g)
     info = {}
@@ -189,8 +194,12 @@ def test_motor_off_creep_from_equilibrium():
     M, g = p["body"]["mass_kg"], p["environment"]["gravity_m_s2"]
     z = rm.equilibrium_height(p)
     # Static eq. 6 at the common depth (all tips alike at theta = 0).
-    h, phi, k, kphi = (c["length_m"][0], math.radians(c["angle_deg"][0]),
-                       c["stiffness_n_m"][0], c["rot_stiffness_n_m_rad"][0])
+    h, phi, k, kphi = (
+        c["length_m"][0],
+        math.radians(c["angle_deg"][0]),
+        c["stiffness_n_m"][0],
+        c["rot_stiffness_n_m_rad"][0],
+    )
     pz = z + _tip_b(p, 0, 0.0)
     s, co = math.sin(phi), math.cos(phi)
     h_s, phi_s = h + pz * s, phi + pz * co / h
@@ -215,7 +224,7 @@ def test_motor_off_creep_from_equilibrium():
     # MODEL.md bounds the effect of the theta wobble by about 1e-3; it is 6e-7 at 2 s.
     assert rel[-1] < 1e-4
     assert np.max(rel[t >= 0.5]) < 1e-4
-    assert np.max(np.abs(r["theta_rad"])) < 2e-6                       # small wobble
+    assert np.max(np.abs(r["theta_rad"])) < 2e-6  # small wobble
 
 
 def test_exact_rest_without_gravity():
@@ -226,8 +235,16 @@ def test_exact_rest_without_gravity():
     z = rm.equilibrium_height(p)
     assert np.all(r["x_m"] == p["body"]["x0_m"])
     assert np.all(r["z_m"] == z)
-    for name in ("theta_rad", "vx_m_s", "vz_m_s", "theta_dot_rad_s", "motor_speed_rad_s",
-                 "motor_current_a", "energy_drawn_j", "energy_dissipated_j"):
+    for name in (
+        "theta_rad",
+        "vx_m_s",
+        "vz_m_s",
+        "theta_dot_rad_s",
+        "motor_speed_rad_s",
+        "motor_current_a",
+        "energy_drawn_j",
+        "energy_dissipated_j",
+    ):
         assert np.all(r[name] == 0.0), name
     assert np.all(r["contacts"] == 8)
 
@@ -243,11 +260,14 @@ def test_stick_keeps_slip_at_zero():
     for i in range(8):
         th = r["theta_rad"]
         c = p["cilia"]
-        b = (c["root_x_m"][i] * np.sin(th) + c["root_z_m"][i] * np.cos(th)
-             - c["length_m"][i] * np.sin(th + math.radians(c["angle_deg"][i])))
+        b = (
+            c["root_x_m"][i] * np.sin(th)
+            + c["root_z_m"][i] * np.cos(th)
+            - c["length_m"][i] * np.sin(th + math.radians(c["angle_deg"][i]))
+        )
         slip = r["vx_m_s"] - r["theta_dot_rad_s"] * b
         assert np.max(np.abs(slip)) < 1e-14
-    assert np.max(np.abs(r["vx_m_s"])) > 1e-7                          # the body does move
+    assert np.max(np.abs(r["vx_m_s"])) > 1e-7  # the body does move
     info = {}
     rm.simulate_reference(p, 0.002, rate_hz=1000.0, info=info)
     t_break, modes = info["mode_log"][1]
@@ -276,7 +296,7 @@ def test_mirror_symmetry_default_robot():
     a = rm.simulate_reference(p, 0.5, info=ia)
     b = rm.simulate_reference(rm.mirror_params(p), 0.5, info=ib)
     assert ia["events"] == ib["events"] > 10
-    assert np.max(np.abs(a["x_m"] - p["body"]["x0_m"])) > 1e-4            # it did move
+    assert np.max(np.abs(a["x_m"] - p["body"]["x0_m"])) > 1e-4  # it did move
     _assert_mirrored(a, b, 1e-9)
 
 
@@ -288,7 +308,7 @@ def test_mirror_symmetry_options(variant):
     p["motor"]["force_point_x_m"] = 0.002
     p["motor"]["force_point_z_m"] = 0.001
     if variant == "options":
-        p["motor"]["supply_voltage_v"] = 0.3                             # weak: sticks
+        p["motor"]["supply_voltage_v"] = 0.3  # weak: sticks
         p["motor"]["inductance_h"] = 1e-3
         p["motor"]["viscous_damping_n_m_s_rad"] = 1e-7
         p["motor"]["gravity_load_torque"] = True

@@ -448,8 +448,8 @@ class MotorSection(_Section):
 class ContactSection(_Section):
     """Contact and friction options (eqs. 5-7; docs/model.md explains both laws)."""
 
-    law: Annotated[Literal["anchored", "printed"], _check(_Choice("anchored", "printed"))] = (
-        _field("anchored", "–", "")
+    law: Annotated[Literal["anchored", "printed"], _check(_Choice("anchored", "printed"))] = _field(
+        "anchored", "–", ""
     )
     """Contact law: "anchored" (massless cilia whose tips stick to the surface or slide on it;
     energy-consistent, the default) or "printed" (eqs. 1-7 as printed: the tip projected from a
@@ -913,7 +913,6 @@ def _check_anchored(params: Params, origin: Mapping[str, _Layer]) -> None:
             key="contact.unilateral",
             value=False,
         )
-
 
 
 def _check_anchored_placement(params: Params) -> None:

@@ -43,8 +43,12 @@ def draw_energy_audit(ax_terms, ax_created, result: Result) -> bool:  # type: ig
     mechanical = np.asarray(result["mechanical_energy_j"])
     if len(mechanical):
         ax_terms.plot(
-            t, (mechanical - mechanical[0]) * 1e6, linewidth=0.9, color="black",
-            linestyle="--", label="change of mechanical energy",
+            t,
+            (mechanical - mechanical[0]) * 1e6,
+            linewidth=0.9,
+            color="black",
+            linestyle="--",
+            label="change of mechanical energy",
         )
     ax_terms.set_ylabel("energy (µJ)")
     ax_terms.legend(fontsize=7, loc="upper left")
@@ -54,11 +58,16 @@ def draw_energy_audit(ax_terms, ax_created, result: Result) -> bool:  # type: ig
     ax_created.grid(True, linewidth=0.3)
     law = result.contact_law
     ax_created.set_title(
-        f"{law} law: " + ("integration error only" if law == "anchored"
-                          else "the work its F_ix does with no source"),
+        f"{law} law: "
+        + (
+            "integration error only"
+            if law == "anchored"
+            else "the work its F_ix does with no source"
+        ),
         fontsize=8,
     )
     return True
+
 
 # (column, axis label, scale to the plotted unit)
 _PANELS: tuple[tuple[str, str, float], ...] = (

@@ -305,4 +305,3 @@ def _check_timescales(params: Any) -> None:
             f"must be less than `body.mass_kg` = {_value(mass)} kg (the eccentric mass is part "
             "of the robot)",
         )
-

@@ -347,11 +347,7 @@ type StaticForces = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
 /// cilium: the tip offsets a_i, b_i of eq. 4 and the transmitted forces F_ix, F_iz of eq. 6
 /// (zero in the air and, with unilateral contact, where eq. 6 pulls).
 #[pyfunction]
-fn printed_static_forces(
-    params: &Bound<'_, PyDict>,
-    z_m: f64,
-    theta_rad: f64,
-) -> PyResult<StaticForces> {
+fn printed_static_forces(params: &Bound<'_, PyDict>, z_m: f64, theta_rad: f64) -> PyResult<StaticForces> {
     let p = to_params(params)?;
     let (sin_theta, cos_theta) = theta_rad.sin_cos();
     let pose = ciliahop_core::model::cilia::Pose {

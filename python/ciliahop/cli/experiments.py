@@ -685,8 +685,18 @@ def fit(
     try:
         with console.status("fitting", spinner="dots") if console.is_terminal else _Null():
             result = _fit(
-                exp, trajectory, free_list, params, popsize, generations, sigma0, seed,
-                no_polish, jacobian_step, cutoff_hz, align,
+                exp,
+                trajectory,
+                free_list,
+                params,
+                popsize,
+                generations,
+                sigma0,
+                seed,
+                no_polish,
+                jacobian_step,
+                cutoff_hz,
+                align,
             )
     except exp.FitInterrupted as err:
         _write_partial_fit(err, output, fmt)

@@ -67,7 +67,11 @@ def run_batch(
             outcomes[i] = ("invalid", str(err), [None] * len(metrics))
     try:
         results = simulate_batch(
-            [p for _, p in valid], duration_s, preset=None, rate_hz=rate_hz, keep_samples=False,
+            [p for _, p in valid],
+            duration_s,
+            preset=None,
+            rate_hz=rate_hz,
+            keep_samples=False,
             max_wall_s=max_wall_s,
         )
     except ConfigError:

@@ -237,7 +237,10 @@ def coupled_overrides(
     notes: list[str] = []
     if base.contact.law == "anchored" and base.contact.tip_friction == "isotropic":
         return [
-            {key: canonical_value(key, _mapped(key, axes[key], row[j])) for j, key in enumerate(keys)}
+            {
+                key: canonical_value(key, _mapped(key, axes[key], row[j]))
+                for j, key in enumerate(keys)
+            }
             for row in np.atleast_2d(unit)
         ], notes
     angle_axis = axes.get(ANGLE_KEY) if ANGLE_KEY in keys else None

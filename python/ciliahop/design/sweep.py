@@ -499,7 +499,15 @@ def run_sweep(
     lock.acquire()
     try:
         return _run_locked(
-            plan, out, backend, resume, batch_size, progress, on_part, run_wall_s, max_wall_s,
+            plan,
+            out,
+            backend,
+            resume,
+            batch_size,
+            progress,
+            on_part,
+            run_wall_s,
+            max_wall_s,
             started,
         )
     finally:
@@ -611,9 +619,7 @@ def _run_locked(
     return report
 
 
-def load_sweep(
-    out: str | os.PathLike[str], *, unreadable: list[str] | None = None
-) -> pd.DataFrame:
+def load_sweep(out: str | os.PathLike[str], *, unreadable: list[str] | None = None) -> pd.DataFrame:
     """The rows of a sweep directory as a DataFrame, sorted by point (then run id), each run
     id once. A part that cannot be read (truncated, corrupt) is skipped and named in
     `unreadable` when given, else in a `SweepDataWarning`; ``frame.attrs["unreadable_parts"]``

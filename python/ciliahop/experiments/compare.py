@@ -120,6 +120,7 @@ def read_trajectory(path: str | os.PathLike[str]) -> Trajectory:
     table = read_table(
         path, ("t_s", "x_m"), ("z_m", "theta_rad"), what="trajectory", min_rows=MIN_SAMPLES
     )
+
     def column(name: str, unit: str) -> npt.NDArray[np.float64]:
         low, high, reason = PLAUSIBLE[name]
         return table.numbers(name, unit=unit, low=low, high=high, reason=reason)

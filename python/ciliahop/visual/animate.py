@@ -324,9 +324,7 @@ class FrameRenderer:
             ),
         ]
         if self._anchored:
-            handles.append(
-                Line2D([], [], color=SLIP_COLOUR, linewidth=2.2, label="tip sliding")
-            )
+            handles.append(Line2D([], [], color=SLIP_COLOUR, linewidth=2.2, label="tip sliding"))
         if self._forces is not None:
             fx, fz = self._forces
             magnitude = float(np.max(np.hypot(fx[i0:i1], fz[i0:i1]))) if i1 > i0 else 0.0

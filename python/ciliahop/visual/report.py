@@ -165,6 +165,7 @@ table.params { width: 100%; }
 code { font-size: 0.95em; }
 """
 
+
 # Units by name suffix, longest first (summary and column names end in their unit).
 def _rows(rows: Iterable[Iterable[tuple[str, str]]]) -> str:
     """Table rows from (text, css class) cells; the text is escaped here."""
