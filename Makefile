@@ -1,11 +1,12 @@
 # `make run`: install into .venv and simulate the paper's robot (preset table1) for 30 s.
 # `make test`: install with the test extras and run the Rust and Python test suites.
+# `make lint`: install the pinned lint extras and run ruff, rustfmt, clippy, mypy and stubtest.
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 SOURCES := pyproject.toml Cargo.toml $(shell find crates python -type f -not -path '*/__pycache__/*' 2>/dev/null)
 
-.PHONY: run test bench bench-sweep clean
+.PHONY: run test lint bench bench-sweep clean
 
 $(VENV)/.installed: $(SOURCES)
 	$(PYTHON) -m venv $(VENV)
@@ -19,6 +20,20 @@ run: $(VENV)/.installed
 test: $(VENV)/.installed
 	cargo test --release -p ciliahop-core
 	$(BIN)/python -m pytest -q
+
+# The `lint` extra of pyproject.toml alone, beside the installed package (no second build).
+$(VENV)/.lint-installed: $(VENV)/.installed pyproject.toml
+	$(BIN)/python -c 'import tomllib; print(*tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]["lint"], sep="\n")' > $(VENV)/lint-requirements.txt
+	$(BIN)/python -m pip install --quiet -r $(VENV)/lint-requirements.txt
+	touch $@
+
+lint: $(VENV)/.lint-installed
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	cargo fmt --all --check
+	cargo clippy --workspace --all-targets -- -D warnings
+	$(BIN)/mypy
+	$(BIN)/python -m mypy.stubtest ciliahop._core --allowlist .ci/stubtest-allowlist.txt
 
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/bench_core.py

@@ -78,7 +78,8 @@ def main(argv: list[str] | None = None) -> None:
             f"simulated second; per simulated second {per_s['steps']:.0f} steps, "
             f"{per_s['rhs_evaluations']:.0f} RHS evaluations "
             f"({1e9 * best / stats['rhs_evaluations']:.0f} ns each all included), "
-            f"{per_s['events']:.0f} events; energy created {result.summary['energy_created_j']:.2e} J"
+            f"{per_s['events']:.0f} events; "
+            f"energy created {result.summary['energy_created_j']:.2e} J"
         )
 
     one = _child("batch", args.batch_duration, args.batch, threads=1)["wall_s"]

@@ -22,8 +22,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
 
-import reference_anchored  # noqa: E402
-import reference_model  # noqa: E402
+import reference_anchored
+import reference_model
 
 LAWS = {
     # law: (preset, reference module, its simulate, default rtol, atol)

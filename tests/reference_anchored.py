@@ -414,17 +414,17 @@ class _Tip:
     """Shape and force split of an anchored tip (see _Robot.surface)."""
 
     __slots__ = (
-        "xi",
-        "hs",
-        "phis",
-        "erx",
-        "erz",
-        "hs_dot0",
-        "phis_dot0",
         "F0x",
         "F0z",
         "F1x",
         "F1z",
+        "erx",
+        "erz",
+        "hs",
+        "hs_dot0",
+        "phis",
+        "phis_dot0",
+        "xi",
     )
 
     def __init__(self, xi, hs, phis, erx, erz, hs_dot0, phis_dot0, F0x, F0z, F1x, F1z):
@@ -586,7 +586,7 @@ def _consistent_set(robot, lam, X, Z, th, anchors, modes):
     # Tolerances: relative to the weight, with a floor at the round-off of the elastic forces
     # (k_h times the spacing of doubles near h).
     weight = robot.M * robot.g
-    noise = max(k * np.spacing(h) for k, h in zip(robot.kh, robot.h))
+    noise = max(k * np.spacing(h) for k, h in zip(robot.kh, robot.h, strict=True))
     tol_f = 1e-12 * weight + 10.0 * noise  # N
     tol_l = 1e-15  # m
     converged = 1e-9 * weight + 100.0 * robot.n * noise
@@ -692,7 +692,7 @@ def equilibrium_anchored(params):
             )
         modes, X, Z, th, new_anchors, r, n_changes = found
         for i in range(robot.n):
-            if modes[i] != AIR and not anchors[i] == anchors[i]:
+            if modes[i] != AIR and math.isnan(anchors[i]):
                 touch[i] = new_anchors[i]  # a free tip anchored again
         anchors = new_anchors
         changes += n_changes
@@ -801,10 +801,7 @@ class _Simulation:
         F0x, F0z, F1x, F1z = tip.F0x, tip.F0z, tip.F1x, tip.F1z
         fwd_margin = F0x + mup * F0z  # >= 0 inside the forward edge
         bwd_margin = mum * F0z - F0x  # >= 0 inside the backward edge
-        if mode == STICK or mode == JAM:
-            xidot = 0.0
-        else:
-            xidot = robot.slip_rate(i, tip, mode)
+        xidot = 0.0 if mode in (STICK, JAM) else robot.slip_rate(i, tip, mode)
         Fx = F0x + xidot * F1x
         Fz = F0z + xidot * F1z
         hs_dot = tip.hs_dot0 - xidot * tip.erx
@@ -828,18 +825,16 @@ class _Simulation:
                 margin = -bwd_margin
             # The slip's F_z times D: D F0_z - num F1_z (num = the slip rate's numerator).
             product = D * F0z - num * F1z
-            if self.jam_sub[i] == 1:  # D <= 0 at the segment's start
-                watch = (margin, F0z, -D, inf)
-            else:  # D > 0 but that slip's F_z < 0
-                watch = (margin, F0z, D, -product)
+            # jam_sub 1: D <= 0 at the segment's start; otherwise D > 0 but that slip's F_z < 0.
+            watch = (margin, F0z, -D, inf) if self.jam_sub[i] == 1 else (margin, F0z, D, -product)
         return Fx, Fz, torque, xidot, p_damp, p_fric, watch
 
     def rhs(self, t, y):
         self.rhs_evaluations += 1
         robot = self.robot
-        X, Z, th, vx, vz, thd = y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY]
+        vx, vz, thd = y[IVX], y[IVZ], y[IW_BODY]
         w = y[IW]
-        I, I_dot, w_dot, tau_m, Fmx, Fmz, arm_x, arm_z = robot.motor(t, y)
+        _, I_dot, w_dot, tau_m, Fmx, Fmz, arm_x, arm_z = robot.motor(t, y)
         M, J, g = robot.M, robot.J, robot.g
 
         # Eqs. 1-3 under the anchored law.
@@ -867,9 +862,11 @@ class _Simulation:
         p_tau = -tau_m * thd
         p_drag = robot.cd * (vx * vx + vz * vz)
         return np.array(
-            [vx, vz, thd, Ax / M, Az / M, Ath / J, w, w_dot, I_dot]
-            + dxi
-            + [p_ecc, p_tau, p_damp, p_fric, p_drag]
+            [
+                *(vx, vz, thd, Ax / M, Az / M, Ath / J, w, w_dot, I_dot),
+                *dxi,
+                *(p_ecc, p_tau, p_damp, p_fric, p_drag),
+            ]
         )
 
     def watch_values(self, t, y):
@@ -1145,7 +1142,7 @@ class _Simulation:
     def run(self, duration_s, rate_hz):
         robot = self.robot
         T = float(duration_s)
-        n_samples = int(math.floor(T * rate_hz * (1.0 + 1e-12))) + 1
+        n_samples = math.floor(T * rate_hz * (1.0 + 1e-12)) + 1
         sample_t = [k / rate_hz for k in range(n_samples)]
         rows, anchors, modes_out = [], [], []
 
@@ -1198,12 +1195,12 @@ class _Simulation:
                 t0, t1, y1 = solver.t_old, solver.t, solver.y
                 u_end = self.watch_values(t1, y1)
                 brackets = {}
-                for i, k in zip(*np.nonzero(watched & (u_end < -eps))):
+                for i, k in zip(*np.nonzero(watched & (u_end < -eps)), strict=True):
                     brackets[(i, k)] = (t1, u_end[i, k])
                 dense = None
                 # Dips inside the step: seen at a stage, searched for on the dense output.
                 dipped = watched & (self.stage_min < -eps) & ~(u_end < -eps)
-                for i, k in zip(*np.nonzero(dipped)):
+                for i, k in zip(*np.nonzero(dipped), strict=True):
                     if dense is None:
                         dense = solver.dense_output()
                     for j in range(1, 16):
@@ -1242,7 +1239,7 @@ class _Simulation:
                     u_event = self.watch_values(t_end, y_event)
                     crossed = watched & (u_event < level)
                     by_cilium = {}
-                    for i, k in zip(*np.nonzero(crossed)):
+                    for i, k in zip(*np.nonzero(crossed), strict=True):
                         by_cilium.setdefault(int(i), set()).add(int(k))
                     for i in sorted(by_cilium):
                         self.switch(i, t_end, y_event, by_cilium[i])

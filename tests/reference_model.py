@@ -325,7 +325,7 @@ class _Robot:
         W = Wa = Wb = 0.0
         for i in range(self.n):
             mode = modes[i]
-            if mode == AIR or mode == UNLOADED:
+            if mode in (AIR, UNLOADED):
                 continue  # eq. 5 / unilateral
             a, b, pz, vpx, vpz = self.tip(i, X, Z, th, vx, vz, thd)
             Fx, Fz, h_s_dot, phi_s_dot = self.cilium_force(i, th, thd, pz, vpz)
@@ -669,7 +669,7 @@ class _Simulation:
     def run(self, duration_s, rate_hz):
         robot = self.robot
         T = float(duration_s)
-        n_samples = int(math.floor(T * rate_hz * (1.0 + 1e-12))) + 1
+        n_samples = math.floor(T * rate_hz * (1.0 + 1e-12)) + 1
         sample_t = [k / rate_hz for k in range(n_samples)]
         rows = []
         next_sample = 0

@@ -9,8 +9,8 @@ import pytest
 
 pytest.importorskip("ciliahop._core", reason="the compiled core is not built")
 
-import ciliahop  # noqa: E402
-from ciliahop import ConfigError, Result, SimulationError, load_params  # noqa: E402
+import ciliahop
+from ciliahop import ConfigError, Result, SimulationError, load_params
 
 STATE_COLUMNS = [
     "t_s",

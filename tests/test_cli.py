@@ -14,9 +14,9 @@ from click.testing import CliRunner
 
 pytest.importorskip("ciliahop._core", reason="the compiled core is not built")
 
-import ciliahop  # noqa: E402
-from ciliahop import load_params  # noqa: E402
-from ciliahop.cli import main  # noqa: E402
+import ciliahop
+from ciliahop import load_params
+from ciliahop.cli import main
 
 DOCUMENTED_COLUMNS = [
     "t_s",

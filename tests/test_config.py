@@ -11,8 +11,8 @@ import pytest
 
 pytest.importorskip("ciliahop._core", reason="the compiled core is not built")
 
-from ciliahop import CiliahopError, ConfigError, Params, SimulationError, load_params  # noqa: E402
-from ciliahop.config import KEYS, PRESETS, parse_assignment, parse_assignments  # noqa: E402
+from ciliahop import CiliahopError, ConfigError, Params, SimulationError, load_params
+from ciliahop.config import KEYS, PRESETS, parse_assignment, parse_assignments
 
 # MODEL.md's config table (Table I with its errata resolved) and the solver defaults.
 TABLE_1 = {

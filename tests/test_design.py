@@ -18,10 +18,10 @@ from click.testing import CliRunner
 
 pytest.importorskip("ciliahop._core", reason="the compiled core is not built")
 
-import ciliahop  # noqa: E402
-from ciliahop import load_params  # noqa: E402
-from ciliahop.cli import main  # noqa: E402
-from ciliahop.design.optimize import (  # noqa: E402
+import ciliahop
+from ciliahop import load_params
+from ciliahop.cli import main
+from ciliahop.design.optimize import (
     Evaluation,
     UnitProblem,
     cmaes,
@@ -30,16 +30,16 @@ from ciliahop.design.optimize import (  # noqa: E402
     pareto_mask,
     write_outputs,
 )
-from ciliahop.design.sampling import (  # noqa: E402
+from ciliahop.design.sampling import (
     EQ7_MARGIN,
     coupled_overrides,
     iter_points,
     sample_unit,
 )
-from ciliahop.design.sensitivity import analyse_function  # noqa: E402
-from ciliahop.design.spec import SensitivitySection, canonical_value, parse_spec  # noqa: E402
-from ciliahop.design.sweep import load_sweep, run_sweep  # noqa: E402
-from ciliahop.errors import ConfigError, SimulationError  # noqa: E402
+from ciliahop.design.sensitivity import analyse_function
+from ciliahop.design.spec import SensitivitySection, canonical_value, parse_spec
+from ciliahop.design.sweep import load_sweep, run_sweep
+from ciliahop.errors import ConfigError, SimulationError
 
 ISSUE_SPEC = """\
 duration_s = 10.0
@@ -552,7 +552,7 @@ def test_eq7_is_respected_by_construction():
     straddle = parse_spec(
         'duration_s = 1.0\n[parameters]\n"cilia.angle_deg" = { low = 60.0, high = 120.0 }\n'
     )
-    with pytest.raises(ConfigError, match="straddle the band from 77.0° to 103.0°"):
+    with pytest.raises(ConfigError, match=r"straddle the band from 77\.0° to 103\.0°"):
         coupled_overrides(
             ["cilia.angle_deg"], straddle.parameters, load_params("paper"), U, strict=False
         )
@@ -641,8 +641,8 @@ def test_sobol_indices_of_the_ishigami_function():
     V13 = b**2 * math.pi**8 * (1 / 18 - 1 / 50)
     S1 = [V1 / V, V2 / V, 0.0]
     ST = [(V1 + V13) / V, V2 / V, V13 / V]
-    assert S1 == pytest.approx([0.3139, 0.4424, 0.0], abs=1e-4)
-    assert ST == pytest.approx([0.5576, 0.4424, 0.2437], abs=1e-4)
+    assert pytest.approx([0.3139, 0.4424, 0.0], abs=1e-4) == S1
+    assert pytest.approx([0.5576, 0.4424, 0.2437], abs=1e-4) == ST
 
     def ishigami(U):
         X = -math.pi + 2 * math.pi * U

@@ -8,7 +8,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_config_reference_is_current():
-    # Regenerate with: python -c "from ciliahop.config import reference_markdown as r; open('docs/config.md','w').write(r())"
+    # Regenerate from the project's root, in Python:
+    #     from pathlib import Path; from ciliahop.config import reference_markdown
+    #     Path("docs/config.md").write_text(reference_markdown())
     assert (ROOT / "docs" / "config.md").read_text() == reference_markdown()
 
 

@@ -297,7 +297,7 @@ def test_fit_recovers_two_parameters_within_its_uncertainty():
         stderr[sigma_m] = fit.stderr
     # a quarter of the noise, a quarter of the uncertainty: measured 0.236 and 0.271
     ratio = stderr[1e-4] / stderr[4e-4]
-    assert np.all((0.15 < ratio) & (ratio < 0.4)), ratio
+    assert np.all((ratio > 0.15) & (ratio < 0.4)), ratio
 
 
 # --- the commands -------------------------------------------------------------------------------

@@ -21,13 +21,13 @@ from click.testing import CliRunner
 
 pytest.importorskip("ciliahop._core", reason="the compiled core is not built")
 
-import ciliahop  # noqa: E402
-import ciliahop.design  # noqa: E402
-import ciliahop.experiments  # noqa: E402
-from ciliahop import ConfigError, load_params  # noqa: E402
-from ciliahop.cli import main  # noqa: E402
-from ciliahop.config import KEYS, key_info, parse_assignment  # noqa: E402
-from ciliahop.ranges import RANGES  # noqa: E402
+import ciliahop
+import ciliahop.design
+import ciliahop.experiments
+from ciliahop import ConfigError, load_params
+from ciliahop.cli import main
+from ciliahop.config import KEYS, key_info, parse_assignment
+from ciliahop.ranges import RANGES
 
 CLI = [sys.executable, "-c", "from ciliahop.cli import main; main()"]
 
@@ -125,7 +125,7 @@ def test_absurd_values_are_refused_by_their_key(setting, fragments):
 
 
 def test_a_stiffness_the_integrator_cannot_resolve_names_the_reason():
-    with pytest.raises(ConfigError, match="contact period .* shorter than 1e-06 s") as err:
+    with pytest.raises(ConfigError, match=r"contact period .* shorter than 1e-06 s") as err:
         load_params(
             overrides={
                 "body.mass_kg": 1e-6,

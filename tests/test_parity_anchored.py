@@ -12,7 +12,7 @@ import pytest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import reference_anchored as ra  # noqa: E402
+import reference_anchored as ra
 
 DURATION_S = 1.5
 RATE_HZ = 100.0

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import reference_model as rm  # noqa: E402
+import reference_model as rm
 
 DURATION_S = 0.5
 

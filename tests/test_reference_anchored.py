@@ -1,6 +1,7 @@
 """Checks of the independent reference of the anchored contact law against MODEL.md's figures,
 closed forms and exact properties ("The anchored law", "The energy audit")."""
 
+import itertools
 import math
 import os
 import sys
@@ -10,7 +11,7 @@ import pytest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import reference_anchored as ra  # noqa: E402
+import reference_anchored as ra
 
 
 def _motor_off(p):
@@ -270,7 +271,7 @@ def test_air_relaxation_closed_form():
 
 
 def test_default_run_energy_closes(default_run):
-    r, info = default_run
+    _, info = default_run
     e = info["energy"]
     assert e["work_eccentric_j"] > 3e-6
     assert e["dissipated_dampers_j"] > 0 and e["dissipated_friction_j"] > 0
@@ -295,7 +296,10 @@ def test_default_run_hops(default_run):
     steady = [m for t, m in info["mode_log"] if t >= 1.0]
     log = [(t, m) for t, m in info["mode_log"] if t >= 1.0]
     touch = sum(
-        1 for (_, a), (_, b) in zip(log, log[1:]) for x, y in zip(a, b) if x == "air" and y != "air"
+        1
+        for (_, a), (_, b) in itertools.pairwise(log)
+        for x, y in zip(a, b, strict=True)
+        if x == "air" and y != "air"
     )
     assert 0.2 * 900 < touch < 0.2 * 1200
     assert abs(info["touch_downs"] - info["lift_offs"]) <= 8

@@ -10,7 +10,7 @@ from scipy.linalg import expm
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import reference_model as rm  # noqa: E402
+import reference_model as rm
 
 
 def _tip_b(params, i, theta):
@@ -61,7 +61,7 @@ def test_default_params_table1():
 def test_invalid_friction_angle_rejected():
     p = rm.default_params()
     p["cilia"]["angle_deg"][3] = 80.0  # mu0 tan(80 deg) = 1.30 >= 1
-    with pytest.raises(ValueError, match="eq. 7"):
+    with pytest.raises(ValueError, match=r"eq\. 7"):
         rm.simulate_reference(p, 0.001)
 
 
@@ -154,7 +154,10 @@ def test_duty_ramp_then_hold():
     t = r["t_s"]
     # d w/dt = (V(t)/K_E - w)/tau with V = s t, then held at V.
     s = V / 0.05
-    ramp = lambda u: s / KE * (u - tau * (1.0 - np.exp(-u / tau)))  # noqa: E731
+
+    def ramp(u):
+        return s / KE * (u - tau * (1.0 - np.exp(-u / tau)))
+
     w1 = ramp(0.05)
     w_exact = np.where(t <= 0.05, ramp(t), V / KE + (w1 - V / KE) * np.exp(-(t - 0.05) / tau))
     assert np.max(np.abs(r["motor_speed_rad_s"] - w_exact)) < 1e-9 * V / KE
@@ -176,7 +179,7 @@ def test_free_fall_contact_time():
     info = {}
     r = rm.simulate_reference(p, t_contact + 0.01, rate_hz=1000.0, info=info)
     assert info["event_times_s"][0] == pytest.approx(t_contact, rel=1e-10)
-    t_first, modes = info["mode_log"][1]
+    _, modes = info["mode_log"][1]
     assert [i for i, m in enumerate(modes) if m != "air"] == [lowest]
     before = r["t_s"] < t_contact
     assert np.all(r["contacts"][before] == 0)

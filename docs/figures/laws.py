@@ -9,7 +9,7 @@ import ciliahop
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 DURATION_S = 60.0
 

@@ -7,20 +7,42 @@ constant duty is `[[0.0, d]]`), and a `solver` section. `ciliahop.config` builds
 """
 
 from collections.abc import Callable
-from typing import Any, Literal, TypedDict
+from typing import Any, Literal, TypedDict, type_check_only
 
 import numpy as np
 import numpy.typing as npt
 
+__all__ = [
+    "__version__",
+    "cancel",
+    "equilibrium_height",
+    "printed_static_forces",
+    "schema",
+    "simulate",
+    "simulate_batch",
+    "start_state",
+    "validate",
+]
+
 __version__: str
 
+# The dicts the functions take and return are plain dicts at run time; these TypedDicts exist
+# for the type checker only.
+
+@type_check_only
 class RunError(TypedDict):
     kind: Literal[
-        "InvalidParameter", "NonFinite", "StepSizeTooSmall", "TooManySteps", "Interrupted"
+        "InvalidParameter",
+        "NonFinite",
+        "StepSizeTooSmall",
+        "TooManySteps",
+        "Interrupted",
+        "WallTimeBudget",
     ]
     message: str
     time_s: float
 
+@type_check_only
 class EventLog(TypedDict):
     # One entry per function that crossed: time (s), cilium index (-1 for the stick group's
     # bounds) and what crossed, as a code into kind_names ("contact", "load", "slip", "stick").
@@ -29,6 +51,28 @@ class EventLog(TypedDict):
     kind_code: npt.NDArray[np.uint8]
     kind_names: list[str]
 
+@type_check_only
+class StartState(TypedDict):
+    # The start the core uses: X, Z, θ (m, m, rad), the COM height at first touch (m), each
+    # tip's anchor (m) and mode ("stick", "slip_forward", "slip_backward", "air"), and the
+    # rest solve's largest force imbalance (N).
+    x_m: float
+    z_m: float
+    theta_rad: float
+    touch_z_m: float
+    anchors_m: list[float]
+    modes: list[str]
+    residual: float
+
+@type_check_only
+class Schema(TypedDict):
+    # The shared state columns, the per-cilium mode names and the event kinds, in the core's
+    # order.
+    state: list[str]
+    modes: list[str]
+    event_kinds: list[str]
+
+@type_check_only
 class RawResult(TypedDict):
     # t_s, x_m, z_m, theta_rad, vx_m_s, vz_m_s, theta_dot_rad_s, motor_angle_rad,
     # motor_speed_rad_s, motor_current_a, energy_drawn_j, energy_dissipated_j,
@@ -49,12 +93,29 @@ class RawResult(TypedDict):
     status: Literal["ok", "failed"]
     error: RunError | None
     z0_m: float
+    contact_law: Literal["anchored", "printed"]
+    start: StartState
+    mode_names: list[str]
 
 def validate(params: dict[str, Any]) -> None:
     """Raise ValueError naming the first invalid field (a second line of defence)."""
 
 def equilibrium_height(params: dict[str, Any]) -> float:
-    """Z_G at which Σ F_iz = M g at θ = θ0 with all rates zero (m)."""
+    """Z_G of the law's rest at θ = θ0 with all rates zero (m): the printed law's
+    Σ F_iz = M g, the anchored law's solved quasi-static rest."""
+
+def start_state(params: dict[str, Any]) -> StartState:
+    """The start the core would use for these parameters (the solved rest for "equilibrium");
+    ValueError when there is none."""
+
+def printed_static_forces(
+    params: dict[str, Any], z_m: float, theta_rad: float
+) -> tuple[list[float], list[float], list[float], list[float]]:
+    """The printed law's static geometry at height z and pitch θ, all rates zero, per cilium:
+    the tip offsets a_i, b_i of eq. 4 and the transmitted forces F_ix, F_iz of eq. 6."""
+
+def schema() -> Schema:
+    """Names of the shared state columns, the per-cilium modes and the event kinds."""
 
 def simulate(
     params: dict[str, Any],

@@ -197,7 +197,7 @@ class Result:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        table = pa.table(self.flat_columns())
+        table = pa.table({name: pa.array(v) for name, v in self.flat_columns().items()})
         table = table.replace_schema_metadata(self.metadata())
         with atomic_path(Path(path)) as tmp:
             pq.write_table(table, tmp)
@@ -293,12 +293,12 @@ def simulate(
             None if progress is None and budget is None else report,
             record_accelerations=bool(record_accelerations),
         )
-    if raised and isinstance(raised[0], _BudgetReached) and raw.get("error"):
+    error = raw.get("error")
+    if raised and isinstance(raised[0], _BudgetReached) and error:
         raw["error"] = {
-            **raw["error"],
             "kind": "WallTimeBudget",
-            "message": f"wall-time budget of {budget:g} s reached at t = "
-            f"{raw['error']['time_s']:.9f} s",
+            "message": f"wall-time budget of {budget:g} s reached at t = {error['time_s']:.9f} s",
+            "time_s": error["time_s"],
         }
     elif raised:
         raise raised[0]

@@ -678,7 +678,7 @@ def preset_path(name: str) -> Path:
 
 def load_params(
     preset: str | None = DEFAULT_PRESET,
-    config: str | Path | Mapping[str, Any] | Params | None = None,
+    config: str | os.PathLike[str] | Mapping[str, Any] | Params | None = None,
     overrides: Mapping[str, Any] | None = None,
 ) -> Params:
     """Resolve and validate a parameter set.

@@ -10,6 +10,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
@@ -27,7 +28,7 @@ AUDIT_COLUMNS: tuple[tuple[str, str], ...] = (
 )
 
 
-def draw_energy_audit(ax_terms, ax_created, result: Result) -> bool:  # type: ignore[no-untyped-def]
+def draw_energy_audit(ax_terms: Axes, ax_created: Axes, result: Result) -> bool:
     """Draw the body's energy audit (docs/model.md): on `ax_terms` the works, dissipations and
     the change of mechanical energy (µJ, cumulative), on `ax_created` the residual
     `energy_created_j` (J). False when the run has no audit columns."""

@@ -16,7 +16,6 @@ the range and, where there is one, the physical reason.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 

@@ -1,4 +1,7 @@
-"""`ciliahop sweep`, `optimize`, `sensitivity`, `plot-sweep`: design exploration in-process or on Dask."""
+"""`ciliahop sweep`, `optimize`, `sensitivity`, `plot-sweep`: design exploration.
+
+In-process or on Dask.
+"""
 
 from __future__ import annotations
 

@@ -1,9 +1,12 @@
-"""`ciliahop frequency`, `friction`, `compare`, `fit`: the paper's experiments (Figs. 4b, 7, 8, 9) on measured data."""
+"""`ciliahop frequency`, `friction`, `compare`, `fit`: the paper's experiments on measured data.
+
+Figs. 4b, 7, 8 and 9 of the paper.
+"""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -56,7 +59,7 @@ def _write_csv(path: Path, columns: Mapping[str, Any]) -> None:
         frame.to_csv(tmp, index=False)
 
 
-def _columns_table(title: str, columns: Mapping[str, Sequence[Any]]) -> Table:
+def _columns_table(title: str, columns: Mapping[str, Iterable[Any]]) -> Table:
     table = Table(title=title, title_justify="left")
     for name in columns:
         table.add_column(name, justify="right")

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import click
 
@@ -175,7 +177,11 @@ def simulate(
             "samples": len(result),
             "wall_time_s": wall_s,
         }
-        groups = {"run": run, "summary": result.summary, "solver": result.stats}
+        groups: dict[str, Mapping[str, Any]] = {
+            "run": run,
+            "summary": result.summary,
+            "solver": result.stats,
+        }
         console.print(summary_table(f"Simulated {duration_s:g} s", groups))
         if written is not None:
             console.print(f"wrote {len(result)} samples to {written}")
@@ -186,7 +192,7 @@ def simulate(
         code = EXIT_INTERRUPTED if failure.kind == "Interrupted" else EXIT_FAILED
         saved = ""
         if written is not None:
-            kept = f"; {output} left untouched" if output.exists() else ""
+            kept = f"; {output} left untouched" if output is not None and output.exists() else ""
             saved = f" ({len(result)} samples written to {written}{kept})"
         fail(f"{failure}{saved}", code=code)
     if writes["interrupted"]:

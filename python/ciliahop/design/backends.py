@@ -384,7 +384,7 @@ def _result(future: Any) -> Any:
     try:
         from distributed.scheduler import KilledWorker
     except ImportError:  # pragma: no cover - moved in some releases
-        from distributed import KilledWorker  # type: ignore[no-redef,attr-defined]
+        from distributed import KilledWorker
     try:
         return future.result()
     except KilledWorker as err:

@@ -246,9 +246,11 @@ def pareto_mask(F: Array, feasible: npt.NDArray[np.bool_]) -> npt.NDArray[np.boo
 def _metrics_needed(spec: DesignSpec) -> list[str]:
     assert spec.optimize is not None
     names: list[str] = list(spec.metrics or [])
-    for item in [*spec.optimize.objectives, *spec.optimize.constraints]:
-        if item.metric not in names:
-            names.append(item.metric)
+    wanted = [o.metric for o in spec.optimize.objectives]
+    wanted += [c.metric for c in spec.optimize.constraints]
+    for metric in wanted:
+        if metric not in names:
+            names.append(metric)
     return names
 
 
@@ -574,7 +576,7 @@ def _write_design(result: OptimizationResult, row: int, path: Path, header: list
         )
     for key in spec.bounded_keys:
         lines.append(f"# {key} = {_plain(result.history.at[row, key])!r}")
-    lines.append(f"# run_id {result.history.at[row, 'run_id']}")
+    lines.append(f"# run_id {result.history.at[row, 'run_id']!s}")
     text = "\n".join(lines) + "\n" + result.design(row).to_toml()
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")

@@ -32,10 +32,7 @@ _MAX_LEVELS = 40
 
 def label(name: str) -> str:
     """A config key or metric with its unit: "cilia.angle_deg (deg)"."""
-    if name in KEYS:
-        unit = key_info(name).unit
-    else:
-        unit = unit_of(name)
+    unit = key_info(name).unit if name in KEYS else unit_of(name)
     return f"{name} ({unit})" if unit and unit not in ("–", "state units") else name
 
 

@@ -60,13 +60,13 @@ def to_value(key: str, axis: Axis, u: npt.ArrayLike) -> npt.NDArray[Any]:
     """Map unit values `u` in [0, 1] onto the bounds of `axis` (linear or log; rounded for an
     integer axis or key, each integer in [low, high] taking an equal share of the interval)."""
     assert axis.low is not None and axis.high is not None
-    u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
+    unit = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
     if _is_integer(key, axis):
         lo, hi = math.ceil(axis.low), math.floor(axis.high)
-        return np.minimum(np.floor(lo + u * (hi - lo + 1)), hi)
+        return np.minimum(np.floor(lo + unit * (hi - lo + 1)), hi)
     if axis.scale == "log":
-        return np.exp(np.log(axis.low) + u * (np.log(axis.high) - np.log(axis.low)))
-    return axis.low + u * (axis.high - axis.low)
+        return np.exp(np.log(axis.low) + unit * (np.log(axis.high) - np.log(axis.low)))
+    return axis.low + unit * (axis.high - axis.low)
 
 
 def grid_values(key: str, axis: Axis, points: int) -> list[Any]:

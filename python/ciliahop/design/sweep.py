@@ -15,6 +15,7 @@ Metrics are null unless the status is "ok".
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -92,10 +93,8 @@ class SweepLock:
             "started": time.strftime("%Y-%m-%d %H:%M:%S"),
             "command": " ".join(sys.argv[:1] + sys.argv[1:8]),
         }
-        try:
+        with contextlib.suppress(OSError):
             (self.out / HOLDER).write_text(json.dumps(holder) + "\n", encoding="utf-8")
-        except OSError:
-            pass
 
     def _holder(self) -> str:
         try:
@@ -108,10 +107,8 @@ class SweepLock:
             return "its holder is not recorded"
 
     def release(self) -> None:
-        try:
+        with contextlib.suppress(OSError):
             (self.out / HOLDER).unlink(missing_ok=True)
-        except OSError:
-            pass
         self._lock.release()
 
     def __enter__(self) -> SweepLock:
@@ -183,8 +180,15 @@ class _Schema:
     def arrow(self) -> pa.Schema:
         import pyarrow as pa
 
-        types = {"float64": pa.float64(), "int64": pa.int64(), "bool": pa.bool_()}
-        fields = [pa.field("run_id", pa.string(), nullable=False), pa.field("point", pa.int64())]
+        types: dict[str, pa.DataType] = {
+            "float64": pa.float64(),
+            "int64": pa.int64(),
+            "bool": pa.bool_(),
+        }
+        fields: list[pa.Field] = [
+            pa.field("run_id", pa.string(), nullable=False),
+            pa.field("point", pa.int64()),
+        ]
         for key in self.params:
             fields.append(pa.field(key, types.get(self.param_types[key], pa.string())))
         for name in self.metrics:
@@ -285,7 +289,7 @@ def _done_ids(out: Path, bad: list[SweepPartError] | None = None) -> set[str]:
                 ) from None
             bad.append(err)
             continue
-        done.update(ids)
+        done.update(i for i in ids if isinstance(i, str))  # run_id is a non-null string
     return done
 
 

@@ -23,7 +23,7 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -360,10 +360,11 @@ def fit_trajectory(
     if not isinstance(measured, Trajectory):
         measured = read_trajectory(measured)
     base = load_params(preset, config, overrides)
-    free_list = (
-        parse_free(list(free), base)  # type: ignore[arg-type]
+    # `free` is all strings or all FreeParameters (the signature's two sequences)
+    free_list: list[FreeParameter] = (
+        parse_free(cast("Sequence[str]", free), base)
         if not free or isinstance(free[0], str)
-        else list(free)  # type: ignore[arg-type]
+        else list(cast("Sequence[FreeParameter]", free))
     )
     for name, value in (("popsize", popsize), ("generations", generations)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -380,10 +381,10 @@ def fit_trajectory(
     before = compare_with_params(measured, base, cutoff_hz=cutoff_hz, align=align)
     objective = _Objective(measured, base, free_list, align)
 
-    initial = []
+    initial: list[float] = []
     for f in free_list:
-        value = float(base.get(f.key))
-        initial.append(value if f.lo <= value <= f.hi else 0.5 * (f.lo + f.hi))
+        start = float(base.get(f.key))
+        initial.append(start if f.lo <= start <= f.hi else 0.5 * (f.lo + f.hi))
     u0 = np.asarray([f.to_unit(v) for f, v in zip(free_list, initial, strict=True)])
 
     # global stage: CMA-ES in unit coordinates, each generation one batch; pycma does not
@@ -471,10 +472,13 @@ def _search(
                 return np.full(measured.x_m.shape, 1e3 * best_cost)
             return r
 
+        def jac(u: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+            return objective.jacobian(np.asarray(u, float), jacobian_step)
+
         solution = optimize.least_squares(
             fun,
             u_best,
-            jac=lambda u: objective.jacobian(np.asarray(u, float), jacobian_step),
+            jac=jac,
             bounds=(0.0, 1.0),
             method="trf",
             x_scale=1.0,

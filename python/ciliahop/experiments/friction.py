@@ -741,7 +741,8 @@ def slope_test(
         for alpha, result in zip(todo, results, strict=True):
             if not result.ok:
                 raise SimulationError(
-                    f"the slope test at α = {alpha:g}° failed: {(result.error or {}).get('message')}",
+                    f"the slope test at α = {alpha:g}° failed: "
+                    f"{(result.error or {}).get('message')}",
                     result=result,
                     kind=str((result.error or {}).get("kind", "Unknown")),
                     time_s=float((result.error or {}).get("time_s", math.nan)),

@@ -135,6 +135,32 @@ def write_trajectory(directory: Path, rng: np.random.Generator) -> Path:
 def write_readme(directory: Path) -> Path:
     truth = "\n".join(f"| `{k}` | {v:g} |" for k, v in TRUTH.items())
     noise = _noise_text()
+    files = "\n".join(
+        "| " + " | ".join(cells) + " |"
+        for cells in (
+            (
+                "`frequency.csv`",
+                "`duty`, `frequency_hz`",
+                "the simulated vibration sensor and FFT of `ciliahop frequency`, duties "
+                f"{FREQUENCY_DUTIES[0]:g} to {FREQUENCY_DUTIES[-1]:g}",
+                f"{FREQUENCY_NOISE_HZ:g} Hz",
+            ),
+            (
+                "`slope_angles.csv`",
+                "`trial`, `direction`, `angle_deg`",
+                "eq. 7 read as the paper reads it, tan α = μ+ (forward) or μ− (backward), "
+                f"at μ0 = {TRUTH['cilia.friction_mu0']:g}, φ = 70°; "
+                f"{SLOPE_TRIALS_PER_DIRECTION} trials each way",
+                f"{SLOPE_NOISE_DEG:g}°",
+            ),
+            (
+                "`trajectory.csv`",
+                "`t_s`, `x_m`, `z_m`, `theta_rad`",
+                f"`ciliahop simulate`, {TRAJECTORY_DURATION_S:g} s at {TRAJECTORY_RATE_HZ:g} Hz",
+                noise,
+            ),
+        )
+    )
     text = f"""# Example measurements (synthetic)
 
 These files are **synthetic**: the paper publishes no measurements, so they were made by
@@ -150,9 +176,7 @@ the earlier default under which these files were made) and:
 
 | file | columns | made by | noise (standard deviation) |
 |---|---|---|---|
-| `frequency.csv` | `duty`, `frequency_hz` | the simulated vibration sensor and FFT of `ciliahop frequency`, duties {FREQUENCY_DUTIES[0]:g} to {FREQUENCY_DUTIES[-1]:g} | {FREQUENCY_NOISE_HZ:g} Hz |
-| `slope_angles.csv` | `trial`, `direction`, `angle_deg` | eq. 7 read as the paper reads it, tan α = μ+ (forward) or μ− (backward), at μ0 = {TRUTH["cilia.friction_mu0"]:g}, φ = 70°; {SLOPE_TRIALS_PER_DIRECTION} trials each way | {SLOPE_NOISE_DEG:g}° |
-| `trajectory.csv` | `t_s`, `x_m`, `z_m`, `theta_rad` | `ciliahop simulate`, {TRAJECTORY_DURATION_S:g} s at {TRAJECTORY_RATE_HZ:g} Hz | {noise} |
+{files}
 
 Lines starting with `#` are comments (read `pandas.read_csv(path, comment="#")`).
 

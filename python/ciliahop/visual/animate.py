@@ -274,7 +274,9 @@ class FrameRenderer:
             zorder=3,
         )
         ax.add_patch(self.body)
-        self.cilia = LineCollection(np.zeros((n, 2, 2)), linewidths=2.2, zorder=4, capstyle="round")
+        self.cilia = LineCollection(
+            [np.zeros((2, 2)) for _ in range(n)], linewidths=2.2, zorder=4, capstyle="round"
+        )
         ax.add_collection(self.cilia)
         self.root_dots = Line2D(
             [], [], linestyle="none", marker="o", markersize=font * 0.35, color="#34495e", zorder=5
@@ -600,7 +602,7 @@ class FrameRenderer:
         if self.force_bar is not None:
             moving += [self.force_bar, self.force_text]
         # drawn one by one, so in the order of their zorder as a full draw would
-        return sorted(moving, key=lambda a: a.get_zorder()) + [self.clock, self.cursor]
+        return [*sorted(moving, key=lambda a: a.get_zorder()), self.clock, self.cursor]
 
     def _blit(self) -> None:
         # Text is most of the drawing time: the legend, captions, strip chart and (with a fixed
@@ -681,7 +683,7 @@ class GifWriter:
     _TRANSPARENT = 255
 
     def __init__(self, path: Path, size_px: tuple[int, int], fps: float) -> None:
-        self.file = open(path, "wb")  # noqa: SIM115 - closed by close()
+        self.file = open(path, "wb")  # noqa: SIM115 - held open across frames, closed by close()
         self.size_px = size_px
         self.fps = fps
         self.count = 0
@@ -727,7 +729,7 @@ class GifWriter:
         while len(colours) < 3 * self._TRANSPARENT:
             colours += colours[:3]
         # the transparent slot holds a colour no frame uses, so quantize never picks it
-        self._palette_bytes = bytes(colours + [255, 0, 255])
+        self._palette_bytes = bytes([*colours, 255, 0, 255])
         self._palette = Image.new("P", (1, 1))
         self._palette.putpalette(self._palette_bytes)
         w, h = self.size_px

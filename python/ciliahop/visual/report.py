@@ -11,7 +11,6 @@ from __future__ import annotations
 import base64
 import dataclasses
 import html
-import math
 import os
 import re
 import tempfile
@@ -369,8 +368,8 @@ def write_report(
                     "energy",
                     folder / "energy.png",
                     (
-                        "Energy drawn from the supply and dissipated, the rotor's kinetic energy and "
-                        "the body's mechanical energy."
+                        "Energy drawn from the supply and dissipated, the rotor's kinetic energy "
+                        "and the body's mechanical energy."
                     ),
                 ),
             ]

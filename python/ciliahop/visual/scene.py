@@ -32,9 +32,9 @@ __all__ = [
     "deflections",
     "exaggerate",
     "force_columns",
-    "tip_columns",
     "roots",
     "scene",
+    "tip_columns",
     "tip_offsets",
     "vertical_excursion_m",
 ]
