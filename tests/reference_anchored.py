@@ -1,14 +1,14 @@
-"""Independent reference implementation of the anchored contact law (MODEL.md, "The anchored law").
+"""Independent reference of the anchored contact law (docs/model.md, "The anchored law").
 
-Nagaoka & Yoshida, IROS 2013, with the resolutions of MODEL.md and `contact.law = "anchored"`:
+Nagaoka & Yoshida, IROS 2013, with the resolutions of docs/model.md and `contact.law = "anchored"`:
 massless cilia whose tips anchor on the surface, each tip in one of the modes stick, slip
 forward, slip backward, jam (stuck with its force outside the friction cone) or air; the air
 phase relaxes in closed form; the start is the quasi-static equilibrium reached by a load ramp
 with a one-at-a-time active-set rule. Plain Python + NumPy + SciPy, written to be read and
-checked against MODEL.md, not to be fast. It does not use the ciliahop package and shares no
+checked against docs/model.md, not to be fast. It does not use the ciliahop package and shares no
 code with it.
 
-Equation numbers in comments are the paper's (eqs. 1-12). Sections of MODEL.md are quoted in
+Equation numbers in comments are the paper's (eqs. 1-12). Sections of docs/model.md are quoted in
 double quotes.
 
 Integration: SciPy's DOP853 is driven one step at a time. After every accepted step each mode's
@@ -26,7 +26,7 @@ State vector:
 I_M is a state only with an inductance (otherwise its slot holds the algebraic current). xi_i is
 the anchor of tip i; while the tip is in the air its slot is frozen and meaningless. The last
 five slots are energy quadratures, excluded from the error norm. An airborne cilium's shape is
-not in y: it is the closed form of MODEL.md from the lift-off time and shape kept per cilium.
+not in y: it is the closed form of docs/model.md from the lift-off time and shape kept per cilium.
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ COLUMNS = (
 )
 
 # Tip modes. A jam is a tip held stuck although its force is outside the cone ("Slip" in
-# MODEL.md: where the slip's denominator is not positive a massless tip cannot slide).
+# docs/model.md: where the slip's denominator is not positive a massless tip cannot slide).
 AIR, STICK, SLIP_FWD, SLIP_BWD, JAM = range(5)
 MODE_NAMES = ("air", "stick", "slip_forward", "slip_backward", "jam")
 
@@ -69,13 +69,14 @@ IX, IZ, ITH, IVX, IVZ, IW_BODY, IOM, IW, II = range(9)
 IXI = 9  # first anchor slot
 N_ENERGY = 5  # W_ecc, W_tau, D_dampers, D_friction, D_drag
 
-# Event thresholds (MODEL.md, "Events"): a function fires only when it falls below -eps.
+# Event thresholds (docs/model.md, "Events"): a function fires only when it falls below -eps.
 EPS_LENGTH = 1e-15  # m, the air mode's tip height
 EPS_FORCE = 1e-12  # N, cone margins and normal forces
 EPS_DENOM = 1e-12  # N s/m, the slip denominators D_f, D_b
 EPS_PRODUCT = 1e-14  # N^2 s/m, D * F_z of a jammed tip's slip
 
-# Numeric z0: tips within this distance of the surface start anchored (MODEL.md, "Initial state").
+# Numeric z0: tips within this distance of the surface start anchored (docs/model.md, "Initial
+# state").
 TOUCH_TOLERANCE = 1e-12  # m
 RAMP_STEPS = 50  # lambda = 1/50 ... 1
 
@@ -88,7 +89,8 @@ _EPS = np.finfo(float).eps
 
 
 def default_params():
-    """Table I of the paper with MODEL.md's resolutions, anchored law, isotropic tip friction."""
+    """Table I of the paper with the model page's resolutions, anchored law, isotropic tip
+    friction."""
     n = 8
     return {
         "body": {
@@ -153,7 +155,7 @@ def default_params():
 
 
 def mirror_params(params):
-    """The mirror image of a robot (MODEL.md, "Mirror symmetry" and the anchored law's).
+    """The mirror image of a robot (docs/model.md, "Mirror symmetry" and the anchored law's).
 
     angle -> 180 - angle, root_x -> -root_x, g_mx -> -g_mx, x0 -> -x0, theta0 -> -theta0,
     V -> -V, Omega0 -> pi - Omega0, slope -> -slope. The mirror follows
@@ -445,7 +447,7 @@ def slip_force_split(params, i, state, xi):
     tip = robot.surface(i, X, Z, th, vx, vz, thd, xi)
 
     def direct_force(xidot):
-        # The formulas of MODEL.md evaluated from scratch with ddot = Rdot - (xidot, 0).
+        # The formulas of docs/model.md evaluated from scratch with ddot = Rdot - (xidot, 0).
         Rx, Rz, Rdx, Rdz = robot.root(i, X, Z, th, vx, vz, thd)
         dx, dz = Rx - xi, Rz
         ddx, ddz = Rdx - xidot, Rdz
@@ -574,7 +576,7 @@ def _violations(robot, X, Z, th, anchors, prev_anchors, modes, forces, tol_f, to
 def _consistent_set(robot, lam, X, Z, th, anchors, modes):
     """The tip set at load fraction lam, from the previous step's set and anchors.
 
-    One tip changes at a time, the largest violation first (MODEL.md). A change that would
+    One tip changes at a time, the largest violation first (docs/model.md). A change that would
     leave every anchored tip sliding has no static solution (the body would be free to
     translate), so the wrong-way slide that set would reveal cannot be seen; it is passed
     through by sticking one sliding tip again, the one that has slid least first. Where the
@@ -647,7 +649,7 @@ def _consistent_set(robot, lam, X, Z, th, anchors, modes):
 
 
 def equilibrium_anchored(params):
-    """The quasi-static start of MODEL.md ("Initial state" under the anchored law).
+    """The quasi-static start of docs/model.md ("Initial state" under the anchored law).
 
     Lower the robot at x0, theta0 with undeformed cilia until the first tip touches; anchor
     each tip where it touches; ramp the gravity vector by lambda = 1/50 ... 1; at each lambda
@@ -1259,7 +1261,7 @@ class _Simulation:
             keep(self.record(sample_t[next_sample], y))
             next_sample += 1
 
-        # Energy audit (MODEL.md, "The energy audit").
+        # Energy audit (docs/model.md, "The energy audit").
         self.t_end, self.y_end = t, y
         loss_open = sum(
             self.air_energy[i] - self.cilium_elastic(i, t, y)

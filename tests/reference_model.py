@@ -1,6 +1,6 @@
 """Independent reference implementation of the ciliary micro-hopping model.
 
-Nagaoka & Yoshida, IROS 2013, with the resolutions of MODEL.md and the hybrid semantics of
+Nagaoka & Yoshida, IROS 2013, with the resolutions of docs/model.md and the hybrid semantics of
 docs/numerics.md. Plain Python + NumPy + SciPy, written to be read and checked against the
 paper, not to be fast. It does not use the ciliahop package.
 
@@ -67,7 +67,7 @@ _EPS = np.finfo(float).eps
 
 
 def default_params():
-    """Table I of the paper with the resolutions of MODEL.md, as a resolved parameter dict."""
+    """Table I of the paper with the resolutions of docs/model.md, as a resolved parameter dict."""
     n = 8
     return {
         "body": {
@@ -130,7 +130,7 @@ def default_params():
 
 
 def mirror_params(params):
-    """The mirror image of a robot (MODEL.md, "Mirror symmetry").
+    """The mirror image of a robot (docs/model.md, "Mirror symmetry").
 
     It follows (-X, Z, -theta, pi - Omega, -omega) of the original exactly.
     """

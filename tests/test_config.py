@@ -14,7 +14,7 @@ pytest.importorskip("ciliahop._core", reason="the compiled core is not built")
 from ciliahop import CiliahopError, ConfigError, Params, SimulationError, load_params
 from ciliahop.config import KEYS, PRESETS, parse_assignment, parse_assignments
 
-# MODEL.md's config table (Table I with its errata resolved) and the solver defaults.
+# The model page's config table (Table I with its errata resolved) and the solver defaults.
 TABLE_1 = {
     "body.mass_kg": 1.4,
     "body.inertia_kg_m2": 0.02,

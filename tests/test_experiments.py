@@ -169,7 +169,7 @@ def test_rest_state_carries_the_weight_component_normal_to_the_slope():
         assert state.normal_load_n == pytest.approx(
             weight_n * math.cos(math.radians(slope)), rel=1e-9
         )
-        # the slanted springs push forward by cot φ of the load (MODEL.md)
+        # the slanted springs push forward by cot φ of the load (docs/model.md)
         assert state.kappa == pytest.approx(1 / math.tan(math.radians(PHI_DEG)), rel=1e-4)
 
 

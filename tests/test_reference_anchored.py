@@ -1,4 +1,4 @@
-"""Checks of the independent reference of the anchored contact law against MODEL.md's figures,
+"""Checks of the independent reference of the anchored contact law against the model page's figures,
 closed forms and exact properties ("The anchored law", "The energy audit")."""
 
 import itertools
@@ -78,7 +78,8 @@ def test_refusals_name_the_key(change, key):
 
 
 def test_slip_force_is_affine_with_model_F1():
-    """F(xidot) = F0 + xidot F1, F1 = c_h cos psi* e_r - (c_phi sin psi*/h*^2) e_t (MODEL.md)."""
+    """F(xidot) = F0 + xidot F1, F1 = c_h cos psi* e_r - (c_phi sin psi*/h*^2) e_t
+    (docs/model.md)."""
     p = ra.default_params()
     c = p["cilia"]
     state = (0.0503, 0.0345 - 0.0006, 0.003, 0.0021, -0.0013, 0.41)
@@ -96,14 +97,14 @@ def test_slip_force_is_affine_with_model_F1():
     (fxp, fzp), (fxm, fzm) = force(d), force(-d)
     assert (fxp - fxm) / (2 * d) == pytest.approx(F1x, rel=1e-8)
     assert (fzp - fzm) / (2 * d) == pytest.approx(F1z, rel=1e-8)
-    # MODEL.md's closed form.
+    # The model page's closed form.
     hs = math.hypot(Rx - xi, Rz)
     psi = math.atan2(Rz, Rx - xi)
     ch, cp = c["damping_n_s_m"][i], c["rot_damping_n_m_s_rad"][i]
     er, et = np.array([math.cos(psi), math.sin(psi)]), np.array([-math.sin(psi), math.cos(psi)])
     F1 = ch * math.cos(psi) * er - cp * math.sin(psi) / hs**2 * et
     assert np.allclose([F1x, F1z], F1, rtol=1e-13, atol=0)
-    # The backward denominator D_b = F1_x - mu- F1_z in MODEL.md's form.
+    # The backward denominator D_b = F1_x - mu- F1_z in the model page's form.
     mu = 0.23
     Db = math.cos(psi) ** 2 * (
         ch * (1 - mu * math.tan(psi)) + cp / hs**2 * (math.tan(psi) ** 2 + mu * math.tan(psi))
@@ -161,7 +162,7 @@ def test_equilibrium_table1_eq7():
 
 
 def test_equilibrium_at_50_degrees_mixed_edges():
-    """MODEL.md: at 50 degrees tips 0-1 at the backward edge, 2 stuck, 3-7 forward."""
+    """docs/model.md: at 50 degrees tips 0-1 at the backward edge, 2 stuck, 3-7 forward."""
     p = ra.default_params()
     p["cilia"]["angle_deg"] = [50.0] * 8
     eq = ra.equilibrium_anchored(p)
@@ -210,7 +211,7 @@ def test_motor_off_rest_holds():
     assert np.all(r["contacts"] == 8)
     assert np.all(r["anchor_m"] == np.array(eq["anchors_m"]))
     # Unbounded steps ride the stability boundary: the rest holds to the error control's
-    # scale (rtol |X| about 5e-12 m), MODEL.md's "<= 1e-12 m and 1e-10 rad".
+    # scale (rtol |X| about 5e-12 m), the model page's "<= 1e-12 m and 1e-10 rad".
     p["solver"]["max_step_s"] = math.inf
     r = ra.simulate_anchored_reference(p, 5.0, rate_hz=10.0)
     assert np.max(np.abs(r["x_m"] - eq["x_m"])) < 1e-12

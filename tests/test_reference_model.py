@@ -49,7 +49,7 @@ def test_default_params_table1():
     assert all(z == -0.02 for z in p["cilia"]["root_z_m"])
     assert p["motor"]["duty"] == [[0.0, 1.0]]
     assert p["body"]["z0_m"] == "equilibrium"
-    # No-load speed V / K_E and mechanical time constant of MODEL.md.
+    # No-load speed V / K_E and mechanical time constant of docs/model.md.
     m, tau = _motor_constants(p)
     assert m["supply_voltage_v"] / m["back_emf_v_s_rad"] == pytest.approx(885.0, rel=1e-3)
     assert tau == pytest.approx(0.029, rel=0.02)
@@ -224,7 +224,7 @@ def test_motor_off_creep_from_equilibrium():
     t = r["t_s"][1:]
     dx = r["x_m"][1:] - p["body"]["x0_m"]
     rel = np.abs(dx / (0.5 * a * t**2) - 1.0)
-    # MODEL.md bounds the effect of the theta wobble by about 1e-3; it is 6e-7 at 2 s.
+    # docs/model.md bounds the effect of the theta wobble by about 1e-3; it is 6e-7 at 2 s.
     assert rel[-1] < 1e-4
     assert np.max(rel[t >= 0.5]) < 1e-4
     assert np.max(np.abs(r["theta_rad"])) < 2e-6  # small wobble

@@ -1,5 +1,5 @@
 """The animation and the report: frames put the cilia tips where eq. 4 and the deflections of
-MODEL.md put them, animations have the frames and size asked for, a run saved as Parquet reads
+docs/model.md put them, animations have the frames and size asked for, a run saved as Parquet reads
 back, bad input is refused in one line, and the report opens in headless Chromium with its
 figures and animation showing."""
 
@@ -60,7 +60,7 @@ def eq4_tips(params, x, z, theta):
 
 
 def deflected_tips(params, x, z, theta):
-    """The drawn tip of MODEL.md: in contact (p_iz ≤ 0) root − h*(cos(θ+φ*), sin(θ+φ*)) with
+    """The drawn tip of docs/model.md: in contact (p_iz ≤ 0) root − h*(cos(θ+φ*), sin(θ+φ*)) with
     h* = h + p_iz sin(θ+φ), φ* = φ + p_iz cos(θ+φ)/h; in the air eq. 4's tip."""
     cilia = params.to_core_dict()["cilia"]
     undeformed = eq4_tips(params, x, z, theta)

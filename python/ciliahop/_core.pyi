@@ -1,6 +1,6 @@
 """Type stub of the compiled core (`ciliahop._core`), built from crates/ciliahop-py.
 
-Parameters arrive as a *resolved* nested dict: every section of MODEL.md's config table, every
+Parameters arrive as a *resolved* nested dict: every section of the model page's config table, every
 per-cilium field a list of length `cilia.count`, the duty a list of `[t_s, duty]` points (a
 constant duty is `[[0.0, d]]`), and a `solver` section. `ciliahop.config` builds it; users call
 `ciliahop.simulate`, not this module.

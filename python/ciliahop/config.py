@@ -1,6 +1,6 @@
 """Parameters of the robot and the solver: presets, TOML config files, overrides and validation.
 
-The key names, units and defaults are those of the config table in MODEL.md (Table I of
+The key names, units and defaults are those of the config table in docs/model.md (Table I of
 Nagaoka & Yoshida, IROS 2013, with its errata resolved). Values are resolved in layers, each
 replacing the keys it names:
 
@@ -288,7 +288,7 @@ class _Section(BaseModel):
 
 
 # ---------------------------------------------------------------------------------------------
-# The sections of MODEL.md's config table.
+# The sections of the model page's config table.
 
 
 class BodySection(_Section):
@@ -391,7 +391,7 @@ class MotorSection(_Section):
     """Eccentric mass m (kg). Table I: 0.0012 kg. 0 switches the centrifugal force off."""
 
     eccentric_radius_m: NonNegative = _field(0.003, "m", "r_e")
-    """Eccentricity r_e of the mass (m). Not in Table I: 3 mm assumed (MODEL.md)."""
+    """Eccentricity r_e of the mass (m). Not in Table I: 3 mm assumed (docs/model.md)."""
 
     shaft_offset_m: NonNegative = _field(0.003, "m", "r_m")
     """Distance r_m from the centre of mass to the motor shaft (m). Table I: 0.003 m. Used only
@@ -527,7 +527,7 @@ KEYS: tuple[str, ...] = tuple(
 
 
 def default_root_x_m(count: int) -> list[float]:
-    """r_ix = 0.035 − 0.01 i m for i = 0…count−1 (MODEL.md: symmetric about the centre of mass
+    """r_ix = 0.035 − 0.01 i m for i = 0…count−1 (docs/model.md: symmetric about the centre of mass
     for 8 bundles). Computed in millimetres so that each value is the double nearest to its
     decimal (0.025, not 0.025000000000000001)."""
     return [(35 - 10 * i) / 1000 for i in range(count)]

@@ -1,6 +1,6 @@
 //! Resolved model parameters: immutable data, SI units in every name.
 //!
-//! Defaults are Table I of the paper with MODEL.md's errata and missing values resolved
+//! Defaults are Table I of the paper with the model page's errata and missing values resolved
 //! (`Params::table1`). Validation here is a second line of defence; the Python front refuses
 //! bad configs first, naming the config key.
 
@@ -12,7 +12,7 @@ pub const MAX_CILIA: usize = 64;
 /// Where the body starts vertically.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum InitialHeight {
-    /// Σ F_iz = M g at θ = θ0 with all rates zero (MODEL.md's default).
+    /// Σ F_iz = M g at θ = θ0 with all rates zero (the model page's default).
     Equilibrium,
     /// A literal Z_G0 (m); Table I prints 0.0345.
     Fixed(f64),
@@ -64,7 +64,7 @@ impl Cilium {
         let angle_rad = angle_deg.to_radians();
         let (sin_angle, cos_angle) = angle_rad.sin_cos();
         let tan_angle = sin_angle / cos_angle;
-        // Eq. 7 with the fixed cilia angle φ_i (MODEL.md).
+        // Eq. 7 with the fixed cilia angle φ_i (docs/model.md).
         let mu_forward = friction_mu0 / (1.0 + friction_mu0 * tan_angle);
         let mu_backward = friction_mu0 / (1.0 - friction_mu0 * tan_angle);
         Cilium {
@@ -201,7 +201,7 @@ pub struct Contact {
 }
 
 impl Contact {
-    /// The anchored law with isotropic tip friction (MODEL.md's default).
+    /// The anchored law with isotropic tip friction (the model page's default).
     pub fn anchored() -> Self {
         Contact {
             law: ContactLawKind::Anchored,
@@ -299,7 +299,7 @@ impl Params {
         p
     }
 
-    /// Table I with MODEL.md's resolutions and the anchored law: roots at r_iz = −0.02 m,
+    /// Table I with the model page's resolutions and the anchored law: roots at r_iz = −0.02 m,
     /// r_ix = 0.035 − 0.01 i (i = 0..7), K_τ = K_E, r_e = 3 mm, 3 V supply at full duty,
     /// equilibrium start.
     pub fn table1() -> Self {
@@ -498,7 +498,7 @@ mod tests {
         for (r, want) in roots.iter().zip([0.035, 0.025, 0.015, 0.005, -0.005, -0.015, -0.025, -0.035]) {
             assert!((r - want).abs() < 1e-15);
         }
-        // MODEL.md: μ+ ≈ 0.141, μ− ≈ 0.625 at 70°.
+        // docs/model.md: μ+ ≈ 0.141, μ− ≈ 0.625 at 70°.
         assert!((p.cilia[0].mu_forward - 0.1411).abs() < 1e-3);
         assert!((p.cilia[0].mu_backward - 0.6248).abs() < 1e-3);
     }

@@ -249,7 +249,7 @@ fn the_rest_exists_over_the_range_of_angles_and_matches_the_documented_set_at_50
         let s = start::anchored_equilibrium(&at_angle(angle)).unwrap_or_else(|e| panic!("{angle}°: {e}"));
         assert!(s.residual < 1e-12, "{angle}°: residual {}", s.residual);
     }
-    // MODEL.md: at 50°, tips 0-1 at the backward edge, 2 stuck, 3-7 forward.
+    // docs/model.md: at 50°, tips 0-1 at the backward edge, 2 stuck, 3-7 forward.
     let s = start::anchored_equilibrium(&at_angle(50.0)).unwrap();
     use mode_code::*;
     assert_eq!(

@@ -121,7 +121,7 @@ fn motor_off_creep_is_uniformly_accelerated() {
     let mut p = Params::paper();
     p.motor.supply_voltage_v = 0.0;
     let z0 = printed::equilibrium_height_m(&p).unwrap();
-    // The closed form of MODEL.md: a = (Σ F_ix − μ+ Σ F_iz) / M from the static forces.
+    // The closed form of docs/model.md: a = (Σ F_ix − μ+ Σ F_iz) / M from the static forces.
     let pose = cilia::Pose {
         x_m: 0.0,
         z_m: z0,
@@ -174,7 +174,7 @@ fn drop_contact_time_matches_free_fall() {
     assert!((first.t_s - exact).abs() <= 2e-12, "contact at {} s, free fall {} s", first.t_s, exact);
 }
 
-/// MODEL.md's mirror: 180° − φ, root_x → −root_x, g_mx → −g_mx, x0 → −x0, θ0 → −θ0, V → −V, Ω0 → π − Ω0.
+/// The model page's mirror: 180° − φ, root_x → −root_x, g_mx → −g_mx, x0 → −x0, θ0 → −θ0, V → −V, Ω0 → π − Ω0.
 fn mirrored(p: &Params) -> Params {
     let mut m = p.clone();
     m.cilia = p
@@ -317,7 +317,7 @@ fn equilibrium_height_carries_the_weight_to_the_last_bit() {
     let below = printed::static_normal_force_n(&p, f64::from_bits(z.to_bits() - 1), 0.0);
     let above = printed::static_normal_force_n(&p, f64::from_bits(z.to_bits() + 1), 0.0);
     assert!((force - weight).abs() <= (below - force).abs().max((above - force).abs()));
-    // MODEL.md: Z ≈ 0.035 m just touches; the weight presses in by ≈ 2.5 µm.
+    // docs/model.md: Z ≈ 0.035 m just touches; the weight presses in by ≈ 2.5 µm.
     assert!((z - 0.034997444682).abs() < 1e-11, "{z}");
 }
 

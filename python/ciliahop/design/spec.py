@@ -52,7 +52,7 @@ __all__ = [
 
 SAMPLING_METHODS = ("grid", "random", "lhs", "sobol")
 
-# the config keys eq. 7 couples: μ0·|tanφ| < 1 (MODEL.md)
+# the config keys eq. 7 couples: μ0·|tanφ| < 1 (docs/model.md)
 ANGLE_KEY = "cilia.angle_deg"
 MU0_KEY = "cilia.friction_mu0"
 

@@ -2,7 +2,7 @@
 of NumPy arrays, with no drawing in them, so that every point drawn can be tested against the
 paper's equations.
 
-World frame (MODEL.md): X along the surface, Z its outward normal, the surface at Z = 0, θ the
+World frame (docs/model.md): X along the surface, Z its outward normal, the surface at Z = 0, θ the
 body pitch counter-clockwise. All lengths in m, angles in rad, forces in N.
 
 Hops are micrometres against a body of centimetres, so a frame may exaggerate vertical motion:
@@ -197,7 +197,7 @@ def tip_offsets(robot: Robot, theta_rad: float) -> tuple[Array, Array]:
 
 def deflections(robot: Robot, z_m: float, theta_rad: float) -> tuple[Array, Array, Array]:
     """The undeformed tip heights p_iz (eq. 4) and the deflected lengths h*_i and angles φ*_i
-    of MODEL.md (eq. 6's equivalent deformation): for p_iz ≤ 0, h* = h + p_iz sin(θ+φ) and
+    of docs/model.md (eq. 6's equivalent deformation): for p_iz ≤ 0, h* = h + p_iz sin(θ+φ) and
     φ* = φ + p_iz cos(θ+φ)/h; a cilium in the air keeps h and φ.
 
     Returns:

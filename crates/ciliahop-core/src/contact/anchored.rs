@@ -9,7 +9,7 @@ use crate::model::cilia::{self, AnchoredShape, Pose};
 use crate::model::{BodyLoad, Model, BASE};
 use crate::params::{Cilium, Params, TipFriction};
 
-/// A switch leaves the new mode's functions at 0; they fire below −ε (MODEL.md): lengths,
+/// A switch leaves the new mode's functions at 0; they fire below −ε (docs/model.md): lengths,
 /// forces, and the slip denominators relative to the dampers.
 pub const EPS_M: f64 = 1e-15;
 pub const EPS_N: f64 = 1e-12;
@@ -152,7 +152,7 @@ impl AnchoredLaw {
         cilia::anchored_shape(c, pose, root, anchor_m, surface.height_m(anchor_m))
     }
 
-    /// ξ̇ and the slip denominator D of a sliding tip (MODEL.md): F_x = ∓μ F_z on the edge.
+    /// ξ̇ and the slip denominator D of a sliding tip (docs/model.md): F_x = ∓μ F_z on the edge.
     #[inline]
     fn slip_rate(&self, i: usize, mode: TipMode, s: &AnchoredShape) -> (f64, f64) {
         match mode {
@@ -263,7 +263,7 @@ impl AnchoredLaw {
         }
     }
 
-    /// The mode of a tip on the surface whose stuck force is F⁰ (MODEL.md's rule): stick inside
+    /// The mode of a tip on the surface whose stuck force is F⁰ (the model page's rule): stick inside
     /// the cone (within ε of an edge counts), else the slip that the dampers allow with F_z ≥ 0
     /// (both: the direction `prefer`), else lift-off when F⁰ pulls, else a jam.
     fn classify(&self, i: usize, s: &AnchoredShape, prefer: f64) -> TipMode {

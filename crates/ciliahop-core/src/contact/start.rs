@@ -1,4 +1,4 @@
-//! The initial state (MODEL.md, "The initial state"): X_G0, θ0, rest, Ω0, ω = 0, and Z_G0 either
+//! The initial state (docs/model.md, "The initial state"): X_G0, θ0, rest, Ω0, ω = 0, and Z_G0 either
 //! given or the law's equilibrium. For the anchored law the equilibrium is quasi-static and
 //! path-dependent: lower the robot until the tips touch, anchor them, and ramp the load.
 
@@ -27,7 +27,7 @@ pub struct StartReport {
 
 /// Tolerance within which a tip counts as touching the surface at a numeric start (m).
 const TOUCH_M: f64 = 1e-12;
-/// Load steps of the ramp (MODEL.md: λ = 1/50 … 1).
+/// Load steps of the ramp (docs/model.md: λ = 1/50 … 1).
 const RAMP_STEPS: usize = 50;
 
 /// The state vector at t = 0 and the report; sets the law's initial modes.
@@ -356,7 +356,7 @@ impl Ramp<'_> {
     }
 
     /// Change one tip at a time, the largest violation first, until the set is consistent
-    /// (MODEL.md). A change that leaves no tip stuck (the body would be free to slide) passes
+    /// (docs/model.md). A change that leaves no tip stuck (the body would be free to slide) passes
     /// instead through re-sticking the sliding tip that moved least; a set without a static
     /// solution is backed out of, and the next violation is tried.
     fn consistent_set(&self, rest: &mut Vec<Rest>, xi: &mut Vec<f64>, start: [f64; 3]) -> Option<(f64, f64, f64, f64)> {
@@ -426,7 +426,7 @@ impl Ramp<'_> {
     }
 }
 
-/// The quasi-static rest of MODEL.md under the anchored law.
+/// The quasi-static rest of docs/model.md under the anchored law.
 pub fn anchored_equilibrium(params: &Params) -> Result<StartReport, InvalidParameter> {
     let b = &params.body;
     let n = params.cilia.len();

@@ -112,7 +112,7 @@ impl<'a> Model<'a> {
 
         let (st, ct) = (pose.sin_theta, pose.cos_theta);
         let (gx, gz) = (p.motor.force_point_x_m, p.motor.force_point_z_m);
-        // The motor's force point, its arm rotated with the body (eq. 3 as MODEL.md reads it).
+        // The motor's force point, its arm rotated with the body (eq. 3 as docs/model.md reads it).
         let (arm_x, arm_z) = (gx * ct - gz * st, gx * st + gz * ct);
         let mut load = BodyLoad {
             force_x_n: mo.force_x_n + body.mass_kg * self.gravity_m_s2[0],

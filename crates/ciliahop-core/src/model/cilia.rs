@@ -74,7 +74,7 @@ pub fn contact_force(c: &Cilium, pose: &Pose, tip: &Tip) -> ContactForce {
     let p = tip.pz_m;
     let (s, co) = (tip.sin_tilt, tip.cos_tilt);
     let w = pose.theta_dot_rad_s;
-    // Equivalent deformation h* and rotation φ* and their rates (MODEL.md; the damper acts on ḣ*).
+    // Equivalent deformation h* and rotation φ* and their rates (docs/model.md; the damper acts on ḣ*).
     let h_star = c.length_m + p * s;
     let phi_shift = p * co / c.length_m; // φ* − φ
     let h_star_dot = tip.vz_m_s * s + p * co * w;
@@ -260,7 +260,7 @@ mod tests {
         let s = 70f64.to_radians().sin();
         let fz_spring = 2e3 * 1e-6 * s * s;
         assert!((f.fz_n - fz_spring).abs() / fz_spring < 1e-3, "{} vs {}", f.fz_n, fz_spring);
-        // x-component of the slanted spring: cot φ of the normal one (MODEL.md's 0.36).
+        // x-component of the slanted spring: cot φ of the normal one (the model page's 0.36).
         assert!((f.fx_n / f.fz_n - 1.0 / 70f64.to_radians().tan()).abs() < 1e-3);
     }
 }
