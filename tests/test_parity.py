@@ -12,9 +12,13 @@ import pytest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-import reference_model as rm  # noqa: E402
+import reference_model as rm
 
 DURATION_S = 5.0
+# The stick phases under Earth gravity switch thousands of times a second and the reference
+# steps through every switch in Python (about 57 s for 5 s): 2 s hold 5,000 slip and stick
+# events and already reach the largest differences of the 5 s run.
+DURATIONS_S = {"earth gravity, stick phases": 2.0}
 RATE_HZ = 200.0
 TIGHT = {"solver.rtol": 1e-10, "solver.atol": 1e-13}
 
@@ -42,23 +46,29 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("overrides", CASES.values(), ids=CASES.keys())
-def test_core_matches_the_reference(overrides):
+@pytest.mark.parametrize("case", CASES.keys())
+def test_core_matches_the_reference(case):
+    overrides = CASES[case]
+    duration_s = DURATIONS_S.get(case, DURATION_S)
     result = ciliahop.simulate(
-        DURATION_S, preset="paper", overrides={**overrides, **TIGHT}, rate_hz=RATE_HZ
+        duration_s, preset="paper", overrides={**overrides, **TIGHT}, rate_hz=RATE_HZ
     )
     info: dict = {}
     reference = rm.simulate_reference(
-        result.params.to_core_dict(), DURATION_S, rate_hz=RATE_HZ, info=info
+        result.params.to_core_dict(), duration_s, rate_hz=RATE_HZ, info=info
     )
     assert len(reference["t_s"]) == len(result)
     np.testing.assert_array_equal(reference["t_s"], result["t_s"])
-    for name, tolerance in [("x_m", 1e-6), ("z_m", 1e-6), ("theta_rad", 1e-6)]:
+    # Observed over these cases at most 6.2e-10 m (X), 7.5e-11 m (Z) and 1.3e-9 rad (θ), all
+    # three in the smooth-friction case (the others 4e-11 m and 1.2e-9 rad and below): the
+    # bounds are about ten times that.
+    for name, tolerance in [("x_m", 1e-8), ("z_m", 1e-9), ("theta_rad", 2e-8)]:
         error = np.max(np.abs(reference[name] - result[name]))
         assert error < tolerance, f"{name}: {error:.3e}"
-    # The motor is decoupled from the contacts: it agrees far more closely.
+    # The motor is decoupled from the contacts: observed at most 2.3e-6 rad/s (with the
+    # inductance and the duty ramp; 4e-12 rad/s elsewhere) of about 885 rad/s.
     speed_error = np.max(np.abs(reference["motor_speed_rad_s"] - result["motor_speed_rad_s"]))
-    assert speed_error < 1e-7 * 885.0
+    assert speed_error < 3e-5
     np.testing.assert_array_equal(reference["contacts"], result["contacts"])
     # The same touch-downs and lift-offs at the same times. (Slip and stick switches are not
     # compared one by one: when the tips of a group reach zero slip within round-off of each

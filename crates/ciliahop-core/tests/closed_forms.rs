@@ -453,13 +453,15 @@ fn accelerations_are_the_derivatives_of_the_velocities() {
 
 #[test]
 fn default_tolerances_are_within_the_documented_accuracy_over_ten_seconds() {
-    // X, Z within 1e-6 m and θ within 1e-5 rad of a converged solution (docs/numerics.md).
+    // docs/numerics.md promises X, Z within 1e-6 m and θ within 1e-5 rad of a converged
+    // solution; observed 2.8e-10 m (X), 2.6e-10 m (Z) and 5.5e-9 rad (θ): the bounds are about
+    // ten times that, so that a loss of accuracy shows long before the promise is broken.
     let p = Params::paper();
     let mut converged = p.clone();
     converged.solver.rtol = 1e-12;
     converged.solver.atol = 1e-15;
     let (a, b) = (run(&p, 10.0, 100.0), run(&converged, 10.0, 100.0));
-    for (name, tolerance) in [("x_m", 1e-6), ("z_m", 1e-6), ("theta_rad", 1e-5)] {
+    for (name, tolerance) in [("x_m", 3e-9), ("z_m", 3e-9), ("theta_rad", 6e-8)] {
         let worst = col(&a, name).iter().zip(col(&b, name)).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
         assert!(worst < tolerance, "{name}: {worst:e}");
     }
