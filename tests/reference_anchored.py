@@ -1,14 +1,14 @@
-"""Independent reference implementation of the anchored contact law (MODEL.md, "The anchored law").
+"""Independent reference of the anchored contact law (docs/model.md, "The anchored law").
 
-Nagaoka & Yoshida, IROS 2013, with the resolutions of MODEL.md and `contact.law = "anchored"`:
+Nagaoka & Yoshida, IROS 2013, with the resolutions of docs/model.md and `contact.law = "anchored"`:
 massless cilia whose tips anchor on the surface, each tip in one of the modes stick, slip
 forward, slip backward, jam (stuck with its force outside the friction cone) or air; the air
 phase relaxes in closed form; the start is the quasi-static equilibrium reached by a load ramp
 with a one-at-a-time active-set rule. Plain Python + NumPy + SciPy, written to be read and
-checked against MODEL.md, not to be fast. It does not use the ciliahop package and shares no
+checked against docs/model.md, not to be fast. It does not use the ciliahop package and shares no
 code with it.
 
-Equation numbers in comments are the paper's (eqs. 1-12). Sections of MODEL.md are quoted in
+Equation numbers in comments are the paper's (eqs. 1-12). Sections of docs/model.md are quoted in
 double quotes.
 
 Integration: SciPy's DOP853 is driven one step at a time. After every accepted step each mode's
@@ -26,7 +26,7 @@ State vector:
 I_M is a state only with an inductance (otherwise its slot holds the algebraic current). xi_i is
 the anchor of tip i; while the tip is in the air its slot is frozen and meaningless. The last
 five slots are energy quadratures, excluded from the error norm. An airborne cilium's shape is
-not in y: it is the closed form of MODEL.md from the lift-off time and shape kept per cilium.
+not in y: it is the closed form of docs/model.md from the lift-off time and shape kept per cilium.
 """
 
 from __future__ import annotations
@@ -60,24 +60,25 @@ COLUMNS = (
 )
 
 # Tip modes. A jam is a tip held stuck although its force is outside the cone ("Slip" in
-# MODEL.md: where the slip's denominator is not positive a massless tip cannot slide).
+# docs/model.md: where the slip's denominator is not positive a massless tip cannot slide).
 AIR, STICK, SLIP_FWD, SLIP_BWD, JAM = range(5)
 MODE_NAMES = ("air", "stick", "slip_forward", "slip_backward", "jam")
 
 # State layout (see the module docstring).
 IX, IZ, ITH, IVX, IVZ, IW_BODY, IOM, IW, II = range(9)
-IXI = 9                      # first anchor slot
-N_ENERGY = 5                 # W_ecc, W_tau, D_dampers, D_friction, D_drag
+IXI = 9  # first anchor slot
+N_ENERGY = 5  # W_ecc, W_tau, D_dampers, D_friction, D_drag
 
-# Event thresholds (MODEL.md, "Events"): a function fires only when it falls below -eps.
-EPS_LENGTH = 1e-15           # m, the air mode's tip height
-EPS_FORCE = 1e-12            # N, cone margins and normal forces
-EPS_DENOM = 1e-12            # N s/m, the slip denominators D_f, D_b
-EPS_PRODUCT = 1e-14          # N^2 s/m, D * F_z of a jammed tip's slip
+# Event thresholds (docs/model.md, "Events"): a function fires only when it falls below -eps.
+EPS_LENGTH = 1e-15  # m, the air mode's tip height
+EPS_FORCE = 1e-12  # N, cone margins and normal forces
+EPS_DENOM = 1e-12  # N s/m, the slip denominators D_f, D_b
+EPS_PRODUCT = 1e-14  # N^2 s/m, D * F_z of a jammed tip's slip
 
-# Numeric z0: tips within this distance of the surface start anchored (MODEL.md, "Initial state").
-TOUCH_TOLERANCE = 1e-12      # m
-RAMP_STEPS = 50              # lambda = 1/50 ... 1
+# Numeric z0: tips within this distance of the surface start anchored (docs/model.md, "Initial
+# state").
+TOUCH_TOLERANCE = 1e-12  # m
+RAMP_STEPS = 50  # lambda = 1/50 ... 1
 
 _EPS = np.finfo(float).eps
 
@@ -88,7 +89,8 @@ _EPS = np.finfo(float).eps
 
 
 def default_params():
-    """Table I of the paper with MODEL.md's resolutions, anchored law, isotropic tip friction."""
+    """Table I of the paper with the model page's resolutions, anchored law, isotropic tip
+    friction."""
     n = 8
     return {
         "body": {
@@ -153,7 +155,7 @@ def default_params():
 
 
 def mirror_params(params):
-    """The mirror image of a robot (MODEL.md, "Mirror symmetry" and the anchored law's).
+    """The mirror image of a robot (docs/model.md, "Mirror symmetry" and the anchored law's).
 
     angle -> 180 - angle, root_x -> -root_x, g_mx -> -g_mx, x0 -> -x0, theta0 -> -theta0,
     V -> -V, Omega0 -> pi - Omega0, slope -> -slope. The mirror follows
@@ -193,11 +195,15 @@ class _Robot:
         if law != "anchored":
             raise ValueError(f"contact.law = {law!r}: this reference implements 'anchored' only")
         if con.get("friction_law", "coulomb") != "coulomb":
-            raise ValueError("contact.friction_law = 'smooth' is a printed-law option; "
-                             "the anchored law has Coulomb friction only")
+            raise ValueError(
+                "contact.friction_law = 'smooth' is a printed-law option; "
+                "the anchored law has Coulomb friction only"
+            )
         if not con.get("unilateral", True):
-            raise ValueError("contact.unilateral = false is a printed-law option; "
-                             "the anchored law's contact is unilateral")
+            raise ValueError(
+                "contact.unilateral = false is a printed-law option; "
+                "the anchored law's contact is unilateral"
+            )
         self.tip_friction = con.get("tip_friction", "isotropic")
         if self.tip_friction not in ("isotropic", "eq7"):
             raise ValueError(f"contact.tip_friction = {self.tip_friction!r}")
@@ -287,13 +293,14 @@ class _Robot:
         V = self.voltage(t)
         if self.L > 0.0:
             I = y[II]
-            I_dot = (V - self.R * I - self.KE * w) / self.L            # eq. 10
+            I_dot = (V - self.R * I - self.KE * w) / self.L  # eq. 10
         else:
-            I = (V - self.KE * w) / self.R                             # eq. 11 (L_M = 0)
+            I = (V - self.KE * w) / self.R  # eq. 11 (L_M = 0)
             I_dot = 0.0
-        tau_r = (self.m * self.g * self.re * math.cos(Om + th - self.slope)
-                 if self.gravity_load else 0.0)
-        w_dot = (self.Kt * I - self.nu * w - tau_r) / self.JM          # eq. 9
+        tau_r = (
+            self.m * self.g * self.re * math.cos(Om + th - self.slope) if self.gravity_load else 0.0
+        )
+        w_dot = (self.Kt * I - self.nu * w - tau_r) / self.JM  # eq. 9
         if self.reaction == "physical":
             tau_m = self.Kt * I - self.nu * w
         elif self.reaction == "paper":
@@ -329,7 +336,7 @@ class _Robot:
         Rx, Rz, Rdx, Rdz = self.root(i, X, Z, th, vx, vz, thd)
         dx, dz = Rx - xi, Rz
         hs = math.hypot(dx, dz)
-        erx, erz = dx / hs, dz / hs                 # e_r = (cos psi*, sin psi*)
+        erx, erz = dx / hs, dz / hs  # e_r = (cos psi*, sin psi*)
         psi = math.atan2(dz, dx)
         phis = psi - th
         # Rates with xidot = 0.
@@ -392,21 +399,35 @@ class _Robot:
 
     def elastic(self, i, hs, phis):
         """Elastic energy of one cilium, 1/2 k_h (h - h*)^2 + 1/2 k_phi (phi - phi*)^2."""
-        return (0.5 * self.kh[i] * (self.h[i] - hs) ** 2
-                + 0.5 * self.kp[i] * (self.phi[i] - phis) ** 2)
+        return (
+            0.5 * self.kh[i] * (self.h[i] - hs) ** 2 + 0.5 * self.kp[i] * (self.phi[i] - phis) ** 2
+        )
 
     def undeformed_tip(self, i, X, Z, th):
         """Eq. 4: the tip of an undeformed cilium."""
         Rx, Rz, _, _ = self.root(i, X, Z, th, 0.0, 0.0, 0.0)
-        return (Rx - self.h[i] * math.cos(th + self.phi[i]),
-                Rz - self.h[i] * math.sin(th + self.phi[i]))
+        return (
+            Rx - self.h[i] * math.cos(th + self.phi[i]),
+            Rz - self.h[i] * math.sin(th + self.phi[i]),
+        )
 
 
 class _Tip:
     """Shape and force split of an anchored tip (see _Robot.surface)."""
 
-    __slots__ = ("xi", "hs", "phis", "erx", "erz", "hs_dot0", "phis_dot0",
-                 "F0x", "F0z", "F1x", "F1z")
+    __slots__ = (
+        "F0x",
+        "F0z",
+        "F1x",
+        "F1z",
+        "erx",
+        "erz",
+        "hs",
+        "hs_dot0",
+        "phis",
+        "phis_dot0",
+        "xi",
+    )
 
     def __init__(self, xi, hs, phis, erx, erz, hs_dot0, phis_dot0, F0x, F0z, F1x, F1z):
         self.xi, self.hs, self.phis = xi, hs, phis
@@ -426,7 +447,7 @@ def slip_force_split(params, i, state, xi):
     tip = robot.surface(i, X, Z, th, vx, vz, thd, xi)
 
     def direct_force(xidot):
-        # The formulas of MODEL.md evaluated from scratch with ddot = Rdot - (xidot, 0).
+        # The formulas of docs/model.md evaluated from scratch with ddot = Rdot - (xidot, 0).
         Rx, Rz, Rdx, Rdz = robot.root(i, X, Z, th, vx, vz, thd)
         dx, dz = Rx - xi, Rz
         ddx, ddz = Rdx - xidot, Rdz
@@ -466,14 +487,13 @@ def _static_residual(robot, lam, X, Z, th, anchors, modes):
     forces = _static_forces(robot, X, Z, th, anchors, modes)
     gx = lam * robot.M * robot.g * math.sin(robot.slope)
     gz = -lam * robot.M * robot.g * math.cos(robot.slope)
-    r = [gx + sum(f[0] for f in forces), gz + sum(f[1] for f in forces),
-         sum(f[2] for f in forces)]
+    r = [gx + sum(f[0] for f in forces), gz + sum(f[1] for f in forces), sum(f[2] for f in forces)]
     for i in range(robot.n):
         Fx, Fz, _ = forces[i]
         if modes[i] == SLIP_FWD:
-            r.append(Fx + robot.mup[i] * Fz)          # on the forward edge: F_x = -mu+ F_z
+            r.append(Fx + robot.mup[i] * Fz)  # on the forward edge: F_x = -mu+ F_z
         elif modes[i] == SLIP_BWD:
-            r.append(Fx - robot.mum[i] * Fz)          # on the backward edge: F_x = mu- F_z
+            r.append(Fx - robot.mum[i] * Fz)  # on the backward edge: F_x = mu- F_z
     return np.array(r), forces
 
 
@@ -496,7 +516,7 @@ def _solve_static(robot, lam, X, Z, th, anchors, modes):
     def residual(u):
         Xu, Zu, thu, au = unpack(u)
         r, _ = _static_residual(robot, lam, Xu, Zu, thu, au, modes)
-        r[2] /= length                                 # torque as a force
+        r[2] /= length  # torque as a force
         return r
 
     m = 3 + len(sliding)
@@ -534,21 +554,21 @@ def _violations(robot, X, Z, th, anchors, prev_anchors, modes, forces, tol_f, to
         mode = modes[i]
         if mode == AIR:
             _, Tz = robot.undeformed_tip(i, X, Z, th)
-            if Tz < -tol_l:                          # a free tip below the surface
+            if Tz < -tol_l:  # a free tip below the surface
                 out.append((robot.kh[i] * -Tz, i, STICK))
             continue
         if mode == STICK:
             # Outside the cone (under tension it is outside both edges: the larger counts).
-            fwd = -(Fx + robot.mup[i] * Fz)          # beyond the forward edge
-            bwd = Fx - robot.mum[i] * Fz             # beyond the backward edge
+            fwd = -(Fx + robot.mup[i] * Fz)  # beyond the forward edge
+            bwd = Fx - robot.mum[i] * Fz  # beyond the backward edge
             if max(fwd, bwd) > tol_f:
                 out.append((fwd, i, SLIP_FWD) if fwd >= bwd else (bwd, i, SLIP_BWD))
         else:
             dxi = anchors[i] - prev_anchors[i]
             sign = 1.0 if mode == SLIP_FWD else -1.0
-            if Fz < -tol_f:                          # a sliding tip under tension comes free
+            if Fz < -tol_f:  # a sliding tip under tension comes free
                 out.append((-Fz, i, AIR))
-            elif sign * dxi < -tol_l:                # the anchor moved the wrong way
+            elif sign * dxi < -tol_l:  # the anchor moved the wrong way
                 out.append((robot.kh[i] * abs(dxi), i, STICK))
     return out
 
@@ -556,7 +576,7 @@ def _violations(robot, X, Z, th, anchors, prev_anchors, modes, forces, tol_f, to
 def _consistent_set(robot, lam, X, Z, th, anchors, modes):
     """The tip set at load fraction lam, from the previous step's set and anchors.
 
-    One tip changes at a time, the largest violation first (MODEL.md). A change that would
+    One tip changes at a time, the largest violation first (docs/model.md). A change that would
     leave every anchored tip sliding has no static solution (the body would be free to
     translate), so the wrong-way slide that set would reveal cannot be seen; it is passed
     through by sticking one sliding tip again, the one that has slid least first. Where the
@@ -568,9 +588,9 @@ def _consistent_set(robot, lam, X, Z, th, anchors, modes):
     # Tolerances: relative to the weight, with a floor at the round-off of the elastic forces
     # (k_h times the spacing of doubles near h).
     weight = robot.M * robot.g
-    noise = max(k * np.spacing(h) for k, h in zip(robot.kh, robot.h))
-    tol_f = 1e-12 * weight + 10.0 * noise          # N
-    tol_l = 1e-15                                  # m
+    noise = max(k * np.spacing(h) for k, h in zip(robot.kh, robot.h, strict=True))
+    tol_f = 1e-12 * weight + 10.0 * noise  # N
+    tol_l = 1e-15  # m
     converged = 1e-9 * weight + 100.0 * robot.n * noise
 
     def key(node_modes, node_prev):
@@ -587,7 +607,7 @@ def _consistent_set(robot, lam, X, Z, th, anchors, modes):
             continue
         visited.add(k)
         solves += 1
-        if solves > 3 ** robot.n + 10:
+        if solves > 3**robot.n + 10:
             return None
         try:
             Xs, Zs, ths, a_s, r = _solve_static(robot, lam, Xw, Zw, thw, prev, node_modes)
@@ -616,8 +636,11 @@ def _consistent_set(robot, lam, X, Z, th, anchors, modes):
             # (the body would be free to translate), so the wrong-way slide it would reveal
             # cannot be seen. Pass through it: with each sliding tip stuck again in turn, the
             # one that has slid least in this load step tried first.
-            slid = sorted((abs(a_s[j] - prev[j]), j) for j in range(robot.n)
-                          if j != i and child_modes[j] in (SLIP_FWD, SLIP_BWD))
+            slid = sorted(
+                (abs(a_s[j] - prev[j]), j)
+                for j in range(robot.n)
+                if j != i and child_modes[j] in (SLIP_FWD, SLIP_BWD)
+            )
             for _, j in reversed(slid):
                 grand_modes = list(child_modes)
                 grand_modes[j] = STICK
@@ -626,7 +649,7 @@ def _consistent_set(robot, lam, X, Z, th, anchors, modes):
 
 
 def equilibrium_anchored(params):
-    """The quasi-static start of MODEL.md ("Initial state" under the anchored law).
+    """The quasi-static start of docs/model.md ("Initial state" under the anchored law).
 
     Lower the robot at x0, theta0 with undeformed cilia until the first tip touches; anchor
     each tip where it touches; ramp the gravity vector by lambda = 1/50 ... 1; at each lambda
@@ -665,12 +688,14 @@ def equilibrium_anchored(params):
         lam = k / RAMP_STEPS
         found = _consistent_set(robot, lam, X, Z, th, anchors, modes)
         if found is None:
-            raise ValueError(f"body.z0_m = 'equilibrium': no consistent tip set at load "
-                             f"fraction {lam:g}; give a numeric z0")
+            raise ValueError(
+                f"body.z0_m = 'equilibrium': no consistent tip set at load "
+                f"fraction {lam:g}; give a numeric z0"
+            )
         modes, X, Z, th, new_anchors, r, n_changes = found
         for i in range(robot.n):
-            if modes[i] != AIR and not anchors[i] == anchors[i]:
-                touch[i] = new_anchors[i]          # a free tip anchored again
+            if modes[i] != AIR and math.isnan(anchors[i]):
+                touch[i] = new_anchors[i]  # a free tip anchored again
         anchors = new_anchors
         changes += n_changes
 
@@ -694,8 +719,9 @@ def equilibrium_anchored(params):
         "residual_n": float(np.max(np.abs(r[:3]))),
         "edge_residual_n": float(np.max(np.abs(r[3:]))) if len(r) > 3 else 0.0,
         "psi_rad": psi,
-        "anchor_shift_m": [anchors[i] - touch[i] if modes[i] != AIR else math.nan
-                           for i in range(robot.n)],
+        "anchor_shift_m": [
+            anchors[i] - touch[i] if modes[i] != AIR else math.nan for i in range(robot.n)
+        ],
         "ramp_changes": changes,
     }
 
@@ -711,7 +737,7 @@ class _Simulation:
         n = robot.n
         self.n = n
         self.n_state = IXI + n + N_ENERGY
-        self.IE = IXI + n                   # first energy slot
+        self.IE = IXI + n  # first energy slot
         solver = robot.params.get("solver", {})
         self.event_tol = float(solver.get("event_tolerance_s", 1e-12))
         self.max_step = float(solver.get("max_step_s", math.inf))
@@ -719,11 +745,11 @@ class _Simulation:
         self.max_steps = int(solver.get("max_steps", 100_000_000))
 
         self.modes = [AIR] * n
-        self.jam_side = [0] * n             # +1 forward, -1 backward (the violated edge)
-        self.jam_sub = [0] * n              # 1: its slip's D <= 0; 2: D > 0, that slip's F_z < 0
-        self.air = [(0.0, robot.h[i], robot.phi[i]) for i in range(n)]   # (t_L, h*_L, phi*_L)
-        self.air_energy = [0.0] * n         # elastic energy at lift-off
-        self.air_loss = 0.0                 # closed-form damper loss of finished air phases
+        self.jam_side = [0] * n  # +1 forward, -1 backward (the violated edge)
+        self.jam_sub = [0] * n  # 1: its slip's D <= 0; 2: D > 0, that slip's F_z < 0
+        self.air = [(0.0, robot.h[i], robot.phi[i]) for i in range(n)]  # (t_L, h*_L, phi*_L)
+        self.air_energy = [0.0] * n  # elastic energy at lift-off
+        self.air_loss = 0.0  # closed-form damper loss of finished air phases
         self.touch_downs = 0
         self.lift_offs = 0
         self.jams = 0
@@ -739,8 +765,11 @@ class _Simulation:
         # tolerances are scaled so that SciPy's RMS over all slots equals the RMS over the
         # controlled ones. Omega's scale is atol + rtol*pi (only its phase matters): its
         # relative tolerance is zero, set on each solver after construction.
-        controlled = ([IX, IZ, ITH, IVX, IVZ, IW_BODY, IOM, IW] + ([II] if robot.L > 0 else [])
-                      + list(range(IXI, IXI + n)))
+        controlled = (
+            [IX, IZ, ITH, IVX, IVZ, IW_BODY, IOM, IW]
+            + ([II] if robot.L > 0 else [])
+            + list(range(IXI, IXI + n))
+        )
         k = math.sqrt(len(controlled) / self.n_state)
         self.rtol = np.full(self.n_state, rtol * k)
         self.atol = np.full(self.n_state, math.inf)
@@ -772,12 +801,9 @@ class _Simulation:
         tip = robot.surface(i, X, Z, th, y[IVX], y[IVZ], y[IW_BODY], xi)
         mup, mum = robot.mup[i], robot.mum[i]
         F0x, F0z, F1x, F1z = tip.F0x, tip.F0z, tip.F1x, tip.F1z
-        fwd_margin = F0x + mup * F0z              # >= 0 inside the forward edge
-        bwd_margin = mum * F0z - F0x              # >= 0 inside the backward edge
-        if mode == STICK or mode == JAM:
-            xidot = 0.0
-        else:
-            xidot = robot.slip_rate(i, tip, mode)
+        fwd_margin = F0x + mup * F0z  # >= 0 inside the forward edge
+        bwd_margin = mum * F0z - F0x  # >= 0 inside the backward edge
+        xidot = 0.0 if mode in (STICK, JAM) else robot.slip_rate(i, tip, mode)
         Fx = F0x + xidot * F1x
         Fz = F0z + xidot * F1z
         hs_dot = tip.hs_dot0 - xidot * tip.erx
@@ -792,7 +818,7 @@ class _Simulation:
             watch = (-fwd_margin, Fz, F1x + mup * F1z, inf)
         elif mode == SLIP_BWD:
             watch = (-bwd_margin, Fz, F1x - mum * F1z, inf)
-        else:                                     # JAM
+        else:  # JAM
             if self.jam_side[i] > 0:
                 D, num = F1x + mup * F1z, fwd_margin
                 margin = -fwd_margin
@@ -801,18 +827,16 @@ class _Simulation:
                 margin = -bwd_margin
             # The slip's F_z times D: D F0_z - num F1_z (num = the slip rate's numerator).
             product = D * F0z - num * F1z
-            if self.jam_sub[i] == 1:              # D <= 0 at the segment's start
-                watch = (margin, F0z, -D, inf)
-            else:                                 # D > 0 but that slip's F_z < 0
-                watch = (margin, F0z, D, -product)
+            # jam_sub 1: D <= 0 at the segment's start; otherwise D > 0 but that slip's F_z < 0.
+            watch = (margin, F0z, -D, inf) if self.jam_sub[i] == 1 else (margin, F0z, D, -product)
         return Fx, Fz, torque, xidot, p_damp, p_fric, watch
 
     def rhs(self, t, y):
         self.rhs_evaluations += 1
         robot = self.robot
-        X, Z, th, vx, vz, thd = y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY]
+        vx, vz, thd = y[IVX], y[IVZ], y[IW_BODY]
         w = y[IW]
-        I, I_dot, w_dot, tau_m, Fmx, Fmz, arm_x, arm_z = robot.motor(t, y)
+        _, I_dot, w_dot, tau_m, Fmx, Fmz, arm_x, arm_z = robot.motor(t, y)
         M, J, g = robot.M, robot.J, robot.g
 
         # Eqs. 1-3 under the anchored law.
@@ -839,8 +863,13 @@ class _Simulation:
         p_ecc = Fmx * (vx - thd * arm_z) + Fmz * (vz + thd * arm_x)
         p_tau = -tau_m * thd
         p_drag = robot.cd * (vx * vx + vz * vz)
-        return np.array([vx, vz, thd, Ax / M, Az / M, Ath / J, w, w_dot, I_dot] + dxi
-                        + [p_ecc, p_tau, p_damp, p_fric, p_drag])
+        return np.array(
+            [
+                *(vx, vz, thd, Ax / M, Az / M, Ath / J, w, w_dot, I_dot),
+                *dxi,
+                *(p_ecc, p_tau, p_damp, p_fric, p_drag),
+            ]
+        )
 
     def watch_values(self, t, y):
         return np.array([self.cilium(i, t, y)[6] for i in range(self.n)])
@@ -866,8 +895,11 @@ class _Simulation:
     def mechanical_energy(self, t, y):
         """Kinetic + gravity potential (surface frame) + every cilium's elastic energy."""
         robot = self.robot
-        E = (0.5 * robot.M * (y[IVX] ** 2 + y[IVZ] ** 2) + 0.5 * robot.J * y[IW_BODY] ** 2
-             + robot.M * robot.g * (y[IZ] * math.cos(robot.slope) - y[IX] * math.sin(robot.slope)))
+        E = (
+            0.5 * robot.M * (y[IVX] ** 2 + y[IVZ] ** 2)
+            + 0.5 * robot.J * y[IW_BODY] ** 2
+            + robot.M * robot.g * (y[IZ] * math.cos(robot.slope) - y[IX] * math.sin(robot.slope))
+        )
         for i in range(self.n):
             E += self.cilium_elastic(i, t, y)
         return E
@@ -947,7 +979,7 @@ class _Simulation:
         hs, ps, _, _ = robot.air_shape(i, t, self.air[i])
         old_xi = y[IXI + i]
         y[IXI + i] = Tx
-        self.modes[i] = STICK                 # provisional, so the surface rule applies
+        self.modes[i] = STICK  # provisional, so the surface rule applies
         mode, side = self.decide_surface(i, t, y, prefer=Tdx)
         if mode == AIR:
             self.modes[i] = AIR
@@ -966,7 +998,7 @@ class _Simulation:
             self.touch_down(i, t, y)
             return
         if mode in (SLIP_FWD, SLIP_BWD):
-            if 1 in crossed:                  # F_z of the slip reached 0: lift-off
+            if 1 in crossed:  # F_z of the slip reached 0: lift-off
                 self.set_mode(i, t, y, AIR)
                 return
             if 2 in crossed and 0 not in crossed:
@@ -980,10 +1012,10 @@ class _Simulation:
             self.set_mode(i, t, y, new, side)
             return
         if mode == JAM:
-            if 1 in crossed:                  # F0_z reached 0: lift-off
+            if 1 in crossed:  # F0_z reached 0: lift-off
                 self.set_mode(i, t, y, AIR)
                 return
-            if 0 in crossed:                  # F0 back on the violated edge
+            if 0 in crossed:  # F0 back on the violated edge
                 new, side = self.decide_surface(i, t, y)
                 self.set_mode(i, t, y, new, side)
                 return
@@ -1003,8 +1035,7 @@ class _Simulation:
         self.jam_sub = [0] * self.n
         for i in range(self.n):
             if self.modes[i] == JAM:
-                tip = robot.surface(i, y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY],
-                                    y[IXI + i])
+                tip = robot.surface(i, y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY], y[IXI + i])
                 if self.jam_side[i] > 0:
                     D = tip.F1x + robot.mup[i] * tip.F1z
                 else:
@@ -1113,7 +1144,7 @@ class _Simulation:
     def run(self, duration_s, rate_hz):
         robot = self.robot
         T = float(duration_s)
-        n_samples = int(math.floor(T * rate_hz * (1.0 + 1e-12))) + 1
+        n_samples = math.floor(T * rate_hz * (1.0 + 1e-12)) + 1
         sample_t = [k / rate_hz for k in range(n_samples)]
         rows, anchors, modes_out = [], [], []
 
@@ -1137,9 +1168,17 @@ class _Simulation:
             if robot.L == 0.0:
                 y[II] = (robot.voltage(t) - robot.KE * y[IW]) / robot.R
             first = None if h_next is None else min(h_next, t_bound - t)
-            solver = DOP853(self.rhs, t, y, t_bound, max_step=self.max_step,
-                            rtol=self.rtol_validated, atol=self.atol, first_step=first)
-            solver.rtol = self.rtol                     # Omega: no relative part
+            solver = DOP853(
+                self.rhs,
+                t,
+                y,
+                t_bound,
+                max_step=self.max_step,
+                rtol=self.rtol_validated,
+                atol=self.atol,
+                first_step=first,
+            )
+            solver.rtol = self.rtol  # Omega: no relative part
             u_start, eps, level = self.segment_setup(t, y)
             watched = np.isfinite(level)
             while True:
@@ -1158,12 +1197,12 @@ class _Simulation:
                 t0, t1, y1 = solver.t_old, solver.t, solver.y
                 u_end = self.watch_values(t1, y1)
                 brackets = {}
-                for i, k in zip(*np.nonzero(watched & (u_end < -eps))):
+                for i, k in zip(*np.nonzero(watched & (u_end < -eps)), strict=True):
                     brackets[(i, k)] = (t1, u_end[i, k])
                 dense = None
                 # Dips inside the step: seen at a stage, searched for on the dense output.
                 dipped = watched & (self.stage_min < -eps) & ~(u_end < -eps)
-                for i, k in zip(*np.nonzero(dipped)):
+                for i, k in zip(*np.nonzero(dipped), strict=True):
                     if dense is None:
                         dense = solver.dense_output()
                     for j in range(1, 16):
@@ -1202,7 +1241,7 @@ class _Simulation:
                     u_event = self.watch_values(t_end, y_event)
                     crossed = watched & (u_event < level)
                     by_cilium = {}
-                    for i, k in zip(*np.nonzero(crossed)):
+                    for i, k in zip(*np.nonzero(crossed), strict=True):
                         by_cilium.setdefault(int(i), set()).add(int(k))
                     for i in sorted(by_cilium):
                         self.switch(i, t_end, y_event, by_cilium[i])
@@ -1222,14 +1261,15 @@ class _Simulation:
             keep(self.record(sample_t[next_sample], y))
             next_sample += 1
 
-        # Energy audit (MODEL.md, "The energy audit").
+        # Energy audit (docs/model.md, "The energy audit").
         self.t_end, self.y_end = t, y
         loss_open = sum(
             self.air_energy[i] - self.cilium_elastic(i, t, y)
-            for i in range(self.n) if self.modes[i] == AIR
+            for i in range(self.n)
+            if self.modes[i] == AIR
         )
         IE = self.IE
-        W_ecc, W_tau, D_damp, D_fric, D_drag = (float(v) for v in y[IE:IE + N_ENERGY])
+        W_ecc, W_tau, D_damp, D_fric, D_drag = (float(v) for v in y[IE : IE + N_ENERGY])
         D_damp += self.air_loss + loss_open
         E_end = self.mechanical_energy(t, y)
         self.energy = {
@@ -1240,14 +1280,19 @@ class _Simulation:
             "dissipated_drag_j": D_drag,
             "mechanical_energy_start_j": self.energy_start,
             "mechanical_energy_end_j": E_end,
-            "energy_created_j": (E_end - self.energy_start) - W_ecc - W_tau
-                                + D_damp + D_fric + D_drag,
+            "energy_created_j": (E_end - self.energy_start)
+            - W_ecc
+            - W_tau
+            + D_damp
+            + D_fric
+            + D_drag,
         }
         return rows, anchors, modes_out
 
 
-def simulate_anchored_reference(params, duration_s, rate_hz=1000.0, rtol=1e-10, atol=1e-13,
-                                info=None):
+def simulate_anchored_reference(
+    params, duration_s, rate_hz=1000.0, rtol=1e-10, atol=1e-13, info=None
+):
     """Run the anchored law for duration_s and sample it at t = k / rate_hz (dense output).
 
     Returns a dict of NumPy arrays keyed by COLUMNS, plus "anchor_m" (samples x n, nan in the
@@ -1268,8 +1313,9 @@ def simulate_anchored_reference(params, duration_s, rate_hz=1000.0, rtol=1e-10, 
     out = {name: data[:, j].copy() for j, name in enumerate(COLUMNS)}
     out["contacts"] = out["contacts"].astype(np.int32)
     out["anchor_m"] = np.array(anchors, dtype=float).reshape(-1, robot.n)
-    out["mode"] = np.array([[MODE_NAMES[m] for m in row] for row in modes],
-                           dtype="<U13").reshape(-1, robot.n)
+    out["mode"] = np.array([[MODE_NAMES[m] for m in row] for row in modes], dtype="<U13").reshape(
+        -1, robot.n
+    )
     if info is not None:
         info["touch_downs"] = sim.touch_downs
         info["lift_offs"] = sim.lift_offs

@@ -169,7 +169,7 @@ def test_rest_state_carries_the_weight_component_normal_to_the_slope():
         assert state.normal_load_n == pytest.approx(
             weight_n * math.cos(math.radians(slope)), rel=1e-9
         )
-        # the slanted springs push forward by cot φ of the load (MODEL.md)
+        # the slanted springs push forward by cot φ of the load (docs/model.md)
         assert state.kappa == pytest.approx(1 / math.tan(math.radians(PHI_DEG)), rel=1e-4)
 
 
@@ -222,7 +222,9 @@ def test_anchored_slope_test_onsets_are_the_tip_friction_angles(tip_friction):
         backward = math.degrees(math.atan(mu0 / (1 - mu0 * t)))  # 32.0°
     assert anchored_onset_deg(params) == pytest.approx((forward, backward), abs=1e-12)
     test = slope_test(params, step_deg=2.0, tolerance_deg=1e-3)
-    print(f"{tip_friction}: anchored {test.onset_forward_deg:.4f}° / {test.onset_backward_deg:.4f}°")
+    print(
+        f"{tip_friction}: anchored {test.onset_forward_deg:.4f}° / {test.onset_backward_deg:.4f}°"
+    )
     assert test.onset_forward_deg == pytest.approx(forward, abs=1.5e-3)
     if tip_friction == "isotropic":
         assert test.onset_backward_deg == pytest.approx(backward, abs=1.5e-3)
@@ -295,7 +297,7 @@ def test_fit_recovers_two_parameters_within_its_uncertainty():
         stderr[sigma_m] = fit.stderr
     # a quarter of the noise, a quarter of the uncertainty: measured 0.236 and 0.271
     ratio = stderr[1e-4] / stderr[4e-4]
-    assert np.all((0.15 < ratio) & (ratio < 0.4)), ratio
+    assert np.all((ratio > 0.15) & (ratio < 0.4)), ratio
 
 
 # --- the commands -------------------------------------------------------------------------------

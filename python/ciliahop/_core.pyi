@@ -1,19 +1,35 @@
 """Type stub of the compiled core (`ciliahop._core`), built from crates/ciliahop-py.
 
-Parameters arrive as a *resolved* nested dict: every section of docs/model.md's config table, every
+Parameters arrive as a *resolved* nested dict: every section of the model page's config table, every
 per-cilium field a list of length `cilia.count`, the duty a list of `[t_s, duty]` points (a
 constant duty is `[[0.0, d]]`), and a `solver` section. `ciliahop.config` builds it; users call
 `ciliahop.simulate`, not this module.
 """
 
 from collections.abc import Callable
-from typing import Any, Literal, TypedDict
+from typing import Any, Literal, TypedDict, type_check_only
 
 import numpy as np
 import numpy.typing as npt
 
+__all__ = [
+    "__version__",
+    "cancel",
+    "equilibrium_height",
+    "printed_static_forces",
+    "schema",
+    "simulate",
+    "simulate_batch",
+    "start_state",
+    "validate",
+]
+
 __version__: str
 
+# The dicts the functions take and return are plain dicts at run time; these TypedDicts exist
+# for the type checker only.
+
+@type_check_only
 class RunError(TypedDict):
     kind: Literal[
         "InvalidParameter",
@@ -26,19 +42,20 @@ class RunError(TypedDict):
     message: str
     time_s: float
 
+@type_check_only
 class EventLog(TypedDict):
     # One entry per function that crossed: time (s), cilium index (-1 for the stick group's
-    # bounds) and what crossed, as a code into kind_names (printed law: "contact", "load",
-    # "slip", "stick"; anchored law: "touch_down", "lift_off", "slip_start", "slip_stop",
-    # "jam", "unjam").
+    # bounds) and what crossed, as a code into kind_names ("contact", "load", "slip", "stick").
     t_s: npt.NDArray[np.float64]
     cilium: npt.NDArray[np.int32]
     kind_code: npt.NDArray[np.uint8]
     kind_names: list[str]
 
+@type_check_only
 class StartState(TypedDict):
-    # The start the core used: the pose, the COM height at first touch, and per cilium the
-    # anchor (NaN if free) and the rest's set ("stick", "slip_forward", "slip_backward", "air").
+    # The start the core uses: X, Z, θ (m, m, rad), the COM height at first touch (m), each
+    # tip's anchor (m) and mode ("stick", "slip_forward", "slip_backward", "air"), and the
+    # rest solve's largest force imbalance (N).
     x_m: float
     z_m: float
     theta_rad: float
@@ -47,26 +64,31 @@ class StartState(TypedDict):
     modes: list[str]
     residual: float
 
+@type_check_only
 class Schema(TypedDict):
+    # The shared state columns, the per-cilium mode names and the event kinds, in the core's
+    # order, and the summary figures with their kinds ("float" or "int").
     state: list[str]
     modes: list[str]
     event_kinds: list[str]
     summary: list[tuple[str, str]]
 
+@type_check_only
 class RawResult(TypedDict):
     # t_s, x_m, z_m, theta_rad, vx_m_s, vz_m_s, theta_dot_rad_s, motor_angle_rad,
     # motor_speed_rad_s, motor_current_a, energy_drawn_j, energy_dissipated_j,
-    # work_eccentric_j, work_reaction_torque_j, dissipated_dampers_j, dissipated_friction_j,
-    # dissipated_drag_j, motor_torque_n_m, voltage_v, contacts (int32), clearance_m,
-    # mechanical_energy_j, energy_created_j; with record_forces, for each cilium i:
-    # normal_force_n_{i}, tangential_force_n_{i}, friction_force_n_{i}, mode_{i} (uint8 codes
-    # into mode_names), anchor_m_{i}, tip_x_m_{i}, tip_z_m_{i}; with record_accelerations
-    # ax_m_s2, az_m_s2, theta_ddot_rad_s2. Empty arrays when keep_samples is false.
-    columns: dict[str, npt.NDArray[np.float64] | npt.NDArray[np.int32] | npt.NDArray[np.uint8]]
-    # schema()["summary"]'s names (docs/results.md)
+    # motor_torque_n_m, voltage_v, contacts (int32), clearance_m; with record_forces, for
+    # each cilium i: normal_force_n_{i} = F_iz transmitted (0 in the air or unloaded),
+    # tangential_force_n_{i} = F_ix + f_i (friction included), friction_force_n_{i} = f_i;
+    # with record_accelerations ax_m_s2, az_m_s2, theta_ddot_rad_s2. Empty arrays when
+    # keep_samples is false.
+    columns: dict[str, npt.NDArray[np.float64] | npt.NDArray[np.int32]]
+    # duration_s, mean_velocity_m_s, displacement_m, hop_count, max_hop_height_m,
+    # contact_fraction, energy_drawn_j, energy_dissipated_j, energy_per_metre_j_m,
+    # max_abs_pitch_rad, mean_motor_speed_rad_s (docs/results.md)
     summary: dict[str, float | int]
-    # steps, rejected_steps, rhs_evaluations, events, and the counts by event kind of the law
-    # (<kind>_events); the anchored law adds jams
+    # steps, rejected_steps, rhs_evaluations, events, contact_events, load_events,
+    # slip_events, stick_events
     stats: dict[str, int]
     events: EventLog
     status: Literal["ok", "failed"]
@@ -80,21 +102,21 @@ def validate(params: dict[str, Any]) -> None:
     """Raise ValueError naming the first invalid field (a second line of defence)."""
 
 def equilibrium_height(params: dict[str, Any]) -> float:
-    """Z_G of the law's rest at θ = θ0 with all rates zero (m)."""
+    """Z_G of the law's rest at θ = θ0 with all rates zero (m): the printed law's
+    Σ F_iz = M g, the anchored law's solved quasi-static rest."""
 
 def start_state(params: dict[str, Any]) -> StartState:
-    """The start the core would use (the solved rest for "equilibrium"); ValueError naming
-    `body.z0_m` when there is none."""
+    """The start the core would use for these parameters (the solved rest for "equilibrium");
+    ValueError when there is none."""
 
 def printed_static_forces(
     params: dict[str, Any], z_m: float, theta_rad: float
 ) -> tuple[list[float], list[float], list[float], list[float]]:
-    """The printed law at rest at height z and pitch θ, per cilium: a_i, b_i (eq. 4) and the
-    transmitted F_ix, F_iz (eq. 6)."""
+    """The printed law's static geometry at height z and pitch θ, all rates zero, per cilium:
+    the tip offsets a_i, b_i of eq. 4 and the transmitted forces F_ix, F_iz of eq. 6."""
 
 def schema() -> Schema:
-    """The core's names: state columns, per-cilium modes, event kinds, summary figures with
-    their kinds ("float" or "int")."""
+    """Names of the shared state columns, the per-cilium modes and the event kinds."""
 
 def simulate(
     params: dict[str, Any],

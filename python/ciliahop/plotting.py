@@ -10,6 +10,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
@@ -27,7 +28,7 @@ AUDIT_COLUMNS: tuple[tuple[str, str], ...] = (
 )
 
 
-def draw_energy_audit(ax_terms, ax_created, result: Result) -> bool:  # type: ignore[no-untyped-def]
+def draw_energy_audit(ax_terms: Axes, ax_created: Axes, result: Result) -> bool:
     """Draw the body's energy audit (docs/model.md): on `ax_terms` the works, dissipations and
     the change of mechanical energy (µJ, cumulative), on `ax_created` the residual
     `energy_created_j` (J). False when the run has no audit columns."""
@@ -43,8 +44,12 @@ def draw_energy_audit(ax_terms, ax_created, result: Result) -> bool:  # type: ig
     mechanical = np.asarray(result["mechanical_energy_j"])
     if len(mechanical):
         ax_terms.plot(
-            t, (mechanical - mechanical[0]) * 1e6, linewidth=0.9, color="black",
-            linestyle="--", label="change of mechanical energy",
+            t,
+            (mechanical - mechanical[0]) * 1e6,
+            linewidth=0.9,
+            color="black",
+            linestyle="--",
+            label="change of mechanical energy",
         )
     ax_terms.set_ylabel("energy (µJ)")
     ax_terms.legend(fontsize=7, loc="upper left")
@@ -54,11 +59,16 @@ def draw_energy_audit(ax_terms, ax_created, result: Result) -> bool:  # type: ig
     ax_created.grid(True, linewidth=0.3)
     law = result.contact_law
     ax_created.set_title(
-        f"{law} law: " + ("integration error only" if law == "anchored"
-                          else "the work its F_ix does with no source"),
+        f"{law} law: "
+        + (
+            "integration error only"
+            if law == "anchored"
+            else "the work its F_ix does with no source"
+        ),
         fontsize=8,
     )
     return True
+
 
 # (column, axis label, scale to the plotted unit)
 _PANELS: tuple[tuple[str, str, float], ...] = (

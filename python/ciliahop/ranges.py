@@ -16,7 +16,6 @@ the range and, where there is one, the physical reason.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -305,4 +304,3 @@ def _check_timescales(params: Any) -> None:
             f"must be less than `body.mass_kg` = {_value(mass)} kg (the eccentric mass is part "
             "of the robot)",
         )
-

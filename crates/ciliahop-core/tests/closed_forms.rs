@@ -70,10 +70,10 @@ fn free_flight_conserves_angular_momentum_and_follows_the_quadrature() {
     let nodes = [
         (-0.9602898564975363, 0.1012285362903763),
         (-0.7966664774136267, 0.2223810344533745),
-        (-0.5255324099163290, 0.3137066458778873),
-        (-0.1834346424956498, 0.3626837833783620),
-        (0.1834346424956498, 0.3626837833783620),
-        (0.5255324099163290, 0.3137066458778873),
+        (-0.525532409916329, 0.3137066458778873),
+        (-0.1834346424956498, 0.362683783378362),
+        (0.1834346424956498, 0.362683783378362),
+        (0.525532409916329, 0.3137066458778873),
         (0.7966664774136267, 0.2223810344533745),
         (0.9602898564975363, 0.1012285362903763),
     ];
@@ -121,7 +121,7 @@ fn motor_off_creep_is_uniformly_accelerated() {
     let mut p = Params::paper();
     p.motor.supply_voltage_v = 0.0;
     let z0 = printed::equilibrium_height_m(&p).unwrap();
-    // The closed form of MODEL.md: a = (Σ F_ix − μ+ Σ F_iz) / M from the static forces.
+    // The closed form of docs/model.md: a = (Σ F_ix − μ+ Σ F_iz) / M from the static forces.
     let pose = cilia::Pose {
         x_m: 0.0,
         z_m: z0,
@@ -174,7 +174,7 @@ fn drop_contact_time_matches_free_fall() {
     assert!((first.t_s - exact).abs() <= 2e-12, "contact at {} s, free fall {} s", first.t_s, exact);
 }
 
-/// MODEL.md's mirror: 180° − φ, root_x → −root_x, g_mx → −g_mx, x0 → −x0, θ0 → −θ0, V → −V, Ω0 → π − Ω0.
+/// The model page's mirror: 180° − φ, root_x → −root_x, g_mx → −g_mx, x0 → −x0, θ0 → −θ0, V → −V, Ω0 → π − Ω0.
 fn mirrored(p: &Params) -> Params {
     let mut m = p.clone();
     m.cilia = p
@@ -317,7 +317,7 @@ fn equilibrium_height_carries_the_weight_to_the_last_bit() {
     let below = printed::static_normal_force_n(&p, f64::from_bits(z.to_bits() - 1), 0.0);
     let above = printed::static_normal_force_n(&p, f64::from_bits(z.to_bits() + 1), 0.0);
     assert!((force - weight).abs() <= (below - force).abs().max((above - force).abs()));
-    // MODEL.md: Z ≈ 0.035 m just touches; the weight presses in by ≈ 2.5 µm.
+    // docs/model.md: Z ≈ 0.035 m just touches; the weight presses in by ≈ 2.5 µm.
     assert!((z - 0.034997444682).abs() < 1e-11, "{z}");
 }
 
@@ -453,13 +453,15 @@ fn accelerations_are_the_derivatives_of_the_velocities() {
 
 #[test]
 fn default_tolerances_are_within_the_documented_accuracy_over_ten_seconds() {
-    // X, Z within 1e-6 m and θ within 1e-5 rad of a converged solution (docs/numerics.md).
+    // docs/numerics.md promises X, Z within 1e-6 m and θ within 1e-5 rad of a converged
+    // solution; observed 2.8e-10 m (X), 2.6e-10 m (Z) and 5.5e-9 rad (θ): the bounds are about
+    // ten times that, so that a loss of accuracy shows long before the promise is broken.
     let p = Params::paper();
     let mut converged = p.clone();
     converged.solver.rtol = 1e-12;
     converged.solver.atol = 1e-15;
     let (a, b) = (run(&p, 10.0, 100.0), run(&converged, 10.0, 100.0));
-    for (name, tolerance) in [("x_m", 1e-6), ("z_m", 1e-6), ("theta_rad", 1e-5)] {
+    for (name, tolerance) in [("x_m", 3e-9), ("z_m", 3e-9), ("theta_rad", 6e-8)] {
         let worst = col(&a, name).iter().zip(col(&b, name)).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
         assert!(worst < tolerance, "{name}: {worst:e}");
     }

@@ -67,7 +67,11 @@ def run_batch(
             outcomes[i] = ("invalid", str(err), [None] * len(metrics))
     try:
         results = simulate_batch(
-            [p for _, p in valid], duration_s, preset=None, rate_hz=rate_hz, keep_samples=False,
+            [p for _, p in valid],
+            duration_s,
+            preset=None,
+            rate_hz=rate_hz,
+            keep_samples=False,
             max_wall_s=max_wall_s,
         )
     except ConfigError:
@@ -380,7 +384,7 @@ def _result(future: Any) -> Any:
     try:
         from distributed.scheduler import KilledWorker
     except ImportError:  # pragma: no cover - moved in some releases
-        from distributed import KilledWorker  # type: ignore[no-redef,attr-defined]
+        from distributed import KilledWorker
     try:
         return future.result()
     except KilledWorker as err:

@@ -11,7 +11,6 @@ from __future__ import annotations
 import base64
 import dataclasses
 import html
-import math
 import os
 import re
 import tempfile
@@ -164,6 +163,7 @@ table.params { width: 100%; }
 .note { color: #666; font-style: italic; }
 code { font-size: 0.95em; }
 """
+
 
 # Units by name suffix, longest first (summary and column names end in their unit).
 def _rows(rows: Iterable[Iterable[tuple[str, str]]]) -> str:
@@ -368,8 +368,8 @@ def write_report(
                     "energy",
                     folder / "energy.png",
                     (
-                        "Energy drawn from the supply and dissipated, the rotor's kinetic energy and "
-                        "the body's mechanical energy."
+                        "Energy drawn from the supply and dissipated, the rotor's kinetic energy "
+                        "and the body's mechanical energy."
                     ),
                 ),
             ]
