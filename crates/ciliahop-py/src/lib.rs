@@ -10,11 +10,11 @@ use ciliahop_core::contact::start::StartReport;
 use ciliahop_core::contact::MODE_NAMES;
 use ciliahop_core::events::EventKind;
 use ciliahop_core::model::idx;
-use ciliahop_core::record::{Figure, Summary};
 use ciliahop_core::params::{
     Body, Cilium, Contact, ContactLawKind, DutySchedule, FrictionLaw, InitialHeight, Method, Motor, Params,
     ReactionTorque, SolverOptions, TipFriction,
 };
+use ciliahop_core::record::{Figure, Summary};
 use ciliahop_core::{Run, RunOptions};
 use numpy::IntoPyArray;
 use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyTypeError, PyValueError};
