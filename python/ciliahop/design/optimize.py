@@ -404,9 +404,11 @@ class OptimizationResult:
 
     @property
     def algorithm_name(self) -> str:
+        """The algorithm's name as printed: "CMA-ES", "NSGA-II" or "random search"."""
         return _ALGORITHMS.get(self.algorithm, self.algorithm)
 
     def design(self, row: int) -> Params:
+        """The parameters of evaluation `row` of `history`: `base` with its point applied."""
         point = {k: self.history.at[row, k] for k in self.spec.bounded_keys}
         return self.base.with_overrides({k: _plain(v) for k, v in point.items()})
 

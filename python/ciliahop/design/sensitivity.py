@@ -44,6 +44,8 @@ class SensitivityError(CiliahopError):
 
 @dataclass
 class SobolResult:
+    """The Sobol indices of `analyse_spec` or `analyse_function`, with the runs behind them."""
+
     indices: pd.DataFrame
     """metric, parameter, S1, S1_conf, ST, ST_conf (conf: half-width of the interval)."""
     samples: pd.DataFrame | None

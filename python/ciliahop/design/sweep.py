@@ -166,6 +166,7 @@ class SweepReport:
 
     @property
     def runs_per_s(self) -> float:
+        """Runs completed per second of wall time (NaN when no time passed)."""
         return self.ran / self.wall_s if self.wall_s > 0 else float("nan")
 
 

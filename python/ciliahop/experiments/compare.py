@@ -83,6 +83,7 @@ class Trajectory:
 
     @property
     def duration_s(self) -> float:
+        """Time from the first sample to the last (s)."""
         return float(self.t_s[-1] - self.t_s[0])
 
     @property
@@ -92,6 +93,7 @@ class Trajectory:
 
     @property
     def name(self) -> str:
+        """The file's name, or "measured" when built from arrays."""
         return self.path.name if self.path is not None else "measured"
 
 

@@ -194,6 +194,7 @@ class FitResult:
         }
 
     def as_dict(self) -> dict[str, Any]:
+        """The parameters, the comparisons before and after and the fit's figures, for JSON."""
         return {
             "params": self.params_dict(),
             "rmse_x_m": self.after.rmse_x_m,
