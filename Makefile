@@ -30,3 +30,37 @@ bench-sweep: $(VENV)/.installed
 
 clean:
 	rm -rf $(VENV) target out
+
+# ---- The wheel and the documentation site ----------------------------------------------------
+# `make wheel`: an abi3 wheel (one file for Python >= 3.11) in dist/, for users without Rust.
+# `make check-wheel`: install that wheel into a fresh environment with no Rust toolchain on PATH
+# and run it. `make docs`: execute the tutorial (docs/tutorial.md) and build the site into site/
+# with --strict: a broken link or anchor, a missing docstring or a failing cell fails it.
+.PHONY: wheel check-wheel notebook docs clean-docs
+
+$(VENV)/.installed-wheel: $(VENV)/.installed
+	$(BIN)/python -m pip install --quiet ".[wheel]"
+	touch $@
+
+wheel: $(VENV)/.installed-wheel
+	rm -f dist/ciliahop-*.whl
+	$(BIN)/maturin build --release --out dist
+
+check-wheel: wheel
+	bash .ci/check-wheel dist/ciliahop-*-abi3-*.whl
+
+$(VENV)/.installed-docs: $(VENV)/.installed
+	$(BIN)/python -m pip install --quiet ".[docs]"
+	touch $@
+
+docs/tutorial.ipynb: docs/tutorial.md $(VENV)/.installed-docs
+	$(BIN)/jupytext --to ipynb --execute --output $@ docs/tutorial.md
+
+notebook: docs/tutorial.ipynb
+
+docs: docs/tutorial.ipynb mkdocs.yml
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
+clean: clean-docs
+clean-docs:
+	rm -rf site .cache docs/tutorial.ipynb dist
