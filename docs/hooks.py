@@ -11,9 +11,8 @@
 from __future__ import annotations
 
 import logging
-import re
-
 import posixpath
+import re
 
 import griffe
 import yaml
@@ -47,14 +46,13 @@ def _undocumented(obj: griffe.Object, members: list[str] | None) -> list[str]:
                 continue
             if member.is_alias:
                 continue
-            target = member
-            if target.is_function or target.is_class or "property" in target.labels:
-                if not (target.docstring and target.docstring.value.strip()):
-                    missing.append(f"{obj.path}.{name}")
+            documentable = member.is_function or member.is_class or "property" in member.labels
+            if documentable and not (member.docstring and member.docstring.value.strip()):
+                missing.append(f"{obj.path}.{name}")
     return missing
 
 
-def on_page_markdown(markdown, page, config, files):  # noqa: ANN001, ANN201
+def on_page_markdown(markdown, page, config, files):
     for match in _DIRECTIVE.finditer(markdown):
         path, block = match.group(1), match.group(2)
         options = (yaml.safe_load(block) or {}).get("options", {}) if block.strip() else {}
@@ -74,7 +72,7 @@ def on_page_markdown(markdown, page, config, files):  # noqa: ANN001, ANN201
 _MD_LINK = re.compile(r'href="([^":#?]+\.md)(#[^"]*)?"')
 
 
-def on_page_content(html, page, config, files):  # noqa: ANN001, ANN201
+def on_page_content(html, page, config, files):
     if not page.file.src_uri.endswith(".ipynb"):
         return html
 
