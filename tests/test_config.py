@@ -591,3 +591,18 @@ def test_run_arguments_are_checked_before_any_work(kwargs, name):
     assert f"`{name}`" in str(info.value)
     with pytest.raises(ConfigError):
         ciliahop.simulate_batch([{}], **kwargs)
+
+
+def test_the_core_reads_exactly_the_config_keys():
+    # The binding's conversion is checked against the config's keys, so that the two cannot
+    # drift apart (a key added to one and not the other fails here).
+    from ciliahop import _core
+
+    # (the smooth law's velocity is read only with that law)
+    coulomb = set(KEYS) - {"contact.smooth_velocity_m_s"}
+    for preset in ("table1", "paper"):
+        read = _core.config_keys(load_params(preset).to_core_dict())
+        assert set(read) == coulomb, set(read) ^ coulomb
+        assert len(read) == len(set(read))
+    smooth = load_params("paper", overrides={"contact.friction_law": "smooth"})
+    assert set(_core.config_keys(smooth.to_core_dict())) == set(KEYS)

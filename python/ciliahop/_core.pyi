@@ -15,6 +15,7 @@ import numpy.typing as npt
 __all__ = [
     "__version__",
     "cancel",
+    "config_keys",
     "equilibrium_height",
     "printed_static_forces",
     "schema",
@@ -114,6 +115,9 @@ def printed_static_forces(
 ) -> tuple[list[float], list[float], list[float], list[float]]:
     """The printed law's static geometry at height z and pitch θ, all rates zero, per cilium:
     the tip offsets a_i, b_i of eq. 4 and the transmitted forces F_ix, F_iz of eq. 6."""
+
+def config_keys(params: dict[str, Any]) -> list[str]:
+    """The dotted config keys the core reads from a resolved dict, in its order."""
 
 def schema() -> Schema:
     """Names of the shared state columns, the per-cilium modes and the event kinds."""

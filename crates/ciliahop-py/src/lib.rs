@@ -30,8 +30,28 @@ fn section<'py>(params: &Bound<'py, PyDict>, name: &str) -> PyResult<Bound<'py, 
         .map_err(|_| PyTypeError::new_err(format!("section `{name}` must be a dict")))
 }
 
+thread_local! {
+    /// The config keys `to_params` reads, while `config_keys` listens.
+    static KEYS_READ: std::cell::RefCell<Option<Vec<String>>> = const { std::cell::RefCell::new(None) };
+}
+
 fn item<'py>(sec: &Bound<'py, PyDict>, section: &str, key: &str) -> PyResult<Bound<'py, PyAny>> {
+    KEYS_READ.with(|k| {
+        if let Some(keys) = k.borrow_mut().as_mut() {
+            keys.push(format!("{section}.{key}"));
+        }
+    });
     sec.get_item(key)?.ok_or_else(|| PyKeyError::new_err(format!("missing key `{section}.{key}`")))
+}
+
+/// The dotted config keys the binding reads from a resolved dict, in its order: the tests
+/// check them against `ciliahop.config`'s keys, so that the two cannot drift apart.
+#[pyfunction]
+fn config_keys(params: &Bound<'_, PyDict>) -> PyResult<Vec<String>> {
+    KEYS_READ.with(|k| *k.borrow_mut() = Some(Vec::new()));
+    let parsed = to_params(params);
+    let keys = KEYS_READ.with(|k| k.borrow_mut().take()).unwrap_or_default();
+    parsed.map(|_| keys)
 }
 
 fn float(sec: &Bound<'_, PyDict>, section: &str, key: &str) -> PyResult<f64> {
@@ -544,6 +564,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(start_state, m)?)?;
     m.add_function(wrap_pyfunction!(printed_static_forces, m)?)?;
     m.add_function(wrap_pyfunction!(schema, m)?)?;
+    m.add_function(wrap_pyfunction!(config_keys, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(cancel, m)?)?;

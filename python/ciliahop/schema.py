@@ -1,0 +1,54 @@
+"""The names the core declares (`ciliahop._core.schema()`): state columns, per-cilium modes,
+event kinds and summary figures, with their definitions, and the generated tables of
+docs/results.md (checked for drift by the tests)."""
+
+from __future__ import annotations
+
+from . import _core
+
+__all__ = ["SUMMARY_DEFINITIONS", "results_summary_markdown", "summary_names"]
+
+# One definition per summary figure of the core (`Summary::figures`); a figure the core adds
+# without a definition here fails the docs test.
+SUMMARY_DEFINITIONS: dict[str, str] = {
+    "duration_s": "simulated time reached (the duration, unless the run failed)",
+    "mean_velocity_m_s": "mean forward velocity: displacement / duration",
+    "displacement_m": "X_G(end) − X_G(0), from the final state (not a sample)",
+    "hop_count": "lift-offs: instants at which the last cilium in contact leaves the surface "
+    "(from the events, exact)",
+    "max_hop_height_m": "the largest `clearance_m` over the samples taken with no cilium in "
+    "contact; 0 if there are none",
+    "contact_fraction": "fraction of the time with at least one cilium in contact (from the "
+    "event times, exact)",
+    "energy_drawn_j": "`energy_drawn_j` at the end",
+    "energy_dissipated_j": "`energy_dissipated_j` at the end",
+    "energy_per_metre_j_m": "energy drawn / \\|displacement\\| (J/m); NaN when the robot did "
+    "not move",
+    "max_abs_pitch_rad": "largest \\|θ\\| over the samples",
+    "mean_motor_speed_rad_s": "mean of ω over the samples",
+    "work_eccentric_j": "the audit: the eccentric force's work on the body at its point (J)",
+    "work_reaction_torque_j": "the audit: the motor's reaction torque's work on the body (J)",
+    "dissipated_dampers_j": "the audit: the cilia dampers' dissipation, airborne relaxation "
+    "included (J)",
+    "dissipated_friction_j": "the audit: the tip friction's dissipation (J)",
+    "dissipated_drag_j": "the audit: the air-bearing drag's dissipation (J)",
+    "mechanical_energy_change_j": "E(end) − E(0): the body's kinetic, gravity and the cilia's "
+    "elastic energy (J)",
+    "energy_created_j": "the audit's residual over the run: no energy was created when it is "
+    "at integration error (anchored: about 3e-7 of the work over 10 s at the default "
+    "tolerances, falling with them); under the printed law the work its F_ix does with no "
+    "source (J)",
+}
+
+
+def summary_names() -> list[tuple[str, str]]:
+    """The core's summary figures in its order, each with its kind ("float" or "int")."""
+    return [(str(name), str(kind)) for name, kind in _core.schema()["summary"]]
+
+
+def results_summary_markdown() -> str:
+    """The summary table of docs/results.md, from the core's names and the definitions."""
+    lines = ["| key | type | definition |", "|---|---|---|"]
+    for name, kind in summary_names():
+        lines.append(f"| `{name}` | {kind} | {SUMMARY_DEFINITIONS[name]} |")
+    return "\n".join(lines) + "\n"
