@@ -6,15 +6,8 @@ use ciliahop_core::model::{cilia, idx, Model};
 use ciliahop_core::params::{Cilium, Contact, DutySchedule, InitialHeight, Method, Params, TipFriction};
 use ciliahop_core::{simulate, Run, RunOptions};
 
-fn run(p: &Params, duration_s: f64, rate_hz: f64) -> Run {
-    let r = simulate(p, &RunOptions::new(duration_s, rate_hz), &mut |_| true);
-    assert!(r.error.is_none(), "{:?}", r.error);
-    r
-}
-
-fn col<'a>(r: &'a Run, name: &str) -> &'a [f64] {
-    r.recording.column(name).unwrap()
-}
+mod common;
+use common::{col, mirrored, run};
 
 fn motor_off(mut p: Params) -> Params {
     p.motor.duty = DutySchedule::constant(0.0);
@@ -140,33 +133,6 @@ fn anchored_energy_balance_closes_and_tightens_with_the_tolerance() {
     }
     assert!(figures[0] < 1e-6, "{figures:?}");
     assert!(figures[1] < figures[0], "{figures:?}");
-}
-
-fn mirrored(p: &Params) -> Params {
-    let mut q = p.clone();
-    q.cilia = p
-        .cilia
-        .iter()
-        .map(|c| {
-            Cilium::new(
-                c.length_m,
-                180.0 - c.angle_rad.to_degrees(),
-                -c.root_x_m,
-                c.root_z_m,
-                c.stiffness_n_m,
-                c.damping_n_s_m,
-                c.rot_stiffness_n_m_rad,
-                c.rot_damping_n_m_s_rad,
-                c.friction_mu0,
-            )
-        })
-        .collect();
-    q.body.x0_m = -p.body.x0_m;
-    q.body.theta0_rad = -p.body.theta0_rad;
-    q.motor.supply_voltage_v = -p.motor.supply_voltage_v;
-    q.motor.initial_angle_rad = std::f64::consts::PI - p.motor.initial_angle_rad;
-    q.slope_rad = -p.slope_rad;
-    q
 }
 
 #[test]

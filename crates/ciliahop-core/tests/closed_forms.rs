@@ -5,17 +5,10 @@ use ciliahop_core::contact::printed;
 use ciliahop_core::events::EventKind;
 use ciliahop_core::model::{cilia, idx, motor, Model};
 use ciliahop_core::params::{Cilium, InitialHeight, Method, Params};
-use ciliahop_core::{simulate, simulate_batch, Run, RunOptions};
+use ciliahop_core::{simulate, simulate_batch, RunOptions};
 
-fn run(p: &Params, duration_s: f64, rate_hz: f64) -> Run {
-    let r = simulate(p, &RunOptions::new(duration_s, rate_hz), &mut |_| true);
-    assert!(r.error.is_none(), "{:?}", r.error);
-    r
-}
-
-fn col<'a>(r: &'a Run, name: &str) -> &'a [f64] {
-    r.recording.column(name).unwrap()
-}
+mod common;
+use common::{col, mirrored, run};
 
 /// The robot 1 m above the surface: no cilium can touch within the run.
 fn free_flight() -> Params {
@@ -172,34 +165,6 @@ fn drop_contact_time_matches_free_fall() {
     let first = r.event_log.iter().find(|e| e.kind == EventKind::Contact).expect("no contact");
     let exact = (2.0 * drop_m / p.gravity_m_s2).sqrt();
     assert!((first.t_s - exact).abs() <= 2e-12, "contact at {} s, free fall {} s", first.t_s, exact);
-}
-
-/// The model page's mirror: 180° − φ, root_x → −root_x, g_mx → −g_mx, x0 → −x0, θ0 → −θ0, V → −V, Ω0 → π − Ω0.
-fn mirrored(p: &Params) -> Params {
-    let mut m = p.clone();
-    m.cilia = p
-        .cilia
-        .iter()
-        .map(|c| {
-            Cilium::new(
-                c.length_m,
-                180.0 - c.angle_rad.to_degrees(),
-                -c.root_x_m,
-                c.root_z_m,
-                c.stiffness_n_m,
-                c.damping_n_s_m,
-                c.rot_stiffness_n_m_rad,
-                c.rot_damping_n_m_s_rad,
-                c.friction_mu0,
-            )
-        })
-        .collect();
-    m.motor.force_point_x_m = -p.motor.force_point_x_m;
-    m.body.x0_m = -p.body.x0_m;
-    m.body.theta0_rad = -p.body.theta0_rad;
-    m.motor.supply_voltage_v = -p.motor.supply_voltage_v;
-    m.motor.initial_angle_rad = std::f64::consts::PI - p.motor.initial_angle_rad;
-    m
 }
 
 #[test]
