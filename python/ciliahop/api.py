@@ -107,10 +107,7 @@ class Result:
     def modes(self) -> npt.NDArray[np.str_]:
         """Per-cilium contact modes as names, (samples, cilia.count); needs a run with
         ``record_forces=True``."""
-        names = np.asarray(
-            self._mode_names
-            or ["air", "unloaded", "slip_forward", "slip_backward", "stick", "smooth", "jam"]
-        )
+        names = np.asarray(self._mode_names or _core.schema()["modes"])
         n = self.params.cilia.count
         codes = np.column_stack([self[f"mode_{i}"] for i in range(n)])
         return names[codes.astype(np.intp)]

@@ -67,12 +67,6 @@ impl<'a, S: Stepper> Driver<'a, S> {
         for k in idx::ENERGY_DRAWN..=idx::DISSIPATED_DRAG {
             scale[k] = ErrorScale::Ignore;
         }
-        if let Ok(a) = std::env::var("CILIAHOP_AUDIT_ATOL") {
-            let a: f64 = a.parse().unwrap();
-            for k in idx::WORK_ECCENTRIC..=idx::DISSIPATED_DRAG {
-                scale[k] = ErrorScale::Absolute(a);
-            }
-        }
         let last_sample = (options.duration_s * options.rate_hz * (1.0 + 1e-12)).floor() as u64;
         let events = model.event_count();
         let zeros = || vec![0.0; dimension];

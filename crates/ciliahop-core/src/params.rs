@@ -85,6 +85,23 @@ impl Cilium {
     }
 }
 
+impl Cilium {
+    /// The same bundle at another angle φ (deg), its eq. 7 coefficients recomputed.
+    pub fn with_angle_deg(&self, angle_deg: f64) -> Self {
+        Cilium::new(
+            self.length_m,
+            angle_deg,
+            self.root_x_m,
+            self.root_z_m,
+            self.stiffness_n_m,
+            self.damping_n_s_m,
+            self.rot_stiffness_n_m_rad,
+            self.rot_damping_n_m_s_rad,
+            self.friction_mu0,
+        )
+    }
+}
+
 /// Reaction of the motor torque on the body in eq. 3.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ReactionTorque {

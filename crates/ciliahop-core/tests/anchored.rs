@@ -3,7 +3,7 @@
 use ciliahop_core::contact::{mode_code, start};
 use ciliahop_core::events::EventKind;
 use ciliahop_core::model::{cilia, idx, Model};
-use ciliahop_core::params::{Cilium, Contact, DutySchedule, InitialHeight, Method, Params, TipFriction};
+use ciliahop_core::params::{Cilium, DutySchedule, InitialHeight, Method, Params, TipFriction};
 use ciliahop_core::{simulate, Run, RunOptions};
 
 mod common;
@@ -196,16 +196,11 @@ fn numeric_start_below_the_surface_is_refused_and_touching_tips_anchor() {
     assert_eq!(r.start.modes, vec![mode_code::AIR; 8]);
     // Falling 0.1 mm in 5e-4 m/s² takes 0.632 s: nothing touches within 0.05 s.
     assert_eq!(r.stats.event_counts.get(EventKind::TouchDown), 0);
-    let _ = Contact::anchored();
 }
 
 fn at_angle(angle_deg: f64) -> Params {
     let mut p = Params::table1();
-    p.cilia = p
-        .cilia
-        .iter()
-        .map(|c| Cilium::new(c.length_m, angle_deg, c.root_x_m, c.root_z_m, 2e3, 0.1, 1e-5, 1e-5, 0.23))
-        .collect();
+    p.cilia = p.cilia.iter().map(|c| c.with_angle_deg(angle_deg)).collect();
     p
 }
 

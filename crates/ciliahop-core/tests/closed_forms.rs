@@ -241,23 +241,7 @@ fn same(a: &ciliahop_core::record::Recording, b: &ciliahop_core::record::Recordi
 fn identical_runs_are_bitwise_identical_and_batches_equal_single_runs() {
     for p in [Params::paper(), Params::table1()] {
         let mut q = p.clone();
-        q.cilia = p
-            .cilia
-            .iter()
-            .map(|c| {
-                Cilium::new(
-                    c.length_m,
-                    60.0,
-                    c.root_x_m,
-                    c.root_z_m,
-                    c.stiffness_n_m,
-                    c.damping_n_s_m,
-                    c.rot_stiffness_n_m_rad,
-                    c.rot_damping_n_m_s_rad,
-                    c.friction_mu0,
-                )
-            })
-            .collect();
+        q.cilia = p.cilia.iter().map(|c| c.with_angle_deg(60.0)).collect();
         let options = RunOptions { record_forces: true, ..RunOptions::new(0.5, 1000.0) };
         let a = simulate(&p, &options, &mut |_| true);
         let b = simulate(&p, &options, &mut |_| true);
@@ -335,25 +319,8 @@ fn failure_keeps_the_samples_and_names_time_and_quantity() {
 fn sticking_robot() -> Params {
     let mut p = Params::paper();
     p.gravity_m_s2 = 9.81;
-    p.cilia = p
-        .cilia
-        .iter()
-        .enumerate()
-        .map(|(i, c)| {
-            let angle = if i % 2 == 0 { 70.0 } else { 110.0 };
-            Cilium::new(
-                c.length_m,
-                angle,
-                c.root_x_m,
-                c.root_z_m,
-                c.stiffness_n_m,
-                c.damping_n_s_m,
-                c.rot_stiffness_n_m_rad,
-                c.rot_damping_n_m_s_rad,
-                c.friction_mu0,
-            )
-        })
-        .collect();
+    p.cilia =
+        p.cilia.iter().enumerate().map(|(i, c)| c.with_angle_deg(if i % 2 == 0 { 70.0 } else { 110.0 })).collect();
     p
 }
 

@@ -21,6 +21,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
+from .. import _core
+
 if TYPE_CHECKING:
     from ..api import Result
     from ..config import Params
@@ -284,8 +286,9 @@ def scene(robot: Robot, state: State, factor: float = 1.0) -> Scene:
     tip_rest = root_rest - robot.length_m * np.sin(robot.angle_rad)
     if state.tip_m is not None and state.mode is not None:
         tips = np.asarray(state.tip_m, dtype=float)
-        in_contact = np.asarray(state.mode) != 0  # MODE_NAMES[0] = "air"
-        sliding = np.isin(np.asarray(state.mode), (2, 3))  # slip_forward, slip_backward
+        names = np.asarray(_core.schema()["modes"])[np.asarray(state.mode, dtype=np.intp)]
+        in_contact = names != "air"
+        sliding = np.isin(names, ("slip_forward", "slip_backward"))
         delta = tips - root
         h_star = np.hypot(delta[:, 0], delta[:, 1])
         phi_star = np.arctan2(-delta[:, 1], -delta[:, 0]) - theta

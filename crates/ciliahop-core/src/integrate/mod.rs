@@ -65,7 +65,6 @@ pub fn tolerance_scale(y0: f64, y1: f64, rtol: f64, atol: f64, scale: ErrorScale
         ErrorScale::Ignore => None,
         ErrorScale::Relative => Some(atol + rtol * y0.abs().max(y1.abs())),
         ErrorScale::Fixed(m) => Some(atol + rtol * m),
-        ErrorScale::Absolute(a) => Some(a + rtol * y0.abs().max(y1.abs())),
     }
 }
 
@@ -94,8 +93,6 @@ pub fn error_norm(err: &[f64], y0: &[f64], y1: &[f64], rtol: f64, atol: f64, sca
 pub enum ErrorScale {
     Relative,
     Fixed(f64),
-    /// Its own absolute tolerance in place of atol.
-    Absolute(f64),
     Ignore,
 }
 

@@ -24,19 +24,7 @@ pub fn mirrored(p: &Params) -> Params {
     m.cilia = p
         .cilia
         .iter()
-        .map(|c| {
-            Cilium::new(
-                c.length_m,
-                180.0 - c.angle_rad.to_degrees(),
-                -c.root_x_m,
-                c.root_z_m,
-                c.stiffness_n_m,
-                c.damping_n_s_m,
-                c.rot_stiffness_n_m_rad,
-                c.rot_damping_n_m_s_rad,
-                c.friction_mu0,
-            )
-        })
+        .map(|c| Cilium { root_x_m: -c.root_x_m, ..c.clone() }.with_angle_deg(180.0 - c.angle_rad.to_degrees()))
         .collect();
     m.motor.force_point_x_m = -p.motor.force_point_x_m;
     m.body.x0_m = -p.body.x0_m;
