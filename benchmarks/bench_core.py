@@ -6,7 +6,8 @@ the printed law (preset paper).
 Prints, for each law side by side: wall time per simulated second of one run (best of
 --repeat), steps, right-hand-side evaluations and events per simulated second; the speed-up of
 `simulate_batch` on 2 threads over 1 (RAYON_NUM_THREADS, each in a fresh process since the
-thread pool is sized once); and the peak resident memory of a --long second run at 1 kHz.
+thread pool is sized once); and the peak resident memory of a --long second run at 1 kHz, kept
+in memory and streamed to a Parquet file.
 """
 
 from __future__ import annotations
@@ -28,6 +29,14 @@ if mode == "batch":
     start = time.perf_counter()
     ciliahop.simulate_batch(variants, duration, keep_samples=False)
     print(json.dumps({"wall_s": time.perf_counter() - start}))
+elif mode == "stream":
+    import os, tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "run.parquet")
+        result = ciliahop.simulate_to_parquet(path, duration, rate_hz=1000.0)
+        rss_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+        mib = os.path.getsize(path) / 2**20
+    print(json.dumps({"rss_mib": rss_mib, "rows": result.samples_written, "file_mib": mib}))
 else:
     result = ciliahop.simulate(duration, rate_hz=1000.0)
     rss_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
@@ -90,7 +99,12 @@ def main(argv: list[str] | None = None) -> None:
     memory = _child("long", args.long, 0)
     print(
         f"one {args.long:g} s run at 1 kHz ({memory['rows']} rows x {memory['columns']} columns): "
-        f"peak resident memory {memory['rss_mib']:.0f} MiB"
+        f"peak resident memory {memory['rss_mib']:.0f} MiB in memory (`simulate`)"
+    )
+    streamed = _child("stream", args.long, 0)
+    print(
+        f"  streamed to Parquet (`simulate_to_parquet`, {streamed['file_mib']:.0f} MiB file): "
+        f"peak resident memory {streamed['rss_mib']:.0f} MiB"
     )
 
 

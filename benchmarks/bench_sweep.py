@@ -1,6 +1,7 @@
 """Throughput of a design sweep: in-process batches, a Python loop of single runs, and Dask.
 
-The sweep of the issue: RUNS simulations of DURATION s of the default robot (preset table1),
+The sweep of the issue: RUNS simulations of DURATION s of the default robot (preset table1; or
+--preset paper, the printed law),
 cilia angle in [50°, 75°] and supply voltage in [2, 4] V by Latin hypercube, with every
 summary metric recorded to a Parquet dataset. It reports
 
@@ -55,6 +56,11 @@ def main() -> int:
     )
     parser.add_argument("--batch-size", type=int, default=256, help="runs per batch (256)")
     parser.add_argument(
+        "--preset",
+        default="table1",
+        help="the robot: table1 (the anchored law, default) or paper (the printed law)",
+    )
+    parser.add_argument(
         "--workers", type=int, default=os.cpu_count() or 1, help="Dask workers (one per core)"
     )
     parser.add_argument("--no-dask", action="store_true", help="skip the Dask back end")
@@ -62,9 +68,10 @@ def main() -> int:
     args = parser.parse_args()
 
     spec = parse_spec(make_spec(args.runs, args.duration), file="bench")
-    base = ciliahop.load_params()
+    base = ciliahop.load_params(preset=args.preset)
     figures: dict[str, object] = {
         "runs": args.runs,
+        "preset": args.preset,
         "duration_s": args.duration,
         "batch_size": args.batch_size,
         "cores": os.cpu_count(),
@@ -77,7 +84,8 @@ def main() -> int:
             print(text, flush=True)
 
     say(
-        f"sweep of {args.runs} runs × {args.duration:g} s, angle and supply voltage varied "
+        f"sweep of {args.runs} runs × {args.duration:g} s of preset {args.preset}, angle and "
+        "supply voltage varied "
         f"(load average {figures['load_average_before']:.2f} on {os.cpu_count()} cores)"
     )
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
@@ -106,7 +114,7 @@ def main() -> int:
         points = frame[list(spec.parameters)].head(args.loop_runs).to_dict("records")
         started = time.perf_counter()
         for point in points:
-            ciliahop.simulate(args.duration, overrides=point)
+            ciliahop.simulate(args.duration, preset=args.preset, overrides=point)
         per_run_s = (time.perf_counter() - started) / len(points)
         loop_s = per_run_s * args.runs
         figures.update(

@@ -221,6 +221,12 @@ SAME_SLOPE = 1e-14
 SAME_HEIGHT_M = 1e-12
 
 
+def _rows(section: dict, key: str) -> list:
+    """A terrain key's rows, given as a list or an array (or missing)."""
+    rows = section.get(key)
+    return [] if rows is None else list(rows)
+
+
 class Terrain:
     """The height field z = H(x) of a parameter dict's `terrain` section, cut into pieces.
 
@@ -243,10 +249,10 @@ class Terrain:
 
     def __init__(self, section):
         section = section or {}
-        points = [(float(p[0]), float(p[1])) for p in (section.get("points_m") or [])]
-        rocks = [(float(r[0]), float(r[1]), float(r[2])) for r in (section.get("rocks") or [])]
+        points = [(float(p[0]), float(p[1])) for p in _rows(section, "points_m")]
+        rocks = [(float(r[0]), float(r[1]), float(r[2])) for r in _rows(section, "rocks")]
         patches = [
-            (float(p[0]), float(p[1]), float(p[2])) for p in (section.get("friction_patches") or [])
+            (float(p[0]), float(p[1]), float(p[2])) for p in _rows(section, "friction_patches")
         ]
         for k in range(1, len(points)):
             if not points[k][0] > points[k - 1][0]:

@@ -198,3 +198,50 @@ def test_a_saved_run_reads_back_whole(tmp_path):
     assert back.z0_m == run.z0_m and back.rate_hz == run.rate_hz
     for name in run.columns:
         np.testing.assert_array_equal(back[name], run[name])
+
+
+def test_a_streamed_run_writes_the_same_file_in_row_groups(tmp_path):
+    import pyarrow.parquet as pq
+
+    whole = ciliahop.simulate(2.0, record_forces=True)
+    path = tmp_path / "run.parquet"
+    streamed = ciliahop.simulate_to_parquet(path, 2.0, record_forces=True, chunk_samples=300)
+    assert streamed.ok and streamed.written_to == path and streamed.samples_written == 2001
+    assert len(streamed) == 0 and len(streamed.events["t_s"]) == 0  # nothing kept in memory
+    np.testing.assert_equal(streamed.summary, whole.summary)
+    assert streamed.stats == whole.stats
+    meta = pq.read_metadata(path)
+    assert meta.num_row_groups == 7 and all(
+        300 <= meta.row_group(k).num_rows < 316 for k in range(6)
+    )
+    back = ciliahop.read_parquet(path)
+    assert back.columns == whole.columns and back.params == whole.params
+    for name in whole.columns:
+        np.testing.assert_array_equal(back[name], whole[name], err_msg=name)
+        assert back[name].dtype == whole[name].dtype, name
+    np.testing.assert_equal(back.summary, whole.summary)
+    # the metadata is the schema's, as for a run written whole
+    assert pq.read_table(path).schema.metadata[b"ciliahop.status"] == b"ok"
+
+
+def test_a_failed_streamed_run_keeps_what_it_wrote_and_the_earlier_file(tmp_path):
+    path = tmp_path / "run.parquet"
+    path.write_bytes(b"an earlier result")
+    with pytest.raises(SimulationError) as err:
+        ciliahop.simulate_to_parquet(
+            path, 100000.0, preset="paper", rate_hz=100.0, max_wall_s=0.5, chunk_samples=500
+        )
+    assert err.value.kind == "WallTimeBudget"
+    assert path.read_bytes() == b"an earlier result"
+    partial = ciliahop.read_parquet(tmp_path / "run.partial.parquet")
+    assert partial.status == "failed" and partial.error["kind"] == "WallTimeBudget"
+    assert len(partial) == err.value.result.samples_written > 1000  # several row groups
+    np.testing.assert_allclose(np.diff(partial["t_s"]), 0.01, rtol=1e-9)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.parquet", "run.partial.parquet"]
+
+
+def test_a_streamed_run_refuses_a_bad_chunk_size(tmp_path):
+    for bad in (0, -3, 2.5, True):
+        with pytest.raises(ConfigError, match="chunk_samples"):
+            ciliahop.simulate_to_parquet(tmp_path / "r.parquet", 0.1, chunk_samples=bad)
+    assert not list(tmp_path.iterdir())

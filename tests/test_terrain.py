@@ -152,7 +152,9 @@ def test_base_profile_steps_rocks_and_patches_compose():
 
 def test_flat_terrain_is_the_flat_model():
     flat = load_params().to_core_dict()
-    assert flat["terrain"] == {"points_m": [], "rocks": [], "friction_patches": []}
+    assert {k: np.size(v) for k, v in flat["terrain"].items()} == dict.fromkeys(
+        ("points_m", "rocks", "friction_patches"), 0
+    )
     assert _core.terrain_profile(flat, [0.0, 1.0])["z_m"].tolist() == [0.0, 0.0]
 
 
@@ -161,8 +163,14 @@ def test_a_core_dict_reads_back_as_a_config():
     params = load_params(overrides={"terrain.rocks": [[0.3, 0.01, 0.002]], "body.outline_m": []})
     assert params.terrain.rocks[0].radius_m == 0.01 and params.body.outline_m is None
     core = load_params(overrides={"terrain.roughness.rms_m": 1e-4}).to_core_dict()
-    again = load_params(preset=None, config=core)
-    assert again.to_core_dict() == core  # the composition is idempotent
+    again = load_params(preset=None, config=core).to_core_dict()
+    # the composition is idempotent
+    assert {k: v for k, v in again.items() if k != "terrain"} == {
+        k: v for k, v in core.items() if k != "terrain"
+    }
+    for key, rows in core["terrain"].items():
+        np.testing.assert_array_equal(again["terrain"][key], rows, err_msg=key)
+    assert len(core["terrain"]["points_m"]) > 100
 
 
 def test_csv_profile_relative_to_its_config_with_header_and_comments(tmp_path):
@@ -509,3 +517,19 @@ def test_animation_and_report_draw_the_terrain(tmp_path):
     assert 'id="figure-terrain"' in page.read_text(encoding="utf-8")
     page, _ = write_report(flat, tmp_path / "flat.html", animation="none")
     assert 'id="figure-terrain"' not in page.read_text(encoding="utf-8")
+
+
+def test_the_core_takes_terrain_rows_as_arrays_or_lists_and_rebuilds_when_they_change():
+    core = load_params().to_core_dict()
+    ramp = np.array([[0.2, 0.0], [0.3, 0.001]])
+    core["terrain"] = {"points_m": ramp, "rocks": [], "friction_patches": []}
+    assert _core.terrain_profile(core, [0.25])["z_m"].tolist() == [0.0005]
+    core["terrain"]["points_m"] = ramp.tolist()
+    assert _core.terrain_profile(core, [0.25])["z_m"].tolist() == [0.0005]
+    # the last terrain built is reused only while the rows are the same
+    core["terrain"]["points_m"] = ramp * [1.0, 2.0]
+    assert _core.terrain_profile(core, [0.25])["z_m"].tolist() == [0.001]
+    for bad in (np.zeros((2, 3)), [[0.2, 0.0, 1.0]]):
+        core["terrain"]["points_m"] = bad
+        with pytest.raises(TypeError, match=r"`terrain.points_m` must be a list of rows of 2"):
+            _core.terrain_profile(core, [0.25])

@@ -5,13 +5,14 @@
     result["x_m"], result.summary
 
 `load_params` resolves and validates parameters (presets, TOML files, overrides);
-`simulate` and `simulate_batch` run the compiled core; `read_parquet` reads a saved run back;
+`simulate` and `simulate_batch` run the compiled core, `simulate_to_parquet` streams a long
+run to a file; `read_parquet` reads a saved run back;
 `errors` holds the exceptions.
 """
 
 from . import errors
 from ._core import __version__
-from .api import Result, read_parquet, simulate, simulate_batch
+from .api import Result, read_parquet, simulate, simulate_batch, simulate_to_parquet
 from .config import Params, load_params
 from .errors import CiliahopError, ConfigError, MeasurementError, SimulationError
 
@@ -28,4 +29,5 @@ __all__ = [
     "read_parquet",
     "simulate",
     "simulate_batch",
+    "simulate_to_parquet",
 ]

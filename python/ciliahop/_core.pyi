@@ -137,9 +137,13 @@ def simulate(
     *,
     keep_samples: bool = True,
     record_accelerations: bool = False,
+    chunk_samples: int = 0,
+    on_chunk: Callable[[dict[str, npt.NDArray[Any]]], object] | None = None,
 ) -> RawResult:
     """One run with the GIL released. `progress(t_s)` is called about ten times a second of
-    wall time; Ctrl-C stops the run with error kind "Interrupted" and keeps the samples."""
+    wall time; Ctrl-C stops the run with error kind "Interrupted" and keeps the samples. With
+    `chunk_samples` > 0 and `on_chunk`, every chunk of that many samples is handed to
+    `on_chunk` as columns and dropped; the result's columns are the last, shorter chunk."""
 
 def simulate_batch(
     params_list: list[dict[str, Any]],

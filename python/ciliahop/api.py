@@ -28,8 +28,11 @@ from .limits import check_memory, run_bytes, run_columns
 
 if TYPE_CHECKING:
     import pandas as pd
+    import pyarrow as pa
 
-__all__ = ["Result", "read_parquet", "simulate", "simulate_batch"]
+    from ._core import RawResult
+
+__all__ = ["Result", "read_parquet", "simulate", "simulate_batch", "simulate_to_parquet"]
 
 ConfigArg = str | os.PathLike[str] | Mapping[str, Any] | Params | None
 
@@ -66,6 +69,9 @@ class Result:
             ``residual`` (the solve's largest force imbalance, N).
         duration_s: the requested duration (s).
         rate_hz: the requested sampling rate (Hz).
+        written_to: the Parquet file `simulate_to_parquet` wrote the samples to (then the
+            result holds no columns), else None.
+        samples_written: the number of samples in `written_to` (0 without it).
     """
 
     def __init__(
@@ -88,6 +94,8 @@ class Result:
         self.params = params
         self.duration_s = duration_s
         self.rate_hz = rate_hz
+        self.written_to: Path | None = None
+        self.samples_written = 0
 
     @property
     def events(self) -> dict[str, np.ndarray]:
@@ -191,11 +199,9 @@ class Result:
     def to_parquet(self, path: str | os.PathLike[str]) -> Path:
         """Write the columns as Parquet (pyarrow), with the parameters (TOML), summary, stats,
         status and error as file metadata under ``ciliahop.*`` keys. Written atomically."""
-        import pyarrow as pa
         import pyarrow.parquet as pq
 
-        table = pa.table({name: pa.array(v) for name, v in self.flat_columns().items()})
-        table = table.replace_schema_metadata(self.metadata())
+        table = _arrow_table(self.flat_columns()).replace_schema_metadata(self.metadata())
         with atomic_path(Path(path)) as tmp:
             pq.write_table(table, tmp)
         return Path(path)
@@ -260,16 +266,153 @@ def simulate(
             holds every sample recorded up to then.
     """
     duration_s, rate_hz = _check_run_arguments(duration_s, rate_hz)
+    params = load_params(preset, config, overrides)
+    _check_run_memory(params, duration_s, rate_hz, record_forces, record_accelerations)
+    raw = _run(
+        params, duration_s, rate_hz, record_forces, record_accelerations, progress, max_wall_s
+    )
+    result = Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
+    if result.status != "ok":
+        raise _failure(result)
+    return result
+
+
+def simulate_to_parquet(
+    path: str | os.PathLike[str],
+    duration_s: float,
+    *,
+    preset: str | None = DEFAULT_PRESET,
+    config: ConfigArg = None,
+    overrides: Mapping[str, Any] | None = None,
+    rate_hz: float = 1000.0,
+    record_forces: bool = False,
+    record_accelerations: bool = False,
+    progress: Callable[[float], object] | None = None,
+    max_wall_s: float | None = None,
+    partial: str | os.PathLike[str] | None = None,
+    chunk_samples: int = 8_192,
+) -> Result:
+    """Simulate one robot as `simulate` does, writing the samples to the Parquet file `path`
+    while they are computed (a row group of `chunk_samples` at a time) and keeping none in
+    memory: a run of any length in a few tens of MiB. The file is the one `Result.to_parquet`
+    writes, metadata included.
+
+    The file is written under a temporary name beside `path` and renamed onto it when the
+    run ends well. A run that fails, is interrupted or exceeds `max_wall_s` writes what was
+    computed to `partial` instead (by default ``NAME.partial.parquet`` beside `path`; status
+    "failed" in its metadata) and raises `SimulationError`, so that a failed run never
+    replaces an earlier result.
+
+    Returns:
+        The `Result` with the summary, statistics, start and status, and no columns: read
+        them with `read_parquet(path)` (or column by column with pyarrow).
+        ``result.written_to`` is the file and ``result.samples_written`` the number of rows.
+    """
+    import pyarrow.parquet as pq
+
+    duration_s, rate_hz = _check_run_arguments(duration_s, rate_hz)
+    if isinstance(chunk_samples, bool) or not isinstance(chunk_samples, int) or chunk_samples < 1:
+        raise ConfigError(
+            f"`chunk_samples` = {chunk_samples!r}: must be an integer ≥ 1",
+            key="chunk_samples",
+            value=chunk_samples,
+        )
+    target = Path(path)
+    failed_target = Path(partial) if partial is not None else partial_path(target)
+    params = load_params(preset, config, overrides)
+    tmp = target.parent / f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+    writer: list[pq.ParquetWriter] = []
+    written = [0]
+
+    def write(columns: Mapping[str, Any]) -> None:
+        table = _arrow_table(columns)
+        if not writer:
+            # no dictionaries: sampled floats seldom repeat, and each column's would be buffered;
+            # no stored Arrow schema, so that the metadata added at the end is the schema's
+            writer.append(
+                pq.ParquetWriter(tmp, table.schema, use_dictionary=False, store_schema=False)
+            )
+        writer[0].write_table(table)
+        written[0] += table.num_rows
+
+    try:
+        try:
+            raw = _run(
+                params,
+                duration_s,
+                rate_hz,
+                record_forces,
+                record_accelerations,
+                progress,
+                max_wall_s,
+                chunk_samples=chunk_samples,
+                on_chunk=write,
+            )
+        except OSError as err:
+            raise _write_error(target, err) from None
+        last = Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
+        try:
+            write(last.flat_columns())
+            writer[0].add_key_value_metadata(last.metadata())
+            writer.pop().close()
+            destination = target if last.ok else failed_target
+            os.replace(tmp, destination)
+        except OSError as err:
+            raise _write_error(target, err) from None
+    finally:
+        if writer:
+            writer.pop().close()
+        tmp.unlink(missing_ok=True)
+    result = Result({**raw, "columns": {}}, params, duration_s=duration_s, rate_hz=rate_hz)
+    result.written_to, result.samples_written = destination, written[0]
+    if not result.ok:
+        raise _failure(result)
+    return result
+
+
+def _arrow_table(columns: Mapping[str, Any]) -> pa.Table:
+    """NumPy columns as an Arrow table without a copy (and without `pa.array`, which imports
+    pandas: 40 MiB for nothing here)."""
+    import pyarrow as pa
+
+    arrays, names = [], []
+    for name, values in columns.items():
+        array = np.ascontiguousarray(values)
+        arrays.append(
+            pa.Array.from_buffers(
+                pa.from_numpy_dtype(array.dtype), len(array), [None, pa.py_buffer(array.data)]
+            )
+        )
+        names.append(name)
+    return pa.Table.from_arrays(arrays, names=names)
+
+
+def partial_path(path: Path) -> Path:
+    """Where a failed or interrupted run's data go: ``run.csv`` → ``run.partial.csv``."""
+    return path.with_name(f"{path.stem}.partial{path.suffix}")
+
+
+def _run(
+    params: Params,
+    duration_s: float,
+    rate_hz: float,
+    record_forces: bool,
+    record_accelerations: bool,
+    progress: Callable[[float], object] | None,
+    max_wall_s: float | None,
+    *,
+    chunk_samples: int = 0,
+    on_chunk: Callable[[Mapping[str, Any]], object] | None = None,
+) -> RawResult:
+    """One call of the core: the raw result, with a wall-time budget and the callbacks' own
+    exceptions re-raised (the core stops the run when a callback raises)."""
     if progress is not None and not callable(progress):
         raise ConfigError("`progress` must be callable (it is called with t_s)", key="progress")
     budget = _wall_budget(max_wall_s)
-    params = load_params(preset, config, overrides)
-    _check_run_memory(params, duration_s, rate_hz, record_forces, record_accelerations)
     raised: list[BaseException] = []
     started = time.perf_counter()
 
     def report(t_s: float) -> None:
-        # the core stops the run when the callback raises; keep the exception to re-raise it
         if budget is not None and time.perf_counter() - started > budget:
             raised.append(_BudgetReached())
             raise raised[-1]
@@ -277,6 +420,14 @@ def simulate(
             return
         try:
             progress(t_s)
+        except BaseException as err:
+            raised.append(err)
+            raise
+
+    def chunk(columns: Mapping[str, Any]) -> None:
+        assert on_chunk is not None
+        try:
+            on_chunk(columns)
         except BaseException as err:
             raised.append(err)
             raise
@@ -289,6 +440,8 @@ def simulate(
             bool(record_forces),
             None if progress is None and budget is None else report,
             record_accelerations=bool(record_accelerations),
+            chunk_samples=chunk_samples,
+            on_chunk=None if on_chunk is None else chunk,
         )
     error = raw.get("error")
     if raised and isinstance(raised[0], _BudgetReached) and error:
@@ -299,10 +452,7 @@ def simulate(
         }
     elif raised:
         raise raised[0]
-    result = Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
-    if result.status != "ok":
-        raise _failure(result)
-    return result
+    return raw
 
 
 def simulate_batch(

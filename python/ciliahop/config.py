@@ -1025,8 +1025,9 @@ class Params(BaseModel):
     def to_core_dict(self) -> dict[str, dict[str, Any]]:
         """The nested dict `ciliahop._core` takes: every section, every per-cilium field a list
         of length `cilia.count`, the duty a list of [t_s, duty] points, the terrain composed
-        (`ciliahop.terrain.compose`), the site resolved into gravity and escape speed."""
-        from .terrain import compose
+        (`ciliahop.terrain.compose`; the points and rocks as arrays), the site resolved into
+        gravity and escape speed."""
+        from .terrain import composed_arrays
 
         out = _plain(dict(self))
         out["environment"].pop("site", None)
@@ -1035,7 +1036,8 @@ class Params(BaseModel):
         for name in PER_CILIUM_FIELDS:
             out["cilia"][name] = self.cilia.values(name)
         out["motor"]["duty"] = self.duty_schedule()
-        out["terrain"] = compose(self)
+        points, rocks, patches = composed_arrays(self)
+        out["terrain"] = {"points_m": points, "rocks": rocks, "friction_patches": patches}
         return out
 
     def to_toml(self) -> str:
@@ -1435,9 +1437,9 @@ def _check_terrain(params: Params) -> None:
     """Compose the terrain (every part's checks), then the core's own checks of it and of the
     start on it: the equilibrium start needs level ground under every tip."""
     from . import _core
-    from .terrain import compose, is_flat
+    from .terrain import composed_arrays, is_flat
 
-    compose(params)
+    composed_arrays(params)
     if is_flat(params):
         return
     core = params.to_core_dict()

@@ -246,9 +246,15 @@ def compose(params: Params) -> dict[str, list[list[float]]]:
     """The core's terrain: ``points_m`` [[x, z], ...], ``rocks`` [[x_m, radius_m, height_m],
     ...] and ``friction_patches`` [[x_from_m, x_to_m, mu0], ...]; all empty for flat ground.
     Raises ConfigError for the first invalid part."""
-    base_x, base_z = _base_profile(params.terrain)  # read each time: the file may change
-    points, rocks, patches = _compose(params.terrain, tuple(base_x), tuple(base_z))
+    points, rocks, patches = composed_arrays(params)
     return {"points_m": points.tolist(), "rocks": rocks.tolist(), "friction_patches": patches}
+
+
+def composed_arrays(params: Params) -> tuple[Array, Array, list[list[float]]]:
+    """`compose` as the core takes it fastest: the points (n, 2) and rocks (m, 3) as read-only
+    arrays (a profile of 40,001 points as lists costs 6 ms each way), the patches as rows."""
+    base_x, base_z = _base_profile(params.terrain)  # read each time: the file may change
+    return _compose(params.terrain, tuple(base_x), tuple(base_z))
 
 
 @functools.lru_cache(maxsize=16)
@@ -280,6 +286,7 @@ def _compose(
     explicit = np.array([[r.x_m, r.radius_m, r.height_m] for r in t.rocks]).reshape(-1, 3)
     rocks = np.vstack([explicit, sample_rocks(t.rock_field, t.x_min_m, t.x_max_m)])
     patches = [[p.x_from_m, p.x_to_m, p.mu0] for p in t.friction_patches]
+    points.flags.writeable = rocks.flags.writeable = False  # cached: shared by every caller
     return points, rocks, patches
 
 

@@ -8,7 +8,7 @@ use crate::integrate::{error_norm, ErrorScale, Stepper};
 use crate::model::{idx, Model};
 use crate::params::Params;
 use crate::record::{EnergyAudit, Recording, RunTotals, StopWatch, Summary};
-use crate::simulate::{EventRecord, Run, RunOptions, SimulationError, Stats, StopReason};
+use crate::simulate::{EventLog, EventRecord, Observer, Run, RunOptions, SimulationError, Stats, StopReason};
 
 /// The step after a switch that starts a tip sliding, as a fraction of the controller's: 0.3
 /// removes nearly every rejection there (15 % fewer evaluations on Table I).
@@ -40,7 +40,7 @@ pub struct Driver<'a, S: Stepper> {
     stats: Stats,
     hop_count: u64,
     contact_time_s: f64,
-    event_log: Vec<EventRecord>,
+    event_log: EventLog,
     control: StepControl,
     /// Current time and state, its derivative, the attempted step's end and derivative.
     t: f64,
@@ -77,7 +77,15 @@ impl<'a, S: Stepper> Driver<'a, S> {
         Driver {
             params,
             options,
-            recording: Recording::new(last_sample as usize + 1, params.cilia.len(), options.recording()),
+            recording: Recording::new(
+                if options.chunk_samples > 0 {
+                    options.chunk_samples.min(last_sample as usize + 1)
+                } else {
+                    last_sample as usize + 1
+                },
+                params.cilia.len(),
+                options.recording(),
+            ),
             model,
             stepper,
             scale,
@@ -86,7 +94,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
             stats: Stats::default(),
             hop_count: 0,
             contact_time_s: 0.0,
-            event_log: Vec::new(),
+            event_log: EventLog::default(),
             control: StepControl { h: 0.0, err_previous: 1e-4, rejected_last: false },
             t: 0.0,
             y: zeros(),
@@ -321,7 +329,9 @@ impl<'a, S: Stepper> Driver<'a, S> {
             if self.fired[k] {
                 let (cilium, kind) = self.model.law.describe(k);
                 self.stats.event_counts.add(kind);
-                self.event_log.push(EventRecord { t_s: t_event, cilium, kind });
+                if self.options.keep_samples && self.options.chunk_samples == 0 {
+                    self.event_log.push(EventRecord { t_s: t_event, cilium, kind });
+                }
             }
         }
         contact::decide_modes(&mut self.model, t_event, &mut y_event, &self.fired, false);
@@ -338,7 +348,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
         self.y_event = y_event;
     }
 
-    pub fn run(mut self, y0: Vec<f64>, start: StartReport, progress: &mut dyn FnMut(f64) -> bool) -> Run {
+    pub fn run(mut self, y0: Vec<f64>, start: StartReport, observer: &mut dyn Observer) -> Run {
         let params = self.params;
         let solver = params.solver;
         let t_final = self.options.duration_s;
@@ -368,7 +378,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
                 error = Some(SimulationError::TooManySteps { t_s: self.t, steps: solver.max_steps });
                 break;
             }
-            if self.stats.steps.is_multiple_of(1024) && self.stats.steps > 0 && !progress(self.t) {
+            if self.stats.steps.is_multiple_of(1024) && self.stats.steps > 0 && !observer.progress(self.t) {
                 error = Some(SimulationError::Interrupted { t_s: self.t });
                 break;
             }
@@ -429,6 +439,11 @@ impl<'a, S: Stepper> Driver<'a, S> {
             }
             if let Some(reason) = watch.step(&self.model, self.t, &self.y) {
                 self.stats.stop_reason = reason;
+                break;
+            }
+            let chunk = self.options.chunk_samples;
+            if chunk > 0 && self.recording.len() >= chunk && !observer.chunk(self.recording.take_samples(chunk)) {
+                error = Some(SimulationError::Interrupted { t_s: self.t });
                 break;
             }
         }

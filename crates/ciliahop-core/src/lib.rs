@@ -24,4 +24,4 @@ pub mod trig;
 
 pub use batch::simulate_batch;
 pub use params::Params;
-pub use simulate::{simulate, Run, RunOptions, SimulationError, StopReason};
+pub use simulate::{simulate, EventLog, Observer, Run, RunOptions, SimulationError, StopReason};

@@ -130,6 +130,37 @@ impl Recording {
         self.t_s.len()
     }
 
+    /// The samples kept so far, moved out into a recording of their own (columns only); this
+    /// one goes on with empty columns of `capacity`.
+    pub fn take_samples(&mut self, capacity: usize) -> Recording {
+        fn take<T>(column: &mut Vec<T>, capacity: usize) -> Vec<T> {
+            std::mem::replace(column, Vec::with_capacity(capacity))
+        }
+        fn take_all<T>(columns: &mut [Vec<T>], capacity: usize) -> Vec<Vec<T>> {
+            columns.iter_mut().map(|c| take(c, capacity)).collect()
+        }
+        Recording {
+            t_s: take(&mut self.t_s, capacity),
+            state: take_all(&mut self.state, capacity),
+            motor_torque_n_m: take(&mut self.motor_torque_n_m, capacity),
+            voltage_v: take(&mut self.voltage_v, capacity),
+            contacts: take(&mut self.contacts, capacity),
+            clearance_m: take(&mut self.clearance_m, capacity),
+            mechanical_energy_j: take(&mut self.mechanical_energy_j, capacity),
+            energy_created_j: take(&mut self.energy_created_j, capacity),
+            normal_force_n: take_all(&mut self.normal_force_n, capacity),
+            tangential_force_n: take_all(&mut self.tangential_force_n, capacity),
+            friction_force_n: take_all(&mut self.friction_force_n, capacity),
+            mode: take_all(&mut self.mode, capacity),
+            anchor_m: take_all(&mut self.anchor_m, capacity),
+            tip_x_m: take_all(&mut self.tip_x_m, capacity),
+            tip_z_m: take_all(&mut self.tip_z_m, capacity),
+            acceleration: take_all(&mut self.acceleration, capacity),
+            keep: self.keep,
+            ..Recording::default()
+        }
+    }
+
     pub fn is_empty(&self) -> bool {
         self.t_s.is_empty()
     }

@@ -24,12 +24,22 @@ pub struct RunOptions {
     pub record_forces: bool,
     /// Record the body's accelerations Ẍ, Z̈, θ̈.
     pub record_accelerations: bool,
+    /// Hand the kept samples to `Observer::chunk` whenever this many have gathered (0: keep
+    /// them all in `Run::recording`). The last, shorter chunk stays in `Run::recording`.
+    pub chunk_samples: usize,
 }
 
 impl RunOptions {
     /// Samples kept, no forces, no accelerations.
     pub fn new(duration_s: f64, rate_hz: f64) -> Self {
-        RunOptions { duration_s, rate_hz, keep_samples: true, record_forces: false, record_accelerations: false }
+        RunOptions {
+            duration_s,
+            rate_hz,
+            keep_samples: true,
+            record_forces: false,
+            record_accelerations: false,
+            chunk_samples: 0,
+        }
     }
 
     pub fn recording(&self) -> RecordingOptions {
@@ -152,7 +162,6 @@ impl StopReason {
 }
 
 /// One mode change: when, which cilium (−1 for the stick group's bounds), and what crossed.
-/// Kept small: a long run logs hundreds of thousands.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EventRecord {
     pub t_s: f64,
@@ -160,11 +169,64 @@ pub struct EventRecord {
     pub kind: EventKind,
 }
 
+/// Every mode change of a run, as columns (a long run logs millions; the columns move into the
+/// caller's arrays without a copy). Kept only with the samples, and not when they are handed
+/// out in chunks (a streamed run's memory stays bounded).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EventLog {
+    pub t_s: Vec<f64>,
+    pub cilium: Vec<i32>,
+    /// `EventKind as u8`.
+    pub kind_code: Vec<u8>,
+}
+
+impl EventLog {
+    pub fn push(&mut self, event: EventRecord) {
+        self.t_s.push(event.t_s);
+        self.cilium.push(event.cilium);
+        self.kind_code.push(event.kind as u8);
+    }
+
+    pub fn len(&self) -> usize {
+        self.t_s.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.t_s.is_empty()
+    }
+
+    pub fn iter(&self) -> impl Iterator<Item = EventRecord> + '_ {
+        (0..self.len()).map(|k| EventRecord {
+            t_s: self.t_s[k],
+            cilium: self.cilium[k],
+            kind: EventKind::ALL[self.kind_code[k] as usize],
+        })
+    }
+}
+
+/// What a run tells its caller while it goes.
+pub trait Observer {
+    /// Called every 1024 steps with the time reached; false stops the run (`Interrupted`).
+    fn progress(&mut self, t_s: f64) -> bool;
+
+    /// A full chunk of samples (`RunOptions::chunk_samples`), moved out of the run; false stops
+    /// the run (`Interrupted`).
+    fn chunk(&mut self, _samples: Recording) -> bool {
+        true
+    }
+}
+
+impl<F: FnMut(f64) -> bool> Observer for F {
+    fn progress(&mut self, t_s: f64) -> bool {
+        self(t_s)
+    }
+}
+
 /// A finished (or failed) run.
 #[derive(Clone, Debug)]
 pub struct Run {
-    /// Every mode change, in order.
-    pub event_log: Vec<EventRecord>,
+    /// Every mode change, in order (empty when the samples are not kept or go out in chunks).
+    pub event_log: EventLog,
     pub recording: Recording,
     pub summary: Summary,
     pub stats: Stats,
@@ -177,9 +239,9 @@ pub struct Run {
     pub final_state: State,
 }
 
-/// Run the model. `progress(t)` is called every 1024 steps; returning false stops the
-/// run with `Interrupted`.
-pub fn simulate(params: &Params, options: &RunOptions, progress: &mut dyn FnMut(f64) -> bool) -> Run {
+/// Run the model, telling `observer` how far it got (a closure `|t_s| -> bool` is an observer
+/// of progress alone).
+pub fn simulate(params: &Params, options: &RunOptions, progress: &mut dyn Observer) -> Run {
     if let Err(e) = params.validate() {
         return failed_before_start(params, SimulationError::Invalid(e));
     }
@@ -210,7 +272,7 @@ pub fn simulate(params: &Params, options: &RunOptions, progress: &mut dyn FnMut(
 
 fn failed_before_start(params: &Params, error: SimulationError) -> Run {
     Run {
-        event_log: Vec::new(),
+        event_log: EventLog::default(),
         recording: Recording::new(0, params.cilia.len(), RunOptions::new(0.0, 1.0).recording()),
         summary: Summary::default(),
         stats: Stats::default(),

@@ -6,7 +6,8 @@ use ciliahop_core::events::EventKind;
 use ciliahop_core::model::{cilia, idx, motor, Model};
 use ciliahop_core::params::{Cilium, InitialHeight, Method, Params};
 use ciliahop_core::record::Figure;
-use ciliahop_core::{simulate, simulate_batch, RunOptions};
+use ciliahop_core::record::Recording;
+use ciliahop_core::{simulate, simulate_batch, Observer, RunOptions};
 
 mod common;
 use common::{col, mirrored, run};
@@ -374,6 +375,50 @@ fn a_run_without_kept_samples_has_the_same_summary() {
     assert_eq!(kept.stats, bare.stats);
     assert!(bare.recording.is_empty());
     assert!(kept.summary.max_hop_height_m > 1e-5, "{:?}", kept.summary);
+}
+
+/// Collects the chunks a streamed run hands out.
+struct Chunks(Vec<Recording>);
+
+impl Observer for Chunks {
+    fn progress(&mut self, _t_s: f64) -> bool {
+        true
+    }
+
+    fn chunk(&mut self, samples: Recording) -> bool {
+        self.0.push(samples);
+        true
+    }
+}
+
+#[test]
+fn a_streamed_run_hands_out_the_same_samples_in_chunks() {
+    for p in [Params::paper(), Params::table1()] {
+        let options = RunOptions { record_forces: true, ..RunOptions::new(1.0, 1000.0) };
+        let whole = simulate(&p, &options, &mut |_| true);
+        let mut chunks = Chunks(Vec::new());
+        let streamed = simulate(&p, &RunOptions { chunk_samples: 128, ..options }, &mut chunks);
+        assert_eq!(format!("{:?}", whole.summary), format!("{:?}", streamed.summary)); // NaN as NaN
+        assert_eq!(whole.stats, streamed.stats);
+        // Every chunk holds at least the asked number (a step may add a few), the last the rest.
+        let lengths: Vec<usize> = chunks.0.iter().map(Recording::len).collect();
+        assert!(lengths.len() >= 7 && lengths.iter().all(|&n| (128..128 + 16).contains(&n)), "{lengths:?}");
+        assert_eq!(lengths.iter().sum::<usize>() + streamed.recording.len(), whole.recording.len());
+        chunks.0.push(streamed.recording);
+        let joined =
+            |f: &dyn Fn(&Recording) -> &[f64]| chunks.0.iter().flat_map(|c| f(c).to_vec()).collect::<Vec<f64>>();
+        assert_eq!(joined(&|r| &r.t_s), whole.recording.t_s);
+        for k in 0..whole.recording.state.len() {
+            assert_eq!(joined(&|r| &r.state[k]), whole.recording.state[k], "state column {k}");
+        }
+        assert_eq!(joined(&|r| &r.energy_created_j), whole.recording.energy_created_j);
+        assert_eq!(joined(&|r| &r.normal_force_n[3]), whole.recording.normal_force_n[3]);
+        // The event log is kept only when the samples stay in memory.
+        assert!(streamed.event_log.is_empty());
+        let counted: u64 = EventKind::ALL.iter().map(|&k| whole.stats.event_counts.get(k)).sum();
+        assert_eq!(whole.event_log.len() as u64, counted);
+        assert!(whole.event_log.iter().all(|e| whole.stats.event_counts.get(e.kind) > 0));
+    }
 }
 
 #[test]

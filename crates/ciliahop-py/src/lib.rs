@@ -4,6 +4,7 @@
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{channel, RecvTimeoutError};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use ciliahop_core::contact::start::StartReport;
@@ -16,9 +17,9 @@ use ciliahop_core::params::{
     Body, BodyContact, Cilium, Contact, ContactLawKind, DutySchedule, FrictionLaw, InitialHeight, Method, Motor,
     Params, ReactionTorque, SolverOptions, Stops, TipFriction,
 };
-use ciliahop_core::record::{Figure, Summary};
-use ciliahop_core::{Run, RunOptions};
-use numpy::IntoPyArray;
+use ciliahop_core::record::{Figure, Recording, Summary};
+use ciliahop_core::{Observer, Run, RunOptions};
+use numpy::{IntoPyArray, PyReadonlyArray2};
 use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -100,16 +101,25 @@ fn optional_float(sec: &Bound<'_, PyDict>, section: &str, key: &str, default: f6
     }
 }
 
-/// A list of rows of `width` numbers (`terrain.points_m`, `terrain.rocks`, ...).
-fn rows(sec: &Bound<'_, PyDict>, section: &str, key: &str, width: usize) -> PyResult<Vec<Vec<f64>>> {
+/// Rows of `W` numbers (`terrain.points_m`, `terrain.rocks`, ...): a float array of shape (n, W)
+/// (read directly: a profile of 40,001 points) or a list of rows.
+fn rows<const W: usize>(sec: &Bound<'_, PyDict>, section: &str, key: &str) -> PyResult<Vec<[f64; W]>> {
     let Some(value) = optional(sec, section, key)? else { return Ok(vec![]) };
-    let bad = || PyTypeError::new_err(format!("`{section}.{key}` must be a list of rows of {width} numbers"));
-    let rows: Vec<Vec<f64>> = value.extract().map_err(|_| bad())?;
-    if rows.iter().any(|r| r.len() != width) {
-        return Err(bad());
+    let bad = || PyTypeError::new_err(format!("`{section}.{key}` must be a list of rows of {W} numbers"));
+    if let Ok(array) = value.extract::<PyReadonlyArray2<'_, f64>>() {
+        let array = array.as_array();
+        if array.nrows() > 0 && array.ncols() != W {
+            return Err(bad());
+        }
+        return Ok(array.rows().into_iter().map(|r| std::array::from_fn(|k| r[k])).collect());
     }
-    Ok(rows)
+    let rows: Vec<Vec<f64>> = value.extract().map_err(|_| bad())?;
+    rows.iter().map(|r| <[f64; W]>::try_from(r.as_slice()).map_err(|_| bad())).collect()
 }
+
+/// The last terrain built, reused while the next run's is the same: a run's config is
+/// validated, started and run with one terrain, which costs tens of ms to build.
+static LAST_TERRAIN: Mutex<Option<(TerrainSpec, Arc<Terrain>)>> = Mutex::new(None);
 
 /// The `terrain` section (already composed by `ciliahop.terrain`): a polyline, rock caps
 /// [x_m, radius_m, height_m] and friction patches [x_from_m, x_to_m, mu0]; all empty: flat.
@@ -119,20 +129,28 @@ fn to_surface(params: &Bound<'_, PyDict>) -> PyResult<Surface> {
     }
     let t = section(params, "terrain")?;
     let spec = TerrainSpec {
-        points_m: rows(&t, "terrain", "points_m", 2)?.into_iter().map(|r| [r[0], r[1]]).collect(),
-        rocks: rows(&t, "terrain", "rocks", 3)?
+        points_m: rows::<2>(&t, "terrain", "points_m")?,
+        rocks: rows::<3>(&t, "terrain", "rocks")?
             .into_iter()
-            .map(|r| Rock { x_m: r[0], radius_m: r[1], height_m: r[2] })
+            .map(|[x_m, radius_m, height_m]| Rock { x_m, radius_m, height_m })
             .collect(),
-        friction_patches: rows(&t, "terrain", "friction_patches", 3)?
+        friction_patches: rows::<3>(&t, "terrain", "friction_patches")?
             .into_iter()
-            .map(|r| FrictionPatch { x_from_m: r[0], x_to_m: r[1], mu0: r[2] })
+            .map(|[x_from_m, x_to_m, mu0]| FrictionPatch { x_from_m, x_to_m, mu0 })
             .collect(),
     };
     if spec == TerrainSpec::default() {
         return Ok(Surface::Flat);
     }
-    Ok(Surface::Terrain(std::sync::Arc::new(Terrain::new(&spec).map_err(PyValueError::new_err)?)))
+    let mut last = LAST_TERRAIN.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    if let Some((built_from, terrain)) = last.as_ref() {
+        if *built_from == spec {
+            return Ok(Surface::Terrain(Arc::clone(terrain)));
+        }
+    }
+    let terrain = Arc::new(Terrain::new(&spec).map_err(PyValueError::new_err)?);
+    *last = Some((spec, Arc::clone(&terrain)));
+    Ok(Surface::Terrain(terrain))
 }
 
 fn choice<T: Copy>(value: &str, key: &str, options: &[(&str, T)]) -> PyResult<T> {
@@ -252,9 +270,9 @@ fn to_params(params: &Bound<'_, PyDict>) -> PyResult<Params> {
         event_tolerance_s: float(&s, "solver", "event_tolerance_s")?,
     };
     let mut body_contact = BodyContact::around(&cilia);
-    let outline = rows(&b, "body", "outline_m", 2)?;
+    let outline = rows::<2>(&b, "body", "outline_m")?;
     if !outline.is_empty() {
-        body_contact.outline_m = outline.into_iter().map(|r| [r[0], r[1]]).collect();
+        body_contact.outline_m = outline;
     }
     body_contact.stiffness_n_m = optional_float(&b, "body", "contact_stiffness_n_m", body_contact.stiffness_n_m)?;
     body_contact.damping_s_m = optional_float(&b, "body", "contact_damping_s_m", body_contact.damping_s_m)?;
@@ -306,7 +324,7 @@ fn run_options(
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
         return Err(PyValueError::new_err(format!("rate_hz = {rate_hz}: must be a finite number > 0")));
     }
-    Ok(RunOptions { duration_s, rate_hz, keep_samples, record_forces, record_accelerations })
+    Ok(RunOptions { duration_s, rate_hz, keep_samples, record_forces, record_accelerations, chunk_samples: 0 })
 }
 
 /// A finished run as the dict of `_core.pyi`'s RawResult; the column vectors move into NumPy
@@ -314,50 +332,13 @@ fn run_options(
 fn to_python<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
     let events = PyDict::new(py);
-    let log = &run.event_log;
-    events.set_item("t_s", log.iter().map(|e| e.t_s).collect::<Vec<f64>>().into_pyarray(py))?;
-    events.set_item("cilium", log.iter().map(|e| e.cilium).collect::<Vec<i32>>().into_pyarray(py))?;
-    events.set_item("kind_code", log.iter().map(|e| e.kind as u8).collect::<Vec<u8>>().into_pyarray(py))?;
+    let log = run.event_log;
+    events.set_item("t_s", log.t_s.into_pyarray(py))?;
+    events.set_item("cilium", log.cilium.into_pyarray(py))?;
+    events.set_item("kind_code", log.kind_code.into_pyarray(py))?;
     events.set_item("kind_names", EventKind::NAMES.to_vec())?;
     out.set_item("events", events)?;
-    let columns = PyDict::new(py);
-    let rec = run.recording;
-    columns.set_item("t_s", rec.t_s.into_pyarray(py))?;
-    let mut state = rec.state.into_iter();
-    for name in idx::NAMES.iter() {
-        columns.set_item(*name, state.next().unwrap_or_default().into_pyarray(py))?;
-    }
-    columns.set_item("motor_torque_n_m", rec.motor_torque_n_m.into_pyarray(py))?;
-    columns.set_item("voltage_v", rec.voltage_v.into_pyarray(py))?;
-    columns.set_item("contacts", rec.contacts.into_pyarray(py))?;
-    columns.set_item("clearance_m", rec.clearance_m.into_pyarray(py))?;
-    columns.set_item("mechanical_energy_j", rec.mechanical_energy_j.into_pyarray(py))?;
-    columns.set_item("energy_created_j", rec.energy_created_j.into_pyarray(py))?;
-    for (i, v) in rec.normal_force_n.into_iter().enumerate() {
-        columns.set_item(format!("normal_force_n_{i}"), v.into_pyarray(py))?;
-    }
-    for (i, v) in rec.tangential_force_n.into_iter().enumerate() {
-        columns.set_item(format!("tangential_force_n_{i}"), v.into_pyarray(py))?;
-    }
-    for (i, v) in rec.friction_force_n.into_iter().enumerate() {
-        columns.set_item(format!("friction_force_n_{i}"), v.into_pyarray(py))?;
-    }
-    for (i, v) in rec.mode.into_iter().enumerate() {
-        columns.set_item(format!("mode_{i}"), v.into_pyarray(py))?;
-    }
-    for (i, v) in rec.anchor_m.into_iter().enumerate() {
-        columns.set_item(format!("anchor_m_{i}"), v.into_pyarray(py))?;
-    }
-    for (i, v) in rec.tip_x_m.into_iter().enumerate() {
-        columns.set_item(format!("tip_x_m_{i}"), v.into_pyarray(py))?;
-    }
-    for (i, v) in rec.tip_z_m.into_iter().enumerate() {
-        columns.set_item(format!("tip_z_m_{i}"), v.into_pyarray(py))?;
-    }
-    for (name, v) in ["ax_m_s2", "az_m_s2", "theta_ddot_rad_s2"].iter().zip(rec.acceleration) {
-        columns.set_item(*name, v.into_pyarray(py))?;
-    }
-    out.set_item("columns", columns)?;
+    out.set_item("columns", columns_dict(py, run.recording)?)?;
 
     let summary = PyDict::new(py);
     for (name, figure) in run.summary.figures() {
@@ -406,6 +387,47 @@ fn to_python<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> {
     }
     out.set_item("z0_m", run.z0_m)?;
     Ok(out)
+}
+
+/// A recording's columns as NumPy arrays, moved without a copy.
+fn columns_dict(py: Python<'_>, rec: Recording) -> PyResult<Bound<'_, PyDict>> {
+    let columns = PyDict::new(py);
+    columns.set_item("t_s", rec.t_s.into_pyarray(py))?;
+    let mut state = rec.state.into_iter();
+    for name in idx::NAMES.iter() {
+        columns.set_item(*name, state.next().unwrap_or_default().into_pyarray(py))?;
+    }
+    columns.set_item("motor_torque_n_m", rec.motor_torque_n_m.into_pyarray(py))?;
+    columns.set_item("voltage_v", rec.voltage_v.into_pyarray(py))?;
+    columns.set_item("contacts", rec.contacts.into_pyarray(py))?;
+    columns.set_item("clearance_m", rec.clearance_m.into_pyarray(py))?;
+    columns.set_item("mechanical_energy_j", rec.mechanical_energy_j.into_pyarray(py))?;
+    columns.set_item("energy_created_j", rec.energy_created_j.into_pyarray(py))?;
+    for (i, v) in rec.normal_force_n.into_iter().enumerate() {
+        columns.set_item(format!("normal_force_n_{i}"), v.into_pyarray(py))?;
+    }
+    for (i, v) in rec.tangential_force_n.into_iter().enumerate() {
+        columns.set_item(format!("tangential_force_n_{i}"), v.into_pyarray(py))?;
+    }
+    for (i, v) in rec.friction_force_n.into_iter().enumerate() {
+        columns.set_item(format!("friction_force_n_{i}"), v.into_pyarray(py))?;
+    }
+    for (i, v) in rec.mode.into_iter().enumerate() {
+        columns.set_item(format!("mode_{i}"), v.into_pyarray(py))?;
+    }
+    for (i, v) in rec.anchor_m.into_iter().enumerate() {
+        columns.set_item(format!("anchor_m_{i}"), v.into_pyarray(py))?;
+    }
+    for (i, v) in rec.tip_x_m.into_iter().enumerate() {
+        columns.set_item(format!("tip_x_m_{i}"), v.into_pyarray(py))?;
+    }
+    for (i, v) in rec.tip_z_m.into_iter().enumerate() {
+        columns.set_item(format!("tip_z_m_{i}"), v.into_pyarray(py))?;
+    }
+    for (name, v) in ["ax_m_s2", "az_m_s2", "theta_ddot_rad_s2"].iter().zip(rec.acceleration) {
+        columns.set_item(*name, v.into_pyarray(py))?;
+    }
+    Ok(columns)
 }
 
 /// The start of a run as a dict: X, Z, θ, the touch height, anchors and the rest's set.
@@ -513,9 +535,44 @@ fn schema<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-/// One run with the GIL released; `progress(t_s)` about ten times a second of wall time.
+/// A run's observer on the Python side: `progress(t_s)` about ten times a second of wall time
+/// (and Ctrl-C), `on_chunk(columns)` with each full chunk of samples.
+struct PyObserver {
+    last_report: Instant,
+    progress: Option<Py<PyAny>>,
+    on_chunk: Option<Py<PyAny>>,
+}
+
+impl Observer for PyObserver {
+    fn progress(&mut self, t_s: f64) -> bool {
+        if self.last_report.elapsed() < Duration::from_millis(100) {
+            return true;
+        }
+        self.last_report = Instant::now();
+        Python::attach(|py| {
+            // Ctrl-C stops the run; what was computed is kept.
+            if py.check_signals().is_err() {
+                return false;
+            }
+            match &self.progress {
+                Some(cb) => cb.call1(py, (t_s,)).is_ok(),
+                None => true,
+            }
+        })
+    }
+
+    fn chunk(&mut self, samples: Recording) -> bool {
+        let Some(cb) = &self.on_chunk else { return true };
+        // A callback that raises stops the run; the caller keeps the exception.
+        Python::attach(|py| columns_dict(py, samples).and_then(|d| cb.call1(py, (d,))).is_ok())
+    }
+}
+
+/// One run with the GIL released; `progress(t_s)` about ten times a second of wall time;
+/// with `chunk_samples` > 0, `on_chunk(columns)` with every chunk of that many samples (the
+/// last, shorter one is the result's columns).
 #[pyfunction]
-#[pyo3(signature = (params, duration_s, rate_hz, record_forces = false, progress = None, *, keep_samples = true, record_accelerations = false))]
+#[pyo3(signature = (params, duration_s, rate_hz, record_forces = false, progress = None, *, keep_samples = true, record_accelerations = false, chunk_samples = 0, on_chunk = None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -526,29 +583,14 @@ fn simulate<'py>(
     progress: Option<Py<PyAny>>,
     keep_samples: bool,
     record_accelerations: bool,
+    chunk_samples: usize,
+    on_chunk: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = to_params(params)?;
-    let options = run_options(duration_s, rate_hz, keep_samples, record_forces, record_accelerations)?;
-    let run = py.detach(|| {
-        let mut last_report = Instant::now();
-        let mut report = |t_s: f64| -> bool {
-            if last_report.elapsed() < Duration::from_millis(100) {
-                return true;
-            }
-            last_report = Instant::now();
-            Python::attach(|py| {
-                // Ctrl-C stops the run; what was computed is kept.
-                if py.check_signals().is_err() {
-                    return false;
-                }
-                match &progress {
-                    Some(cb) => cb.call1(py, (t_s,)).is_ok(),
-                    None => true,
-                }
-            })
-        };
-        ciliahop_core::simulate(&p, &options, &mut report)
-    });
+    let mut options = run_options(duration_s, rate_hz, keep_samples, record_forces, record_accelerations)?;
+    options.chunk_samples = if on_chunk.is_some() { chunk_samples } else { 0 };
+    let mut observer = PyObserver { last_report: Instant::now(), progress, on_chunk };
+    let run = py.detach(|| ciliahop_core::simulate(&p, &options, &mut observer));
     to_python(py, run)
 }
 

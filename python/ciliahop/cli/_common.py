@@ -192,11 +192,6 @@ def make_parent(path: Path | None) -> None:
         path.parent.mkdir(exist_ok=True)
 
 
-def partial_path(path: Path) -> Path:
-    """Where a failed or interrupted run's data go: ``run.csv`` → ``run.partial.csv``."""
-    return path.with_name(f"{path.stem}.partial{path.suffix}")
-
-
 @contextmanager
 def finishing_writes(what: str) -> Iterator[dict[str, bool]]:
     """Let a write in progress finish on the first Ctrl-C (reported once it is done: the
@@ -303,22 +298,37 @@ def simulate_with_progress(
     rate_hz: float,
     record_forces: bool = False,
     max_wall_s: float | None = None,
+    stream_to: Path | None = None,
 ) -> tuple[Result, SimulationError | None]:
     """One run under a progress bar. A numerical failure or Ctrl-C does not raise: the partial
-    result comes back with the error, so that the caller can still write what was computed."""
-    from ..api import simulate
+    result comes back with the error, so that the caller can still write what was computed.
+    With `stream_to` (a Parquet file) the samples go there as they are computed
+    (`simulate_to_parquet`; a failed run's to its partial path) and the result holds none."""
+    from ..api import simulate, simulate_to_parquet
 
     with ProgressBar(duration_s) as progress:
         try:
-            result = simulate(
-                duration_s,
-                preset=None,
-                config=params,
-                rate_hz=rate_hz,
-                record_forces=record_forces,
-                progress=progress,
-                max_wall_s=max_wall_s,
-            )
+            if stream_to is not None:
+                result = simulate_to_parquet(
+                    stream_to,
+                    duration_s,
+                    preset=None,
+                    config=params,
+                    rate_hz=rate_hz,
+                    record_forces=record_forces,
+                    progress=progress,
+                    max_wall_s=max_wall_s,
+                )
+            else:
+                result = simulate(
+                    duration_s,
+                    preset=None,
+                    config=params,
+                    rate_hz=rate_hz,
+                    record_forces=record_forces,
+                    progress=progress,
+                    max_wall_s=max_wall_s,
+                )
         except SimulationError as err:
             return err.result, err
     return result, None

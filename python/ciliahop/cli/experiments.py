@@ -15,7 +15,7 @@ import numpy as np
 from rich.table import Table
 from rich.text import Text
 
-from ..api import atomic_path
+from ..api import atomic_path, partial_path
 from ._common import (
     EXIT_INTERRUPTED,
     check_output_path,
@@ -24,7 +24,6 @@ from ._common import (
     format_number,
     load_from_options,
     make_parent,
-    partial_path,
     positive_finite,
     print_json,
     reports_errors,

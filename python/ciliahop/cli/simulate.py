@@ -9,6 +9,7 @@ from typing import Any
 
 import click
 
+from ..api import partial_path
 from ._common import (
     EXIT_FAILED,
     EXIT_INTERRUPTED,
@@ -18,7 +19,6 @@ from ._common import (
     finishing_writes,
     load_from_options,
     make_parent,
-    partial_path,
     positive_finite,
     print_json,
     reports_errors,
@@ -61,7 +61,8 @@ OUTPUT_SUFFIXES = (".csv", ".parquet")
     help=(
         "Write the recorded columns, each name ending in its unit (t_s, x_m, z_m, theta_rad, "
         "motor_speed_rad_s, ...). The extension chooses the format; Parquet also stores the "
-        "parameters and the summary as metadata. A failed run writes what was computed."
+        "parameters and the summary as metadata, and is written while the run goes (a run of "
+        "any length in bounded memory). A failed run writes what was computed."
     ),
 )
 @click.option(
@@ -130,9 +131,16 @@ def simulate(
     make_parent(output)
     make_parent(plot)
 
+    # Parquet output is written while the run goes, so a run of any length fits in memory
+    streamed = output is not None and fmt == ".parquet"
     started = time.perf_counter()
     result, failure = simulate_with_progress(
-        params, duration_s, rate_hz=rate_hz, record_forces=forces, max_wall_s=max_wall_s
+        params,
+        duration_s,
+        rate_hz=rate_hz,
+        record_forces=forces,
+        max_wall_s=max_wall_s,
+        stream_to=output if streamed else None,
     )
     wall_s = time.perf_counter() - started
 
@@ -140,18 +148,16 @@ def simulate(
     # FILE.partial.EXT (CSV: with a first "# partial run: ..." line; Parquet: status "failed")
     written = output if failure is None or output is None else partial_path(output)
     plot_written = plot if failure is None or plot is None else partial_path(plot)
+    samples = result.samples_written if streamed else len(result)
     with finishing_writes("writing the results") as writes:
-        if written is not None:
-            if fmt == ".parquet":
-                result.to_parquet(written)
-            else:
-                result.to_csv(
-                    written, comment=None if failure is None else f"partial run: {failure}"
-                )
-        if plot_written is not None and len(result) > 0:
+        if written is not None and not streamed:
+            result.to_csv(written, comment=None if failure is None else f"partial run: {failure}")
+        if plot_written is not None and samples > 0:
+            from ..api import read_parquet
             from ..plotting import plot_run
 
-            plot_run(result, plot_written)
+            source = read_parquet(result.written_to) if result.written_to else result
+            plot_run(source, plot_written)
 
     if as_json:
         print_json(
@@ -162,7 +168,7 @@ def simulate(
                 "z0_m": result.z0_m,
                 "start": result.start,
                 "duration_s": duration_s,
-                "samples": len(result),
+                "samples": samples,
                 "wall_time_s": wall_s,
                 "summary": result.summary,
                 "stats": result.stats,
@@ -174,7 +180,7 @@ def simulate(
             "status": result.status,
             "contact_law": result.contact_law,
             "z0_m": result.z0_m,
-            "samples": len(result),
+            "samples": samples,
             "wall_time_s": wall_s,
         }
         groups: dict[str, Mapping[str, Any]] = {
@@ -184,8 +190,8 @@ def simulate(
         }
         console.print(summary_table(f"Simulated {duration_s:g} s", groups))
         if written is not None:
-            console.print(f"wrote {len(result)} samples to {written}")
-        if plot_written is not None and len(result) > 0:
+            console.print(f"wrote {samples} samples to {written}")
+        if plot_written is not None and samples > 0:
             console.print(f"wrote the plot to {plot_written}")
 
     if failure is not None:
@@ -193,7 +199,7 @@ def simulate(
         saved = ""
         if written is not None:
             kept = f"; {output} left untouched" if output is not None and output.exists() else ""
-            saved = f" ({len(result)} samples written to {written}{kept})"
+            saved = f" ({samples} samples written to {written}{kept})"
         fail(f"{failure}{saved}", code=code)
     if writes["interrupted"]:
         fail(f"interrupted (Ctrl-C) after writing {written or plot_written}", code=EXIT_INTERRUPTED)

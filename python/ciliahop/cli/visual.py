@@ -10,6 +10,7 @@ from typing import Any, TypeVar
 import click
 from click.core import ParameterSource
 
+from ..api import partial_path
 from ..errors import ConfigError
 from ._common import (
     EXIT_FAILED,
@@ -19,7 +20,6 @@ from ._common import (
     fail,
     load_from_options,
     make_parent,
-    partial_path,
     reports_errors,
     simulate_with_progress,
     stderr_console,
