@@ -92,8 +92,10 @@ fn the_energy_audit_closes_on_terrain_with_body_contacts() {
         );
         assert!(kinks > 10);
     }
-    // Integration error only: it falls with the tolerance.
-    assert!(ratios[0] < 1e-6 && ratios[1] < ratios[0] / 10.0, "{ratios:?}");
+    // Integration error only: it falls with the tolerance. At 1e-10 it depends on the event
+    // instants within their 1e-12 s (2.7e-7 to 4.7e-6 over variants of the event locator); at
+    // 1e-12 it is 1.03e-8 for all of them.
+    assert!(ratios[0] < 1e-5 && ratios[1] < 1e-7 && ratios[1] < ratios[0] / 10.0, "{ratios:?}");
 }
 
 #[test]
