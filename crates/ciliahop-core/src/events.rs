@@ -176,7 +176,8 @@ mod tests {
     /// to halve took 27 on average over the default robot's events).
     #[test]
     fn locate_converges_in_few_evaluations_on_smooth_crossings() {
-        let crossings: [(&str, fn(f64) -> f64); 4] = [
+        type Crossing = (&'static str, fn(f64) -> f64);
+        let crossings: [Crossing; 4] = [
             ("line", |x| 0.37 - x),
             ("convex", |x| (0.6 - x) * (1.0 + 5.0 * x * x)),
             ("concave", |x| (0.21f64).powi(2) - x * x),
