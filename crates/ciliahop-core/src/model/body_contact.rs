@@ -86,11 +86,13 @@ pub fn evaluate(bc: &BodyContact, surface: &Surface, pose: &Pose, reach_m: f64) 
     if bc.stiffness_n_m == 0.0 || pose.z_m - reach_m > top {
         return None;
     }
-    let (world, n) = vertices(bc, pose);
-    let world = &world[..n];
-    if world.iter().all(|v| v[1] >= top) {
+    // The usual case on flat ground: the COM within reach, every vertex above it (no array).
+    let (sin, cos) = (pose.sin_theta, pose.cos_theta);
+    if bc.outline_m.iter().all(|v| pose.z_m + v[0] * sin + v[1] * cos >= top) {
         return None;
     }
+    let (world, n) = vertices(bc, pose);
+    let world = &world[..n];
     let mut load: Option<BodyContactLoad> = None;
     let (mut x_lo, mut x_hi, mut z_lo, mut z_hi) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for &v in world {
