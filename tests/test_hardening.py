@@ -458,6 +458,18 @@ def test_symlinks_are_written_through_and_devices_in_place(tmp_path):
     assert result.returncode == 2 and full_link.is_symlink()
     one_line_error(result.stderr, str(full_link), "No space left on device")
     assert run_cli("simulate", "--duration", "0.1", "--output", "/dev/null").returncode == 0
+    # the same for Parquet, which is written while the run goes
+    parquet, parquet_link = tmp_path / "target.parquet", tmp_path / "link.parquet"
+    parquet.write_bytes(b"old")
+    parquet_link.symlink_to(parquet)
+    assert invoke("simulate", "--duration", "0.1", "--output", str(parquet_link)).exit_code == 0
+    assert parquet_link.is_symlink() and len(ciliahop.read_parquet(parquet)) == 101
+    full_parquet = tmp_path / "full.parquet"
+    full_parquet.symlink_to("/dev/full")
+    result = run_cli("simulate", "--duration", "0.1", "--output", str(full_parquet))
+    assert result.returncode == 2 and full_parquet.is_symlink()
+    one_line_error(result.stderr, str(full_parquet), "No space left on device")
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
 
 
 def test_the_output_location_is_checked_before_the_run_and_before_a_fit(tmp_path):

@@ -301,7 +301,8 @@ def simulate_to_parquet(
     run ends well. A run that fails, is interrupted or exceeds `max_wall_s` writes what was
     computed to `partial` instead (by default ``NAME.partial.parquet`` beside `path`; status
     "failed" in its metadata) and raises `SimulationError`, so that a failed run never
-    replaces an earlier result.
+    replaces an earlier result. A symlink is written through (its target replaced, the link
+    kept); a device or a FIFO is written in place, as the samples come.
 
     Returns:
         The `Result` with the summary, statistics, start and status, and no columns: read
@@ -320,7 +321,8 @@ def simulate_to_parquet(
     target = Path(path)
     failed_target = Path(partial) if partial is not None else partial_path(target)
     params = load_params(preset, config, overrides)
-    tmp = target.parent / f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+    in_place = _written_in_place(target)  # a device or a FIFO gets the samples as they come
+    target, tmp = (target, target) if in_place else _temporary_beside(target)
     writer: list[pq.ParquetWriter] = []
     written = [0]
 
@@ -355,14 +357,16 @@ def simulate_to_parquet(
             write(last.flat_columns())
             writer[0].add_key_value_metadata(last.metadata())
             writer.pop().close()
-            destination = target if last.ok else failed_target
-            os.replace(tmp, destination)
+            destination = target if last.ok or in_place else failed_target
+            if not in_place:
+                os.replace(tmp, destination)
         except OSError as err:
             raise _write_error(target, err) from None
     finally:
         if writer:
             writer.pop().close()
-        tmp.unlink(missing_ok=True)
+        if not in_place:
+            tmp.unlink(missing_ok=True)
     result = Result({**raw, "columns": {}}, params, duration_s=duration_s, rate_hz=rate_hz)
     result.written_to, result.samples_written = destination, written[0]
     if not result.ok:
@@ -637,15 +641,13 @@ def atomic_path(path: Path) -> Iterator[Path]:
     FIFO (``/dev/null``, ``/dev/stdout``) is written in place. A write error is an OSError
     naming `path`."""
     path = Path(path)
-    if path.exists() and not path.is_file() and not path.is_dir():
+    if _written_in_place(path):
         try:
             yield path
         except OSError as err:
             raise _write_error(path, err) from None
         return
-    target = Path(os.path.realpath(path)) if path.is_symlink() else path
-    # a fresh name rather than mkstemp, so that the file gets the usual (umask) permissions
-    tmp = target.parent / f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+    target, tmp = _temporary_beside(path)
     try:
         yield tmp
         os.replace(tmp, target)
@@ -655,6 +657,18 @@ def atomic_path(path: Path) -> Iterator[Path]:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def _written_in_place(path: Path) -> bool:
+    """A device or a FIFO (``/dev/null``, ``/dev/stdout``): written in place, never renamed over."""
+    return path.exists() and not path.is_file() and not path.is_dir()
+
+
+def _temporary_beside(path: Path) -> tuple[Path, Path]:
+    """The file a write to `path` replaces (a symlink's target: the link is kept) and a fresh
+    temporary name beside it (not mkstemp, so that the file gets the usual umask permissions)."""
+    target = Path(os.path.realpath(path)) if path.is_symlink() else path
+    return target, target.parent / f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
 
 
 def _write_error(path: Path, err: OSError) -> OSError:

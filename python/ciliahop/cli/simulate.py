@@ -147,6 +147,8 @@ def simulate(
     # a failed or interrupted run never replaces a previous result: its samples go to
     # FILE.partial.EXT (CSV: with a first "# partial run: ..." line; Parquet: status "failed")
     written = output if failure is None or output is None else partial_path(output)
+    if streamed:
+        written = result.written_to  # a device or a FIFO was written in place
     plot_written = plot if failure is None or plot is None else partial_path(plot)
     samples = result.samples_written if streamed else len(result)
     with finishing_writes("writing the results") as writes:
