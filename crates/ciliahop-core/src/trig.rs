@@ -43,7 +43,7 @@ fn small_kernel(r: f64) -> (f64, f64) {
 }
 
 /// (sin x, cos x).
-#[inline]
+#[inline(always)]
 pub fn sin_cos(x: f64) -> (f64, f64) {
     if x.abs() <= 0.0625 {
         return small_kernel(x);

@@ -233,7 +233,7 @@ impl AnchoredLaw {
     /// forward piece, then on the backward piece. Off a boundary both are the same piece. On a
     /// boundary `s` is the shape on the piece ahead; a backward slip moves the tip along the
     /// piece behind, so its F¹ is taken with that piece's tangent (F⁰ is the same force).
-    #[inline]
+    #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn frames(
         &self,
@@ -279,7 +279,7 @@ impl AnchoredLaw {
     /// One cilium at (t, y): its event functions, force, slip rate and powers. The event
     /// functions depend only on the body's state and this cilium's anchor, which makes event
     /// location cheap.
-    #[inline]
+    #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn evaluate(
         &self,
