@@ -486,8 +486,9 @@ def simulate_batch(
     `max_wall_s` is a wall-time budget for each run (s): a run over it ends "failed" with the
     error kind "WallTimeBudget". Ctrl-C stops every run and raises KeyboardInterrupt.
 
-    With ``keep_samples=False`` no columns are kept (each result has zero rows) but the summary
-    and statistics are those of a full run, sampled at `rate_hz`: the form for large sweeps.
+    With ``keep_samples=False`` no columns and no event log are kept (each result has zero
+    rows and no events) but the summary and statistics are those of a full run, sampled at
+    `rate_hz`: the form for large sweeps.
 
     Raises:
         ConfigError: for an invalid entry (the message starts with its index, "overrides[3]:")
