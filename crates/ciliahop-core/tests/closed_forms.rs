@@ -374,6 +374,8 @@ fn a_run_without_kept_samples_has_the_same_summary() {
     }
     assert_eq!(kept.stats, bare.stats);
     assert!(bare.recording.is_empty());
+    // Nothing per sample or per event is kept: the event log too stays empty.
+    assert!(bare.event_log.is_empty() && kept.event_log.len() as u64 >= kept.stats.events);
     assert!(kept.summary.max_hop_height_m > 1e-5, "{:?}", kept.summary);
 }
 
