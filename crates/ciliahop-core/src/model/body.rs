@@ -71,6 +71,7 @@ impl<'a> Model<'a> {
         self.law.events().len()
     }
 
+    #[inline(always)]
     pub fn pose(y: &[f64]) -> Pose {
         let (sin_theta, cos_theta) = crate::trig::sin_cos(y[idx::THETA]);
         Pose {

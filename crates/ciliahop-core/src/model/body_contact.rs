@@ -81,6 +81,7 @@ pub fn reach_m(bc: &BodyContact) -> f64 {
 
 /// The body contact at a pose; zero (and no arithmetic on the caller's sums) when nothing
 /// touches. `reach_m` is `reach_m(bc)`.
+#[inline(always)]
 pub fn evaluate(bc: &BodyContact, surface: &Surface, pose: &Pose, reach_m: f64) -> Option<BodyContactLoad> {
     let top = surface.max_height_m();
     if bc.stiffness_n_m == 0.0 || pose.z_m - reach_m > top {
@@ -91,6 +92,12 @@ pub fn evaluate(bc: &BodyContact, surface: &Surface, pose: &Pose, reach_m: f64) 
     if bc.outline_m.iter().all(|v| pose.z_m + v[0] * sin + v[1] * cos >= top) {
         return None;
     }
+    touching(bc, surface, pose, top)
+}
+
+/// `evaluate` once a vertex may be below the highest ground `top`: out of line, since it is rare.
+#[inline(never)]
+fn touching(bc: &BodyContact, surface: &Surface, pose: &Pose, top: f64) -> Option<BodyContactLoad> {
     let (world, n) = vertices(bc, pose);
     let world = &world[..n];
     let mut load: Option<BodyContactLoad> = None;
@@ -103,7 +110,7 @@ pub fn evaluate(bc: &BodyContact, surface: &Surface, pose: &Pose, reach_m: f64) 
         }
     }
     // Peaks are on the surface: none can be inside an outline entirely above it.
-    let peaks = if z_lo < surface.max_height_m() { surface.peaks_between(x_lo, x_hi) } else { &[] };
+    let peaks = if z_lo < top { surface.peaks_between(x_lo, x_hi) } else { &[] };
     for &q in peaks {
         if q[1] <= z_lo || q[1] >= z_hi {
             continue;
