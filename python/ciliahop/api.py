@@ -323,52 +323,49 @@ def simulate_to_parquet(
     params = load_params(preset, config, overrides)
     in_place = _written_in_place(target)  # a device or a FIFO gets the samples as they come
     target, tmp = (target, target) if in_place else _temporary_beside(target)
-    writer: list[pq.ParquetWriter] = []
-    written = [0]
+    writer: pq.ParquetWriter | None = None
+    written = 0
 
     def write(columns: Mapping[str, Any]) -> None:
+        nonlocal writer, written
         table = _arrow_table(columns)
-        if not writer:
+        if writer is None:
             # no dictionaries: sampled floats seldom repeat, and each column's would be buffered;
             # no stored Arrow schema, so that the metadata added at the end is the schema's
-            writer.append(
-                pq.ParquetWriter(tmp, table.schema, use_dictionary=False, store_schema=False)
-            )
-        writer[0].write_table(table)
-        written[0] += table.num_rows
+            writer = pq.ParquetWriter(tmp, table.schema, use_dictionary=False, store_schema=False)
+        writer.write_table(table)
+        written += table.num_rows
 
     try:
-        try:
-            raw = _run(
-                params,
-                duration_s,
-                rate_hz,
-                record_forces,
-                record_accelerations,
-                progress,
-                max_wall_s,
-                chunk_samples=chunk_samples,
-                on_chunk=write,
-            )
-        except OSError as err:
-            raise _write_error(target, err) from None
+        raw = _run(
+            params,
+            duration_s,
+            rate_hz,
+            record_forces,
+            record_accelerations,
+            progress,
+            max_wall_s,
+            chunk_samples=chunk_samples,
+            on_chunk=write,
+        )
         last = Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
-        try:
-            write(last.flat_columns())
-            writer[0].add_key_value_metadata(last.metadata())
-            writer.pop().close()
-            destination = target if last.ok or in_place else failed_target
-            if not in_place:
-                os.replace(tmp, destination)
-        except OSError as err:
-            raise _write_error(target, err) from None
+        write(last.flat_columns())
+        assert writer is not None
+        writer.add_key_value_metadata(last.metadata())
+        finished, writer = writer, None
+        finished.close()
+        destination = target if last.ok or in_place else failed_target
+        if not in_place:
+            os.replace(tmp, destination)
+    except OSError as err:
+        raise _write_error(target, err) from None
     finally:
-        if writer:
-            writer.pop().close()
+        if writer is not None:
+            writer.close()
         if not in_place:
             tmp.unlink(missing_ok=True)
     result = Result({**raw, "columns": {}}, params, duration_s=duration_s, rate_hz=rate_hz)
-    result.written_to, result.samples_written = destination, written[0]
+    result.written_to, result.samples_written = destination, written
     if not result.ok:
         raise _failure(result)
     return result

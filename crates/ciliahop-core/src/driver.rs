@@ -14,6 +14,10 @@ use crate::simulate::{EventLog, EventRecord, Observer, Run, RunOptions, Simulati
 /// removes nearly every rejection there (15 % fewer evaluations on Table I).
 const AFTER_SLIP_START: f64 = 0.3;
 
+/// Room beyond `RunOptions::chunk_samples` in a chunk's columns: the chunk is handed out at the
+/// end of the step that fills it, and a step may add a few samples more.
+const CHUNK_SLACK: usize = 64;
+
 /// Outcome of one attempted step.
 enum Attempt {
     Accepted,
@@ -79,7 +83,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
             options,
             recording: Recording::new(
                 if options.chunk_samples > 0 {
-                    options.chunk_samples.min(last_sample as usize + 1)
+                    (options.chunk_samples + CHUNK_SLACK).min(last_sample as usize + 1)
                 } else {
                     last_sample as usize + 1
                 },
@@ -442,7 +446,10 @@ impl<'a, S: Stepper> Driver<'a, S> {
                 break;
             }
             let chunk = self.options.chunk_samples;
-            if chunk > 0 && self.recording.len() >= chunk && !observer.chunk(self.recording.take_samples(chunk)) {
+            if chunk > 0
+                && self.recording.len() >= chunk
+                && !observer.chunk(self.recording.take_samples(chunk + CHUNK_SLACK))
+            {
                 error = Some(SimulationError::Interrupted { t_s: self.t });
                 break;
             }

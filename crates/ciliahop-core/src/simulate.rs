@@ -241,7 +241,7 @@ pub struct Run {
 
 /// Run the model, telling `observer` how far it got (a closure `|t_s| -> bool` is an observer
 /// of progress alone).
-pub fn simulate(params: &Params, options: &RunOptions, progress: &mut dyn Observer) -> Run {
+pub fn simulate(params: &Params, options: &RunOptions, observer: &mut dyn Observer) -> Run {
     if let Err(e) = params.validate() {
         return failed_before_start(params, SimulationError::Invalid(e));
     }
@@ -252,21 +252,21 @@ pub fn simulate(params: &Params, options: &RunOptions, progress: &mut dyn Observ
     };
     let dimension = model.dimension();
     match params.solver.method {
-        Method::Dopri5 => Driver::new(model, options, Dopri5::new(dimension)).run(y0, start, progress),
+        Method::Dopri5 => Driver::new(model, options, Dopri5::new(dimension)).run(y0, start, observer),
         // The smallest compiled size that holds the state (the printed law: BASE; eight anchored
         // cilia: BASE + 8), else the largest.
         Method::Dop853 => match dimension {
-            0..=BASE => Driver::new(model, options, Dop853::<BASE>::new(dimension)).run(y0, start, progress),
+            0..=BASE => Driver::new(model, options, Dop853::<BASE>::new(dimension)).run(y0, start, observer),
             d if d <= BASE + 8 => {
-                Driver::new(model, options, Dop853::<{ BASE + 8 }>::new(dimension)).run(y0, start, progress)
+                Driver::new(model, options, Dop853::<{ BASE + 8 }>::new(dimension)).run(y0, start, observer)
             }
             d if d <= BASE + 16 => {
-                Driver::new(model, options, Dop853::<{ BASE + 16 }>::new(dimension)).run(y0, start, progress)
+                Driver::new(model, options, Dop853::<{ BASE + 16 }>::new(dimension)).run(y0, start, observer)
             }
             _ => Driver::new(model, options, Dop853::<{ BASE + crate::params::MAX_CILIA }>::new(dimension))
-                .run(y0, start, progress),
+                .run(y0, start, observer),
         },
-        Method::Rk4 => Driver::new(model, options, Rk4::new(dimension)).run(y0, start, progress),
+        Method::Rk4 => Driver::new(model, options, Rk4::new(dimension)).run(y0, start, observer),
     }
 }
 

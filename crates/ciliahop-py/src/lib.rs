@@ -403,27 +403,20 @@ fn columns_dict(py: Python<'_>, rec: Recording) -> PyResult<Bound<'_, PyDict>> {
     columns.set_item("clearance_m", rec.clearance_m.into_pyarray(py))?;
     columns.set_item("mechanical_energy_j", rec.mechanical_energy_j.into_pyarray(py))?;
     columns.set_item("energy_created_j", rec.energy_created_j.into_pyarray(py))?;
-    for (i, v) in rec.normal_force_n.into_iter().enumerate() {
-        columns.set_item(format!("normal_force_n_{i}"), v.into_pyarray(py))?;
+    // Per cilium, one column each: NAME_0, NAME_1, ...
+    fn per_cilium<T: numpy::Element>(columns: &Bound<'_, PyDict>, name: &str, values: Vec<Vec<T>>) -> PyResult<()> {
+        for (i, v) in values.into_iter().enumerate() {
+            columns.set_item(format!("{name}_{i}"), v.into_pyarray(columns.py()))?;
+        }
+        Ok(())
     }
-    for (i, v) in rec.tangential_force_n.into_iter().enumerate() {
-        columns.set_item(format!("tangential_force_n_{i}"), v.into_pyarray(py))?;
-    }
-    for (i, v) in rec.friction_force_n.into_iter().enumerate() {
-        columns.set_item(format!("friction_force_n_{i}"), v.into_pyarray(py))?;
-    }
-    for (i, v) in rec.mode.into_iter().enumerate() {
-        columns.set_item(format!("mode_{i}"), v.into_pyarray(py))?;
-    }
-    for (i, v) in rec.anchor_m.into_iter().enumerate() {
-        columns.set_item(format!("anchor_m_{i}"), v.into_pyarray(py))?;
-    }
-    for (i, v) in rec.tip_x_m.into_iter().enumerate() {
-        columns.set_item(format!("tip_x_m_{i}"), v.into_pyarray(py))?;
-    }
-    for (i, v) in rec.tip_z_m.into_iter().enumerate() {
-        columns.set_item(format!("tip_z_m_{i}"), v.into_pyarray(py))?;
-    }
+    per_cilium(&columns, "normal_force_n", rec.normal_force_n)?;
+    per_cilium(&columns, "tangential_force_n", rec.tangential_force_n)?;
+    per_cilium(&columns, "friction_force_n", rec.friction_force_n)?;
+    per_cilium(&columns, "mode", rec.mode)?;
+    per_cilium(&columns, "anchor_m", rec.anchor_m)?;
+    per_cilium(&columns, "tip_x_m", rec.tip_x_m)?;
+    per_cilium(&columns, "tip_z_m", rec.tip_z_m)?;
     for (name, v) in ["ax_m_s2", "az_m_s2", "theta_ddot_rad_s2"].iter().zip(rec.acceleration) {
         columns.set_item(*name, v.into_pyarray(py))?;
     }

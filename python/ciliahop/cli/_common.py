@@ -306,29 +306,18 @@ def simulate_with_progress(
     (`simulate_to_parquet`; a failed run's to its partial path) and the result holds none."""
     from ..api import simulate, simulate_to_parquet
 
+    run = simulate if stream_to is None else functools.partial(simulate_to_parquet, stream_to)
     with ProgressBar(duration_s) as progress:
         try:
-            if stream_to is not None:
-                result = simulate_to_parquet(
-                    stream_to,
-                    duration_s,
-                    preset=None,
-                    config=params,
-                    rate_hz=rate_hz,
-                    record_forces=record_forces,
-                    progress=progress,
-                    max_wall_s=max_wall_s,
-                )
-            else:
-                result = simulate(
-                    duration_s,
-                    preset=None,
-                    config=params,
-                    rate_hz=rate_hz,
-                    record_forces=record_forces,
-                    progress=progress,
-                    max_wall_s=max_wall_s,
-                )
+            result = run(
+                duration_s,
+                preset=None,
+                config=params,
+                rate_hz=rate_hz,
+                record_forces=record_forces,
+                progress=progress,
+                max_wall_s=max_wall_s,
+            )
         except SimulationError as err:
             return err.result, err
     return result, None
