@@ -613,8 +613,10 @@ fn batch_interruptible(
         let (tx, rx) = channel::<()>();
         let stop = &stop;
         let handle = scope.spawn(move || {
+            // One task per run, as in the core's simulate_batch (crates/ciliahop-core/src/batch.rs).
             let runs: Vec<(Run, bool)> = all
                 .par_iter()
+                .with_max_len(1)
                 .map(|p| {
                     let started = Instant::now();
                     let mut over_budget = false;
