@@ -1,13 +1,14 @@
 """Speed and memory of the core on the default robot (preset table1, the anchored law) beside
 the printed law (preset paper).
 
-    python benchmarks/bench_core.py [--duration 30] [--repeat 5] [--batch 16] [--long 1000]
+    python benchmarks/bench_core.py [--duration 30] [--repeat 5] [--batch 64] [--batch-repeat 2]
+        [--long 1000]
 
 Prints, for each law side by side: wall time per simulated second of one run (best of
 --repeat), steps, right-hand-side evaluations and events per simulated second; the speed-up of
 `simulate_batch` on 2 threads over 1 (RAYON_NUM_THREADS, each in a fresh process since the
-thread pool is sized once); and the peak resident memory of a --long second run at 1 kHz, kept
-in memory and streamed to a Parquet file.
+thread pool is sized once; alternated, best of --batch-repeat); and the peak resident memory of
+a --long second run at 1 kHz, kept in memory and streamed to a Parquet file.
 """
 
 from __future__ import annotations
@@ -66,6 +67,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--batch", type=int, default=64, help="runs in the batch test")
     parser.add_argument("--batch-duration", type=float, default=10.0, help="each batch run (s)")
+    parser.add_argument(
+        "--batch-repeat", type=int, default=2, help="batch timings per thread count, alternated"
+    )
     parser.add_argument("--long", type=float, default=1000.0, help="the memory run (s)")
     args = parser.parse_args(argv)
 
@@ -91,9 +95,18 @@ def main(argv: list[str] | None = None) -> None:
             f"energy created {result.summary['energy_created_j']:.2e} J"
         )
 
-    one = _child("batch", args.batch_duration, args.batch, threads=1)["wall_s"]
-    two = _child("batch", args.batch_duration, args.batch, threads=2)["wall_s"]
-    print(f"simulate_batch, {args.batch} runs of {args.batch_duration:g} s (summary only):")
+    # Alternated, best of each: a shared machine's load comes and goes within a minute.
+    walls: dict[int, list[float]] = {1: [], 2: []}
+    for _ in range(args.batch_repeat):
+        for threads in (1, 2):
+            walls[threads].append(
+                _child("batch", args.batch_duration, args.batch, threads)["wall_s"]
+            )
+    one, two = min(walls[1]), min(walls[2])
+    print(
+        f"simulate_batch, {args.batch} runs of {args.batch_duration:g} s (summary only, "
+        f"best of {args.batch_repeat}):"
+    )
     print(f"  1 thread {one:.3f} s, 2 threads {two:.3f} s: speed-up {one / two:.2f}")
 
     memory = _child("long", args.long, 0)

@@ -1,0 +1,69 @@
+"""The benchmarks of the README run, at a small size, and print figures that hold together.
+
+They are not timed here: each is run as a user runs it, as a script, and what it prints is read
+back (the figures' consistency, the references' agreement), so that a change of the API cannot
+leave a benchmark broken until its next full run."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
+
+
+def _run(script: str, *args: str) -> str:
+    done = subprocess.run(
+        [sys.executable, str(BENCHMARKS / script), *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    return done.stdout
+
+
+def _number(pattern: str, text: str) -> float:
+    match = re.search(pattern, text)
+    assert match, f"{pattern!r} not in:\n{text}"
+    return float(match.group(1))
+
+
+def test_bench_core_reports_both_laws_the_batch_and_memory() -> None:
+    out = _run(
+        "bench_core.py",
+        *("--duration", "0.5", "--repeat", "1", "--batch", "4", "--batch-duration", "0.2"),
+        *("--batch-repeat", "1", "--long", "0.5"),
+    )
+    for law in ("anchored", "printed"):
+        line = next(line for line in out.splitlines() if line.strip().startswith(law))
+        steps = _number(r"second (\d+) steps", line)
+        rhs = _number(r"(\d+) RHS evaluations", line)
+        # DOP853: 12 stages a step at least (one shared with the step before).
+        assert rhs >= 11 * steps > 0
+        assert abs(_number(r"energy created (\S+) J", line)) < 1e-9
+    assert 0.5 < _number(r"speed-up (\S+)", out) < 2.5
+    assert _number(r"\((\d+) rows x 24 columns\)", out) == 501
+    assert _number(r"peak resident memory (\d+) MiB in memory", out) > 0
+
+
+def test_bench_sweep_dask_and_in_process_agree() -> None:
+    out = _run("bench_sweep.py", "--runs", "8", "--duration", "0.2", "--loop-runs", "2")
+    assert "(8 ok, 0 failed, 0 invalid)" in out
+    assert "same numbers: True" in out
+
+
+def test_bench_terrain_runs_both_grounds() -> None:
+    out = _run("bench_terrain.py", "--duration", "0.5", "--repeat", "1", "--law", "printed")
+    assert "40001 profile points, 200 rocks" in out
+    assert _number(r"terrain / flat: (\S+)x", out) > 0
+
+
+def test_bench_vs_scipy_agrees_with_its_reference() -> None:
+    out = _run(
+        "bench_vs_scipy.py", "--law", "printed", "--duration", "0.5", "--scipy-duration", "0.2"
+    )
+    assert _number(r"ratio\s*: SciPy / ciliahop = (\S+)", out) > 1
+    assert _number(r"difference (\S+) m", out) < 1e-9
