@@ -8,27 +8,24 @@ const TWO_OVER_PI: f64 = std::f64::consts::FRAC_2_PI;
 /// π/2 = PIO2_HI + PIO2_LO, PIO2_HI with 33 significant bits so that n·PIO2_HI is exact.
 const PIO2_HI: f64 = 1.570_796_326_734_125_614_17;
 const PIO2_LO: f64 = 6.077_100_506_506_192_249_32e-11;
+/// 1.5·2⁵²: v + this − this is v rounded to an integer.
+const ROUNDING_SHIFT: f64 = 6_755_399_441_055_744.0;
 
 /// sin and cos of r ∈ [−π/4, π/4]: Taylor to x^15 and x^16, truncation below 5e-17.
 #[inline]
 fn kernel(r: f64) -> (f64, f64) {
+    // Estrin's scheme in z = r² (as in `atan2_small`): the motor's angle takes this path in
+    // every evaluation, and the eccentric force waits on it.
     let z = r * r;
-    let s = r + r
-        * z
-        * (-1.0 / 6.0
-            + z * (1.0 / 120.0
-                + z * (-1.0 / 5040.0
-                    + z * (1.0 / 362_880.0
-                        + z * (-1.0 / 39_916_800.0
-                            + z * (1.0 / 6_227_020_800.0 + z * (-1.0 / 1_307_674_368_000.0)))))));
+    let (z2, z4) = (z * z, (z * z) * (z * z));
+    let s = r
+        + (r * z)
+            * (((-1.0 / 6.0 + z * (1.0 / 120.0)) + z2 * (-1.0 / 5040.0 + z * (1.0 / 362_880.0)))
+                + z4 * ((-1.0 / 39_916_800.0 + z * (1.0 / 6_227_020_800.0)) + z2 * (-1.0 / 1_307_674_368_000.0)));
     let c = 1.0
-        + z * (-0.5
-            + z * (1.0 / 24.0
-                + z * (-1.0 / 720.0
-                    + z * (1.0 / 40_320.0
-                        + z * (-1.0 / 3_628_800.0
-                            + z * (1.0 / 479_001_600.0
-                                + z * (-1.0 / 87_178_291_200.0 + z * (1.0 / 20_922_789_888_000.0))))))));
+        + z * (((-0.5 + z * (1.0 / 24.0)) + z2 * (-1.0 / 720.0 + z * (1.0 / 40_320.0)))
+            + z4 * ((-1.0 / 3_628_800.0 + z * (1.0 / 479_001_600.0))
+                + z2 * (-1.0 / 87_178_291_200.0 + z * (1.0 / 20_922_789_888_000.0))));
     (s, c)
 }
 
@@ -36,9 +33,12 @@ fn kernel(r: f64) -> (f64, f64) {
 /// x^10, whose truncation (below 1e-20) is far under an ulp.
 #[inline]
 fn small_kernel(r: f64) -> (f64, f64) {
+    // Estrin's scheme in z = r² (as in `atan2_small`): every evaluation starts with the pitch's.
     let z = r * r;
-    let s = r + r * z * (-1.0 / 6.0 + z * (1.0 / 120.0 + z * (-1.0 / 5040.0 + z * (1.0 / 362_880.0))));
-    let c = 1.0 + z * (-0.5 + z * (1.0 / 24.0 + z * (-1.0 / 720.0 + z * (1.0 / 40_320.0 + z * (-1.0 / 3_628_800.0)))));
+    let z2 = z * z;
+    let s = r + (r * z) * ((-1.0 / 6.0 + z * (1.0 / 120.0)) + z2 * (-1.0 / 5040.0 + z * (1.0 / 362_880.0)));
+    let c = 1.0
+        + z * ((-0.5 + z * (1.0 / 24.0)) + z2 * ((-1.0 / 720.0 + z * (1.0 / 40_320.0)) + z2 * (-1.0 / 3_628_800.0)));
     (s, c)
 }
 
@@ -54,7 +54,9 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     if !(x.abs() < 1e6) {
         return x.sin_cos();
     }
-    let n = (x * TWO_OVER_PI).round();
+    // The nearest integer by adding and removing 1.5·2⁵² (exact for |x| < 1e6, ties to even,
+    // odd in x): `f64::round` is a libm call on baseline x86-64.
+    let n = (x * TWO_OVER_PI + ROUNDING_SHIFT) - ROUNDING_SHIFT;
     let r = (x - n * PIO2_HI) - n * PIO2_LO;
     let (s, c) = kernel(r);
     match (n as i64).rem_euclid(4) {
@@ -65,8 +67,25 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
+/// 1/(2k + 1), k = 0…12: the coefficients of atan's series.
+const INVERSE_ODD: [f64; 13] = [
+    1.0,
+    1.0 / 3.0,
+    1.0 / 5.0,
+    1.0 / 7.0,
+    1.0 / 9.0,
+    1.0 / 11.0,
+    1.0 / 13.0,
+    1.0 / 15.0,
+    1.0 / 17.0,
+    1.0 / 19.0,
+    1.0 / 21.0,
+    1.0 / 23.0,
+    1.0 / 25.0,
+];
+
 /// atan2(y, x) for the small angles of a bent cilium: for x > 0 and |y| ≤ x/4 the Taylor series
-/// of atan(y/x) to z^25 (truncation below 1e-17); anything else goes to libm.
+/// of atan(y/x) to z^25 (truncation below 1e-17); anything else goes to libm. Odd in y exactly.
 #[inline]
 pub fn atan2_small(y: f64, x: f64) -> f64 {
     if !(x > 0.0 && y.abs() <= 0.25 * x) {
@@ -74,27 +93,16 @@ pub fn atan2_small(y: f64, x: f64) -> f64 {
     }
     let z = y / x;
     let w = z * z;
-    // Horner in w: z (1 − w/3 + w²/5 − …), 13 terms.
-    const INVERSE_ODD: [f64; 13] = [
-        1.0,
-        1.0 / 3.0,
-        1.0 / 5.0,
-        1.0 / 7.0,
-        1.0 / 9.0,
-        1.0 / 11.0,
-        1.0 / 13.0,
-        1.0 / 15.0,
-        1.0 / 17.0,
-        1.0 / 19.0,
-        1.0 / 21.0,
-        1.0 / 23.0,
-        1.0 / 25.0,
-    ];
-    let mut acc = INVERSE_ODD[12];
-    for k in (0..12).rev() {
-        acc = INVERSE_ODD[k] - w * acc;
-    }
-    z * acc
+    // z (1 − w/3 + w²/5 − … + w¹²/25) by Estrin's scheme: pairs, then w², w⁴ and w⁸, so that
+    // the chain of dependent operations is 5 long, not Horner's 13. The cilium's force waits
+    // on this angle, and Horner's chain alone took a sixth of the anchored law's wall time.
+    let (w2, w4) = (w * w, (w * w) * (w * w));
+    let w8 = w4 * w4;
+    // 1/(4k+1) − w/(4k+3), with the reciprocals folded to constants (a division is slow).
+    let pair = |k: usize| INVERSE_ODD[2 * k] - w * INVERSE_ODD[2 * k + 1];
+    let low = pair(0) + w2 * pair(1) + w4 * (pair(2) + w2 * pair(3));
+    let high = pair(4) + w2 * pair(5) + w4 * INVERSE_ODD[12];
+    z * (low + w8 * high)
 }
 
 /// e^x, by its Taylor series to x^7 for |x| ≤ 0.01 (truncation below 3e-18 relative), else
@@ -104,8 +112,11 @@ pub fn exp_small(x: f64) -> f64 {
     if x.abs() > 0.01 {
         return x.exp();
     }
-    1.0 + x
-        * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0 + x * (1.0 / 720.0 + x / 5040.0))))))
+    // Estrin's scheme, as in `atan2_small`: a chain of 3 multiply-adds, not Horner's 7.
+    let x2 = x * x;
+    let low = (1.0 + x) + x2 * (0.5 + x * (1.0 / 6.0));
+    let high = (1.0 / 24.0 + x * (1.0 / 120.0)) + x2 * (1.0 / 720.0 + x * (1.0 / 5040.0));
+    low + (x2 * x2) * high
 }
 
 #[cfg(test)]

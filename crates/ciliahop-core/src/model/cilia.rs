@@ -177,24 +177,26 @@ pub fn anchored_shape(
 ) -> AnchoredShape {
     let (dx, dz) = (root.x_m - tip_x_m, root.z_m - tip_z_m);
     let length_m = (dx * dx + dz * dz).sqrt();
-    let (cos_psi, sin_psi) = (dx / length_m, dz / length_m);
+    // One division: the force waits on these quotients, and a division is slow.
+    let inverse_length = 1.0 / length_m;
+    let (cos_psi, sin_psi) = (dx * inverse_length, dz * inverse_length);
     // θ + φ as a unit vector; the bend is the angle from it to e_r.
     let (st, ct) = (pose.sin_theta, pose.cos_theta);
     let ux = ct * c.cos_angle - st * c.sin_angle;
     let uz = st * c.cos_angle + ct * c.sin_angle;
     let bend_rad = crate::trig::atan2_small(ux * sin_psi - uz * cos_psi, ux * cos_psi + uz * sin_psi);
     let length_rate0_m_s = cos_psi * root.vx_m_s + sin_psi * root.vz_m_s;
-    let psi_rate0 = (cos_psi * root.vz_m_s - sin_psi * root.vx_m_s) / length_m;
+    let psi_rate0 = (cos_psi * root.vz_m_s - sin_psi * root.vx_m_s) * inverse_length;
     let bend_rate0_rad_s = psi_rate0 - pose.theta_dot_rad_s;
     let f_h = c.stiffness_n_m * (c.length_m - length_m) - c.damping_n_s_m * length_rate0_m_s;
-    let f_phi = (-c.rot_stiffness_n_m_rad * bend_rad - c.rot_damping_n_m_s_rad * bend_rate0_rad_s) / length_m;
+    let f_phi = (-c.rot_stiffness_n_m_rad * bend_rad - c.rot_damping_n_m_s_rad * bend_rate0_rad_s) * inverse_length;
     // e_r = (cos ψ*, sin ψ*), e_t = (−sin ψ*, cos ψ*).
     let f0 = [f_h * cos_psi - f_phi * sin_psi, f_h * sin_psi + f_phi * cos_psi];
     // e_r·τ and e_r × τ; on flat ground (τ = (1, 0)) exactly cos ψ* and −sin ψ*.
     let radial = cos_psi * along[0] + sin_psi * along[1];
     let cross = cos_psi * along[1] - sin_psi * along[0];
     let g_h = c.damping_n_s_m * radial;
-    let g_phi = c.rot_damping_n_m_s_rad * cross / (length_m * length_m);
+    let g_phi = c.rot_damping_n_m_s_rad * cross * (inverse_length * inverse_length);
     let f1 = [g_h * cos_psi - g_phi * sin_psi, g_h * sin_psi + g_phi * cos_psi];
     AnchoredShape {
         length_m,
@@ -206,7 +208,7 @@ pub fn anchored_shape(
         f0,
         f1,
         length_per_slip: -radial,
-        bend_per_slip_rad_m: -cross / length_m,
+        bend_per_slip_rad_m: -cross * inverse_length,
     }
 }
 
