@@ -184,7 +184,9 @@ pub fn anchored_shape(
     let (st, ct) = (pose.sin_theta, pose.cos_theta);
     let ux = ct * c.cos_angle - st * c.sin_angle;
     let uz = st * c.cos_angle + ct * c.sin_angle;
-    let bend_rad = crate::trig::atan2_small(ux * sin_psi - uz * cos_psi, ux * cos_psi + uz * sin_psi);
+    // From R − T itself: the angle does not depend on its length, and this way it does not
+    // wait on the square root and the division.
+    let bend_rad = crate::trig::atan2_small(ux * dz - uz * dx, ux * dx + uz * dz);
     let length_rate0_m_s = cos_psi * root.vx_m_s + sin_psi * root.vz_m_s;
     let psi_rate0 = (cos_psi * root.vz_m_s - sin_psi * root.vx_m_s) * inverse_length;
     let bend_rate0_rad_s = psi_rate0 - pose.theta_dot_rad_s;
