@@ -7,7 +7,9 @@
 or `--law anchored` (preset table1, tests/reference_anchored.py; rtol 1e-10, atol 1e-13). The
 core runs `--duration` seconds; the reference (SciPy DOP853 with a NumPy right-hand side, the
 same equations and events) runs `--scipy-duration` seconds (default: the same) on the core's
-resolved parameters, and its time is scaled linearly to `--duration` when shorter.
+resolved parameters, and its time is scaled linearly to `--duration` when shorter. Under the
+printed law a second SciPy run evaluates the cilia as NumPy arrays (`VectorisedRobot`), and
+both ratios are printed.
 """
 
 from __future__ import annotations
@@ -36,6 +38,64 @@ LAWS = {
         1e-13,
     ),
 }
+
+
+class VectorisedRobot(reference_model._Robot):
+    """The printed law's cilia terms (eqs. 4-7 and the stick group's sums) as NumPy array
+    operations over the cilia in contact, in place of the reference's loop over cilia."""
+
+    def __init__(self, params):
+        super().__init__(params)
+        names = ("h", "phi", "rx", "rz", "kh", "ch", "kphi", "cphi", "mu_plus", "mu_minus")
+        self.arrays = {name: np.asarray(getattr(self, name)) for name in names}
+
+    def cilia_terms(self, y, modes, Ax, Az, Ath, dissipated):
+        rm = reference_model
+        modes = np.asarray(modes)
+        on = np.flatnonzero((modes != rm.AIR) & (modes != rm.UNLOADED))
+        if on.size == 0:
+            return Ax, Az, Ath, dissipated, 0.0, 0.0, 0.0
+        c = {name: values[on] for name, values in self.arrays.items()}
+        mode = modes[on]
+        Z, th, vx, vz, thd = y[rm.IZ], y[rm.ITH], y[rm.IVX], y[rm.IVZ], y[rm.IW_BODY]
+        st, ct = np.sin(th), np.cos(th)
+        sin_tilt, cos_tilt = np.sin(th + c["phi"]), np.cos(th + c["phi"])
+        # Eq. 4 and its rate.
+        a = c["rx"] * ct - c["rz"] * st - c["h"] * cos_tilt
+        b = c["rx"] * st + c["rz"] * ct - c["h"] * sin_tilt
+        pz, vpx, vpz = Z + b, vx - thd * b, vz + thd * a
+        # Eq. 6 as printed.
+        h_s = c["h"] + pz * sin_tilt
+        phi_s = c["phi"] + pz * cos_tilt / c["h"]
+        h_s_dot = vpz * sin_tilt + pz * cos_tilt * thd
+        phi_s_dot = (vpz * cos_tilt - pz * sin_tilt * thd) / c["h"]
+        F_h = c["kh"] * (c["h"] - h_s) - c["ch"] * h_s_dot
+        F_phi = (c["kphi"] * (c["phi"] - phi_s) - c["cphi"] * phi_s_dot) / h_s
+        Fx = F_h * np.cos(th + phi_s) - F_phi * np.sin(th + phi_s)
+        Fz = F_h * np.sin(th + phi_s) + F_phi * np.cos(th + phi_s)
+        # Eq. 7 by mode; the stuck cilia's friction is the group's ρ F_iz, added by the caller.
+        f = np.zeros_like(Fz)
+        f = np.where(mode == rm.SLIP_FWD, -c["mu_plus"] * Fz, f)
+        f = np.where(mode == rm.SLIP_BWD, c["mu_minus"] * Fz, f)
+        if np.any(mode == rm.SMOOTH):
+            mu = np.where(vpx >= 0.0, c["mu_plus"], c["mu_minus"])
+            f = np.where(mode == rm.SMOOTH, -np.tanh(vpx / self.vs) * mu * Fz, f)
+        stick = mode == rm.STICK
+        Ax += float(np.sum(Fx + f))
+        Az += float(np.sum(Fz))
+        Ath += float(np.sum(a * Fz - b * (Fx + f)))
+        dissipated += float(np.sum(c["ch"] * h_s_dot**2 + c["cphi"] * phi_s_dot**2))
+        dissipated += float(np.sum(np.abs(f * vpx)[~stick]))
+        W = float(np.sum(Fz[stick]))
+        return (
+            Ax,
+            Az,
+            Ath,
+            dissipated,
+            W,
+            float(np.sum((Fz * a)[stick])),
+            float(np.sum((Fz * b)[stick])),
+        )
 
 
 def _column(result, name):
@@ -119,15 +179,20 @@ def main(argv=None):
                 + ", ".join(differing)
             )
 
-    info = {}
-    start = time.perf_counter()
-    extra = {"method": "DOP853"} if args.law == "printed" else {}
-    ref = simulate_reference(
-        params, T_ref, rate_hz=args.rate_hz, rtol=args.rtol, atol=args.atol, info=info, **extra
-    )
-    ref_wall = time.perf_counter() - start
+    # The reference as the tests use it, then (printed law) with its cilia vectorised.
+    variants = [("SciPy ref ", None)]
+    if args.law == "printed":
+        variants.append(("vectorised", VectorisedRobot))
+    runs = []
+    for label, robot_class in variants:
+        info = {}
+        extra = {"method": "DOP853", "robot_class": robot_class} if args.law == "printed" else {}
+        start = time.perf_counter()
+        ref = simulate_reference(
+            params, T_ref, rate_hz=args.rate_hz, rtol=args.rtol, atol=args.atol, info=info, **extra
+        )
+        runs.append((label, time.perf_counter() - start, info, ref))
     scaled = T_ref < T
-    ref_wall_T = ref_wall * T / T_ref
 
     print()
     if core is not None:
@@ -141,33 +206,35 @@ def main(argv=None):
             f"{stats.get('rhs_evaluations')} "
             f"({stats.get('rhs_evaluations', 0) / T:.0f} per simulated s)"
         )
-    print(
-        f"SciPy ref : {ref_wall:10.3f} s wall for {T_ref:g} s simulated "
-        f"({1e3 * ref_wall / T_ref:.3f} ms per simulated s)"
-    )
-    print(
-        f"            steps {info['steps']}, rhs evaluations {info['rhs_evaluations']} "
-        f"({info['rhs_evaluations'] / T_ref:.0f} per simulated s), "
-        f"mode changes {info.get('events')}"
-    )
+    for label, ref_wall, info, _ in runs:
+        print(
+            f"{label}: {ref_wall:10.3f} s wall for {T_ref:g} s simulated "
+            f"({1e3 * ref_wall / T_ref:.3f} ms per simulated s)"
+        )
+        print(
+            f"            steps {info['steps']}, rhs evaluations {info['rhs_evaluations']} "
+            f"({info['rhs_evaluations'] / T_ref:.0f} per simulated s), "
+            f"mode changes {info.get('events')}"
+        )
     if scaled:
         print(
-            f"            scaled linearly to {T:g} s: {ref_wall_T:.3f} s wall "
-            f"(the SciPy run covered {T_ref:g} s only)"
+            f"            SciPy times scaled linearly to {T:g} s (their runs covered {T_ref:g} s)"
         )
-    if core is not None:
-        print(
-            f"ratio     : SciPy / ciliahop = {ref_wall_T / core_wall:.1f}"
-            + (" (with the scaled SciPy time)" if scaled else "")
-        )
-        x_core = _value_at(_column(core, "t_s"), _column(core, "x_m"), T_ref)
-        x_ref = ref["x_m"][-1]
-        print(
-            f"final X at t = {T_ref:g} s: ciliahop {x_core:.15g} m, SciPy {x_ref:.15g} m, "
-            f"difference {x_core - x_ref:.3e} m"
-        )
-    else:
-        print(f"final X at t = {T_ref:g} s: SciPy {ref['x_m'][-1]:.15g} m")
+    for label, ref_wall, _, ref in runs:
+        name = label.strip()
+        if core is not None:
+            print(
+                f"ratio     : {name} / ciliahop = {ref_wall * T / T_ref / core_wall:.1f}"
+                + (" (with the scaled SciPy time)" if scaled else "")
+            )
+            x_core = _value_at(_column(core, "t_s"), _column(core, "x_m"), T_ref)
+            x_ref = ref["x_m"][-1]
+            print(
+                f"final X at t = {T_ref:g} s: ciliahop {x_core:.15g} m, {name} {x_ref:.15g} m, "
+                f"difference {x_core - x_ref:.3e} m"
+            )
+        else:
+            print(f"final X at t = {T_ref:g} s: {name} {ref['x_m'][-1]:.15g} m")
     return 0
 
 

@@ -284,7 +284,7 @@ class _Robot:
         Returns (dy/dt as a list, rho), rho being the stick group's friction ratio (0 when the
         group is empty or carries no load).
         """
-        X, Z, th, vx, vz, thd = y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY]
+        th, vx, vz, thd = y[ITH], y[IVX], y[IVZ], y[IW_BODY]
         Om = y[IOM]
         w = y[IW]
         M, J = self.M, self.J
@@ -322,6 +322,23 @@ class _Robot:
             - tau_m
         )
         dissipated = self.R * I * I + self.nu * w * w
+        Ax, Az, Ath, dissipated, W, Wa, Wb = self.cilia_terms(y, modes, Ax, Az, Ath, dissipated)
+
+        # Stick group: f_j = rho F_jz with zero load-weighted slip acceleration.
+        rho = 0.0
+        if W != 0.0:
+            a_w, b_w = Wa / W, Wb / W
+            rho = (-Ax / M + b_w * Ath / J + thd * thd * a_w) / (W * (1.0 / M + b_w * b_w / J))
+            Ax += rho * W
+            Ath -= rho * W * b_w
+
+        dydt = [vx, vz, thd, Ax / M, Az / M, Ath / J, w, w_dot, I_dot, V * I, dissipated]
+        return dydt, rho
+
+    def cilia_terms(self, y, modes, Ax, Az, Ath, dissipated):
+        """Eqs. 1-3's cilia terms added to Ax, Az, Ath and the dissipated power, cilium by
+        cilium; also the stick group's load W and its moments Wa, Wb."""
+        X, Z, th, vx, vz, thd = y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY]
         W = Wa = Wb = 0.0
         for i in range(self.n):
             mode = modes[i]
@@ -347,17 +364,7 @@ class _Robot:
             dissipated += self.ch[i] * h_s_dot**2 + self.cphi[i] * phi_s_dot**2
             if mode != STICK:
                 dissipated += abs(f * vpx)
-
-        # Stick group: f_j = rho F_jz with zero load-weighted slip acceleration.
-        rho = 0.0
-        if W != 0.0:
-            a_w, b_w = Wa / W, Wb / W
-            rho = (-Ax / M + b_w * Ath / J + thd * thd * a_w) / (W * (1.0 / M + b_w * b_w / J))
-            Ax += rho * W
-            Ath -= rho * W * b_w
-
-        dydt = [vx, vz, thd, Ax / M, Az / M, Ath / J, w, w_dot, I_dot, V * I, dissipated]
-        return dydt, rho
+        return Ax, Az, Ath, dissipated, W, Wa, Wb
 
 
 # --------------------------------------------------------------------------------------------
@@ -787,15 +794,25 @@ class _Simulation:
 
 
 def simulate_reference(
-    params, duration_s, rate_hz=1000.0, rtol=1e-10, atol=1e-13, method="DOP853", info=None
+    params,
+    duration_s,
+    rate_hz=1000.0,
+    rtol=1e-10,
+    atol=1e-13,
+    method="DOP853",
+    info=None,
+    robot_class=None,
 ):
     """Run the model for duration_s and sample it at t = k / rate_hz from the dense output.
+
+    `robot_class` replaces the model's equations with a subclass of `_Robot` (the benchmark's
+    vectorised right-hand side).
 
     Returns a dict of NumPy arrays keyed by COLUMNS. If `info` is a dict it receives
     rhs_evaluations, steps, events, event_times_s (the restart times at mode changes),
     final_modes and mode_log (time and cilium modes after every decision, t = 0 included).
     """
-    robot = _Robot(params)
+    robot = (robot_class or _Robot)(params)
     sim = _Simulation(robot, rtol, atol, method)
     rows = sim.run(duration_s, rate_hz)
     data = np.array(rows, dtype=float).reshape(-1, len(COLUMNS))

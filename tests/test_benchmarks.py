@@ -65,5 +65,7 @@ def test_bench_vs_scipy_agrees_with_its_reference() -> None:
     out = _run(
         "bench_vs_scipy.py", "--law", "printed", "--duration", "0.5", "--scipy-duration", "0.2"
     )
-    assert _number(r"ratio\s*: SciPy / ciliahop = (\S+)", out) > 1
-    assert _number(r"difference (\S+) m", out) < 1e-9
+    # Both SciPy references: the tests' own, and its cilia vectorised with NumPy.
+    for name in ("SciPy ref", "vectorised"):
+        assert _number(rf"ratio\s*: {name} / ciliahop = (\S+)", out) > 1
+        assert abs(_number(rf"{name} \S+ m, difference (\S+) m", out)) < 1e-9
