@@ -93,9 +93,8 @@ pub fn atan2_small(y: f64, x: f64) -> f64 {
     }
     let z = y / x;
     let w = z * z;
-    // z (1 − w/3 + w²/5 − … + w¹²/25) by Estrin's scheme: pairs, then w², w⁴ and w⁸, so that
-    // the chain of dependent operations is 5 long, not Horner's 13. The cilium's force waits
-    // on this angle, and Horner's chain alone took a sixth of the anchored law's wall time.
+    // z (1 − w/3 + w²/5 − … + w¹²/25) by Estrin's scheme (pairs, then w², w⁴ and w⁸): a chain
+    // of dependent operations 5 long, not Horner's 13, since the cilium's force waits on it.
     let (w2, w4) = (w * w, (w * w) * (w * w));
     let w8 = w4 * w4;
     // 1/(4k+1) − w/(4k+3), with the reciprocals folded to constants (a division is slow).
