@@ -41,13 +41,14 @@ LAWS = {
 
 
 class VectorisedRobot(reference_model._Robot):
-    """The printed law's cilia terms (eqs. 4-7 and the stick group's sums) as NumPy array
-    operations over the cilia in contact, in place of the reference's loop over cilia."""
+    """The reference with its cilia terms (eqs. 4-7 and the stick group's sums) as NumPy array
+    operations over the cilia in contact, through the reference's own `tip` and
+    `cilium_force`, in place of its loop over cilia."""
 
     def __init__(self, params):
         super().__init__(params)
-        names = ("h", "phi", "rx", "rz", "kh", "ch", "kphi", "cphi", "mu_plus", "mu_minus")
-        self.arrays = {name: np.asarray(getattr(self, name)) for name in names}
+        for name in ("h", "phi", "rx", "rz", "kh", "ch", "kphi", "cphi", "mu_plus", "mu_minus"):
+            setattr(self, name, np.asarray(getattr(self, name)))
 
     def cilia_terms(self, y, modes, Ax, Az, Ath, dissipated):
         rm = reference_model
@@ -55,47 +56,26 @@ class VectorisedRobot(reference_model._Robot):
         on = np.flatnonzero((modes != rm.AIR) & (modes != rm.UNLOADED))
         if on.size == 0:
             return Ax, Az, Ath, dissipated, 0.0, 0.0, 0.0
-        c = {name: values[on] for name, values in self.arrays.items()}
         mode = modes[on]
-        Z, th, vx, vz, thd = y[rm.IZ], y[rm.ITH], y[rm.IVX], y[rm.IVZ], y[rm.IW_BODY]
-        st, ct = np.sin(th), np.cos(th)
-        sin_tilt, cos_tilt = np.sin(th + c["phi"]), np.cos(th + c["phi"])
-        # Eq. 4 and its rate.
-        a = c["rx"] * ct - c["rz"] * st - c["h"] * cos_tilt
-        b = c["rx"] * st + c["rz"] * ct - c["h"] * sin_tilt
-        pz, vpx, vpz = Z + b, vx - thd * b, vz + thd * a
-        # Eq. 6 as printed.
-        h_s = c["h"] + pz * sin_tilt
-        phi_s = c["phi"] + pz * cos_tilt / c["h"]
-        h_s_dot = vpz * sin_tilt + pz * cos_tilt * thd
-        phi_s_dot = (vpz * cos_tilt - pz * sin_tilt * thd) / c["h"]
-        F_h = c["kh"] * (c["h"] - h_s) - c["ch"] * h_s_dot
-        F_phi = (c["kphi"] * (c["phi"] - phi_s) - c["cphi"] * phi_s_dot) / h_s
-        Fx = F_h * np.cos(th + phi_s) - F_phi * np.sin(th + phi_s)
-        Fz = F_h * np.sin(th + phi_s) + F_phi * np.cos(th + phi_s)
+        th, thd = y[rm.ITH], y[rm.IW_BODY]
+        a, b, pz, vpx, vpz = self.tip(on, y[rm.IX], y[rm.IZ], th, y[rm.IVX], y[rm.IVZ], thd, np)
+        Fx, Fz, h_s_dot, phi_s_dot = self.cilium_force(on, th, thd, pz, vpz, np)
         # Eq. 7 by mode; the stuck cilia's friction is the group's ρ F_iz, added by the caller.
+        mu_plus, mu_minus = self.mu_plus[on], self.mu_minus[on]
         f = np.zeros_like(Fz)
-        f = np.where(mode == rm.SLIP_FWD, -c["mu_plus"] * Fz, f)
-        f = np.where(mode == rm.SLIP_BWD, c["mu_minus"] * Fz, f)
+        f = np.where(mode == rm.SLIP_FWD, -mu_plus * Fz, f)
+        f = np.where(mode == rm.SLIP_BWD, mu_minus * Fz, f)
         if np.any(mode == rm.SMOOTH):
-            mu = np.where(vpx >= 0.0, c["mu_plus"], c["mu_minus"])
+            mu = np.where(vpx >= 0.0, mu_plus, mu_minus)
             f = np.where(mode == rm.SMOOTH, -np.tanh(vpx / self.vs) * mu * Fz, f)
         stick = mode == rm.STICK
         Ax += float(np.sum(Fx + f))
         Az += float(np.sum(Fz))
         Ath += float(np.sum(a * Fz - b * (Fx + f)))
-        dissipated += float(np.sum(c["ch"] * h_s_dot**2 + c["cphi"] * phi_s_dot**2))
+        dissipated += float(np.sum(self.ch[on] * h_s_dot**2 + self.cphi[on] * phi_s_dot**2))
         dissipated += float(np.sum(np.abs(f * vpx)[~stick]))
-        W = float(np.sum(Fz[stick]))
-        return (
-            Ax,
-            Az,
-            Ath,
-            dissipated,
-            W,
-            float(np.sum((Fz * a)[stick])),
-            float(np.sum((Fz * b)[stick])),
-        )
+        W, Wa, Wb = (float(np.sum(v[stick])) for v in (Fz, Fz * a, Fz * b))
+        return Ax, Az, Ath, dissipated, W, Wa, Wb
 
 
 def _column(result, name):

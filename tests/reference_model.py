@@ -245,28 +245,29 @@ class _Robot:
 
     # -- one cilium -----------------------------------------------------------------------
 
-    def tip(self, i, X, Z, th, vx, vz, thd):
-        """Eq. 4 and its rate: (a_i, b_i, p_iz, p_ix dot, p_iz dot)."""
+    def tip(self, i, X, Z, th, vx, vz, thd, xp=math):
+        """Eq. 4 and its rate: (a_i, b_i, p_iz, p_ix dot, p_iz dot). With xp = numpy, i may
+        index several cilia at once (the constants then being arrays)."""
         rx, rz, h, phi = self.rx[i], self.rz[i], self.h[i], self.phi[i]
-        a = rx * math.cos(th) - rz * math.sin(th) - h * math.cos(th + phi)
-        b = rx * math.sin(th) + rz * math.cos(th) - h * math.sin(th + phi)
+        a = rx * xp.cos(th) - rz * xp.sin(th) - h * xp.cos(th + phi)
+        b = rx * xp.sin(th) + rz * xp.cos(th) - h * xp.sin(th + phi)
         pz = Z + b
         vpx = vx - thd * b
         vpz = vz + thd * a
         return a, b, pz, vpx, vpz
 
-    def cilium_force(self, i, th, thd, pz, vpz):
+    def cilium_force(self, i, th, thd, pz, vpz, xp=math):
         """Eq. 6 as printed (no unilateral clamp): (F_ix, F_iz, h* dot, phi* dot)."""
         h, phi = self.h[i], self.phi[i]
-        s, c = math.sin(th + phi), math.cos(th + phi)
+        s, c = xp.sin(th + phi), xp.cos(th + phi)
         h_s = h + pz * s  # equivalent deformation
         phi_s = phi + pz * c / h  # equivalent rotation angle
         h_s_dot = vpz * s + pz * c * thd
         phi_s_dot = (vpz * c - pz * s * thd) / h
         F_h = self.kh[i] * (h - h_s) - self.ch[i] * h_s_dot  # erratum: rate of h*
         F_phi = (self.kphi[i] * (phi - phi_s) - self.cphi[i] * phi_s_dot) / h_s
-        Fx = F_h * math.cos(th + phi_s) - F_phi * math.sin(th + phi_s)  # eq. 6
-        Fz = F_h * math.sin(th + phi_s) + F_phi * math.cos(th + phi_s)
+        Fx = F_h * xp.cos(th + phi_s) - F_phi * xp.sin(th + phi_s)  # eq. 6
+        Fz = F_h * xp.sin(th + phi_s) + F_phi * xp.cos(th + phi_s)
         return Fx, Fz, h_s_dot, phi_s_dot
 
     def cilium_state(self, i, y):
