@@ -6,7 +6,8 @@
 
 `load_params` resolves and validates parameters (presets, TOML files, overrides);
 `simulate` and `simulate_batch` run the compiled core, `simulate_to_parquet` streams a long
-run to a file; `read_parquet` reads a saved run back;
+run to a file; `read_parquet` reads a saved run back; `Result.final_state` (a `HybridState`)
+resumes a run bit for bit (``simulate(d, initial_state=...)``);
 `errors` holds the exceptions.
 """
 
@@ -15,10 +16,12 @@ from ._core import __version__
 from .api import Result, read_parquet, simulate, simulate_batch, simulate_to_parquet
 from .config import Params, load_params
 from .errors import CiliahopError, ConfigError, MeasurementError, SimulationError
+from .state import HybridState, load_state
 
 __all__ = [
     "CiliahopError",
     "ConfigError",
+    "HybridState",
     "MeasurementError",
     "Params",
     "Result",
@@ -26,6 +29,7 @@ __all__ = [
     "__version__",
     "errors",
     "load_params",
+    "load_state",
     "read_parquet",
     "simulate",
     "simulate_batch",

@@ -98,8 +98,11 @@ class RawResult(TypedDict):
     error: RunError | None
     z0_m: float
     contact_law: Literal["anchored", "printed"]
+    energy_audit: Literal["system", "body"]
     start: StartState
     mode_names: list[str]
+    # the hybrid state to resume from (ciliahop.state.HybridState.raw)
+    final_state: dict[str, Any]
 
 def validate(params: dict[str, Any]) -> None:
     """Raise ValueError naming the first invalid field (a second line of defence)."""
@@ -139,11 +142,13 @@ def simulate(
     record_accelerations: bool = False,
     chunk_samples: int = 0,
     on_chunk: Callable[[dict[str, npt.NDArray[Any]]], object] | None = None,
+    initial_state: dict[str, Any] | None = None,
 ) -> RawResult:
     """One run with the GIL released. `progress(t_s)` is called about ten times a second of
     wall time; Ctrl-C stops the run with error kind "Interrupted" and keeps the samples. With
     `chunk_samples` > 0 and `on_chunk`, every chunk of that many samples is handed to
-    `on_chunk` as columns and dropped; the result's columns are the last, shorter chunk."""
+    `on_chunk` as columns and dropped; the result's columns are the last, shorter chunk.
+    With `initial_state` (a `final_state` of an earlier run) the run goes on from it."""
 
 def simulate_batch(
     params_list: list[dict[str, Any]],

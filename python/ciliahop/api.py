@@ -25,6 +25,8 @@ from . import _core
 from .config import DEFAULT_PRESET, Params, load_params
 from .errors import ConfigError, SimulationError
 from .limits import check_memory, run_bytes, run_columns
+from .state import METADATA_KEY as STATE_METADATA
+from .state import HybridState, load_state
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -35,6 +37,7 @@ if TYPE_CHECKING:
 __all__ = ["Result", "read_parquet", "simulate", "simulate_batch", "simulate_to_parquet"]
 
 ConfigArg = str | os.PathLike[str] | Mapping[str, Any] | Params | None
+StateArg = HybridState | Mapping[str, Any] | str | os.PathLike[str] | None
 
 # what a Parquet file needs to be read back as a run
 _REQUIRED_COLUMNS: tuple[str, ...] = ("t_s", "x_m", "z_m", "theta_rad", "motor_angle_rad")
@@ -63,6 +66,9 @@ class Result:
             or "unjam" under the anchored law).
         z0_m: the initial height actually used (m); the solved one for "equilibrium".
         contact_law: "anchored" or "printed", the law that ran.
+        energy_audit: "system" (the coupled drive: energy enters as the electrical work drawn
+            and `energy_created_j` is what the whole system's balance leaves) or "body"
+            (eqs. 8 and 11: it enters as the eccentric force's work on the body).
         start: the start the core used: ``x_m``, ``z_m``, ``theta_rad``, ``touch_z_m`` (the
             COM height at first touch), ``anchors_m`` and ``modes`` per cilium (the rest's
             set: "stick", "slip_forward" or "slip_backward" at a cone edge, "air"), and
@@ -72,6 +78,9 @@ class Result:
         written_to: the Parquet file `simulate_to_parquet` wrote the samples to (then the
             result holds no columns), else None.
         samples_written: the number of samples in `written_to` (0 without it).
+        final_state: the `HybridState` to resume from: ``simulate(d, initial_state=...)``
+            goes on as if this run had not stopped (None for a run read from a file
+            written before resumable runs).
     """
 
     def __init__(
@@ -88,6 +97,10 @@ class Result:
         self.error: dict[str, Any] | None = None if raw["error"] is None else dict(raw["error"])
         self.z0_m: float = float(raw["z0_m"])
         self.contact_law: str = str(raw.get("contact_law", params.contact.law))
+        # whose energy balance the audit is: "system" (coupled drive) or "body" (eqs. 8, 11)
+        self.energy_audit: str = str(
+            raw.get("energy_audit", "system" if params.motor.eccentric == "coupled" else "body")
+        )
         self.start: dict[str, Any] = dict(raw.get("start") or {})
         self._mode_names: list[str] = list(raw.get("mode_names") or [])
         self._events = raw.get("events")
@@ -96,6 +109,10 @@ class Result:
         self.rate_hz = rate_hz
         self.written_to: Path | None = None
         self.samples_written = 0
+        state = raw.get("final_state")
+        self.final_state: HybridState | None = (
+            None if state is None else HybridState(state, params)
+        )
 
     @property
     def events(self) -> dict[str, np.ndarray]:
@@ -221,6 +238,11 @@ class Result:
             "ciliahop.start": json.dumps(jsonable(self.start)),
             "ciliahop.duration_s": repr(self.duration_s),
             "ciliahop.rate_hz": repr(self.rate_hz),
+            **(
+                {}
+                if self.final_state is None
+                else {STATE_METADATA: json.dumps(dict(self.final_state.raw), allow_nan=True)}
+            ),
         }
 
 
@@ -235,6 +257,7 @@ def simulate(
     record_accelerations: bool = False,
     progress: Callable[[float], object] | None = None,
     max_wall_s: float | None = None,
+    initial_state: StateArg = None,
 ) -> Result:
     """Simulate one robot for `duration_s` seconds.
 
@@ -255,6 +278,11 @@ def simulate(
         max_wall_s: a wall-time budget (s): the run stops after it, as a `SimulationError`
             of kind "WallTimeBudget" holding what was computed. None: no budget. (The step
             budget is the config key `solver.max_steps`.)
+        initial_state: go on from a saved state (`Result.final_state`, its dict, or a file
+            `HybridState.save` or `simulate_to_parquet` wrote) for `duration_s` more: the
+            samples after the saving run's end, the events and the final state are those of
+            the uninterrupted run, bit for bit, when the parameters are the same. The summary
+            covers this run alone. None: start afresh (the preset's start).
 
     Returns:
         The `Result`, with ``status == "ok"``.
@@ -267,9 +295,17 @@ def simulate(
     """
     duration_s, rate_hz = _check_run_arguments(duration_s, rate_hz)
     params = load_params(preset, config, overrides)
+    state = resolve_state(initial_state)
     _check_run_memory(params, duration_s, rate_hz, record_forces, record_accelerations)
     raw = _run(
-        params, duration_s, rate_hz, record_forces, record_accelerations, progress, max_wall_s
+        params,
+        duration_s,
+        rate_hz,
+        record_forces,
+        record_accelerations,
+        progress,
+        max_wall_s,
+        initial_state=state,
     )
     result = Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
     if result.status != "ok":
@@ -291,6 +327,7 @@ def simulate_to_parquet(
     max_wall_s: float | None = None,
     partial: str | os.PathLike[str] | None = None,
     chunk_samples: int = 8_192,
+    initial_state: StateArg = None,
 ) -> Result:
     """Simulate one robot as `simulate` does, writing the samples to the Parquet file `path`
     while they are computed (a row group of `chunk_samples` at a time) and keeping none in
@@ -321,6 +358,7 @@ def simulate_to_parquet(
     target = Path(path)
     failed_target = Path(partial) if partial is not None else partial_path(target)
     params = load_params(preset, config, overrides)
+    state = resolve_state(initial_state)
     in_place = _written_in_place(target)  # a device or a FIFO gets the samples as they come
     target, tmp = (target, target) if in_place else _temporary_beside(target)
     writer: pq.ParquetWriter | None = None
@@ -347,6 +385,7 @@ def simulate_to_parquet(
             max_wall_s,
             chunk_samples=chunk_samples,
             on_chunk=write,
+            initial_state=state,
         )
         last = Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
         write(last.flat_columns())
@@ -388,6 +427,15 @@ def _arrow_table(columns: Mapping[str, Any]) -> pa.Table:
     return pa.Table.from_arrays(arrays, names=names)
 
 
+def resolve_state(initial_state: StateArg) -> HybridState | None:
+    """The `initial_state` argument as a state: a HybridState, its dict, or a file."""
+    if initial_state is None or isinstance(initial_state, HybridState):
+        return initial_state
+    if isinstance(initial_state, (str, os.PathLike)):
+        return load_state(initial_state)
+    return HybridState.from_dict(initial_state)
+
+
 def partial_path(path: Path) -> Path:
     """Where a failed or interrupted run's data go: ``run.csv`` → ``run.partial.csv``."""
     return path.with_name(f"{path.stem}.partial{path.suffix}")
@@ -404,6 +452,7 @@ def _run(
     *,
     chunk_samples: int = 0,
     on_chunk: Callable[[Mapping[str, Any]], object] | None = None,
+    initial_state: HybridState | None = None,
 ) -> RawResult:
     """One call of the core: the raw result, with a wall-time budget and the callbacks' own
     exceptions re-raised (the core stops the run when a callback raises)."""
@@ -443,6 +492,7 @@ def _run(
             record_accelerations=bool(record_accelerations),
             chunk_samples=chunk_samples,
             on_chunk=None if on_chunk is None else chunk,
+            initial_state=None if initial_state is None else dict(initial_state.raw),
         )
     error = raw.get("error")
     if raised and isinstance(raised[0], _BudgetReached) and error:
@@ -783,7 +833,13 @@ def read_parquet(path: str | os.PathLike[str]) -> Result:
         "z0_m": z0 if z0 is not None else (float(columns["z_m"][0]) if len(t) else math.nan),
         "contact_law": meta.get("ciliahop.contact_law", params.contact.law),
         "start": loaded("ciliahop.start", {}) or {},
+        "final_state": loaded(STATE_METADATA, None),
     }
+    if raw["final_state"] is not None:
+        try:
+            raw["final_state"] = HybridState.from_dict(raw["final_state"], source=str(file)).raw
+        except ConfigError as err:
+            raise ConfigError(err.message, file=file) from None
     return Result(raw, params, duration_s=duration, rate_hz=rate)
 
 

@@ -622,7 +622,16 @@ class MotorSection(_Section):
 
     gravity_load_torque: Annotated[bool, _check(_Boolean())] = _field(False, "–", "τ_r")
     """Load the rotor with the eccentric mass's gravity torque τ_r = m g r_e cos(Ω+θ).
-    Off in the paper (τ_r = 0)."""
+    Off in the paper (τ_r = 0). Only with eccentric = "centrifugal": the coupled drive has the
+    mass's weight in it."""
+
+    eccentric: Annotated[
+        Literal["coupled", "centrifugal"], _check(_Choice("coupled", "centrifugal"))
+    ] = _field("coupled", "–", "")
+    """How the eccentric mass drives the body: "coupled" (carrier, rotor and eccentric mass as
+    one system with the mass matrix of their kinetic energy: momentum and energy conserved from
+    the supply to the ground; the default) or "centrifugal" (eqs. 8 and 11 as printed: the
+    centrifugal force alone, the rotor spun as if the body did not move; the paper presets)."""
 
 
 class ContactSection(_Section):
@@ -1339,6 +1348,7 @@ def _check_consistency(params: Params, origin: Mapping[str, _Layer]) -> None:
     _check_outline(params)
     _check_terrain(params)
 
+    _check_drive(params)
     if params.motor.reaction_torque == "paper" and not params.motor.shaft_offset_m > 0.0:
         raise ConfigError(
             f"`motor.shaft_offset_m` = {format_value(params.motor.shaft_offset_m)}: must be > 0 "
@@ -1380,6 +1390,39 @@ def _check_consistency(params: Params, origin: Mapping[str, _Layer]) -> None:
             f"between {limit:.1f}° and {180.0 - limit:.1f}°{modulo} at μ0 = {mu_text})",
             key=key,
             value=phi,
+        )
+
+
+def _check_drive(params: Params) -> None:
+    """The coupled drive's own requirements: a rotor with inertia of its own, no separate
+    reaction or load torque (both are part of the coupling)."""
+    m = params.motor
+    if m.eccentric != "coupled":
+        return
+    centrifugal = 'or set `motor.eccentric` = "centrifugal" (eqs. 8 and 11 as printed)'
+    rotor = m.rotor_inertia_kg_m2 - m.eccentric_mass_kg * m.eccentric_radius_m**2
+    if not rotor > 0.0:
+        raise ConfigError(
+            f"`motor.rotor_inertia_kg_m2` = {format_value(m.rotor_inertia_kg_m2)} is not more than "
+            f"`motor.eccentric_mass_kg` · `motor.eccentric_radius_m`² = "
+            f"{format_value(m.eccentric_mass_kg * m.eccentric_radius_m**2)}: the coupled drive "
+            f"needs J_r = J_M − m r_e² > 0 (J_M includes the eccentric mass) {centrifugal}",
+            key="motor.rotor_inertia_kg_m2",
+            value=m.rotor_inertia_kg_m2,
+        )
+    if m.reaction_torque != "physical":
+        raise ConfigError(
+            f'`motor.reaction_torque` = "{m.reaction_torque}": the coupled drive applies the '
+            f'physical reaction as part of the coupling; use "physical" {centrifugal}',
+            key="motor.reaction_torque",
+            value=m.reaction_torque,
+        )
+    if m.gravity_load_torque:
+        raise ConfigError(
+            "`motor.gravity_load_torque` = true: the coupled drive has the eccentric mass's "
+            f"weight in it already; use false {centrifugal}",
+            key="motor.gravity_load_torque",
+            value=True,
         )
 
 

@@ -36,7 +36,8 @@ SUMMARY_DEFINITIONS: dict[str, str] = {
     "penalty contact's deflection), at the ends of the steps; 0 if the body never touched",
     "max_body_contact_force_n": "largest total normal force of the body contact at the ends of "
     "the steps (N)",
-    "work_eccentric_j": "the audit: the eccentric force's work on the body at its point (J)",
+    "work_eccentric_j": "the audit: the eccentric force's work on the body at its point; under "
+    "the coupled drive the eccentric mass's push m(g⃗ − p̈_e) on the carrier at the axis (J)",
     "work_reaction_torque_j": "the audit: the motor's reaction torque's work on the body (J)",
     "dissipated_dampers_j": "the audit: the cilia dampers' dissipation, airborne relaxation "
     "included (J)",
@@ -44,12 +45,14 @@ SUMMARY_DEFINITIONS: dict[str, str] = {
     "dissipated_drag_j": "the audit: the air-bearing drag's dissipation (J)",
     "dissipated_body_contact_j": "the audit: the body contact's damping and friction "
     "dissipation (J)",
+    "motor_losses_j": "the motor's copper and viscous losses ∫ (R I² + ν ω²) dt (J)",
     "mechanical_energy_change_j": "E(end) − E(0): the body's kinetic, gravity and the cilia's "
-    "elastic energy (J)",
-    "energy_created_j": "the audit's residual over the run: no energy was created when it is "
-    "at integration error (anchored: about 3e-7 of the work over 10 s at the default "
-    "tolerances, falling with them); under the printed law the work its F_ix does with no "
-    "source (J)",
+    "elastic energy; under the coupled drive also the rotor's and the eccentric mass's "
+    "kinetic and gravity energy and ½ L_M I² (J)",
+    "energy_created_j": "the audit's residual over the run (`Result.energy_audit` says whose): "
+    "coupled drive, ΔE − (energy drawn − motor losses) + dissipation; eqs. 8 and 11, ΔE − "
+    "W_ecc − W_τ + dissipation. No energy was created when it is at integration error "
+    "(anchored); under the printed law it is the work its F_ix does with no source (J)",
 }
 
 

@@ -32,6 +32,6 @@ fn main() {
     if let Some(e) = &run.error {
         println!("error: {e}");
     }
-    println!("z0 = {:.12} m, final state = {:?}", run.z0_m, run.final_state);
+    println!("z0 = {:.12} m, final state = {:?}", run.z0_m, run.y_end);
     println!("wall {:.3} s, {:.3} ms per simulated second", wall, 1e3 * wall / duration_s);
 }

@@ -7,8 +7,9 @@ use crate::events;
 use crate::integrate::{error_norm, ErrorScale, Stepper};
 use crate::model::{idx, Model};
 use crate::params::Params;
-use crate::record::{EnergyAudit, Recording, RunTotals, StopWatch, Summary};
+use crate::record::{AuditStart, EnergyAudit, Recording, RunTotals, StopWatch, Summary};
 use crate::simulate::{EventLog, EventRecord, Observer, Run, RunOptions, SimulationError, Stats, StopReason};
+use crate::state::{HybridState, StepState};
 
 /// The step after a switch that starts a tip sliding, as a fraction of the controller's: 0.3
 /// removes nearly every rejection there (15 % fewer evaluations on Table I).
@@ -25,13 +26,6 @@ enum Attempt {
     Failed(SimulationError),
 }
 
-/// Step-size control state between steps.
-struct StepControl {
-    h: f64,
-    err_previous: f64,
-    rejected_last: bool,
-}
-
 pub struct Driver<'a, S: Stepper> {
     params: &'a Params,
     options: &'a RunOptions,
@@ -45,7 +39,12 @@ pub struct Driver<'a, S: Stepper> {
     hop_count: u64,
     contact_time_s: f64,
     event_log: EventLog,
-    control: StepControl,
+    control: StepState,
+    /// The run starts from a saved state: no sample at its start, events logged after
+    /// `recorded_until_s` only.
+    resumed: bool,
+    /// Samples at or before this time were recorded by the run that saved the state (s).
+    recorded_until_s: f64,
     /// Current time and state, its derivative, the attempted step's end and derivative.
     t: f64,
     y: Vec<f64>,
@@ -62,7 +61,8 @@ pub struct Driver<'a, S: Stepper> {
 }
 
 impl<'a, S: Stepper> Driver<'a, S> {
-    pub fn new(model: Model<'a>, options: &'a RunOptions, stepper: S) -> Self {
+    /// A driver for a run that starts at `start` (`resumed`: a state another run saved).
+    pub fn new(model: Model<'a>, options: &'a RunOptions, stepper: S, start: &HybridState, resumed: bool) -> Self {
         let params = model.params;
         let dimension = model.dimension();
         let mut scale = vec![ErrorScale::Relative; dimension];
@@ -75,31 +75,33 @@ impl<'a, S: Stepper> Driver<'a, S> {
         for k in idx::ENERGY_DRAWN..=idx::DISSIPATED_BODY_CONTACT {
             scale[k] = ErrorScale::Ignore;
         }
-        let last_sample = (options.duration_s * options.rate_hz * (1.0 + 1e-12)).floor() as u64;
+        let recorded_until_s = if resumed { start.recorded_until_s } else { 0.0 };
+        let t_end = recorded_until_s + options.duration_s;
+        let last_sample = (t_end * options.rate_hz * (1.0 + 1e-12)).floor() as u64;
+        let first_sample = if resumed { first_sample_after(recorded_until_s, options.rate_hz) } else { 0 };
+        let samples = (last_sample + 1).saturating_sub(first_sample) as usize;
         let events = model.event_count();
         let zeros = || vec![0.0; dimension];
         Driver {
             params,
             options,
             recording: Recording::new(
-                if options.chunk_samples > 0 {
-                    (options.chunk_samples + CHUNK_SLACK).min(last_sample as usize + 1)
-                } else {
-                    last_sample as usize + 1
-                },
+                if options.chunk_samples > 0 { (options.chunk_samples + CHUNK_SLACK).min(samples) } else { samples },
                 params.cilia.len(),
                 options.recording(),
             ),
             model,
             stepper,
             scale,
-            next_sample: 0,
+            next_sample: first_sample,
             last_sample,
             stats: Stats::default(),
             hop_count: 0,
             contact_time_s: 0.0,
             event_log: EventLog::default(),
-            control: StepControl { h: 0.0, err_previous: 1e-4, rejected_last: false },
+            control: StepState::default(),
+            resumed,
+            recorded_until_s,
             t: 0.0,
             y: zeros(),
             f: zeros(),
@@ -199,12 +201,12 @@ impl<'a, S: Stepper> Driver<'a, S> {
             self.stats.rejected_steps += 1;
             let shrink =
                 if e.is_finite() { (0.9 * e.powf(-exponent)).clamp(S::MIN_FACTOR, 1.0) } else { S::MIN_FACTOR };
-            c.h = h_try * shrink;
+            c.h_s = h_try * shrink;
             c.rejected_last = true;
-            if c.h < 1e-14 * self.t.abs().max(1.0) {
+            if c.h_s < 1e-14 * self.t.abs().max(1.0) {
                 return Attempt::Failed(match non_finite {
                     Some(k) => SimulationError::NonFinite { t_s: self.t, field: name(k) },
-                    None => SimulationError::StepSizeTooSmall { t_s: self.t, h_s: c.h },
+                    None => SimulationError::StepSizeTooSmall { t_s: self.t, h_s: c.h_s },
                 });
             }
             return Attempt::Rejected;
@@ -220,7 +222,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
         c.err_previous = e.max(1e-4);
         c.rejected_last = false;
         // Keep the step the controller wanted when a stop only clipped it.
-        c.h = if lands_on_stop { h_next.max(c.h) } else { h_next };
+        c.h_s = if lands_on_stop { h_next.max(c.h_s) } else { h_next };
         Attempt::Accepted
     }
 
@@ -301,7 +303,8 @@ impl<'a, S: Stepper> Driver<'a, S> {
     }
 
     /// Bookkeeping at an event: samples up to it, the slots that fired, the new modes.
-    fn switch_at(&mut self, h_try: f64, theta_event: f64, t_event: f64, touching: &mut bool) {
+    /// Contact time and hops count after `counted_from` only (a resumed run's start).
+    fn switch_at(&mut self, h_try: f64, theta_event: f64, t_event: f64, touching: &mut bool, counted_from: f64) {
         let t0 = self.t;
         let mut y_event = std::mem::take(&mut self.y_event);
         if theta_event >= 1.0 {
@@ -311,7 +314,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
         }
         self.record_until(t0, h_try, t_event);
         if *touching {
-            self.contact_time_s += t_event - t0;
+            self.contact_time_s += (t_event - t0.max(counted_from)).max(0.0);
         }
         // Which functions have crossed by the event, in the old modes: one slot at a time
         // where the law can, else one evaluation.
@@ -333,7 +336,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
             if self.fired[k] {
                 let (cilium, kind) = self.model.law.describe(k);
                 self.stats.event_counts.add(kind);
-                if self.options.keep_samples && self.options.chunk_samples == 0 {
+                if self.options.keep_samples && self.options.chunk_samples == 0 && t_event > self.recorded_until_s {
                     self.event_log.push(EventRecord { t_s: t_event, cilium, kind });
                 }
             }
@@ -341,7 +344,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
         contact::decide_modes(&mut self.model, t_event, &mut y_event, &self.fired, false);
         self.stats.events += 1;
         let now_touching = self.model.law.contacts() > 0;
-        if *touching && !now_touching {
+        if *touching && !now_touching && t_event > counted_from {
             self.hop_count += 1;
         }
         *touching = now_touching;
@@ -352,30 +355,64 @@ impl<'a, S: Stepper> Driver<'a, S> {
         self.y_event = y_event;
     }
 
-    pub fn run(mut self, y0: Vec<f64>, start: StartReport, observer: &mut dyn Observer) -> Run {
+    /// The hybrid state now, as a resumed run would start from it.
+    fn hybrid_state(&self, energy_reference_j: f64) -> HybridState {
+        HybridState {
+            t_s: self.t,
+            y: self.y.clone(),
+            law: self.model.law.state(),
+            step: self.control,
+            recorded_until_s: self.t,
+            energy_reference_j,
+        }
+    }
+
+    /// Run from `state` (a first start when not `resumed`: the law decides its initial modes)
+    /// for `options.duration_s` beyond the samples already recorded.
+    pub fn run(mut self, state: HybridState, start: StartReport, observer: &mut dyn Observer) -> Run {
         let params = self.params;
         let solver = params.solver;
-        let t_final = self.options.duration_s;
-        self.t = 0.0;
-        self.y.copy_from_slice(&y0);
-        let no_fired = vec![false; self.g_start.len()];
-        contact::decide_modes(&mut self.model, 0.0, &mut self.y, &no_fired, true);
-        let y_start = self.y.clone();
+        let resumed = self.resumed;
+        let t_final = self.recorded_until_s + self.options.duration_s;
+        self.t = state.t_s;
+        self.y.copy_from_slice(&state.y);
+        if !resumed {
+            let no_fired = vec![false; self.g_start.len()];
+            contact::decide_modes(&mut self.model, self.t, &mut self.y, &no_fired, true);
+        }
+        let mut t_start = self.t;
+        let mut y_start = self.y.clone();
         self.model.derivatives(self.t, &self.y, &mut self.f);
         self.g_start.copy_from_slice(self.model.law.events());
-        let start_energy = self.model.mechanical_energy_j(0.0, &self.y);
-        self.recording.set_start_energy(start_energy);
-        self.recording.push(&mut self.model, 0.0, &y_start);
-        self.next_sample = 1;
+        let energy_reference =
+            if resumed { state.energy_reference_j } else { self.model.mechanical_energy_j(t_start, &self.y) };
+        let mut audit_start =
+            if resumed { AuditStart::at(&self.model, t_start, &y_start) } else { AuditStart::fresh(energy_reference) };
+        // A resumed run's summary starts where the saving run's ended, inside the first step
+        // (the state is from before the step that passed that end).
+        let counted_from = if resumed { self.recorded_until_s.max(t_start) } else { t_start };
+        let mut counting = counted_from <= t_start;
+        self.recording.set_start_energy(energy_reference);
+        if !resumed {
+            self.recording.push(&mut self.model, t_start, &y_start);
+            self.next_sample = 1;
+        }
         let mut touching = self.model.law.contacts() > 0;
 
-        let mut stops: Vec<f64> = params.motor.duty.breakpoints().filter(|&b| b > 0.0 && b < t_final).collect();
+        let mut stops: Vec<f64> = params.motor.duty.breakpoints().filter(|&b| b > t_start && b < t_final).collect();
         stops.push(t_final);
         let mut stop_index = 0;
 
-        self.control.h = if S::ADAPTIVE { self.initial_step() } else { solver.fixed_step_s };
+        if resumed && state.step.h_s > 0.0 {
+            self.control = state.step;
+        } else {
+            self.control.h_s = if S::ADAPTIVE { self.initial_step() } else { solver.fixed_step_s };
+        }
         let mut error = None;
-        let mut watch = StopWatch::new(params, &y_start);
+        let mut watch = StopWatch::new(params, t_start, &y_start);
+        // The state before the first step that the run's end clips: the uninterrupted run
+        // passes through it unchanged, so a run resumed from it goes on bit for bit.
+        let mut before_end: Option<HybridState> = None;
 
         while self.t < t_final {
             if self.stats.steps + self.stats.rejected_steps >= solver.max_steps {
@@ -387,13 +424,21 @@ impl<'a, S: Stepper> Driver<'a, S> {
                 break;
             }
             let t = self.t;
-            self.model.law.begin_step(params, t);
             let t_stop = stops[stop_index];
-            let mut h_try = self.control.h.min(solver.max_step_s);
-            let lands_on_stop = t + h_try >= t_stop * (1.0 - 1e-15) - 1e-300 || t + 1.01 * h_try >= t_stop;
+            let final_stop = stop_index == stops.len() - 1;
+            let mut h_try = self.control.h_s.min(solver.max_step_s);
+            // A breakpoint of the duty ends a step; the run's end does not: the step that
+            // passes it is the uninterrupted run's, and the end is read off its dense output.
+            let lands_on_stop =
+                !final_stop && (t + h_try >= t_stop * (1.0 - 1e-15) - 1e-300 || t + 1.01 * h_try >= t_stop);
             if lands_on_stop {
                 h_try = t_stop - t;
             }
+            let passes_end = final_stop && t + h_try >= t_final;
+            if passes_end && before_end.as_ref().is_none_or(|s| s.t_s != t) {
+                before_end = Some(self.hybrid_state(energy_reference));
+            }
+            self.model.law.begin_step(params, t);
             match self.attempt(h_try, lands_on_stop) {
                 Attempt::Rejected => continue,
                 Attempt::Failed(e) => {
@@ -405,7 +450,17 @@ impl<'a, S: Stepper> Driver<'a, S> {
             self.stats.steps += 1;
             self.g_end.copy_from_slice(self.model.law.events());
 
-            if let Some(theta_event) = self.first_event(h_try) {
+            let event = self.first_event(h_try).filter(|&theta| !passes_end || t + theta * h_try < t_final);
+            if !counting && t + h_try >= counted_from && event.is_none_or(|theta| t + theta * h_try >= counted_from) {
+                let model = &mut self.model;
+                self.stepper.prepare_dense(&mut |tt, yy, dd| model.derivatives(tt, yy, dd));
+                self.stepper.dense(((counted_from - t) / h_try).clamp(0.0, 1.0), &mut y_start);
+                t_start = counted_from;
+                audit_start = AuditStart::at(&self.model, t_start, &y_start);
+                watch = StopWatch::new(params, t_start, &y_start);
+                counting = true;
+            }
+            if let Some(theta_event) = event {
                 let t_event = if theta_event < 1.0 {
                     t + theta_event * h_try
                 } else if lands_on_stop {
@@ -414,21 +469,40 @@ impl<'a, S: Stepper> Driver<'a, S> {
                     t + h_try
                 };
                 let sliding_before = self.model.law.sliding();
-                self.switch_at(h_try, theta_event, t_event, &mut touching);
+                self.switch_at(h_try, theta_event, t_event, &mut touching, counted_from);
                 if self.model.law.sliding() > sliding_before {
                     // A tip started sliding: its anchor relaxes at about k_h/c_h, which the error
                     // of the step before did not see; the controller's step would mostly be
                     // rejected (docs/performance.md).
-                    self.control.h *= AFTER_SLIP_START;
+                    self.control.h_s *= AFTER_SLIP_START;
                 }
                 if self.t >= t_stop {
                     stop_index = (stop_index + 1).min(stops.len() - 1);
                 }
+            } else if passes_end {
+                // The end inside this step: the samples and the state there from its dense output.
+                self.record_until(t, h_try, t_final);
+                if touching {
+                    self.contact_time_s += t_final - t.max(counted_from);
+                }
+                let theta = (t_final - t) / h_try;
+                if theta >= 1.0 {
+                    std::mem::swap(&mut self.y, &mut self.y1);
+                } else {
+                    let model = &mut self.model;
+                    self.stepper.prepare_dense(&mut |tt, yy, dd| model.derivatives(tt, yy, dd));
+                    self.stepper.dense(theta, &mut self.y);
+                }
+                self.t = t_final;
+                if let Some(reason) = watch.step(&self.model, self.t, &self.y) {
+                    self.stats.stop_reason = reason;
+                }
+                break;
             } else {
                 let t_new = if lands_on_stop { t_stop } else { t + h_try };
                 self.record_until(t, h_try, t_new);
                 if touching {
-                    self.contact_time_s += t_new - t;
+                    self.contact_time_s += (t_new - t.max(counted_from)).max(0.0);
                 }
                 self.t = t_new;
                 std::mem::swap(&mut self.y, &mut self.y1);
@@ -439,7 +513,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
                 }
             }
             if !S::ADAPTIVE {
-                self.control.h = solver.fixed_step_s;
+                self.control.h_s = solver.fixed_step_s;
             }
             if let Some(reason) = watch.step(&self.model, self.t, &self.y) {
                 self.stats.stop_reason = reason;
@@ -459,9 +533,21 @@ impl<'a, S: Stepper> Driver<'a, S> {
         }
         self.stats.rhs_evaluations = self.model.rhs_evaluations;
         self.stats.jams = self.model.law.jams();
-        let audit = EnergyAudit::at(&self.model, self.t, &self.y, start_energy);
-        let totals =
-            RunTotals { t_end_s: self.t, hop_count: self.hop_count, contact_time_s: self.contact_time_s, watch };
+        let audit = EnergyAudit::at(&self.model, self.t, &self.y, &audit_start);
+        let totals = RunTotals {
+            t_start_s: t_start,
+            t_end_s: self.t,
+            hop_count: self.hop_count,
+            contact_time_s: self.contact_time_s,
+            watch,
+        };
+        // A run that reached its end goes on from before the step that passed it; one that
+        // stopped otherwise (a stop, an error, an interruption) from where it stopped.
+        let mut final_state = match before_end {
+            Some(s) if error.is_none() && self.stats.stop_reason == StopReason::Duration => s,
+            _ => self.hybrid_state(energy_reference),
+        };
+        final_state.recorded_until_s = self.t;
         let summary =
             Summary::from_run(&self.recording, &y_start, &self.y, totals, audit, params.stops.escape_speed_m_s);
         Run {
@@ -473,7 +559,20 @@ impl<'a, S: Stepper> Driver<'a, S> {
             z0_m: y_start[idx::Z],
             start,
             law: self.model.law.kind(),
-            final_state: self.y,
+            y_end: self.y,
+            final_state,
         }
     }
+}
+
+/// The first sample index k with k / rate_hz > t_s.
+fn first_sample_after(t_s: f64, rate_hz: f64) -> u64 {
+    let mut k = (t_s * rate_hz).floor().max(0.0) as u64;
+    while k as f64 / rate_hz <= t_s {
+        k += 1;
+    }
+    while k > 0 && (k - 1) as f64 / rate_hz > t_s {
+        k -= 1;
+    }
+    k
 }

@@ -20,8 +20,10 @@ pub mod model;
 pub mod params;
 pub mod record;
 pub mod simulate;
+pub mod state;
 pub mod trig;
 
 pub use batch::simulate_batch;
 pub use params::Params;
-pub use simulate::{simulate, EventLog, Observer, Run, RunOptions, SimulationError, StopReason};
+pub use simulate::{simulate, simulate_from, EventLog, Observer, Run, RunOptions, SimulationError, StopReason};
+pub use state::HybridState;

@@ -174,6 +174,26 @@ pub struct Motor {
     pub reaction_torque: ReactionTorque,
     /// τ_r = m g r_e cos(Ω+θ) when true (the paper drops it).
     pub gravity_load_torque: bool,
+    pub eccentric: Eccentric,
+}
+
+/// How the eccentric mass drives the body (docs/model.md, "The coupled eccentric drive").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Eccentric {
+    /// Carrier, rotor and eccentric mass as one system: momentum and energy conserved.
+    Coupled,
+    /// Eqs. 8 and 11 as printed: the centrifugal force alone, the rotor spun as if the body
+    /// did not move.
+    Centrifugal,
+}
+
+impl Eccentric {
+    pub fn name(self) -> &'static str {
+        match self {
+            Eccentric::Coupled => "coupled",
+            Eccentric::Centrifugal => "centrifugal",
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -380,12 +400,13 @@ impl Params {
         let mut p = Params { contact: Contact::printed(), ..Params::table1() };
         p.solver.rtol = 1e-8;
         p.solver.atol = 1e-11;
+        p.motor.eccentric = Eccentric::Centrifugal;
         p
     }
 
-    /// Table I with the model page's resolutions and the anchored law: roots at r_iz = −0.02 m,
-    /// r_ix = 0.035 − 0.01 i (i = 0..7), K_τ = K_E, r_e = 3 mm, 3 V supply at full duty,
-    /// equilibrium start.
+    /// Table I with the model page's resolutions, the anchored law and the coupled drive: roots
+    /// at r_iz = −0.02 m, r_ix = 0.035 − 0.01 i (i = 0..7), K_τ = K_E, r_e = 3 mm, 3 V supply at
+    /// full duty, equilibrium start.
     pub fn table1() -> Self {
         let cilia = (0..8)
             .map(|i| {
@@ -423,6 +444,7 @@ impl Params {
                 duty: DutySchedule::constant(1.0),
                 reaction_torque: ReactionTorque::Physical,
                 gravity_load_torque: false,
+                eccentric: Eccentric::Coupled,
             },
             body_contact: BodyContact::around(&cilia),
             cilia,
@@ -598,6 +620,33 @@ impl Params {
         non_negative("motor.viscous_damping_n_m_s_rad", m.viscous_damping_n_m_s_rad)?;
         finite("motor.initial_angle_rad", m.initial_angle_rad)?;
         finite("motor.supply_voltage_v", m.supply_voltage_v)?;
+        if m.eccentric == Eccentric::Coupled {
+            let rotor = m.rotor_inertia_kg_m2 - m.eccentric_mass_kg * m.eccentric_radius_m * m.eccentric_radius_m;
+            if !(rotor > 0.0) {
+                return bad(
+                    "motor.rotor_inertia_kg_m2",
+                    format!(
+                        "= {}: the coupled drive needs J_r = J_M − m r_e² > 0, and motor.eccentric_mass_kg ·                          motor.eccentric_radius_m² = {:e} leaves {rotor:e}",
+                        m.rotor_inertia_kg_m2,
+                        m.eccentric_mass_kg * m.eccentric_radius_m * m.eccentric_radius_m
+                    ),
+                );
+            }
+            if m.reaction_torque != ReactionTorque::Physical {
+                return bad(
+                    "motor.reaction_torque",
+                    "is part of the coupled drive: only \"physical\" (or motor.eccentric = \"centrifugal\")".into(),
+                );
+            }
+            if m.gravity_load_torque {
+                return bad(
+                    "motor.gravity_load_torque",
+                    "= true: the coupled drive has the eccentric mass's weight in it already; use false (or \
+                     motor.eccentric = \"centrifugal\")"
+                        .into(),
+                );
+            }
+        }
         if m.reaction_torque == ReactionTorque::Paper {
             positive("motor.shaft_offset_m", m.shaft_offset_m)?;
         }

@@ -28,6 +28,10 @@ pub struct Recording {
     pub contacts: Vec<i32>,
     /// min_i of the tip heights above the surface (m); negative while pressed in (printed).
     pub clearance_m: Vec<f64>,
+    /// The system's centre of mass (m): the carrier's and the eccentric mass's under the
+    /// coupled drive, the body's COM under eqs. 8 and 11.
+    pub com_x_m: Vec<f64>,
+    pub com_z_m: Vec<f64>,
     /// The body's mechanical energy and the audit's residual so far (J).
     pub mechanical_energy_j: Vec<f64>,
     pub energy_created_j: Vec<f64>,
@@ -45,8 +49,8 @@ pub struct Recording {
     /// Running figures over every sample, kept or not.
     pub stats: SampleStats,
     keep: bool,
-    /// E at t = 0, the audit's reference.
-    start_energy_j: f64,
+    /// The audit's reference for the cumulative columns: the first run's start.
+    audit_reference: AuditStart,
     tips: Vec<TipRecord>,
     scratch: Vec<f64>,
 }
@@ -71,18 +75,82 @@ pub struct EnergyAudit {
     pub dissipated_friction_j: f64,
     pub dissipated_drag_j: f64,
     pub dissipated_body_contact_j: f64,
-    /// ΔE − W_ecc − W_τ + dissipation: what the model created (integration error only under
-    /// the anchored law).
+    /// Electrical work drawn, and the motor's copper and viscous losses (J).
+    pub energy_drawn_j: f64,
+    pub motor_losses_j: f64,
+    /// Whose balance this is: the system's (the coupled drive: energy enters as electrical work)
+    /// or the body's (eqs. 8 and 11: it enters as the eccentric force's work).
+    pub system: bool,
+    /// What the model created: under the coupled drive ΔE − (drawn − motor losses) +
+    /// dissipation, E the system's stored energy; under eqs. 8 and 11 ΔE − W_ecc − W_τ +
+    /// dissipation, E the body's. Integration error only under the anchored law.
     pub energy_created_j: f64,
 }
 
+/// The audit's cumulative quantities at a run's start: the energy there and the quadratures'
+/// values (zero at a first start; a resumed run's audit counts from its own start).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AuditStart {
+    pub energy_j: f64,
+    pub work_eccentric_j: f64,
+    pub work_reaction_torque_j: f64,
+    pub dissipated_dampers_j: f64,
+    pub dissipated_friction_j: f64,
+    pub dissipated_drag_j: f64,
+    pub dissipated_body_contact_j: f64,
+    pub energy_drawn_j: f64,
+    pub energy_dissipated_j: f64,
+    /// The surface dampers' quadrature alone (`dissipated_dampers_j` adds the airborne loss).
+    pub surface_dampers_j: f64,
+}
+
+impl AuditStart {
+    /// A first start: the energy at t = 0 and nothing accumulated.
+    pub fn fresh(energy_j: f64) -> Self {
+        AuditStart { energy_j, ..AuditStart::default() }
+    }
+
+    /// What the quadratures hold at (t, y).
+    pub fn at(model: &Model, t_s: f64, y: &[f64]) -> Self {
+        AuditStart {
+            energy_j: model.mechanical_energy_j(t_s, y),
+            work_eccentric_j: y[idx::WORK_ECCENTRIC],
+            work_reaction_torque_j: y[idx::WORK_REACTION_TORQUE],
+            dissipated_dampers_j: model.dissipated_dampers_j(t_s, y),
+            dissipated_friction_j: y[idx::DISSIPATED_FRICTION],
+            dissipated_drag_j: y[idx::DISSIPATED_DRAG],
+            dissipated_body_contact_j: y[idx::DISSIPATED_BODY_CONTACT],
+            energy_drawn_j: y[idx::ENERGY_DRAWN],
+            energy_dissipated_j: y[idx::ENERGY_DISSIPATED],
+            surface_dampers_j: y[idx::DISSIPATED_DAMPERS],
+        }
+    }
+}
+
 impl EnergyAudit {
-    pub fn at(model: &Model, t_s: f64, y: &[f64], start_energy_j: f64) -> Self {
+    /// The audit from `start` to (t, y).
+    pub fn at(model: &Model, t_s: f64, y: &[f64], start: &AuditStart) -> Self {
         let end = model.mechanical_energy_j(t_s, y);
-        let dampers = model.dissipated_dampers_j(t_s, y);
-        let (w_ecc, w_tau) = (y[idx::WORK_ECCENTRIC], y[idx::WORK_REACTION_TORQUE]);
-        let (friction, drag) = (y[idx::DISSIPATED_FRICTION], y[idx::DISSIPATED_DRAG]);
-        let body = y[idx::DISSIPATED_BODY_CONTACT];
+        let dampers = model.dissipated_dampers_j(t_s, y) - start.dissipated_dampers_j;
+        let w_ecc = y[idx::WORK_ECCENTRIC] - start.work_eccentric_j;
+        let w_tau = y[idx::WORK_REACTION_TORQUE] - start.work_reaction_torque_j;
+        let friction = y[idx::DISSIPATED_FRICTION] - start.dissipated_friction_j;
+        let drag = y[idx::DISSIPATED_DRAG] - start.dissipated_drag_j;
+        let body = y[idx::DISSIPATED_BODY_CONTACT] - start.dissipated_body_contact_j;
+        let start_energy_j = start.energy_j;
+        let drawn = y[idx::ENERGY_DRAWN] - start.energy_drawn_j;
+        // The combined quadrature holds the motor's losses, the surface dampers, friction and
+        // the body contact.
+        let motor_losses = (y[idx::ENERGY_DISSIPATED] - start.energy_dissipated_j)
+            - (y[idx::DISSIPATED_DAMPERS] - start.surface_dampers_j)
+            - friction
+            - body;
+        let system = model.params.motor.eccentric == crate::params::Eccentric::Coupled;
+        let created = if system {
+            (end - start_energy_j) - (drawn - motor_losses) + dampers + friction + drag + body
+        } else {
+            (end - start_energy_j) - w_ecc - w_tau + dampers + friction + drag + body
+        };
         EnergyAudit {
             mechanical_energy_start_j: start_energy_j,
             mechanical_energy_end_j: end,
@@ -92,7 +160,10 @@ impl EnergyAudit {
             dissipated_friction_j: friction,
             dissipated_drag_j: drag,
             dissipated_body_contact_j: body,
-            energy_created_j: (end - start_energy_j) - w_ecc - w_tau + dampers + friction + drag + body,
+            energy_drawn_j: drawn,
+            motor_losses_j: motor_losses,
+            system,
+            energy_created_j: created,
         }
     }
 }
@@ -113,6 +184,8 @@ impl Recording {
             voltage_v: Vec::with_capacity(capacity),
             contacts: Vec::with_capacity(capacity),
             clearance_m: Vec::with_capacity(capacity),
+            com_x_m: Vec::with_capacity(capacity),
+            com_z_m: Vec::with_capacity(capacity),
             mechanical_energy_j: Vec::with_capacity(capacity),
             energy_created_j: Vec::with_capacity(capacity),
             normal_force_n: columns(f),
@@ -146,6 +219,8 @@ impl Recording {
             voltage_v: take(&mut self.voltage_v, capacity),
             contacts: take(&mut self.contacts, capacity),
             clearance_m: take(&mut self.clearance_m, capacity),
+            com_x_m: take(&mut self.com_x_m, capacity),
+            com_z_m: take(&mut self.com_z_m, capacity),
             mechanical_energy_j: take(&mut self.mechanical_energy_j, capacity),
             energy_created_j: take(&mut self.energy_created_j, capacity),
             normal_force_n: take_all(&mut self.normal_force_n, capacity),
@@ -166,16 +241,17 @@ impl Recording {
     }
 
     pub fn column(&self, name: &str) -> Option<&[f64]> {
-        idx::NAMES.iter().position(|&n| n == name).map(|k| self.state[k].as_slice())
+        match name {
+            "com_x_m" => Some(&self.com_x_m),
+            "com_z_m" => Some(&self.com_z_m),
+            _ => idx::NAMES.iter().position(|&n| n == name).map(|k| self.state[k].as_slice()),
+        }
     }
 
-    /// Set the audit's reference energy (the state at t = 0, in the initial modes).
+    /// Set the audit's reference energy: the state at the first run's start, in its initial
+    /// modes.
     pub fn set_start_energy(&mut self, start_energy_j: f64) {
-        self.start_energy_j = start_energy_j;
-    }
-
-    pub fn start_energy_j(&self) -> f64 {
-        self.start_energy_j
+        self.audit_reference = AuditStart::fresh(start_energy_j);
     }
 
     /// Record the state at t_s in the model's current modes.
@@ -228,7 +304,10 @@ impl Recording {
         self.voltage_v.push(mo.voltage_v);
         self.contacts.push(in_contact as i32);
         self.clearance_m.push(clearance);
-        let audit = EnergyAudit::at(model, t_s, y, self.start_energy_j);
+        let [com_x, com_z] = model.system_com_m(y);
+        self.com_x_m.push(com_x);
+        self.com_z_m.push(com_z);
+        let audit = EnergyAudit::at(model, t_s, y, &self.audit_reference);
         self.mechanical_energy_j.push(audit.mechanical_energy_end_j);
         self.energy_created_j.push(audit.energy_created_j);
         if !self.acceleration.is_empty() {
@@ -323,6 +402,7 @@ impl Summary {
             ("dissipated_friction_j", Real(a.dissipated_friction_j)),
             ("dissipated_drag_j", Real(a.dissipated_drag_j)),
             ("dissipated_body_contact_j", Real(a.dissipated_body_contact_j)),
+            ("motor_losses_j", Real(a.motor_losses_j)),
             ("mechanical_energy_change_j", Real(a.mechanical_energy_end_j - a.mechanical_energy_start_j)),
             ("energy_created_j", Real(a.energy_created_j)),
         ]
@@ -332,6 +412,7 @@ impl Summary {
 /// What the driver counted over a run, for the summary.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RunTotals {
+    pub t_start_s: f64,
     pub t_end_s: f64,
     pub hop_count: u64,
     pub contact_time_s: f64,
@@ -354,16 +435,16 @@ pub struct StopWatch {
 }
 
 impl StopWatch {
-    pub fn new(params: &crate::params::Params, y0: &[f64]) -> Self {
+    pub fn new(params: &crate::params::Params, t0_s: f64, y0: &[f64]) -> Self {
         let window = params.stops.stuck_window_s;
         StopWatch {
             max_speed_m_s: y0[idx::VX].hypot(y0[idx::VZ]),
             max_body_depth_m: 0.0,
             max_body_contact_force_n: 0.0,
             traverse_time_s: f64::NAN,
-            window_end_s: if window > 0.0 { window } else { f64::INFINITY },
+            window_end_s: if window > 0.0 { t0_s + window } else { f64::INFINITY },
             window_start_x_m: y0[idx::X],
-            t_s: 0.0,
+            t_s: t0_s,
             x_m: y0[idx::X],
         }
     }
@@ -418,19 +499,20 @@ impl Summary {
         audit: EnergyAudit,
         escape_speed_m_s: f64,
     ) -> Self {
-        let t_end = totals.t_end_s;
+        // A first run starts at 0 with nothing drawn: these differences are its values exactly.
+        let duration = totals.t_end_s - totals.t_start_s;
         let displacement = y_end[idx::X] - y0[idx::X];
-        let energy = y_end[idx::ENERGY_DRAWN];
+        let energy = y_end[idx::ENERGY_DRAWN] - y0[idx::ENERGY_DRAWN];
         let st = &rec.stats;
         Summary {
-            duration_s: t_end,
+            duration_s: duration,
             displacement_m: displacement,
-            mean_velocity_m_s: if t_end > 0.0 { displacement / t_end } else { 0.0 },
+            mean_velocity_m_s: if duration > 0.0 { displacement / duration } else { 0.0 },
             hop_count: totals.hop_count,
             max_hop_height_m: st.max_flight_clearance_m,
-            contact_fraction: if t_end > 0.0 { totals.contact_time_s / t_end } else { 0.0 },
+            contact_fraction: if duration > 0.0 { totals.contact_time_s / duration } else { 0.0 },
             energy_drawn_j: energy,
-            energy_dissipated_j: y_end[idx::ENERGY_DISSIPATED],
+            energy_dissipated_j: y_end[idx::ENERGY_DISSIPATED] - y0[idx::ENERGY_DISSIPATED],
             energy_per_metre_j_m: if displacement != 0.0 { energy / displacement.abs() } else { f64::NAN },
             max_abs_pitch_rad: st.max_abs_pitch_rad,
             mean_motor_speed_rad_s: if st.count == 0 { 0.0 } else { st.sum_motor_speed_rad_s / st.count as f64 },

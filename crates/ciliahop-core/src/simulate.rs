@@ -7,9 +7,10 @@ use crate::contact::start::StartReport;
 use crate::driver::Driver;
 use crate::events::{EventCounts, EventKind};
 use crate::integrate::{Dop853, Dopri5, Rk4};
-use crate::model::{Model, State, BASE};
+use crate::model::{idx, Model, State, BASE};
 use crate::params::{ContactLawKind, InvalidParameter, Method, Params};
 use crate::record::{Recording, RecordingOptions, Summary};
+use crate::state::{HybridState, StepState};
 
 /// What the caller asks of a run.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -236,38 +237,97 @@ pub struct Run {
     /// The solved or given start: X, Z, θ, anchors and the equilibrium's set.
     pub start: StartReport,
     pub law: ContactLawKind,
-    pub final_state: State,
+    /// The continuous state where the run ended.
+    pub y_end: State,
+    /// The hybrid state to resume from (`simulate_from`): the run goes on as if uninterrupted.
+    pub final_state: HybridState,
 }
 
-/// Run the model, telling `observer` how far it got (a closure `|t_s| -> bool` is an observer
-/// of progress alone).
+/// Run the model from its start, telling `observer` how far it got (a closure `|t_s| -> bool`
+/// is an observer of progress alone).
 pub fn simulate(params: &Params, options: &RunOptions, observer: &mut dyn Observer) -> Run {
+    run(params, options, None, observer)
+}
+
+/// Go on from a state another run saved (`Run::final_state`) for `options.duration_s` more:
+/// the samples, events and state are those of the uninterrupted run, bit for bit. The summary
+/// covers this run alone, from `state.t_s`.
+pub fn simulate_from(params: &Params, options: &RunOptions, state: &HybridState, observer: &mut dyn Observer) -> Run {
+    run(params, options, Some(state), observer)
+}
+
+fn run(params: &Params, options: &RunOptions, resume: Option<&HybridState>, observer: &mut dyn Observer) -> Run {
     if let Err(e) = params.validate() {
         return failed_before_start(params, SimulationError::Invalid(e));
     }
     let mut model = Model::new(params);
-    let (y0, start) = match crate::contact::start::initial_state(params, &mut model.law) {
-        Ok(s) => s,
-        Err(e) => return failed_before_start(params, SimulationError::Invalid(e)),
+    let (state, start) = match resume {
+        Some(s) => {
+            if let Err(message) = check_state(&model, s).and_then(|_| model.law.restore(&s.law)) {
+                let error = InvalidParameter { field: "initial_state".into(), message };
+                return failed_before_start(params, SimulationError::Invalid(error));
+            }
+            (s.clone(), StartReport::default())
+        }
+        None => match crate::contact::start::initial_state(params, &mut model.law) {
+            Ok((y0, start)) => {
+                let state = HybridState {
+                    t_s: 0.0,
+                    y: y0,
+                    law: model.law.state(),
+                    step: StepState::default(),
+                    recorded_until_s: 0.0,
+                    energy_reference_j: f64::NAN,
+                };
+                (state, start)
+            }
+            Err(e) => return failed_before_start(params, SimulationError::Invalid(e)),
+        },
     };
+    let resumed = resume.is_some();
     let dimension = model.dimension();
+    macro_rules! drive {
+        ($stepper:expr) => {
+            Driver::new(model, options, $stepper, &state, resumed).run(state.clone(), start, observer)
+        };
+    }
     match params.solver.method {
-        Method::Dopri5 => Driver::new(model, options, Dopri5::new(dimension)).run(y0, start, observer),
+        Method::Dopri5 => drive!(Dopri5::new(dimension)),
         // The smallest compiled size that holds the state (the printed law: BASE; eight anchored
         // cilia: BASE + 8), else the largest.
         Method::Dop853 => match dimension {
-            0..=BASE => Driver::new(model, options, Dop853::<BASE>::new(dimension)).run(y0, start, observer),
-            d if d <= BASE + 8 => {
-                Driver::new(model, options, Dop853::<{ BASE + 8 }>::new(dimension)).run(y0, start, observer)
-            }
-            d if d <= BASE + 16 => {
-                Driver::new(model, options, Dop853::<{ BASE + 16 }>::new(dimension)).run(y0, start, observer)
-            }
-            _ => Driver::new(model, options, Dop853::<{ BASE + crate::params::MAX_CILIA }>::new(dimension))
-                .run(y0, start, observer),
+            0..=BASE => drive!(Dop853::<BASE>::new(dimension)),
+            d if d <= BASE + 8 => drive!(Dop853::<{ BASE + 8 }>::new(dimension)),
+            d if d <= BASE + 16 => drive!(Dop853::<{ BASE + 16 }>::new(dimension)),
+            _ => drive!(Dop853::<{ BASE + crate::params::MAX_CILIA }>::new(dimension)),
         },
-        Method::Rk4 => Driver::new(model, options, Rk4::new(dimension)).run(y0, start, observer),
+        Method::Rk4 => drive!(Rk4::new(dimension)),
     }
+}
+
+/// What a saved state must have to go on under these parameters.
+fn check_state(model: &Model, s: &HybridState) -> Result<(), String> {
+    let dimension = model.dimension();
+    if s.y.len() != dimension {
+        return Err(format!(
+            "the state has {} components; these parameters need {dimension} (contact.law and cilia.count as when it was saved)",
+            s.y.len()
+        ));
+    }
+    if let Some(k) = s.y.iter().position(|v| !v.is_finite()) {
+        let name = idx::NAMES.get(k).copied().unwrap_or("anchor_m");
+        return Err(format!("component {k} ({name}) of the state is {}: give a state a run saved", s.y[k]));
+    }
+    if !(s.t_s.is_finite() && s.recorded_until_s >= s.t_s && s.recorded_until_s.is_finite()) {
+        return Err(format!(
+            "t_s = {} and recorded_until_s = {}: need finite times with recorded_until_s >= t_s",
+            s.t_s, s.recorded_until_s
+        ));
+    }
+    if !(s.step.h_s >= 0.0 && s.step.h_s.is_finite()) {
+        return Err(format!("step h_s = {}: need a finite step >= 0 (0: choose one afresh)", s.step.h_s));
+    }
+    Ok(())
 }
 
 fn failed_before_start(params: &Params, error: SimulationError) -> Run {
@@ -280,6 +340,14 @@ fn failed_before_start(params: &Params, error: SimulationError) -> Run {
         z0_m: f64::NAN,
         start: StartReport::default(),
         law: params.contact.law,
-        final_state: vec![f64::NAN; BASE],
+        y_end: vec![f64::NAN; BASE],
+        final_state: HybridState {
+            t_s: 0.0,
+            y: vec![f64::NAN; BASE],
+            law: crate::contact::ContactLaw::new(params).state(),
+            step: StepState::default(),
+            recorded_until_s: 0.0,
+            energy_reference_j: f64::NAN,
+        },
     }
 }

@@ -3,7 +3,7 @@
 use ciliahop_core::contact::{mode_code, start};
 use ciliahop_core::events::EventKind;
 use ciliahop_core::model::{cilia, idx, Model, BASE};
-use ciliahop_core::params::{Cilium, DutySchedule, InitialHeight, Method, Params, TipFriction};
+use ciliahop_core::params::{Cilium, DutySchedule, Eccentric, InitialHeight, Method, Params, TipFriction};
 use ciliahop_core::{simulate, Run, RunOptions};
 
 mod common;
@@ -14,9 +14,16 @@ fn motor_off(mut p: Params) -> Params {
     p
 }
 
+/// Eqs. 8 and 11 as printed: the body carries its own weight M g alone (docs/model.md's
+/// documented rests are of this drive).
+fn centrifugal(mut p: Params) -> Params {
+    p.motor.eccentric = Eccentric::Centrifugal;
+    p
+}
+
 #[test]
 fn table1_equilibrium_matches_the_documented_rest() {
-    let p = Params::table1();
+    let p = centrifugal(Params::table1());
     let mut model = Model::new(&p);
     let (y, s) = start::initial_state(&p, &mut model.law).unwrap();
     // Our solve: 0.8146 mm forward, 0.3221 mm below first touch, θ = −6.69e-7 rad.
@@ -60,7 +67,7 @@ fn table1_equilibrium_matches_the_documented_rest() {
 
 #[test]
 fn eq7_tip_friction_puts_the_four_rearmost_tips_at_the_edge() {
-    let mut p = Params::table1();
+    let mut p = centrifugal(Params::table1());
     p.contact.tip_friction = TipFriction::Eq7;
     let s = start::anchored_equilibrium(&p).unwrap();
     assert_eq!(s.modes[..4], [mode_code::STICK; 4]);
@@ -70,11 +77,45 @@ fn eq7_tip_friction_puts_the_four_rearmost_tips_at_the_edge() {
 }
 
 #[test]
+fn the_coupled_drive_rests_lower_by_the_weight_of_the_eccentric_mass() {
+    let p = Params::table1();
+    let coupled = start::anchored_equilibrium(&p).unwrap();
+    let printed = start::anchored_equilibrium(&centrifugal(p.clone())).unwrap();
+    // The cilia carry (M + m) g instead of M g: the sink grows by about m / M (0.086 %).
+    let sink = |s: &start::StartReport| s.touch_z_m - s.z_m;
+    let ratio = sink(&coupled) / sink(&printed);
+    assert!(ratio > 1.0 + 0.0012 / 1.4 && ratio < 1.0 + 1.5 * 0.0012 / 1.4, "{ratio}");
+    assert!(((sink(&coupled) * 1e3) - 0.32245).abs() < 1e-4, "{}", sink(&coupled));
+}
+
+#[test]
+fn motor_off_the_coupled_drive_with_its_mass_hanging_is_a_rest_for_ten_seconds() {
+    // The eccentric mass is a pendulum on the rotor: it rests hanging below the axis.
+    let mut p = motor_off(Params::table1());
+    let theta = start::anchored_equilibrium(&p).unwrap().theta_rad;
+    p.motor.initial_angle_rad = -std::f64::consts::FRAC_PI_2 - theta;
+    let r = run(&p, 10.0, 10.0);
+    let (y0, y) = (&r.start, &r.y_end);
+    // To the round-off of the static solve (its residual force over the cilia's stiffness).
+    assert!((y[idx::X] - y0.x_m).abs() < 2e-12, "{}", y[idx::X] - y0.x_m);
+    assert!((y[idx::Z] - y0.z_m).abs() < 2e-12, "{}", y[idx::Z] - y0.z_m);
+    assert!((y[idx::THETA] - y0.theta_rad).abs() < 1e-10);
+    assert!(y[idx::MOTOR_SPEED].abs() < 1e-10, "{}", y[idx::MOTOR_SPEED]);
+    assert!(r.summary.audit.energy_created_j.abs() < 1e-15);
+    // Held level instead, it swings down: the body moves, the audit still closes.
+    p.motor.initial_angle_rad = 0.0;
+    let r = run(&p, 10.0, 10.0);
+    assert!(r.y_end[idx::MOTOR_SPEED].abs() > 0.0);
+    let a = r.summary.audit;
+    assert!(a.motor_losses_j > 1e-11 && a.energy_created_j.abs() < 1e-9 * a.motor_losses_j, "{a:?}");
+}
+
+#[test]
 fn motor_off_the_equilibrium_is_a_rest_for_ten_seconds() {
-    let p = motor_off(Params::table1());
+    let p = centrifugal(motor_off(Params::table1()));
     let r = run(&p, 10.0, 10.0);
     let y0 = &r.start;
-    let y = &r.final_state;
+    let y = &r.y_end;
     assert!((y[idx::X] - y0.x_m).abs() < 1e-12, "{}", y[idx::X] - y0.x_m);
     assert!((y[idx::Z] - y0.z_m).abs() < 1e-12);
     assert!((y[idx::THETA] - y0.theta_rad).abs() < 1e-10);
@@ -110,7 +151,7 @@ fn printed_law_drift_creates_the_work_of_its_spring_x_forces() {
     let mu = p.cilia[0].mu_forward;
     let a = (fx - mu * fz) / p.body.mass_kg;
     assert!((a - 1.1151e-4).abs() < 1e-7, "{a}");
-    let dx = r.final_state[idx::X] - p.body.x0_m;
+    let dx = r.y_end[idx::X] - p.body.x0_m;
     assert!((dx - 0.5 * a * 400.0).abs() / dx < 1e-3, "{dx}");
     let created = r.summary.audit.energy_created_j;
     assert!((created / (fx * dx) - 1.0).abs() < 1e-3, "{created} vs {}", fx * dx);
@@ -152,7 +193,7 @@ fn mirrored_robot_follows_the_mirrored_trajectory() {
 fn rk4_converges_at_fourth_order_on_a_stuck_robot() {
     // High friction and a slow motor: every tip stays stuck, so the run has no events and the
     // anchored right-hand side is smooth.
-    let mut p = Params::table1();
+    let mut p = centrifugal(Params::table1());
     p.cilia = p
         .cilia
         .iter()
@@ -172,8 +213,8 @@ fn rk4_converges_at_fourth_order_on_a_stuck_robot() {
         q.solver.method = Method::Rk4;
         q.solver.fixed_step_s = h;
         let r = run(&q, 0.04, 25.0);
-        let e = (r.final_state[idx::VX] - reference.final_state[idx::VX]).abs()
-            + (r.final_state[idx::VZ] - reference.final_state[idx::VZ]).abs();
+        let e =
+            (r.y_end[idx::VX] - reference.y_end[idx::VX]).abs() + (r.y_end[idx::VZ] - reference.y_end[idx::VZ]).abs();
         errors.push(e);
     }
     let order = (errors[0] / errors[2]).log2() / 2.0;

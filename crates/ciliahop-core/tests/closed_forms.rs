@@ -151,7 +151,7 @@ fn exact_rest_with_motor_off_no_gravity_and_cilia_touching() {
     p.gravity_m_s2 = 0.0;
     let r = run(&p, 1.0, 100.0);
     let y0 = ciliahop_core::contact::start::initial_state(&p, &mut Model::new(&p).law).unwrap().0;
-    assert_eq!(r.final_state, y0, "the robot moved");
+    assert_eq!(r.y_end, y0, "the robot moved");
     assert!(r.recording.contacts.iter().all(|&c| c == 8));
 }
 

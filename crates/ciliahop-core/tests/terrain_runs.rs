@@ -51,7 +51,7 @@ fn a_rock_taller_than_the_cilia_reach_stops_a_robot_that_would_otherwise_pass() 
     let mut through = p.clone();
     through.body_contact.stiffness_n_m = 0.0;
     let r = run(&through, 4.0, 100.0);
-    assert!(r.final_state[idx::X] > 0.22, "{}", r.final_state[idx::X]);
+    assert!(r.y_end[idx::X] > 0.22, "{}", r.y_end[idx::X]);
 }
 
 #[test]

@@ -7,18 +7,23 @@ use std::sync::mpsc::{channel, RecvTimeoutError};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use ciliahop_core::contact::anchored::{AnchoredState, Flight, TipMode};
+use ciliahop_core::contact::printed::PrintedState;
 use ciliahop_core::contact::start::StartReport;
 use ciliahop_core::contact::terrain::{FrictionPatch, Rock, Terrain, TerrainSpec};
+use ciliahop_core::contact::LawState;
 use ciliahop_core::contact::Surface;
 use ciliahop_core::contact::MODE_NAMES;
 use ciliahop_core::events::EventKind;
+use ciliahop_core::model::friction::Mode;
 use ciliahop_core::model::idx;
 use ciliahop_core::params::{
-    Body, BodyContact, Cilium, Contact, ContactLawKind, DutySchedule, FrictionLaw, InitialHeight, Method, Motor,
-    Params, ReactionTorque, SolverOptions, Stops, TipFriction,
+    Body, BodyContact, Cilium, Contact, ContactLawKind, DutySchedule, Eccentric, FrictionLaw, InitialHeight, Method,
+    Motor, Params, ReactionTorque, SolverOptions, Stops, TipFriction,
 };
 use ciliahop_core::record::{Figure, Recording, Summary};
-use ciliahop_core::{Observer, Run, RunOptions};
+use ciliahop_core::state::StepState;
+use ciliahop_core::{HybridState, Observer, Run, RunOptions};
 use numpy::{IntoPyArray, PyReadonlyArray2};
 use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -230,6 +235,11 @@ fn to_params(params: &Bound<'_, PyDict>) -> PyResult<Params> {
             &[("physical", ReactionTorque::Physical), ("paper", ReactionTorque::Paper), ("off", ReactionTorque::Off)],
         )?,
         gravity_load_torque: flag(&m, "motor", "gravity_load_torque")?,
+        eccentric: choice(
+            &text(&m, "motor", "eccentric")?,
+            "motor.eccentric",
+            &[("coupled", Eccentric::Coupled), ("centrifugal", Eccentric::Centrifugal)],
+        )?,
     };
     let ct = section(params, "contact")?;
     let law = text(&ct, "contact", "friction_law")?;
@@ -349,6 +359,7 @@ fn to_python<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> {
     }
     out.set_item("summary", summary)?;
     out.set_item("contact_law", run.law.name())?;
+    out.set_item("energy_audit", if run.summary.audit.system { "system" } else { "body" })?;
     out.set_item("start", start_dict(py, &run.start)?)?;
     out.set_item("mode_names", MODE_NAMES.to_vec())?;
 
@@ -386,7 +397,96 @@ fn to_python<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> {
         }
     }
     out.set_item("z0_m", run.z0_m)?;
+    out.set_item("final_state", state_dict(py, &run.final_state)?)?;
     Ok(out)
+}
+
+/// A hybrid state as a dict of plain numbers and lists (`_core.pyi`'s RawState): it survives
+/// JSON, floats by their shortest round-trip repr.
+fn state_dict<'py>(py: Python<'py>, s: &HybridState) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("t_s", s.t_s)?;
+    d.set_item("y", s.y.clone())?;
+    d.set_item("recorded_until_s", s.recorded_until_s)?;
+    d.set_item("energy_reference_j", s.energy_reference_j)?;
+    let step = PyDict::new(py);
+    step.set_item("h_s", s.step.h_s)?;
+    step.set_item("err_previous", s.step.err_previous)?;
+    step.set_item("rejected_last", s.step.rejected_last)?;
+    d.set_item("step", step)?;
+    // As a list of ints (a Vec<u8> would become bytes).
+    d.set_item("modes", s.law.mode_codes().into_iter().map(u32::from).collect::<Vec<u32>>())?;
+    match &s.law {
+        LawState::Printed(l) => {
+            d.set_item("law", "printed")?;
+            d.set_item("pieces", l.pieces.clone())?;
+        }
+        LawState::Anchored(l) => {
+            d.set_item("law", "anchored")?;
+            let flights: Vec<[f64; 4]> =
+                l.flights.iter().map(|f| [f.lift_off_s, f.length_m, f.bend_rad, f.bend_at_reference_rad]).collect();
+            d.set_item("flights", flights)?;
+            d.set_item("pieces", l.pieces.clone())?;
+            d.set_item("reference_s", l.reference_s)?;
+            d.set_item("finished_flight_loss_j", l.finished_flight_loss_j)?;
+        }
+    }
+    Ok(d)
+}
+
+/// A state dict back (ValueError naming the field that does not fit).
+fn state_from_dict(d: &Bound<'_, PyDict>) -> PyResult<HybridState> {
+    fn get<'py, T: FromPyObject<'py>>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<T> {
+        d.get_item(key)?
+            .ok_or_else(|| PyValueError::new_err(format!("initial_state: no `{key}`")))?
+            .extract::<T>()
+            .map_err(|e| PyValueError::new_err(format!("initial_state: `{key}`: {e}")))
+    }
+    let step: Bound<'_, PyDict> = get(d, "step")?;
+    let codes: Vec<u32> = get(d, "modes")?;
+    let bad_mode =
+        |c: u32| PyValueError::new_err(format!("initial_state: `modes` has code {c}, which this law has not"));
+    let code = |c: u32| u8::try_from(c).map_err(|_| bad_mode(c));
+    let law = match get::<String>(d, "law")?.as_str() {
+        "printed" => LawState::Printed(PrintedState {
+            modes: codes
+                .iter()
+                .map(|&c| Mode::from_code(code(c)?).ok_or_else(|| bad_mode(c)))
+                .collect::<PyResult<_>>()?,
+            pieces: get(d, "pieces")?,
+        }),
+        "anchored" => {
+            let flights: Vec<[f64; 4]> = get(d, "flights")?;
+            LawState::Anchored(AnchoredState {
+                modes: codes
+                    .iter()
+                    .map(|&c| TipMode::from_code(code(c)?).ok_or_else(|| bad_mode(c)))
+                    .collect::<PyResult<_>>()?,
+                flights: flights
+                    .iter()
+                    .map(|f| Flight { lift_off_s: f[0], length_m: f[1], bend_rad: f[2], bend_at_reference_rad: f[3] })
+                    .collect(),
+                pieces: get(d, "pieces")?,
+                reference_s: get(d, "reference_s")?,
+                finished_flight_loss_j: get(d, "finished_flight_loss_j")?,
+            })
+        }
+        other => {
+            return Err(PyValueError::new_err(format!("initial_state: `law` = {other:?}: \"anchored\" or \"printed\"")))
+        }
+    };
+    Ok(HybridState {
+        t_s: get(d, "t_s")?,
+        y: get(d, "y")?,
+        law,
+        step: StepState {
+            h_s: get(&step, "h_s")?,
+            err_previous: get(&step, "err_previous")?,
+            rejected_last: get(&step, "rejected_last")?,
+        },
+        recorded_until_s: get(d, "recorded_until_s")?,
+        energy_reference_j: get(d, "energy_reference_j")?,
+    })
 }
 
 /// A recording's columns as NumPy arrays, moved without a copy.
@@ -401,6 +501,8 @@ fn columns_dict(py: Python<'_>, rec: Recording) -> PyResult<Bound<'_, PyDict>> {
     columns.set_item("voltage_v", rec.voltage_v.into_pyarray(py))?;
     columns.set_item("contacts", rec.contacts.into_pyarray(py))?;
     columns.set_item("clearance_m", rec.clearance_m.into_pyarray(py))?;
+    columns.set_item("com_x_m", rec.com_x_m.into_pyarray(py))?;
+    columns.set_item("com_z_m", rec.com_z_m.into_pyarray(py))?;
     columns.set_item("mechanical_energy_j", rec.mechanical_energy_j.into_pyarray(py))?;
     columns.set_item("energy_created_j", rec.energy_created_j.into_pyarray(py))?;
     // Per cilium, one column each: NAME_0, NAME_1, ...
@@ -565,7 +667,7 @@ impl Observer for PyObserver {
 /// with `chunk_samples` > 0, `on_chunk(columns)` with every chunk of that many samples (the
 /// last, shorter one is the result's columns).
 #[pyfunction]
-#[pyo3(signature = (params, duration_s, rate_hz, record_forces = false, progress = None, *, keep_samples = true, record_accelerations = false, chunk_samples = 0, on_chunk = None))]
+#[pyo3(signature = (params, duration_s, rate_hz, record_forces = false, progress = None, *, keep_samples = true, record_accelerations = false, chunk_samples = 0, on_chunk = None, initial_state = None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -578,12 +680,17 @@ fn simulate<'py>(
     record_accelerations: bool,
     chunk_samples: usize,
     on_chunk: Option<Py<PyAny>>,
+    initial_state: Option<Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = to_params(params)?;
     let mut options = run_options(duration_s, rate_hz, keep_samples, record_forces, record_accelerations)?;
     options.chunk_samples = if on_chunk.is_some() { chunk_samples } else { 0 };
+    let state = initial_state.as_ref().map(state_from_dict).transpose()?;
     let mut observer = PyObserver { last_report: Instant::now(), progress, on_chunk };
-    let run = py.detach(|| ciliahop_core::simulate(&p, &options, &mut observer));
+    let run = py.detach(|| match &state {
+        Some(s) => ciliahop_core::simulate_from(&p, &options, s, &mut observer),
+        None => ciliahop_core::simulate(&p, &options, &mut observer),
+    });
     to_python(py, run)
 }
 

@@ -26,6 +26,7 @@ from rich.text import Text
 from ..api import Result, jsonable
 from ..config import DEFAULT_PRESET, PRESETS, Params, load_params, parse_assignments
 from ..errors import CiliahopError, SimulationError
+from ..state import HybridState
 from ..units import format_number, unit_of
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -299,6 +300,7 @@ def simulate_with_progress(
     record_forces: bool = False,
     max_wall_s: float | None = None,
     stream_to: Path | None = None,
+    initial_state: HybridState | None = None,
 ) -> tuple[Result, SimulationError | None]:
     """One run under a progress bar. A numerical failure or Ctrl-C does not raise: the partial
     result comes back with the error, so that the caller can still write what was computed.
@@ -317,6 +319,7 @@ def simulate_with_progress(
                 record_forces=record_forces,
                 progress=progress,
                 max_wall_s=max_wall_s,
+                initial_state=initial_state,
             )
         except SimulationError as err:
             return err.result, err

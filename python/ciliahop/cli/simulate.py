@@ -10,6 +10,8 @@ from typing import Any
 import click
 
 from ..api import partial_path
+from ..config import load_params, parse_assignments
+from ..state import load_state
 from ._common import (
     EXIT_FAILED,
     EXIT_INTERRUPTED,
@@ -90,6 +92,27 @@ OUTPUT_SUFFIXES = (".csv", ".parquet")
     ),
 )
 @click.option(
+    "--resume",
+    "resume",
+    type=click.Path(dir_okay=False, path_type=Path),
+    metavar="FILE.json|FILE.parquet",
+    help=(
+        "Go on from a saved state (--save-state, or the Parquet file of an earlier run) for "
+        "--duration more, bit for bit as if that run had not stopped. Its saved parameters "
+        "are used (--config replaces them, --set applies on top; --preset is not used)."
+    ),
+)
+@click.option(
+    "--save-state",
+    "save_state",
+    type=click.Path(dir_okay=False, path_type=Path),
+    metavar="FILE.json",
+    help=(
+        "Write the run's final hybrid state (continuous state, modes, anchors, airborne "
+        "shapes, step control) and its parameters as JSON, for --resume: a checkpoint."
+    ),
+)
+@click.option(
     "--json",
     "as_json",
     is_flag=True,
@@ -109,6 +132,8 @@ def simulate(
     forces: bool,
     plot: Path | None,
     max_wall_s: float | None,
+    resume: Path | None,
+    save_state: Path | None,
     as_json: bool,
 ) -> None:
     """Simulate the robot and print a summary of the run.
@@ -124,12 +149,25 @@ def simulate(
     Examples:
       ciliahop simulate --duration 20 --set motor.duty=0.6 --output run.parquet
       ciliahop simulate --config robot.toml --plot run.png --json
+      ciliahop simulate --duration 60 --output part2.parquet --resume part1.parquet
     """
     fmt = check_output_path(output, "--output", OUTPUT_SUFFIXES)
     check_output_path(plot, "--plot", (".png",))
-    params = load_from_options(preset, config, sets)
+    check_output_path(save_state, "--save-state", (".json",))
+    state = None
+    if resume is not None:
+        state = load_state(resume)
+        saved = state.params if config is None else None
+        params = (
+            load_from_options(preset, config, sets)
+            if saved is None
+            else load_params(preset=None, config=saved, overrides=parse_assignments(sets))
+        )
+    else:
+        params = load_from_options(preset, config, sets)
     make_parent(output)
     make_parent(plot)
+    make_parent(save_state)
 
     # Parquet output is written while the run goes, so a run of any length fits in memory
     streamed = output is not None and fmt == ".parquet"
@@ -141,6 +179,7 @@ def simulate(
         record_forces=forces,
         max_wall_s=max_wall_s,
         stream_to=output if streamed else None,
+        initial_state=state,
     )
     wall_s = time.perf_counter() - started
 
@@ -160,6 +199,8 @@ def simulate(
 
             source = read_parquet(result.written_to) if result.written_to else result
             plot_run(source, plot_written)
+        if save_state is not None and result.final_state is not None:
+            result.final_state.save(save_state)
 
     if as_json:
         print_json(
@@ -167,6 +208,7 @@ def simulate(
                 "status": result.status,
                 "error": result.error,
                 "contact_law": result.contact_law,
+                "energy_audit": result.energy_audit,
                 "z0_m": result.z0_m,
                 "start": result.start,
                 "duration_s": duration_s,
@@ -181,6 +223,7 @@ def simulate(
         run = {
             "status": result.status,
             "contact_law": result.contact_law,
+            "energy_audit": result.energy_audit,
             "z0_m": result.z0_m,
             "samples": samples,
             "wall_time_s": wall_s,
@@ -195,6 +238,8 @@ def simulate(
             console.print(f"wrote {samples} samples to {written}")
         if plot_written is not None and samples > 0:
             console.print(f"wrote the plot to {plot_written}")
+        if save_state is not None and result.final_state is not None:
+            console.print(f"wrote the final state to {save_state} (resume with --resume)")
 
     if failure is not None:
         code = EXIT_INTERRUPTED if failure.kind == "Interrupted" else EXIT_FAILED

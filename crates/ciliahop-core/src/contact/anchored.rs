@@ -28,6 +28,14 @@ pub enum TipMode {
 }
 
 impl TipMode {
+    pub const ALL: [TipMode; 5] =
+        [TipMode::Air, TipMode::Stick, TipMode::SlipForward, TipMode::SlipBackward, TipMode::Jam];
+
+    /// The mode of a `mode_code`, if the anchored law has it.
+    pub fn from_code(code: u8) -> Option<TipMode> {
+        Self::ALL.into_iter().find(|m| m.code() == code)
+    }
+
     pub fn code(self) -> u8 {
         match self {
             TipMode::Air => super::mode_code::AIR,
@@ -136,6 +144,16 @@ pub struct AnchoredLaw {
     pub reference_s: f64,
 }
 
+/// The anchored law's discrete state (its anchors are in the continuous state).
+#[derive(Clone, Debug, PartialEq)]
+pub struct AnchoredState {
+    pub modes: Vec<TipMode>,
+    pub flights: Vec<Flight>,
+    pub pieces: Vec<[usize; 2]>,
+    pub reference_s: f64,
+    pub finished_flight_loss_j: f64,
+}
+
 /// Index of cilium i's anchor in the state.
 #[inline]
 pub fn anchor_index(i: usize) -> usize {
@@ -165,6 +183,29 @@ impl AnchoredLaw {
             jams: 0,
             reference_s: 0.0,
         }
+    }
+
+    pub fn state(&self) -> AnchoredState {
+        AnchoredState {
+            modes: self.modes.clone(),
+            flights: self.flights.clone(),
+            pieces: self.pieces.clone(),
+            reference_s: self.reference_s,
+            finished_flight_loss_j: self.finished_flight_loss_j,
+        }
+    }
+
+    pub fn restore(&mut self, s: &AnchoredState) -> Result<(), String> {
+        let n = self.modes.len();
+        if s.modes.len() != n || s.flights.len() != n || s.pieces.len() != n {
+            return Err(format!("the state has {} cilia; these parameters have cilia.count = {n}", s.modes.len()));
+        }
+        self.modes.clone_from(&s.modes);
+        self.flights.clone_from(&s.flights);
+        self.pieces.clone_from(&s.pieces);
+        self.reference_s = s.reference_s;
+        self.finished_flight_loss_j = s.finished_flight_loss_j;
+        Ok(())
     }
 
     pub fn describe(&self, k: usize) -> (i32, EventKind) {

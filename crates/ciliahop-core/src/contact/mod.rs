@@ -50,6 +50,24 @@ pub enum ContactLaw {
     Anchored(AnchoredLaw),
 }
 
+/// A law's discrete state: what, beside the continuous state, the next instant depends on
+/// (part of `crate::state::HybridState`). The law's other fields are the last evaluation's.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LawState {
+    Printed(printed::PrintedState),
+    Anchored(anchored::AnchoredState),
+}
+
+impl LawState {
+    /// Each cilium's mode as its `mode_code`.
+    pub fn mode_codes(&self) -> Vec<u8> {
+        match self {
+            LawState::Printed(s) => s.modes.iter().map(|m| m.code()).collect(),
+            LawState::Anchored(s) => s.modes.iter().map(|m| m.code()).collect(),
+        }
+    }
+}
+
 impl ContactLaw {
     pub fn new(params: &Params) -> Self {
         match params.contact.law {
@@ -62,6 +80,26 @@ impl ContactLaw {
         match self {
             ContactLaw::Printed(_) => ContactLawKind::Printed,
             ContactLaw::Anchored(_) => ContactLawKind::Anchored,
+        }
+    }
+
+    /// The law's discrete state.
+    pub fn state(&self) -> LawState {
+        match self {
+            ContactLaw::Printed(l) => LawState::Printed(l.state()),
+            ContactLaw::Anchored(l) => LawState::Anchored(l.state()),
+        }
+    }
+
+    /// Take up a saved discrete state; an error names what does not fit these parameters.
+    pub fn restore(&mut self, state: &LawState) -> Result<(), String> {
+        match (self, state) {
+            (ContactLaw::Printed(l), LawState::Printed(s)) => l.restore(s),
+            (ContactLaw::Anchored(l), LawState::Anchored(s)) => l.restore(s),
+            (law, _) => Err(format!(
+                "the state is of the other contact law; these parameters have contact.law = \"{}\"",
+                law.kind().name()
+            )),
         }
     }
 

@@ -80,6 +80,14 @@ pub enum Slot {
     StickBound,
 }
 
+/// The printed law's discrete state: the modes, and the terrain piece under each tip (the next
+/// lookup's guess).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PrintedState {
+    pub modes: Vec<Mode>,
+    pub pieces: Vec<usize>,
+}
+
 pub struct PrintedLaw {
     pub modes: Vec<Mode>,
     pub cilia: Vec<CiliumForces>,
@@ -103,6 +111,20 @@ impl PrintedLaw {
             events: vec![f64::INFINITY; 3 * n + 2],
             pieces: vec![0; n],
         }
+    }
+
+    pub fn state(&self) -> PrintedState {
+        PrintedState { modes: self.modes.clone(), pieces: self.pieces.clone() }
+    }
+
+    pub fn restore(&mut self, s: &PrintedState) -> Result<(), String> {
+        let n = self.modes.len();
+        if s.modes.len() != n || s.pieces.len() != n {
+            return Err(format!("the state has {} cilia; these parameters have cilia.count = {n}", s.modes.len()));
+        }
+        self.modes.clone_from(&s.modes);
+        self.pieces.clone_from(&s.pieces);
+        Ok(())
     }
 
     pub fn slot(&self, k: usize) -> Slot {

@@ -490,7 +490,13 @@ pub fn anchored_equilibrium(params: &Params) -> Result<StartReport, InvalidParam
         .unzip();
     let statics = Statics { params, surface: surface.clone(), mu_forward, mu_backward };
     let gravity = gravity_in_surface_frame(params);
-    let weight = [b.mass_kg * gravity[0], b.mass_kg * gravity[1]];
+    // The coupled drive's eccentric mass is carried too, its weight taken at G (exact when it
+    // hangs below an axis on the vertical through G).
+    let mass_kg = match params.motor.eccentric {
+        crate::params::Eccentric::Coupled => b.mass_kg + params.motor.eccentric_mass_kg,
+        crate::params::Eccentric::Centrifugal => b.mass_kg,
+    };
+    let weight = [mass_kg * gravity[0], mass_kg * gravity[1]];
     let mut xi: Vec<f64> = tips.iter().map(|t| t[0]).collect();
     let mut rest = vec![Rest::Stuck; n];
     let (mut x, mut z, mut theta) = (b.x0_m, touch, b.theta0_rad);

@@ -21,6 +21,13 @@ pub enum Mode {
 }
 
 impl Mode {
+    pub const ALL: [Mode; 6] = [Mode::Air, Mode::Unloaded, Mode::Forward, Mode::Backward, Mode::Stick, Mode::Smooth];
+
+    /// The mode of a `mode_code`, if the printed law has it.
+    pub fn from_code(code: u8) -> Option<Mode> {
+        Self::ALL.into_iter().find(|m| m.code() == code)
+    }
+
     /// The code of the per-cilium `mode` output column.
     pub fn code(self) -> u8 {
         use crate::contact::mode_code::*;

@@ -1,9 +1,11 @@
-//! The model of the paper: body (eqs. 1-3), cilia (eqs. 4-6), friction (eq. 7), motor (eqs. 8-12).
+//! The model of the paper: body (eqs. 1-3), cilia (eqs. 4-6), friction (eq. 7), motor (eqs. 8-12)
+//! and the coupled eccentric drive that replaces eqs. 8 and 11 by default (`drive`).
 //! The contact laws that use the cilia and friction live in `crate::contact`.
 
 pub mod body;
 pub mod body_contact;
 pub mod cilia;
+pub mod drive;
 pub mod friction;
 pub mod motor;
 

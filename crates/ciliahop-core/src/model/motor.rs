@@ -18,6 +18,8 @@ pub struct MotorOutput {
     pub current_dot_a_s: f64,
     /// τ_m of eq. 3 (N·m, or N in the paper's mode): the reaction on the body.
     pub reaction_n_m: f64,
+    /// K_τ I − ν_M ω: the net torque on the rotor, which the coupled drive applies.
+    pub net_torque_n_m: f64,
     /// F_mx, F_mz of eq. 8 (N), world frame.
     pub force_x_n: f64,
     pub force_z_n: f64,
@@ -75,6 +77,7 @@ pub fn evaluate(
         speed_dot_rad_s2,
         current_dot_a_s,
         reaction_n_m,
+        net_torque_n_m: torque_n_m - viscous_n_m,
         force_x_n: centrifugal_n * cos_phase,
         force_z_n: centrifugal_n * sin_phase,
         electrical_power_w: voltage_v * current_a,

@@ -1,0 +1,40 @@
+//! The hybrid state of a run at one instant, as one value (MuJoCo's mjData beside the model's
+//! mjModel): the continuous state, the contact law's discrete state and the step controller's
+//! memory. A run is a function of (parameters, state, options): saving this value and starting
+//! another run from it continues the first bit for bit (docs/numerics.md, "Resuming a run").
+
+use crate::contact::LawState;
+
+/// The step controller's memory between steps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepState {
+    /// The next step the controller will try (s); 0: choose one afresh (Hairer's starting step).
+    pub h_s: f64,
+    /// The last accepted step's scaled error (PI control's memory).
+    pub err_previous: f64,
+    /// Whether the last attempt was rejected.
+    pub rejected_last: bool,
+}
+
+impl Default for StepState {
+    fn default() -> Self {
+        StepState { h_s: 0.0, err_previous: 1e-4, rejected_last: false }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct HybridState {
+    /// Where the integration stands (s): the last step point a run reached before the step
+    /// that its end clipped, so that the run's end does not change what follows.
+    pub t_s: f64,
+    /// The continuous state at `t_s` (`idx` layout, then the law's components).
+    pub y: Vec<f64>,
+    pub law: LawState,
+    pub step: StepState,
+    /// The time up to which the run that saved this state recorded its samples (s), ≥ `t_s`:
+    /// a run resumed from it records only later samples and ends `duration_s` after it.
+    pub recorded_until_s: f64,
+    /// The mechanical energy at the first run's start (J): the audit's reference, so that the
+    /// cumulative columns of a resumed run stay those of the uninterrupted one.
+    pub energy_reference_j: f64,
+}
