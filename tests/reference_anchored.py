@@ -23,10 +23,14 @@ State vector:
     y = [X_G, Z_G, theta, Xdot, Zdot, thetadot, Omega, omega, I_M, xi_0 .. xi_{n-1},
          W_ecc, W_tau, D_dampers, D_friction, D_drag]
 
+(under `motor.eccentric = "coupled"` three more quadratures follow: E_drawn, D_copper,
+D_viscous; Omega and omega stay the rotor's angle and speed relative to the body).
+
 I_M is a state only with an inductance (otherwise its slot holds the algebraic current). xi_i is
 the anchor of tip i; while the tip is in the air its slot is frozen and meaningless. The last
-five slots are energy quadratures, excluded from the error norm. An airborne cilium's shape is
-not in y: it is the closed form of docs/model.md from the lift-off time and shape kept per cilium.
+five (or eight) slots are energy quadratures, excluded from the error norm. An airborne cilium's
+shape is not in y: it is the closed form of docs/model.md from the lift-off time and shape kept
+per cilium.
 
 Terrain (docs/model.md, "Terrain"; the `terrain` section of the parameter dict, absent: flat):
 a height field H(x), the upper envelope of a ground polyline and circular rock caps, cut into
@@ -79,7 +83,18 @@ COLUMNS = (
     "motor_angle_rad",
     "motor_speed_rad_s",
     "contacts",
+    # The system's COM (M G + m p_e) / (M + m), p_e = G + b + r_e u(theta + Omega); under
+    # "centrifugal" where the eccentric mass would be.
+    "com_x_m",
+    "com_z_m",
+    # The eccentric mass's force on the carrier: eq. 8 under "centrifugal", m (g - p_e ddot)
+    # under "coupled".
+    "eccentric_force_x_n",
+    "eccentric_force_z_n",
 )
+
+# Rates a run may start with (simulate_anchored_reference's initial_rates), by column name.
+_RATE_SLOTS = {"vx_m_s": 3, "vz_m_s": 4, "theta_dot_rad_s": 5, "motor_speed_rad_s": 7}
 
 # Tip modes. A jam is a tip held stuck although its force is outside the cone ("Slip" in
 # docs/model.md: where the slip's denominator is not positive a massless tip cannot slide).
@@ -155,6 +170,10 @@ def default_params():
             "duty": [[0.0, 1.0]],
             "reaction_torque": "physical",
             "gravity_load_torque": False,
+            # "centrifugal": eqs. 8 and 11 as printed; "coupled": the three-body drive of
+            # docs/model.md ("The coupled eccentric drive"). A dict without the key means
+            # "centrifugal".
+            "eccentric": "centrifugal",
         },
         "contact": {
             "law": "anchored",
@@ -535,6 +554,8 @@ class _Robot:
         self.gravity_load = bool(mot.get("gravity_load_torque", False))
         if self.L < 0 or self.R <= 0 or self.JM <= 0:
             raise ValueError("motor: need inductance >= 0, resistance > 0, rotor inertia > 0")
+        self.eccentric = mot.get("eccentric", "centrifugal")
+        self.coupled = self._check_eccentric()
 
     def _tip_mu(self, i, mu0, key):
         """(mu+, mu-) of cilium i for a tip friction mu0 (isotropic, or eq. 7 with phi_i)."""
@@ -592,6 +613,128 @@ class _Robot:
         arm_x = self.gmx * c - self.gmz * s
         arm_z = self.gmx * s + self.gmz * c
         return I, I_dot, w_dot, tau_m, Fmx, Fmz, arm_x, arm_z
+
+    # -- the coupled eccentric drive (docs/model.md, "The coupled eccentric drive") ----------
+    #
+    # Three bodies: the carrier (M, J about its COM G), the rotor (J_r = J_M - m r_e^2 about its
+    # axis A = G + b, b = R(theta) (g_mx, g_mz)) and the eccentric point mass m at
+    # p_e = A + r_e u(psi), psi = theta + Omega the rotor's absolute angle. Coordinates
+    # q = (X_G, Z_G, theta, psi); the state keeps Omega and omega = Omega dot, so that
+    # omega dot = psi ddot - theta ddot.
+
+    def _check_eccentric(self):
+        """motor.eccentric and the checks of the coupled drive; True when coupled."""
+        if self.eccentric not in ("coupled", "centrifugal"):
+            raise ValueError(f"motor.eccentric = {self.eccentric!r}: 'coupled' or 'centrifugal'")
+        # The rotor's own inertia: Table I's J_M includes the eccentric mass.
+        self.Jr = self.JM - self.m * self.re**2
+        if self.eccentric == "centrifugal":
+            return False
+        if self.reaction != "physical":
+            raise ValueError(
+                f"motor.reaction_torque = {self.reaction!r} is refused under motor.eccentric = "
+                "'coupled' (the motor's reaction is part of the coupling): use 'physical'"
+            )
+        if self.gravity_load:
+            raise ValueError(
+                "motor.gravity_load_torque = true is refused under motor.eccentric = 'coupled': "
+                "the eccentric mass's weight is already in the coupled equations"
+            )
+        if not self.Jr > 0.0:
+            raise ValueError(
+                f"motor.rotor_inertia_kg_m2 = {self.JM!r}: under motor.eccentric = 'coupled' the "
+                "rotor's own inertia J_r = J_M - m r_e^2 (motor.eccentric_mass_kg, "
+                f"motor.eccentric_radius_m) must be positive, it is {self.Jr!r}"
+            )
+        return True
+
+    def gravity_vector(self):
+        """g in the surface frame: (g sin a, -g cos a)."""
+        return self.g * math.sin(self.slope), -self.g * math.cos(self.slope)
+
+    def eccentric_kinematics(self, y):
+        """(b, u, p_e, p_e dot): the arm b = R(theta) g_m from G to the motor axis, u(psi), the
+        eccentric mass's position p_e = G + b + r_e u and velocity
+        p_e dot = G dot + theta dot b_perp + r_e psi dot n, b_perp = (-b_z, b_x), n = (-u_z, u_x).
+        Defined under both drives (under "centrifugal" where the mass would be)."""
+        th, thd = y[ITH], y[IW_BODY]
+        psi, psid = th + y[IOM], thd + y[IW]
+        c, s = math.cos(th), math.sin(th)
+        bx = self.gmx * c - self.gmz * s
+        bz = self.gmx * s + self.gmz * c
+        ux, uz = math.cos(psi), math.sin(psi)
+        px = y[IX] + bx + self.re * ux
+        pz = y[IZ] + bz + self.re * uz
+        vx = y[IVX] - thd * bz - self.re * psid * uz
+        vz = y[IVZ] + thd * bx + self.re * psid * ux
+        return (bx, bz), (ux, uz), (px, pz), (vx, vz)
+
+    def centre_of_mass(self, y):
+        """The system's COM (M G + m p_e) / (M + m)."""
+        _, _, (px, pz), _ = self.eccentric_kinematics(y)
+        total = self.M + self.m
+        return (self.M * y[IX] + self.m * px) / total, (self.M * y[IZ] + self.m * pz) / total
+
+    def coupled_drive(self, t, y, Fx, Fz, torque):
+        """The coupled drive's accelerations (X ddot, Z ddot, theta ddot, psi ddot) and
+        (I, I dot, tau), tau = K_tau I - nu_M omega the motor's net torque on the rotor (-tau on
+        the carrier).
+
+        Fx, Fz: the forces on the carrier other than gravity (cilia, drag); torque: the
+        cilia's torques about G. The symmetric mass matrix of the kinetic energy
+        T = 1/2 M |G dot|^2 + 1/2 J theta dot^2 + 1/2 J_r psi dot^2 + 1/2 m |p_e dot|^2,
+        solved each evaluation:
+
+            [(M+m) I2    m b_perp       m r_e n    ] [G dd ]   [F + (M+m) g + m thd^2 b + m r_e psid^2 u ]
+            [m b_perp^T  J + m |b|^2    m r_e b.u  ] [th dd] = [torque - tau + m r_e psid^2 b x u + m b x g]
+            [m r_e n^T   m r_e b.u      J_M        ] [ps dd]   [tau + m r_e thd^2 u x b + m r_e u x g   ]
+        """  # noqa: E501
+        thd, w = y[IW_BODY], y[IW]
+        psid = thd + w
+        V = self.voltage(t)
+        if self.L > 0.0:
+            I = y[II]
+            I_dot = (V - self.R * I - self.KE * w) / self.L  # eq. 10
+        else:
+            I = (V - self.KE * w) / self.R  # eq. 11's current (L_M = 0)
+            I_dot = 0.0
+        tau = self.Kt * I - self.nu * w
+        (bx, bz), (ux, uz), _, _ = self.eccentric_kinematics(y)
+        gx, gz = self.gravity_vector()
+        M, J, m, re = self.M, self.J, self.m, self.re
+        b_dot_u = bx * ux + bz * uz
+        b_cross_u = bx * uz - bz * ux  # = -(u x b)
+        mass = np.array(
+            [
+                [M + m, 0.0, -m * bz, -m * re * uz],
+                [0.0, M + m, m * bx, m * re * ux],
+                [-m * bz, m * bx, J + m * (bx * bx + bz * bz), m * re * b_dot_u],
+                [-m * re * uz, m * re * ux, m * re * b_dot_u, self.JM],
+            ]
+        )
+        force = np.array(
+            [
+                Fx + (M + m) * gx + m * thd * thd * bx + m * re * psid * psid * ux,
+                Fz + (M + m) * gz + m * thd * thd * bz + m * re * psid * psid * uz,
+                torque - tau + m * re * psid * psid * b_cross_u + m * (bx * gz - bz * gx),
+                tau - m * re * thd * thd * b_cross_u + m * re * (ux * gz - uz * gx),
+            ]
+        )
+        return np.linalg.solve(mass, force), (I, I_dot, tau)
+
+    def eccentric_reaction(self, y, acc):
+        """The force of the eccentric mass (through the rotor's bearing) on the carrier, at the
+        motor axis: F_e = m (g - p_e ddot), with
+        p_e ddot = G ddot + theta ddot b_perp - theta dot^2 b + r_e psi ddot n - r_e psi dot^2 u
+        and acc = (X ddot, Z ddot, theta ddot, psi ddot). At constant psi dot on a carrier at
+        rest (g = 0) it is eq. 8's m r_e omega^2 u."""
+        thd, psid = y[IW_BODY], y[IW_BODY] + y[IW]
+        (bx, bz), (ux, uz), _, _ = self.eccentric_kinematics(y)
+        gx, gz = self.gravity_vector()
+        Xdd, Zdd, thdd, psidd = acc
+        ax = Xdd - thdd * bz - thd * thd * bx - self.re * psidd * uz - self.re * psid * psid * ux
+        az = Zdd + thdd * bx - thd * thd * bz + self.re * psidd * ux - self.re * psid * psid * uz
+        return self.m * (gx - ax), self.m * (gz - az)
 
     # -- one cilium -------------------------------------------------------------------------
 
@@ -797,9 +940,28 @@ def _static_forces(robot, X, Z, th, anchors, modes):
 def _static_residual(robot, lam, X, Z, th, anchors, modes):
     """Force and torque balance at load fraction lam, then each sliding tip's edge condition."""
     forces = _static_forces(robot, X, Z, th, anchors, modes)
-    gx = lam * robot.M * robot.g * math.sin(robot.slope)
-    gz = -lam * robot.M * robot.g * math.cos(robot.slope)
-    r = [gx + sum(f[0] for f in forces), gz + sum(f[1] for f in forces), sum(f[2] for f in forces)]
+    if robot.coupled:
+        # The cilia carry the whole robot, the eccentric mass's weight at p_e (the rotor held
+        # at Omega0 while the robot is lowered): (M + m) g, and m (b + r_e u) x g about G.
+        gx, gz = robot.gravity_vector()
+        c, s = math.cos(th), math.sin(th)
+        psi = th + robot.Omega0
+        ex = robot.gmx * c - robot.gmz * s + robot.re * math.cos(psi)
+        ez = robot.gmx * s + robot.gmz * c + robot.re * math.sin(psi)
+        total = robot.M + robot.m
+        r = [
+            lam * total * gx + sum(f[0] for f in forces),
+            lam * total * gz + sum(f[1] for f in forces),
+            lam * robot.m * (ex * gz - ez * gx) + sum(f[2] for f in forces),
+        ]
+    else:
+        gx = lam * robot.M * robot.g * math.sin(robot.slope)
+        gz = -lam * robot.M * robot.g * math.cos(robot.slope)
+        r = [
+            gx + sum(f[0] for f in forces),
+            gz + sum(f[1] for f in forces),
+            sum(f[2] for f in forces),
+        ]
     for i in range(robot.n):
         _, _, _, Ft, Fn, mup, mum = forces[i]
         if modes[i] == SLIP_FWD:
@@ -1057,7 +1219,9 @@ class _Simulation:
         self.robot = robot
         n = robot.n
         self.n = n
-        self.n_state = IXI + n + N_ENERGY
+        # Under the coupled drive three more quadratures: E_drawn, D_copper, D_viscous.
+        self.n_energy = N_ENERGY + (3 if robot.coupled else 0)
+        self.n_state = IXI + n + self.n_energy
         self.IE = IXI + n  # first energy slot
         solver = robot.params.get("solver", {})
         self.event_tol = float(solver.get("event_tolerance_s", 1e-12))
@@ -1179,18 +1343,10 @@ class _Simulation:
                 watch = (margin, pressing, D, -product)
         return Fx, Fz, torque, xidot, p_damp, p_fric, watch
 
-    def rhs(self, t, y):
-        self.rhs_evaluations += 1
-        robot = self.robot
-        vx, vz, thd = y[IVX], y[IVZ], y[IW_BODY]
-        w = y[IW]
-        _, I_dot, w_dot, tau_m, Fmx, Fmz, arm_x, arm_z = robot.motor(t, y)
-        M, J, g = robot.M, robot.J, robot.g
-
-        # Eqs. 1-3 under the anchored law.
-        Ax = Fmx + M * g * math.sin(robot.slope) - robot.cd * vx
-        Az = Fmz - M * g * math.cos(robot.slope) - robot.cd * vz
-        Ath = arm_x * Fmz - arm_z * Fmx - tau_m
+    def cilia_sum(self, t, y, Ax, Az, Ath):
+        """The cilia's forces and torques added to (Ax, Az, Ath), cilium by cilium; also the
+        slip rates and the dampers' and friction's power. Records the stage minima of the
+        watched functions while a step is being taken."""
         dxi = [0.0] * self.n
         p_damp = p_fric = 0.0
         record = self.recording
@@ -1207,6 +1363,23 @@ class _Simulation:
                 for k in range(4):
                     if watch[k] < row[k]:
                         row[k] = watch[k]
+        return Ax, Az, Ath, dxi, p_damp, p_fric
+
+    def rhs(self, t, y):
+        self.rhs_evaluations += 1
+        if self.robot.coupled:
+            return self.rhs_coupled(t, y)[0]
+        robot = self.robot
+        vx, vz, thd = y[IVX], y[IVZ], y[IW_BODY]
+        w = y[IW]
+        _, I_dot, w_dot, tau_m, Fmx, Fmz, arm_x, arm_z = robot.motor(t, y)
+        M, J, g = robot.M, robot.J, robot.g
+
+        # Eqs. 1-3 under the anchored law.
+        Ax = Fmx + M * g * math.sin(robot.slope) - robot.cd * vx
+        Az = Fmz - M * g * math.cos(robot.slope) - robot.cd * vz
+        Ath = arm_x * Fmz - arm_z * Fmx - tau_m
+        Ax, Az, Ath, dxi, p_damp, p_fric = self.cilia_sum(t, y, Ax, Az, Ath)
 
         p_ecc = Fmx * (vx - thd * arm_z) + Fmz * (vz + thd * arm_x)
         p_tau = -tau_m * thd
@@ -1218,6 +1391,55 @@ class _Simulation:
                 *(p_ecc, p_tau, p_damp, p_fric, p_drag),
             ]
         )
+
+    def rhs_coupled(self, t, y):
+        """The right-hand side under the coupled drive, and the accelerations (X ddot, Z ddot,
+        theta ddot, psi ddot).
+
+        Energy slots: W_ecc, W_tau, D_dampers, D_friction, D_drag as under "centrifugal", then
+        E_drawn = int V I dt, D_copper = int R_M I^2 dt, D_viscous = int nu_M omega^2 dt.
+        W_ecc is the work of the eccentric mass's reaction on the carrier: the power
+        F_e . (G dot + theta dot b_perp), F_e = m (g - p_e ddot) the force the rotor's bearing
+        passes to the carrier at the motor axis (the weight of m included); W_tau = -int tau
+        theta dot the motor's reaction torque on the carrier. With them the carrier's own audit
+        closes as well (carrier_energy_created_j).
+        """
+        robot = self.robot
+        vx, vz, thd = y[IVX], y[IVZ], y[IW_BODY]
+        w = y[IW]
+        Fx, Fz, torque, dxi, p_damp, p_fric = self.cilia_sum(
+            t, y, -robot.cd * vx, -robot.cd * vz, 0.0
+        )
+        acc, (I, I_dot, tau) = robot.coupled_drive(t, y, Fx, Fz, torque)
+        Xdd, Zdd, thdd, psidd = acc
+        Fex, Fez = robot.eccentric_reaction(y, acc)
+        (bx, bz), _, _, _ = robot.eccentric_kinematics(y)
+        p_ecc = Fex * (vx - thd * bz) + Fez * (vz + thd * bx)
+        p_tau = -tau * thd
+        p_drag = robot.cd * (vx * vx + vz * vz)
+        p_drawn = robot.voltage(t) * I
+        p_copper = robot.R * I * I
+        p_visc = robot.nu * w * w
+        dydt = np.array(
+            [
+                *(vx, vz, thd, Xdd, Zdd, thdd, w, psidd - thdd, I_dot),
+                *dxi,
+                *(p_ecc, p_tau, p_damp, p_fric, p_drag, p_drawn, p_copper, p_visc),
+            ]
+        )
+        return dydt, acc
+
+    def eccentric_force(self, t, y):
+        """The eccentric mass's force on the carrier: eq. 8's F_m under "centrifugal", the
+        bearing's reaction m (g - p_e ddot) under "coupled"."""
+        robot = self.robot
+        if not robot.coupled:
+            _, _, _, _, Fmx, Fmz, _, _ = robot.motor(t, y)
+            return Fmx, Fmz
+        recording, self.recording = self.recording, False
+        _, acc = self.rhs_coupled(t, y)
+        self.recording = recording
+        return robot.eccentric_reaction(y, acc)
 
     def watch_values(self, t, y):
         return np.array([self.cilium(i, t, y)[6] for i in range(self.n)])
@@ -1250,6 +1472,28 @@ class _Simulation:
             + 0.5 * robot.J * y[IW_BODY] ** 2
             + robot.M * robot.g * (y[IZ] * math.cos(robot.slope) - y[IX] * math.sin(robot.slope))
         )
+        for i in range(self.n):
+            E += self.cilium_elastic(i, t, y)
+        return E
+
+    def system_energy(self, t, y):
+        """Under the coupled drive, the stored energy of the system: the kinetic energy of the
+        carrier, the rotor (1/2 J_r psi dot^2) and the eccentric mass (1/2 m |p_e dot|^2),
+        1/2 L_M I^2, gravity of M and m (surface frame) and every cilium's elastic energy."""
+        robot = self.robot
+        _, _, (px, pz), (pvx, pvz) = robot.eccentric_kinematics(y)
+        psid = y[IW_BODY] + y[IW]
+        gx, gz = robot.gravity_vector()
+        E = (
+            0.5 * robot.M * (y[IVX] ** 2 + y[IVZ] ** 2)
+            + 0.5 * robot.J * y[IW_BODY] ** 2
+            + 0.5 * robot.Jr * psid**2
+            + 0.5 * robot.m * (pvx**2 + pvz**2)
+            - robot.M * (gx * y[IX] + gz * y[IZ])
+            - robot.m * (gx * px + gz * pz)
+        )
+        if robot.L > 0.0:
+            E += 0.5 * robot.L * y[II] ** 2
         for i in range(self.n):
             E += self.cilium_elastic(i, t, y)
         return E
@@ -1473,7 +1717,7 @@ class _Simulation:
 
     # -- the run ------------------------------------------------------------------------------
 
-    def initial_state(self):
+    def initial_state(self, initial_rates=None):
         robot = self.robot
         body = robot.params["body"]
         n = self.n
@@ -1515,6 +1759,8 @@ class _Simulation:
                 else:
                     self.modes[i] = AIR
         y[IOM] = robot.Omega0
+        for name, value in (initial_rates or {}).items():
+            y[_RATE_SLOTS[name]] = float(value)
         if robot.L == 0.0:
             y[II] = (robot.voltage(0.0) - robot.KE * y[IW]) / robot.R
         # Modes at t = 0: a tip within eps of a cone edge starts stuck; touch-down rule otherwise.
@@ -1531,9 +1777,10 @@ class _Simulation:
         anchors = [y[IXI + i] if self.modes[i] != AIR else math.nan for i in range(self.n)]
         contacts = sum(1 for m in self.modes if m != AIR)
         row = (t, y[IX], y[IZ], y[ITH], y[IVX], y[IVZ], y[IW_BODY], y[IOM], y[IW], contacts)
+        row += self.robot.centre_of_mass(y) + self.eccentric_force(t, y)
         return row, anchors, list(self.modes)
 
-    def run(self, duration_s, rate_hz):
+    def run(self, duration_s, rate_hz, initial_rates=None):
         robot = self.robot
         T = float(duration_s)
         n_samples = math.floor(T * rate_hz * (1.0 + 1e-12)) + 1
@@ -1546,9 +1793,11 @@ class _Simulation:
             modes_out.append(sample[2])
 
         breakpoints = sorted(float(b) for b in robot.duty_t if 0.0 < b < T)
-        y = self.initial_state()
+        y = self.initial_state(initial_rates)
         t = 0.0
         self.energy_start = self.mechanical_energy(t, y)
+        if robot.coupled:
+            self.system_energy_start = self.system_energy(t, y)
         self.log_modes(t)
         keep(self.record(t, y))
         next_sample = 1
@@ -1679,11 +1928,35 @@ class _Simulation:
             + D_fric
             + D_drag,
         }
+        if robot.coupled:
+            # docs/model.md, "The audit becomes the system's": energy enters only as
+            # electrical work and leaves through the losses; the carrier's audit above (W_ecc,
+            # W_tau) closes too, as carrier_energy_created_j.
+            E_drawn, D_copper, D_visc = (float(v) for v in y[IE + N_ENERGY : IE + N_ENERGY + 3])
+            S_end = self.system_energy(t, y)
+            carrier = self.energy["energy_created_j"]
+            self.energy.update(
+                {
+                    "energy_drawn_j": E_drawn,
+                    "dissipated_copper_j": D_copper,
+                    "dissipated_viscous_j": D_visc,
+                    "stored_energy_start_j": self.system_energy_start,
+                    "stored_energy_end_j": S_end,
+                    "carrier_energy_created_j": carrier,
+                    "energy_created_j": (S_end - self.system_energy_start)
+                    - E_drawn
+                    + D_copper
+                    + D_visc
+                    + D_damp
+                    + D_fric
+                    + D_drag,
+                }
+            )
         return rows, anchors, modes_out
 
 
 def simulate_anchored_reference(
-    params, duration_s, rate_hz=1000.0, rtol=1e-10, atol=1e-13, info=None
+    params, duration_s, rate_hz=1000.0, rtol=1e-10, atol=1e-13, info=None, initial_rates=None
 ):
     """Run the anchored law for duration_s and sample it at t = k / rate_hz (dense output).
 
@@ -1698,10 +1971,23 @@ def simulate_anchored_reference(
     below -eps and were therefore not watched; 0 in a healthy run), grazes (touch-downs
     refused because the tip would rise at once; 0 in a healthy run) and kinks (sliding tips
     that reached the end of their terrain piece).
+
+    The drive is params["motor"]["eccentric"]: "centrifugal" (eqs. 8 and 11 as printed; also
+    when the key is missing) or "coupled" (the three-body drive). The energy audit's keys:
+    work_eccentric_j, work_reaction_torque_j, dissipated_dampers_j, dissipated_friction_j,
+    dissipated_drag_j, mechanical_energy_start_j and mechanical_energy_end_j (the carrier's:
+    kinetic, gravity of M, the cilia's elastic energy) and energy_created_j. Under "coupled"
+    energy_created_j is the system's residual, stored_energy_end_j - stored_energy_start_j -
+    energy_drawn_j + dissipated_copper_j + dissipated_viscous_j + the cilia's, friction's and
+    drag's dissipation (stored: the three bodies' kinetic energy, 1/2 L_M I^2, gravity of M and
+    m, elastic), and carrier_energy_created_j the carrier's (the centrifugal audit's formula).
+
+    `initial_rates` (a dict, optional) starts the run with some of the rates vx_m_s, vz_m_s,
+    theta_dot_rad_s, motor_speed_rad_s (Omega dot) instead of zero.
     """
     robot = _Robot(params)
     sim = _Simulation(robot, rtol, atol)
-    rows, anchors, modes = sim.run(duration_s, rate_hz)
+    rows, anchors, modes = sim.run(duration_s, rate_hz, initial_rates)
     data = np.array(rows, dtype=float).reshape(-1, len(COLUMNS))
     out = {name: data[:, j].copy() for j, name in enumerate(COLUMNS)}
     out["contacts"] = out["contacts"].astype(np.int32)

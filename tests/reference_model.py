@@ -47,7 +47,18 @@ COLUMNS = (
     "contacts",
     "energy_drawn_j",
     "energy_dissipated_j",
+    # The system's COM (M G + m p_e) / (M + m), p_e = G + b + r_e u(theta + Omega); under
+    # "centrifugal" where the eccentric mass would be.
+    "com_x_m",
+    "com_z_m",
+    # The eccentric mass's force on the carrier: eq. 8 under "centrifugal", m (g - p_e ddot)
+    # under "coupled".
+    "eccentric_force_x_n",
+    "eccentric_force_z_n",
 )
+
+# Rates a run may start with (simulate_reference's initial_rates), by column name.
+_RATE_SLOTS = {"vx_m_s": 3, "vz_m_s": 4, "theta_dot_rad_s": 5, "motor_speed_rad_s": 7}
 
 # Cilium modes (numerics.md, "Modes and switching surfaces").
 AIR, UNLOADED, SLIP_FWD, SLIP_BWD, STICK, SMOOTH = range(6)
@@ -110,6 +121,10 @@ def default_params():
             "duty": [[0.0, 1.0]],
             "reaction_torque": "physical",
             "gravity_load_torque": False,
+            # "centrifugal": eqs. 8 and 11 as printed; "coupled": the three-body drive of
+            # docs/model.md ("The coupled eccentric drive"). A dict without the key means
+            # "centrifugal".
+            "eccentric": "centrifugal",
         },
         "contact": {
             "friction_law": "coulomb",
@@ -222,6 +237,30 @@ class _Robot:
         self.gravity_load = bool(mot["gravity_load_torque"])
         if self.L < 0 or self.R <= 0 or self.JM <= 0:
             raise ValueError("motor: need inductance >= 0, resistance > 0, rotor inertia > 0")
+        self.eccentric = mot.get("eccentric", "centrifugal")
+        if self.eccentric not in ("coupled", "centrifugal"):
+            raise ValueError(f"motor.eccentric = {self.eccentric!r}: 'coupled' or 'centrifugal'")
+        self.coupled = self.eccentric == "coupled"
+        # The rotor's own inertia: Table I's J_M includes the eccentric mass.
+        self.Jr = self.JM - self.m * self.re**2
+        if self.coupled:
+            if self.reaction != "physical":
+                raise ValueError(
+                    f"motor.reaction_torque = {self.reaction!r} is refused under "
+                    "motor.eccentric = 'coupled' (the motor's reaction is part of the coupling): "
+                    "use 'physical'"
+                )
+            if self.gravity_load:
+                raise ValueError(
+                    "motor.gravity_load_torque = true is refused under motor.eccentric = "
+                    "'coupled': the eccentric mass's weight is already in the coupled equations"
+                )
+            if not self.Jr > 0.0:
+                raise ValueError(
+                    f"motor.rotor_inertia_kg_m2 = {self.JM!r}: under motor.eccentric = 'coupled' "
+                    "the rotor's own inertia J_r = J_M - m r_e^2 (motor.eccentric_mass_kg, "
+                    f"motor.eccentric_radius_m) must be positive, it is {self.Jr!r}"
+                )
 
         self.law = con["friction_law"]
         if self.law not in ("coulomb", "smooth"):
@@ -285,6 +324,8 @@ class _Robot:
         Returns (dy/dt as a list, rho), rho being the stick group's friction ratio (0 when the
         group is empty or carries no load).
         """
+        if self.coupled:
+            return self.evaluate_coupled(t, y, modes)
         th, vx, vz, thd = y[ITH], y[IVX], y[IVZ], y[IW_BODY]
         Om = y[IOM]
         w = y[IW]
@@ -335,6 +376,159 @@ class _Robot:
 
         dydt = [vx, vz, thd, Ax / M, Az / M, Ath / J, w, w_dot, I_dot, V * I, dissipated]
         return dydt, rho
+
+    # -- the coupled eccentric drive (docs/model.md, "The coupled eccentric drive") ----------
+    #
+    # Three bodies: the carrier (M, J about its COM G), the rotor (J_r = J_M - m r_e^2 about its
+    # axis A = G + b, b = R(theta) (g_mx, g_mz)) and the eccentric point mass m at
+    # p_e = A + r_e u(psi), psi = theta + Omega the rotor's absolute angle. Coordinates
+    # q = (X_G, Z_G, theta, psi); the state keeps Omega and omega = Omega dot, so that
+    # omega dot = psi ddot - theta ddot.
+
+    def gravity_vector(self):
+        """g in the surface frame: (g sin a, -g cos a)."""
+        return self.g * math.sin(self.slope), -self.g * math.cos(self.slope)
+
+    def eccentric_kinematics(self, y):
+        """(b, u, p_e, p_e dot): the arm b = R(theta) g_m from G to the motor axis, u(psi), the
+        eccentric mass's position p_e = G + b + r_e u and velocity
+        p_e dot = G dot + theta dot b_perp + r_e psi dot n, b_perp = (-b_z, b_x), n = (-u_z, u_x).
+        Defined under both drives (under "centrifugal" where the mass would be)."""
+        th, thd = y[ITH], y[IW_BODY]
+        psi, psid = th + y[IOM], thd + y[IW]
+        c, s = math.cos(th), math.sin(th)
+        bx = self.gmx * c - self.gmz * s
+        bz = self.gmx * s + self.gmz * c
+        ux, uz = math.cos(psi), math.sin(psi)
+        px = y[IX] + bx + self.re * ux
+        pz = y[IZ] + bz + self.re * uz
+        vx = y[IVX] - thd * bz - self.re * psid * uz
+        vz = y[IVZ] + thd * bx + self.re * psid * ux
+        return (bx, bz), (ux, uz), (px, pz), (vx, vz)
+
+    def centre_of_mass(self, y):
+        """The system's COM (M G + m p_e) / (M + m)."""
+        _, _, (px, pz), _ = self.eccentric_kinematics(y)
+        total = self.M + self.m
+        return (self.M * y[IX] + self.m * px) / total, (self.M * y[IZ] + self.m * pz) / total
+
+    def eccentric_force(self, t, y, dydt):
+        """The eccentric mass's force on the carrier: eq. 8's F_m under "centrifugal"; under
+        "coupled" the bearing's reaction at the motor axis, F_e = m (g - p_e ddot), with
+        p_e ddot = G ddot + theta ddot b_perp - theta dot^2 b + r_e psi ddot n - r_e psi dot^2 u
+        from the right-hand side dydt. At constant psi dot on a carrier at rest (g = 0) it is
+        eq. 8's m r_e omega^2 u."""
+        if not self.coupled:
+            Fm = self.m * self.re * y[IW] * y[IW]
+            return Fm * math.cos(y[IOM] + y[ITH]), Fm * math.sin(y[IOM] + y[ITH])
+        thd, psid = y[IW_BODY], y[IW_BODY] + y[IW]
+        (bx, bz), (ux, uz), _, _ = self.eccentric_kinematics(y)
+        gx, gz = self.gravity_vector()
+        Xdd, Zdd, thdd = dydt[IVX], dydt[IVZ], dydt[IW_BODY]
+        psidd = dydt[IW] + thdd
+        ax = Xdd - thdd * bz - thd * thd * bx - self.re * psidd * uz - self.re * psid * psid * ux
+        az = Zdd + thdd * bx - thd * thd * bz + self.re * psidd * ux - self.re * psid * psid * uz
+        return self.m * (gx - ax), self.m * (gz - az)
+
+    def evaluate_coupled(self, t, y, modes):
+        """The right-hand side under the coupled drive (same layout and return as evaluate).
+
+        The symmetric mass matrix of the kinetic energy
+        T = 1/2 M |G dot|^2 + 1/2 J theta dot^2 + 1/2 J_r psi dot^2 + 1/2 m |p_e dot|^2,
+        solved each evaluation:
+
+            [(M+m) I2    m b_perp       m r_e n    ] [G dd ]   [F + (M+m) g + m thd^2 b + m r_e psid^2 u ]
+            [m b_perp^T  J + m |b|^2    m r_e b.u  ] [th dd] = [torque - tau + m r_e psid^2 b x u + m b x g]
+            [m r_e n^T   m r_e b.u      J_M        ] [ps dd]   [tau + m r_e thd^2 u x b + m r_e u x g   ]
+
+        F and torque: the cilia's eqs. 1-3 terms; tau = K_tau I - nu_M omega the motor's net
+        torque on the rotor (-tau on the carrier). The stick group's friction f_j = rho F_jz
+        enters as the generalised force rho W c, c = (1, 0, -b_w, 0), and rho is fixed by the
+        same zero load-weighted slip acceleration, c . q ddot = theta dot^2 a_w, now through the
+        mass matrix: rho W (c . A^-1 c) = theta dot^2 a_w - c . A^-1 f (with A diagonal this is
+        evaluate's formula).
+        """  # noqa: E501
+        vx, vz, thd = y[IVX], y[IVZ], y[IW_BODY]
+        w = y[IW]
+        psid = thd + w
+        M, J, m, re = self.M, self.J, self.m, self.re
+
+        V = self.voltage(t)
+        if self.L > 0.0:
+            I = y[II]
+            I_dot = (V - self.R * I - self.KE * w) / self.L  # eq. 10
+        else:
+            I = (V - self.KE * w) / self.R  # eq. 11's current (L_M = 0)
+            I_dot = 0.0
+        tau = self.Kt * I - self.nu * w
+
+        dissipated = self.R * I * I + self.nu * w * w
+        Fx, Fz, torque, dissipated, W, Wa, Wb = self.cilia_terms(
+            y, modes, 0.0, 0.0, 0.0, dissipated
+        )
+
+        (bx, bz), (ux, uz), _, _ = self.eccentric_kinematics(y)
+        gx, gz = self.gravity_vector()
+        b_dot_u = bx * ux + bz * uz
+        b_cross_u = bx * uz - bz * ux  # = -(u x b)
+        mass = np.array(
+            [
+                [M + m, 0.0, -m * bz, -m * re * uz],
+                [0.0, M + m, m * bx, m * re * ux],
+                [-m * bz, m * bx, J + m * (bx * bx + bz * bz), m * re * b_dot_u],
+                [-m * re * uz, m * re * ux, m * re * b_dot_u, self.JM],
+            ]
+        )
+        force = np.array(
+            [
+                Fx + (M + m) * gx + m * thd * thd * bx + m * re * psid * psid * ux,
+                Fz + (M + m) * gz + m * thd * thd * bz + m * re * psid * psid * uz,
+                torque - tau + m * re * psid * psid * b_cross_u + m * (bx * gz - bz * gx),
+                tau - m * re * thd * thd * b_cross_u + m * re * (ux * gz - uz * gx),
+            ]
+        )
+        acc = np.linalg.solve(mass, force)
+        rho = 0.0
+        if W != 0.0:
+            a_w, b_w = Wa / W, Wb / W
+            c = np.array([1.0, 0.0, -b_w, 0.0])
+            response = np.linalg.solve(mass, c)
+            rho = (thd * thd * a_w - c @ acc) / (W * (c @ response))
+            acc = acc + rho * W * response
+        Xdd, Zdd, thdd, psidd = (float(v) for v in acc)
+        dydt = [vx, vz, thd, Xdd, Zdd, thdd, w, psidd - thdd, I_dot, V * I, dissipated]
+        return dydt, rho
+
+    def stored_energy(self, t, y):
+        """Under the coupled drive, the system's stored energy: kinetic energy of the carrier,
+        the rotor (1/2 J_r psi dot^2) and the eccentric mass (1/2 m |p_e dot|^2), 1/2 L_M I^2,
+        gravity of M and m (surface frame), and the cilia's elastic energy
+        1/2 k_h (h - h*)^2 + 1/2 k_phi (phi - phi*)^2 with the printed law's h*, phi* where
+        p_iz <= 0 (0 in the air)."""
+        _, _, (px, pz), (pvx, pvz) = self.eccentric_kinematics(y)
+        psid = y[IW_BODY] + y[IW]
+        gx, gz = self.gravity_vector()
+        E = (
+            0.5 * self.M * (y[IVX] ** 2 + y[IVZ] ** 2)
+            + 0.5 * self.J * y[IW_BODY] ** 2
+            + 0.5 * self.Jr * psid**2
+            + 0.5 * self.m * (pvx**2 + pvz**2)
+            - self.M * (gx * y[IX] + gz * y[IZ])
+            - self.m * (gx * px + gz * pz)
+        )
+        if self.L > 0.0:
+            E += 0.5 * self.L * y[II] ** 2
+        th = y[ITH]
+        for i in range(self.n):
+            _, _, pzi, _, _ = self.tip(i, y[IX], y[IZ], th, 0.0, 0.0, 0.0)
+            if pzi > 0.0:
+                continue
+            s, c = math.sin(th + self.phi[i]), math.cos(th + self.phi[i])
+            h_s = self.h[i] + pzi * s
+            phi_s = self.phi[i] + pzi * c / self.h[i]
+            E += 0.5 * self.kh[i] * (self.h[i] - h_s) ** 2
+            E += 0.5 * self.kphi[i] * (self.phi[i] - phi_s) ** 2
+        return E
 
     def cilia_terms(self, y, modes, Ax, Az, Ath, dissipated):
         """Eqs. 1-3's cilia terms added to Ax, Az, Ath and the dissipated power, cilium by
@@ -397,6 +591,8 @@ def equilibrium_height(params):
     b_min = min(robot.tip(i, 0.0, 0.0, th, 0.0, 0.0, 0.0)[1] for i in range(robot.n))
     z_touch = -b_min
     weight = robot.M * robot.g * math.cos(robot.slope)
+    if robot.coupled:
+        weight = (robot.M + robot.m) * robot.g * math.cos(robot.slope)  # the whole robot
     if weight <= 0.0:
         return z_touch
 
@@ -638,7 +834,7 @@ class _Simulation:
 
     # -- the run ------------------------------------------------------------------------------
 
-    def initial_state(self):
+    def initial_state(self, initial_rates=None):
         robot = self.robot
         body = robot.params["body"]
         z0 = body["z0_m"]
@@ -651,6 +847,8 @@ class _Simulation:
         y[IZ] = float(z0)
         y[ITH] = float(body["theta0_rad"])
         y[IOM] = robot.Omega0
+        for name, value in (initial_rates or {}).items():
+            y[_RATE_SLOTS[name]] = float(value)
         y[II] = 0.0 if robot.L > 0 else robot.current(0.0, y)
         return y
 
@@ -672,9 +870,13 @@ class _Simulation:
             contacts,
             y[IED],
             y[IEX],
+            *robot.centre_of_mass(y),
+            *robot.eccentric_force(
+                t, y, robot.evaluate(t, y, self.modes)[0] if robot.coupled else None
+            ),
         )
 
-    def run(self, duration_s, rate_hz):
+    def run(self, duration_s, rate_hz, initial_rates=None):
         robot = self.robot
         T = float(duration_s)
         n_samples = math.floor(T * rate_hz * (1.0 + 1e-12)) + 1
@@ -684,8 +886,9 @@ class _Simulation:
 
         breakpoints = sorted(float(t) for t in robot.duty_t if 0.0 < t < T)
 
-        y = self.initial_state()
+        y = self.initial_state(initial_rates)
         t = 0.0
+        self.stored_start = robot.stored_energy(t, y) if robot.coupled else None
         self.decide(t, y, redecide=set(range(robot.n)), slip_crossed=set())
         h_next = self.first_step if self.first_step > 0 else None
         rows.append(self.record(t, y))
@@ -791,6 +994,18 @@ class _Simulation:
         while next_sample < n_samples:
             rows.append(self.record(sample_t[next_sample], y))
             next_sample += 1
+        if robot.coupled:
+            # docs/model.md, "The audit becomes the system's": energy enters as electrical
+            # work and leaves through copper, viscous, damper and friction losses. For the
+            # printed law the residual is also what its F_ix creates (0 in free flight).
+            stored_end = robot.stored_energy(t, y)
+            self.energy = {
+                "energy_drawn_j": float(y[IED]),
+                "energy_dissipated_j": float(y[IEX]),
+                "stored_energy_start_j": self.stored_start,
+                "stored_energy_end_j": stored_end,
+                "energy_created_j": stored_end - self.stored_start - y[IED] + y[IEX],
+            }
         return rows
 
 
@@ -803,6 +1018,7 @@ def simulate_reference(
     method="DOP853",
     info=None,
     robot_class=None,
+    initial_rates=None,
 ):
     """Run the model for duration_s and sample it at t = k / rate_hz from the dense output.
 
@@ -812,10 +1028,19 @@ def simulate_reference(
     Returns a dict of NumPy arrays keyed by COLUMNS. If `info` is a dict it receives
     rhs_evaluations, steps, events, event_times_s (the restart times at mode changes),
     final_modes and mode_log (time and cilium modes after every decision, t = 0 included).
+
+    The drive is params["motor"]["eccentric"]: "centrifugal" (eqs. 8 and 11 as printed; also
+    when the key is missing) or "coupled" (the three-body drive). Under "coupled" `info` also
+    receives energy: energy_drawn_j, energy_dissipated_j (copper, viscous, dampers, friction),
+    stored_energy_start_j, stored_energy_end_j and energy_created_j, the system's residual
+    stored_end - stored_start - drawn + dissipated (see _Robot.stored_energy).
+
+    `initial_rates` (a dict, optional) starts the run with some of the rates vx_m_s, vz_m_s,
+    theta_dot_rad_s, motor_speed_rad_s (Omega dot) instead of zero.
     """
     robot = (robot_class or _Robot)(params)
     sim = _Simulation(robot, rtol, atol, method)
-    rows = sim.run(duration_s, rate_hz)
+    rows = sim.run(duration_s, rate_hz, initial_rates)
     data = np.array(rows, dtype=float).reshape(-1, len(COLUMNS))
     out = {name: data[:, j].copy() for j, name in enumerate(COLUMNS)}
     out["contacts"] = out["contacts"].astype(np.int32)
@@ -826,4 +1051,6 @@ def simulate_reference(
         info["event_times_s"] = np.array(sim.event_times)
         info["final_modes"] = [MODE_NAMES[m] for m in sim.modes]
         info["mode_log"] = [(t, [MODE_NAMES[m] for m in modes]) for t, modes in sim.mode_log]
+        if robot.coupled:
+            info["energy"] = dict(sim.energy)
     return out
