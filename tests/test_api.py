@@ -37,8 +37,11 @@ def test_result_columns_and_samples(run):
     assert list(run.columns[: len(STATE_COLUMNS)]) == STATE_COLUMNS
     assert len(run) == 101  # t = 0, 5 ms, ..., 0.5 s
     np.testing.assert_allclose(run["t_s"], np.arange(101) / 200.0, rtol=0, atol=1e-15)
-    # The anchored rest: 0.8146 mm forward of X_G0 = 0.05 m (docs/model.md).
-    assert abs(run["x_m"][0] - 0.05081459791941925) < 1e-15
+    # The anchored rest: 0.8154 mm forward of X_G0 = 0.05 m, the cilia carrying the eccentric
+    # mass too (docs/model.md; 0.8146 mm for the body alone under eqs. 8 and 11).
+    assert abs(run["x_m"][0] - 0.05081539023445409) < 1e-15
+    body_alone = ciliahop.simulate(0.01, overrides={"motor.eccentric": "centrifugal"})
+    assert abs(body_alone["x_m"][0] - 0.05081459791941925) < 1e-15
     assert run.contact_law == "anchored"
     assert run.start["modes"] == ["stick"] * 7 + ["slip_forward"]
     assert run.status == "ok" and run.ok and run.error is None
@@ -115,9 +118,9 @@ def test_record_forces_adds_per_cilium_columns():
     result = ciliahop.simulate(0.05, record_forces=True)
     for i in range(8):
         assert f"normal_force_n_{i}" in result and f"tangential_force_n_{i}" in result
-    # at the equilibrium height the cilia carry the weight M g
+    # at the equilibrium height the cilia carry the weight (M + m) g, the eccentric mass's too
     total = sum(result[f"normal_force_n_{i}"][0] for i in range(8))
-    assert total == pytest.approx(1.4 * 5.0e-4, rel=1e-6)
+    assert total == pytest.approx((1.4 + 0.0012) * 5.0e-4, rel=1e-9)
 
 
 def test_a_numerical_failure_raises_with_the_partial_result():

@@ -45,7 +45,7 @@ def test_bench_core_reports_both_laws_the_batch_and_memory() -> None:
         assert rhs >= 11 * steps > 0
         assert abs(_number(r"energy created (\S+) J", line)) < 1e-9
     assert 0.5 < _number(r"speed-up (\S+)", out) < 2.5
-    assert _number(r"\((\d+) rows x 24 columns\)", out) == 501
+    assert _number(r"\((\d+) rows x 26 columns\)", out) == 501
     assert _number(r"peak resident memory (\d+) MiB in memory", out) > 0
 
 

@@ -41,6 +41,8 @@ DOCUMENTED_COLUMNS = [
     "voltage_v",
     "contacts",
     "clearance_m",
+    "com_x_m",
+    "com_z_m",
     "mechanical_energy_j",
     "energy_created_j",
 ]

@@ -52,6 +52,7 @@ TABLE_1 = {
     "motor.duty": 1.0,
     "motor.reaction_torque": "physical",
     "motor.gravity_load_torque": False,
+    "motor.eccentric": "coupled",
     "contact.law": "anchored",
     "contact.tip_friction": "isotropic",
     "contact.friction_law": "coulomb",
@@ -142,7 +143,12 @@ def test_model_defaults_equal_the_table1_preset():
 
 def test_paper_presets_differ_from_table1_in_the_law_tolerances_and_start():
     paper = load_params("paper")
-    printed = {"contact.law": "printed", "solver.rtol": 1e-8, "solver.atol": 1e-11}
+    printed = {
+        "contact.law": "printed",
+        "solver.rtol": 1e-8,
+        "solver.atol": 1e-11,
+        "motor.eccentric": "centrifugal",
+    }
     assert paper == load_params(overrides=printed)
     literal = load_params("paper-literal")
     assert literal.body.z0_m == 0.0345
@@ -348,7 +354,11 @@ BAD = [
     ({"environment.gravity_m_s2": -9.81}, "environment.gravity_m_s2", "-9.81", "≥ 0 (m/s²)"),
     ({"contact.smooth_velocity_m_s": 0}, "contact.smooth_velocity_m_s", "0", "> 0 (m/s)"),
     (
-        {"motor.reaction_torque": "paper", "motor.shaft_offset_m": 0.0},
+        {
+            "motor.reaction_torque": "paper",
+            "motor.shaft_offset_m": 0.0,
+            "motor.eccentric": "centrifugal",
+        },
         "motor.shaft_offset_m",
         "0",
         '"paper"',
@@ -545,6 +555,7 @@ VARIANTS = [
         "motor.supply_voltage_v": -2.7,
         "motor.reaction_torque": "paper",
         "motor.gravity_load_torque": True,
+        "motor.eccentric": "centrifugal",
         "contact.law": "printed",
         "contact.friction_law": "smooth",
         "contact.unilateral": False,

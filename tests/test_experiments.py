@@ -80,8 +80,10 @@ def test_sensor_frequency_equals_the_steady_motor_speed(volts):
     assert np.all(error < sweep.resolution_hz)
     # the interpolation does far better than a bin: measured at most 2.6e-3 Hz
     assert np.all(error < 0.01 * sweep.resolution_hz), error
-    # the motor itself is at ω = V_M / K_E to 1e-6 after ten time constants
-    assert np.allclose(sweep.motor_frequency_hz, expected_hz, rtol=1e-5, atol=0)
+    # the motor itself is near ω = V_M / K_E after ten time constants, and below it: the coupled
+    # drive loads it with the robot's motion (measured 1.2e-5 below at 2 V and 20 % duty)
+    assert np.allclose(sweep.motor_frequency_hz, expected_hz, rtol=1e-4, atol=0)
+    assert np.all(sweep.motor_frequency_hz < expected_hz)
     assert sweep.fit.slope_hz == pytest.approx(volts / (2 * math.pi * K_E), rel=1e-4)
     assert abs(sweep.fit.intercept_hz) < 0.01
 

@@ -127,7 +127,9 @@ fn the_coupled_drive_on_the_ground_is_mirror_symmetric_and_its_audit_closes() {
     assert!(a.stats.events > 1000);
     let worst = col(&a, "x_m").iter().zip(col(&b, "x_m")).map(|(u, v)| (u + v).abs()).fold(0.0, f64::max);
     assert!(worst < 1e-9, "x mismatch {worst:e}");
-    let audit = a.summary.audit;
-    let throughput = audit.energy_drawn_j;
-    assert!(audit.energy_created_j.abs() <= 1e-6 * throughput, "{audit:?}");
+    // Over 10 s at the default tolerances the system's audit closes to 1e-6 of the energy drawn.
+    let long = run(&p, 10.0, 100.0);
+    let audit = long.summary.audit;
+    assert!(audit.system && audit.energy_drawn_j > 0.01, "{audit:?}");
+    assert!(audit.energy_created_j.abs() <= 1e-6 * audit.energy_drawn_j, "{audit:?}");
 }

@@ -189,7 +189,7 @@ impl Statics<'_> {
 
     /// The equations of the quasi-static rest: the body's balance at load λ·G, and each sliding
     /// tip on its cone edge. Unknowns u = [X, Z, θ, ξ of each sliding tip].
-    fn residual(&self, u: &[f64], xi_fixed: &[f64], rest: &[Rest], load: [f64; 2]) -> Vec<f64> {
+    fn residual(&self, u: &[f64], xi_fixed: &[f64], rest: &[Rest], load: Load) -> Vec<f64> {
         let mut xi = xi_fixed.to_vec();
         let mut k = 3;
         for (i, r) in rest.iter().enumerate() {
@@ -199,11 +199,20 @@ impl Statics<'_> {
             }
         }
         let (pose, forces) = self.forces(u[0], u[1], u[2], &xi, rest);
-        let mut out = vec![load[0], load[1], 0.0];
+        let mut out = vec![load.force_n[0], load.force_n[1], 0.0];
         for (i, f) in forces.iter().enumerate() {
             out[0] += f[0];
             out[1] += f[1];
             out[2] += (xi[i] - pose.x_m) * f[1] - (self.surface.height_m(xi[i]) - pose.z_m) * f[0];
+        }
+        if load.eccentric_weight_n != [0.0, 0.0] {
+            // The coupled drive's eccentric mass at b + r_e u(θ + Ω0), its weight's torque.
+            let m = &self.params.motor;
+            let (st, ct) = u[2].sin_cos();
+            let b = crate::model::drive::axis_arm_m(m, st, ct);
+            let (sp, cp) = (u[2] + m.initial_angle_rad).sin_cos();
+            let arm = [b[0] + m.eccentric_radius_m * cp, b[1] + m.eccentric_radius_m * sp];
+            out[2] += arm[0] * load.eccentric_weight_n[1] - arm[1] * load.eccentric_weight_n[0];
         }
         for (i, r) in rest.iter().enumerate() {
             match r {
@@ -217,7 +226,7 @@ impl Statics<'_> {
 
     /// Newton's method with a central-difference Jacobian, iterated until the residual stops
     /// falling (round-off); returns the best iterate and its largest residual.
-    fn solve(&self, u0: &[f64], xi: &[f64], rest: &[Rest], load: [f64; 2]) -> Option<(Vec<f64>, f64)> {
+    fn solve(&self, u0: &[f64], xi: &[f64], rest: &[Rest], load: Load) -> Option<(Vec<f64>, f64)> {
         let mut u = u0.to_vec();
         let m = u.len();
         let (mut best_u, mut best) = (u.clone(), f64::INFINITY);
@@ -293,13 +302,21 @@ fn refuse(message: String) -> InvalidParameter {
     InvalidParameter { field: "body.z0_m".into(), message }
 }
 
+/// The load a ramp step puts on the cilia: the weight at G, and the coupled drive's eccentric
+/// mass's weight (part of the first) whose torque depends on the pitch.
+#[derive(Clone, Copy, Debug)]
+struct Load {
+    force_n: [f64; 2],
+    eccentric_weight_n: [f64; 2],
+}
+
 /// One load step of the ramp: finds the consistent set from the previous one.
 struct Ramp<'a> {
     params: &'a Params,
     statics: &'a Statics<'a>,
     /// Anchors at the previous load step: a sliding tip's increment must have its slip's sign.
     previous: &'a [f64],
-    load: [f64; 2],
+    load: Load,
     /// Violations below this (N) are round-off.
     threshold: f64,
 }
@@ -490,12 +507,13 @@ pub fn anchored_equilibrium(params: &Params) -> Result<StartReport, InvalidParam
         .unzip();
     let statics = Statics { params, surface: surface.clone(), mu_forward, mu_backward };
     let gravity = gravity_in_surface_frame(params);
-    // The coupled drive's eccentric mass is carried too, its weight taken at G (exact when it
-    // hangs below an axis on the vertical through G).
-    let mass_kg = match params.motor.eccentric {
-        crate::params::Eccentric::Coupled => b.mass_kg + params.motor.eccentric_mass_kg,
-        crate::params::Eccentric::Centrifugal => b.mass_kg,
+    // The coupled drive's eccentric mass is carried too, its weight at the mass (the rotor held
+    // at Ω0).
+    let eccentric_kg = match params.motor.eccentric {
+        crate::params::Eccentric::Coupled => params.motor.eccentric_mass_kg,
+        crate::params::Eccentric::Centrifugal => 0.0,
     };
+    let mass_kg = b.mass_kg + eccentric_kg;
     let weight = [mass_kg * gravity[0], mass_kg * gravity[1]];
     let mut xi: Vec<f64> = tips.iter().map(|t| t[0]).collect();
     let mut rest = vec![Rest::Stuck; n];
@@ -504,8 +522,11 @@ pub fn anchored_equilibrium(params: &Params) -> Result<StartReport, InvalidParam
     let mut residual = 0.0;
     for step in 1..=RAMP_STEPS {
         let lambda = step as f64 / RAMP_STEPS as f64;
-        let load = [lambda * weight[0], lambda * weight[1]];
-        let scale = (load[0].abs() + load[1].abs()).max(1e-300);
+        let load = Load {
+            force_n: [lambda * weight[0], lambda * weight[1]],
+            eccentric_weight_n: [lambda * eccentric_kg * gravity[0], lambda * eccentric_kg * gravity[1]],
+        };
+        let scale = (load.force_n[0].abs() + load.force_n[1].abs()).max(1e-300);
         let previous = xi.clone();
         // Round-off of a force is about k_h·1e-18 m per cilium (h − h* cancels): 1e-13 N.
         let ramp = Ramp { params, statics: &statics, previous: &previous, load, threshold: 1e-13 + 1e-9 * scale };
