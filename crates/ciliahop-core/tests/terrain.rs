@@ -6,7 +6,7 @@
 use std::sync::Arc;
 
 use ciliahop_core::contact::anchored::{anchor_index, AnchoredLaw, TipMode, EPS_M, SLOTS};
-use ciliahop_core::contact::terrain::{FrictionPatch, Rock, Terrain, TerrainSpec};
+use ciliahop_core::contact::terrain::{FrictionPatch, Piece, Rock, Shape, Terrain, TerrainSpec};
 use ciliahop_core::contact::Surface;
 use ciliahop_core::model::{idx, BodyLoad, Model};
 use ciliahop_core::params::Params;
@@ -240,4 +240,56 @@ fn a_tip_stuck_in_a_steps_foot_slides_back_up_the_riser_judged_on_the_riser() {
     assert_eq!(law.modes[0], TipMode::SlipBackward);
     assert_eq!(law.pieces[0], [riser, riser]);
     assert_eq!(law.jams, 0);
+}
+
+/// A small generator of uniform numbers in [0, 1) (SplitMix64), so that the cases are fixed.
+struct Uniform(u64);
+
+impl Uniform {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Random terrains of overlapping rocks on a rough polyline with patches: the envelope
+/// construction (`Terrain::new`) gives exactly the pieces of the exhaustive one.
+#[test]
+fn the_fast_construction_gives_the_pieces_of_the_exhaustive_one() {
+    let mut u = Uniform(23);
+    let (mut total_pieces, mut total_arcs) = (0, 0);
+    for case in 0..60 {
+        let points = if case % 3 == 0 {
+            vec![]
+        } else {
+            (0..40).map(|k| [0.01 * k as f64 + 0.004 * u.next(), 0.003 * (u.next() - 0.5)]).collect()
+        };
+        let rocks = (0..5 + case * 8)
+            .map(|_| {
+                let radius_m = 0.002 + 0.03 * u.next().powi(3);
+                Rock { x_m: 0.4 * u.next(), radius_m, height_m: radius_m * (0.05 + 0.9 * u.next()) }
+            })
+            .collect();
+        let friction_patches = vec![
+            FrictionPatch { x_from_m: 0.05, x_to_m: 0.1 + 0.05 * u.next(), mu0: 0.4 },
+            FrictionPatch { x_from_m: 0.2, x_to_m: 0.3, mu0: 0.1 },
+        ];
+        let spec = TerrainSpec { points_m: points, rocks, friction_patches };
+        let fast = Terrain::new(&spec).unwrap();
+        let reference = Terrain::new_exhaustive(&spec).unwrap();
+        let (a, b) = (fast.pieces(), reference.pieces());
+        // Equal as written (Debug prints every float exactly; μ0 NaN outside patches equals itself).
+        let same = |p: &Piece, q: &Piece| format!("{p:?}") == format!("{q:?}");
+        let first = a.iter().zip(b).position(|(p, q)| !same(p, q)).unwrap_or(a.len().min(b.len()));
+        assert_eq!(a.len(), b.len(), "case {case}: piece {first}: {:?} vs {:?}", a.get(first), b.get(first));
+        assert!(first == a.len(), "case {case}: piece {first}: {:?} vs {:?}", a[first], b[first]);
+        assert_eq!(fast.peaks(), reference.peaks(), "case {case}");
+        total_pieces += a.len();
+        total_arcs += a.iter().filter(|p| matches!(p.shape, Shape::Arc { .. })).count();
+    }
+    // The cases are not trivial: nearly two thousand pieces, most of them arcs.
+    assert!(total_pieces > 1500 && 2 * total_arcs > total_pieces, "{total_pieces} pieces, {total_arcs} arcs");
 }

@@ -198,13 +198,114 @@ enum Element {
 /// Heights closer than this are one (m): collinear polyline segments merge into one piece.
 const SAME_M: f64 = 1e-12;
 
+/// How the candidate boundaries between caps are found and the cap on top between two of them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Method {
+    /// The upper envelope of the caps by divide and conquer: O(n log n) in the caps.
+    Envelope,
+    /// Every crossing of two overlapping caps, each interval decided by a scan over the caps:
+    /// quadratic or worse, the reference the envelope is tested against.
+    Exhaustive,
+}
+
+/// A cap as its circle: (x of the centre, z of the centre, radius).
+type Cap = (f64, f64, f64);
+
+/// The height of a cap at x; −∞ outside its open interval (cx − r, cx + r).
+#[inline]
+fn cap_height(cap: Cap, x: f64) -> f64 {
+    let (cx, cz, r) = cap;
+    if cx - r < x && (x - cx).abs() < r {
+        cz + (r * r - (x - cx) * (x - cx)).sqrt()
+    } else {
+        f64::NEG_INFINITY
+    }
+}
+
+/// Part of the upper envelope of some caps: over [x_from, x_to), the cap on top (None: no cap).
+type EnvelopePiece = (f64, f64, Option<usize>);
+
+/// The upper envelope of the caps `order` (sorted by left end; `rank[j]` is cap j's place in
+/// it): the envelopes of both halves, merged. Two circles cross at most twice, so an envelope has
+/// O(n) pieces and the whole is O(n log n). A tie goes to the cap earlier in `order`.
+fn cap_envelope(caps: &[Cap], order: &[usize], rank: &[usize]) -> Vec<EnvelopePiece> {
+    match order {
+        [] => vec![(f64::NEG_INFINITY, f64::INFINITY, None)],
+        [j] => {
+            let (cx, _, r) = caps[*j];
+            vec![(f64::NEG_INFINITY, cx - r, None), (cx - r, cx + r, Some(*j)), (cx + r, f64::INFINITY, None)]
+        }
+        _ => {
+            let (left, right) = order.split_at(order.len() / 2);
+            merge_envelopes(&cap_envelope(caps, left, rank), &cap_envelope(caps, right, rank), caps, rank)
+        }
+    }
+}
+
+fn merge_envelopes(a: &[EnvelopePiece], b: &[EnvelopePiece], caps: &[Cap], rank: &[usize]) -> Vec<EnvelopePiece> {
+    let mut out: Vec<EnvelopePiece> = Vec::with_capacity(a.len() + b.len());
+    let mut push = |lo: f64, hi: f64, top: Option<usize>| {
+        if lo >= hi {
+            return;
+        }
+        match out.last_mut() {
+            Some(last) if last.2 == top => last.1 = hi,
+            _ => out.push((lo, hi, top)),
+        }
+    };
+    let (mut i, mut k, mut lo) = (0, 0, f64::NEG_INFINITY);
+    while i < a.len() && k < b.len() {
+        let hi = a[i].1.min(b[k].1);
+        match (a[i].2, b[k].2) {
+            (Some(p), Some(q)) => {
+                // The crossing as the exhaustive method computes it: the earlier cap first.
+                let (p, q) = if rank[p] < rank[q] { (p, q) } else { (q, p) };
+                let mut from = lo;
+                let crossings = circle_circle(caps[p], caps[q]);
+                let mut inside: Vec<f64> = crossings.into_iter().filter(|&x| x > lo && x < hi).collect();
+                inside.sort_by(f64::total_cmp);
+                for to in inside.into_iter().chain([hi]) {
+                    let mid = 0.5 * (from + to);
+                    let top = if cap_height(caps[q], mid) > cap_height(caps[p], mid) { q } else { p };
+                    push(from, to, Some(top));
+                    from = to;
+                }
+            }
+            (p, None) => push(lo, hi, p),
+            (None, q) => push(lo, hi, q),
+        }
+        if a[i].1 == hi {
+            i += 1;
+        }
+        if b[k].1 == hi {
+            k += 1;
+        }
+        lo = hi;
+    }
+    out
+}
+
 impl Terrain {
+    /// The terrain of a spec, in O(n log n) of its points and rocks (and the ground segments under
+    /// each rock).
     pub fn new(spec: &TerrainSpec) -> Result<Terrain, String> {
+        Self::build(spec, Method::Envelope)
+    }
+
+    /// The same terrain found the straightforward way: every crossing of two overlapping rocks a
+    /// candidate boundary, each interval decided by a scan over every rock (quadratic in the
+    /// rocks, cubic in a dense field). For tests of `new`, which must give the same pieces.
+    #[doc(hidden)]
+    pub fn new_exhaustive(spec: &TerrainSpec) -> Result<Terrain, String> {
+        Self::build(spec, Method::Exhaustive)
+    }
+
+    fn build(spec: &TerrainSpec, method: Method) -> Result<Terrain, String> {
         validate(spec)?;
         let ground = ground_lines(&spec.points_m);
         let ground_starts: Vec<f64> = ground.iter().skip(1).map(|g| g.0).collect();
         let ground_at = |x: f64| ground[ground_starts.partition_point(|&s| s <= x)].2;
-        let caps: Vec<(f64, f64, f64)> = spec
+        let caps: Vec<Cap> = spec
             .rocks
             .iter()
             .map(|r| (r.x_m, ground_at(r.x_m).height_m(r.x_m) + r.height_m - r.radius_m, r.radius_m))
@@ -227,14 +328,30 @@ impl Terrain {
         }
         let mut by_left: Vec<usize> = (0..caps.len()).collect();
         by_left.sort_by(|&a, &b| (caps[a].0 - caps[a].2).total_cmp(&(caps[b].0 - caps[b].2)));
-        for (i, &a) in by_left.iter().enumerate() {
-            for &b in &by_left[i + 1..] {
-                if caps[b].0 - caps[b].2 >= caps[a].0 + caps[a].2 {
-                    break;
+        let envelope = match method {
+            Method::Envelope => {
+                let mut rank = vec![0; caps.len()];
+                for (place, &j) in by_left.iter().enumerate() {
+                    rank[j] = place;
                 }
-                cuts.extend(circle_circle(caps[a], caps[b]));
+                // Only the crossings on the caps' own envelope can be boundaries of the whole.
+                let envelope = cap_envelope(&caps, &by_left, &rank);
+                cuts.extend(envelope.iter().skip(1).map(|piece| piece.0));
+                envelope
             }
-        }
+            Method::Exhaustive => {
+                for (i, &a) in by_left.iter().enumerate() {
+                    for &b in &by_left[i + 1..] {
+                        if caps[b].0 - caps[b].2 >= caps[a].0 + caps[a].2 {
+                            break;
+                        }
+                        cuts.extend(circle_circle(caps[a], caps[b]));
+                    }
+                }
+                vec![]
+            }
+        };
+        let envelope_starts: Vec<f64> = envelope.iter().skip(1).map(|piece| piece.0).collect();
         for p in &spec.friction_patches {
             cuts.extend([p.x_from_m, p.x_to_m]);
         }
@@ -254,14 +371,22 @@ impl Terrain {
         let element_at = |x: f64| {
             let k = ground_starts.partition_point(|&s| s <= x);
             let (mut best, mut z) = (Element::Ground(k), ground[k].2.height_m(x));
-            // Caps are few under any x; the sorted left ends bound the scan.
-            let n = by_left.partition_point(|&j| caps[j].0 - caps[j].2 < x);
-            for &j in &by_left[..n] {
-                let (cx, cz, r) = caps[j];
-                if (x - cx).abs() < r {
-                    let zj = cz + (r * r - (x - cx) * (x - cx)).sqrt();
-                    if zj > z {
-                        (best, z) = (Element::Cap(j), zj);
+            let mut consider = |j: usize| {
+                let zj = cap_height(caps[j], x);
+                if zj > z {
+                    (best, z) = (Element::Cap(j), zj);
+                }
+            };
+            match method {
+                Method::Envelope => {
+                    if let Some(j) = envelope[envelope_starts.partition_point(|&s| s <= x)].2 {
+                        consider(j);
+                    }
+                }
+                Method::Exhaustive => {
+                    let n = by_left.partition_point(|&j| caps[j].0 - caps[j].2 < x);
+                    for &j in &by_left[..n] {
+                        consider(j);
                     }
                 }
             }
@@ -569,7 +694,7 @@ fn circle_line(cx: f64, cz: f64, r: f64, line: &Shape) -> Vec<f64> {
 }
 
 /// x where two circles meet.
-fn circle_circle(a: (f64, f64, f64), b: (f64, f64, f64)) -> Vec<f64> {
+fn circle_circle(a: Cap, b: Cap) -> Vec<f64> {
     let (dx, dz) = (b.0 - a.0, b.1 - a.1);
     let d = dx.hypot(dz);
     if d == 0.0 || d > a.2 + b.2 || d < (a.2 - b.2).abs() {
