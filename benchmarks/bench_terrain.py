@@ -1,7 +1,9 @@
 """Speed of the default robot on 10 m of Ryugu-like terrain beside the same robot on flat
-ground, in one run (the terrain target: within 2x of flat).
+ground, in one run (the terrain target: within 2x of flat); with --construction, how the time
+and memory of building a terrain grow with its rocks and profile points.
 
     python benchmarks/bench_terrain.py [--duration 30] [--repeat 3] [--law anchored]
+    python benchmarks/bench_terrain.py --construction [--largest 1e6]
 
 The terrain: a self-affine roughness (RMS 0.5 mm, Hurst 0.8, wavelengths 2 mm to 0.5 m) and a
 power-law rock field (alpha = 2.65, Ryugu's; 20 rocks per metre of 5 mm to 40 mm) from
@@ -17,11 +19,17 @@ simulated second, the distance walked, and the ratio terrain / flat of the integ
 from __future__ import annotations
 
 import argparse
+import math
+import multiprocessing
+import resource
+import tempfile
 import time
+from pathlib import Path
 
 import ciliahop
 import numpy as np
 from ciliahop import _core
+from ciliahop.ranges import MAX_ENTRIES
 from ciliahop.terrain import compose
 
 X0_M = 5.0
@@ -72,12 +80,84 @@ def measure(overrides: dict, duration_s: float, repeat: int) -> dict:
     }
 
 
+CONSTRUCTION_DOC = """Building terrains of n rocks or profile points, each in a fresh process:
+  rock field   n rocks sampled on 10 m of track (per_metre = n / 10; 1e6 is the documented
+               top, 1e5 per metre), diameters 5-50 mm, alpha 2.65;
+  rocks        n explicit rocks (rows [x_m, radius_m, height_m]) along n mm of track;
+  points_file  a CSV of n x, z lines (a sine 0.1 mm high every 10 µm).
+The time is `load_params`: reading and checking the config, composing the terrain, the core's
+pieces, its checks and the start on it; the memory is the process's peak resident size above
+its size once ciliahop is imported. The growth is log10 of the time's ratio to the last size
+(1.0 is linear; the construction before the envelope grew with 3.0)."""
+
+
+def _build_once(kind: str, n: int, folder: str) -> tuple[float, float, int]:
+    """In a fresh process: (seconds, MiB above the start, pieces) of building one terrain."""
+    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    overrides: dict = {}
+    if kind == "rock field":
+        overrides = {
+            "terrain.rock_field.per_metre": n / 10.0,
+            "terrain.x_max_m": 10.15,
+            "terrain.rock_field.seed": 1,
+        }
+    elif kind == "rocks":
+        rng = np.random.default_rng(1)
+        x = np.sort(rng.uniform(0.15, 0.15 + 1e-3 * n, n))
+        radius = rng.uniform(0.002, 0.01, n)
+        overrides = {"terrain.rocks": np.column_stack([x, radius, radius / 3]).tolist()}
+    else:
+        path = Path(folder) / f"profile-{n}.csv"
+        if not path.exists():
+            x = 0.2 + 1e-5 * np.arange(n)
+            with path.open("w") as f:
+                f.write("x_m,z_m\n")
+                np.savetxt(f, np.column_stack([x, 1e-4 * np.sin(300 * x)]), "%.17g", ",")
+        overrides = {"terrain.points_file": str(path)}
+    start = time.perf_counter()
+    params = ciliahop.load_params(overrides=overrides)
+    seconds = time.perf_counter() - start
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    pieces = len(_core.terrain_profile(params.to_core_dict(), [0.0])["boundaries_m"]) + 1
+    return seconds, (peak - base) / 1024.0, pieces
+
+
+def construction(largest: float) -> None:
+    print(CONSTRUCTION_DOC)
+    sizes = [10**k for k in range(2, int(math.log10(largest)) + 1)]
+    context = multiprocessing.get_context("spawn")
+    with tempfile.TemporaryDirectory() as folder:
+        for kind in ("rock field", "rocks", "points_file"):
+            print(
+                f"\n{kind:12} {'n':>9} {'seconds':>9} {'growth':>7} {'MiB':>8} {'B/n':>6} "
+                f"{'pieces':>9}"
+            )
+            last = None
+            for n in sizes:
+                if kind == "rocks" and n > MAX_ENTRIES["terrain.rocks"][0]:
+                    print(f"{'':12} {n:9.0e} refused: more than `terrain.rocks` takes")
+                    continue
+                with context.Pool(1) as pool:
+                    seconds, mib, pieces = pool.apply(_build_once, (kind, n, folder))
+                growth = f"{math.log10(seconds / last):7.2f}" if last else f"{'':7}"
+                last = seconds
+                per = mib * 2**20 / n
+                print(f"{'':12} {n:9.0e} {seconds:9.3f} {growth} {mib:8.1f} {per:6.0f} {pieces:9d}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=30.0)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--law", choices=["anchored", "printed"], default="anchored")
+    parser.add_argument(
+        "--construction", action="store_true", help="time and memory of building terrains"
+    )
+    parser.add_argument("--largest", type=float, default=1e6, help="with --construction")
     args = parser.parse_args()
+    if args.construction:
+        construction(args.largest)
+        return
     law = {"contact.law": args.law, "body.x0_m": X0_M}
     params = ciliahop.load_params(overrides={**RYUGU_LIKE, **law, "body.z0_m": 1.0})
     core = compose(params)

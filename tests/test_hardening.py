@@ -166,7 +166,8 @@ def test_every_numeric_key_has_a_documented_range():
 
 def test_the_range_table_tolerates_keys_it_does_not_know_and_lists_the_new_ones():
     assert RANGES["environment.drag_n_s_m"].high == 1e3
-    assert "contact.tip_friction" in RANGES
+    assert "contact.tip_friction" not in RANGES  # a choice of two names, not a magnitude
+    assert RANGES["terrain.rocks.radius_m"].high == 100.0
     params = load_params()
     unset = {
         "cilia.root_x_m",

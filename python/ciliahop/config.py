@@ -36,7 +36,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr,
 
 from . import _toml
 from .errors import ConfigError
-from .ranges import check_ranges, range_text
+from .ranges import MAX_ENTRIES, RANGES, check_ranges, range_text
 from .sites import SITES
 
 __all__ = [
@@ -63,8 +63,14 @@ PRESETS: tuple[str, ...] = ("table1", "paper", "paper-literal")
 DEFAULT_PRESET = "table1"
 
 
+_SHOWN_ITEMS = 2
+_SHOWN_CHARS = 60
+
+
 def format_value(value: Any) -> str:
-    """A value as it would be written in TOML, numbers short (for messages and tables)."""
+    """A value as it would be written in TOML, numbers short (for messages and tables); a list
+    longer than four entries is cut with a count ("[a, b, ... and 990 more]"), a long string
+    with an ellipsis, so that a message stays one short line."""
     if value is None:
         return "unset"
     if isinstance(value, bool):
@@ -80,9 +86,14 @@ def format_value(value: Any) -> str:
         text = repr(value)
         return text if len(text) <= 12 else f"{value:.10g}"
     if isinstance(value, str):
-        return json.dumps(value, ensure_ascii=False)
+        text = json.dumps(value, ensure_ascii=False)
+        return text if len(text) <= _SHOWN_CHARS else f'{text[: _SHOWN_CHARS - 5]}..."'
     if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(format_value(v) for v in value) + "]"
+        cut = len(value) > 2 * _SHOWN_ITEMS
+        shown = [format_value(v) for v in (value[:_SHOWN_ITEMS] if cut else value)]
+        if cut:
+            shown.append(f"... and {len(value) - _SHOWN_ITEMS:,} more")
+        return "[" + ", ".join(shown) + "]"
     if isinstance(value, Mapping):
         return "{" + ", ".join(f"{k} = {format_value(v)}" for k, v in value.items()) + "}"
     if isinstance(value, BaseModel):
@@ -111,6 +122,13 @@ class _Invalid(ValueError):
         self.index = index
         self.value = value
         self.suffix = suffix
+
+
+def _check_entries(key: str, value: Sequence[Any]) -> None:
+    """Refuse a list longer than the size bound of its key (`ciliahop.ranges.MAX_ENTRIES`)."""
+    most, what, why = MAX_ENTRIES[key]
+    if len(value) > most:
+        raise _Invalid(f"{len(value):,} {what}, more than the {most:,} it takes ({why})")
 
 
 def _is_number(value: Any) -> bool:
@@ -247,6 +265,7 @@ class _Duty:
             return d
         if not isinstance(value, (list, tuple)) or not value:
             raise _Invalid(self.requirement)
+        _check_entries("motor.duty", value)
         points: list[tuple[float, float]] = []
         for i, point in enumerate(value):
             if (
@@ -297,8 +316,8 @@ class _Points:
     """A list of [x, z] pairs of finite numbers (m): with `increasing`, x strictly increasing
     (a ground profile: no overhangs); otherwise at least `min_count` points (an outline)."""
 
-    def __init__(self, *, increasing: bool, min_count: int = 0) -> None:
-        self.increasing, self.min_count = increasing, min_count
+    def __init__(self, *, increasing: bool, key: str, min_count: int = 0) -> None:
+        self.increasing, self.min_count, self.key = increasing, min_count, key
         self.requirement = "must be a list of [x, z] pairs of finite numbers (m)"
 
     def __call__(self, value: Any) -> tuple[tuple[float, float], ...] | None:
@@ -308,6 +327,7 @@ class _Points:
             raise _Invalid(self.requirement)
         if len(value) < self.min_count:
             raise _Invalid(f"{self.requirement}, at least {self.min_count} of them")
+        _check_entries(self.key, value)
         points: list[tuple[float, float]] = []
         for i, point in enumerate(value):
             if (
@@ -336,14 +356,15 @@ class _Tables:
     """A list of tables of one kind (`[[terrain.rocks]]`, or `rocks = [{x_m = ...}, ...]`),
     each checked by `model`; a refusal names the entry and the key inside it."""
 
-    def __init__(self, model: type[BaseModel]) -> None:
-        self.model = model
+    def __init__(self, model: type[BaseModel], key: str) -> None:
+        self.model, self.key = model, key
         self.names = ", ".join(model.model_fields)
         self.requirement = f"must be a list of tables with keys {self.names}"
 
     def __call__(self, value: Any) -> tuple[BaseModel, ...]:
         if not isinstance(value, (list, tuple)):
             raise _Invalid(self.requirement)
+        _check_entries(self.key, value)
         tables = []
         for i, entry in enumerate(value):
             if isinstance(entry, self.model):
@@ -458,11 +479,12 @@ class BodySection(_Section):
     vz0_m_s: Finite = _field(0.0, "m/s", "Ż_G0")
     """Initial vertical velocity of the centre of mass (m/s), away from the ground positive."""
 
-    outline_m: Annotated[Points | None, _check(_Points(increasing=False, min_count=3))] = _field(
-        None, "m", ""
-    )
+    outline_m: Annotated[
+        Points | None, _check(_Points(increasing=False, key="body.outline_m", min_count=3))
+    ] = _field(None, "m", "")
     """The body's outline for its collisions with the terrain: [x, z] vertices in the body
-    frame (m), counter-clockwise, at least 3. Unset: the rectangle x from the smallest to the
+    frame (m), counter-clockwise, at least 3 and at most 16 (the core tests every vertex
+    against the terrain at every evaluation). Unset: the rectangle x from the smallest to the
     largest root x (and 0), z from the lowest root z to as far above the centre of mass."""
 
     contact_stiffness_n_m: NonNegative = _field(1.0e3, "N/m", "k_b")
@@ -792,24 +814,35 @@ class TerrainSection(_Section):
     features lie between x_min_m and x_max_m, clear of the default robot's start at
     `body.x0_m` = 0.05 m (the equilibrium start needs level ground under every tip)."""
 
-    points_m: Annotated[Points | None, _check(_Points(increasing=True))] = _field(None, "m", "")
+    points_m: Annotated[Points | None, _check(_Points(increasing=True, key="terrain.points_m"))] = (
+        _field(None, "m", "")
+    )
     """A base profile: [x, z] points (m) with x strictly increasing, linear between them and
     level beyond the first and the last. Unset: level at z = 0."""
 
     points_file: Annotated[str | None, _check(_Text())] = _field(None, "–", "")
     """The base profile from a CSV file of x, z in metres (a header line is optional; # starts a
-    comment), relative to the config file that names it; instead of points_m."""
+    comment; a UTF-8 byte-order mark is skipped), relative to the config file that names it;
+    instead of points_m. A regular file of at most 1 GiB (a FIFO, a device or a directory is
+    refused before it is opened), read once by pandas' compiled reader: 1e7 lines take about
+    7 s and 2 GiB (docs/performance.md)."""
 
-    steps: Annotated[tuple[StepTable, ...], _check(_Tables(StepTable))] = _field((), "m", "")
-    """Steps, a list of tables."""
+    steps: Annotated[tuple[StepTable, ...], _check(_Tables(StepTable, "terrain.steps"))] = _field(
+        (), "m", ""
+    )
+    """Steps, a list of at most 10,000 tables."""
 
-    rocks: Annotated[tuple[RockTable, ...], _check(_Tables(RockTable))] = _field((), "m", "")
-    """Rocks placed explicitly, a list of tables."""
+    rocks: Annotated[tuple[RockTable, ...], _check(_Tables(RockTable, "terrain.rocks"))] = _field(
+        (), "m", ""
+    )
+    """Rocks placed explicitly, a list of at most 100,000 tables (each is read and checked in
+    Python, about 5 s at the bound; a denser field: `terrain.rock_field`, up to 1e6 rocks)."""
 
     friction_patches: Annotated[
-        tuple[FrictionPatchTable, ...], _check(_Tables(FrictionPatchTable))
+        tuple[FrictionPatchTable, ...],
+        _check(_Tables(FrictionPatchTable, "terrain.friction_patches")),
     ] = _field((), "m", "")
-    """Friction patches, a list of disjoint tables."""
+    """Friction patches, a list of at most 10,000 disjoint tables."""
 
     x_min_m: Finite = _field(0.15, "m", "")
     """Where the sampled features (rock_field, roughness) begin (m)."""
@@ -1029,7 +1062,9 @@ class Params(BaseModel):
         gravity and escape speed."""
         from .terrain import composed_arrays
 
-        out = _plain(dict(self))
+        # the terrain section is replaced by its composition below (not walked: 1e5 rock
+        # tables take seconds to copy)
+        out = {name: {} if name == "terrain" else _plain(section) for name, section in self}
         out["environment"].pop("site", None)
         out["body"]["outline_m"] = _plain(self.body.outline_m) or []  # []: the core's default
         out["cilia"] = {"count": self.cilia.count}
@@ -1690,6 +1725,8 @@ def _table_keys_doc(field: Any) -> str:
     for name, sub in check.model.model_fields.items():
         unit = _field_unit(sub)
         default = "" if sub.is_required() else f", default {format_value(sub.default)}"
+        allowed = RANGES.get(f"{check.key}.{name}")
+        default += f", in {allowed.text()}" if allowed is not None else ""
         shown = f" ({unit}{default})" if unit != "–" else f" ({default.lstrip(', ')})"
         doc = " ".join((sub.description or "").split())
         parts.append(f"`{name}`{shown.replace(' ()', '')}: {doc}")

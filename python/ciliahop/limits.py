@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 import os
 import re
+import stat
+from pathlib import Path
 
 from .errors import ConfigError
 
@@ -21,7 +23,9 @@ __all__ = [
     "check_memory",
     "format_bytes",
     "memory_limit",
+    "not_a_regular_file",
     "run_bytes",
+    "special_kind",
 ]
 
 ENV_MEMORY_LIMIT = "CILIAHOP_MEMORY_LIMIT"
@@ -110,3 +114,45 @@ def run_bytes(samples: float, columns: int) -> float:
     """Memory of a run's samples: 8 bytes a value, twice (the core's buffers, then a table
     built from them for writing)."""
     return 2.0 * 8.0 * samples * columns
+
+
+_KINDS = (
+    (stat.S_ISDIR, "a directory"),
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def special_kind(path: str | os.PathLike[str]) -> str | None:
+    """What `path` is when it exists and is not a regular file ("a FIFO (named pipe)", "a
+    character device", ...), found by `os.stat` without opening it; None otherwise."""
+    try:
+        mode = os.stat(path).st_mode
+    except (OSError, ValueError):
+        return None
+    if stat.S_ISREG(mode):
+        return None
+    return next((name for test, name in _KINDS if test(mode)), "not a regular file")
+
+
+def not_a_regular_file(path: str | Path, what: str, max_bytes: int | None = None) -> str | None:
+    """Why `path` cannot be read as `what` ("a CSV of x, z"), found by `os.stat` before it is
+    opened, so that a FIFO or a device never blocks the read: "a FIFO (named pipe), not a ...",
+    or larger than `max_bytes`; None for a regular file within the bound (or a missing one,
+    which the read reports)."""
+    kind = special_kind(path)
+    if kind is not None:
+        return f"{kind}, not {what}; give a regular file"
+    if max_bytes is not None:
+        try:
+            size = os.stat(path).st_size
+        except (OSError, ValueError):
+            return None
+        if size > max_bytes:
+            return (
+                f"{format_bytes(size)}, larger than the {format_bytes(max_bytes)} a file of "
+                f"{what} may hold"
+            )
+    return None

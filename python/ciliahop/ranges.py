@@ -21,7 +21,15 @@ from typing import Any
 
 from .errors import ConfigError
 
-__all__ = ["MIN_TIMESCALE_S", "RANGES", "Range", "check_ranges", "range_text"]
+__all__ = [
+    "MAX_ENTRIES",
+    "MIN_TIMESCALE_S",
+    "RANGES",
+    "Range",
+    "check_ranges",
+    "entries_text",
+    "range_text",
+]
 
 MIN_TIMESCALE_S = 1.0e-6
 """The shortest time scale of the dynamics accepted (s): contact period, damper, motor
@@ -41,21 +49,24 @@ class Range:
     high: float
     reason: str = ""
     low_open: bool = False
+    high_open: bool = False
 
     def contains(self, x: float) -> bool:
         above = x > self.low if self.low_open else x >= self.low
-        return above and x <= self.high
+        below = x < self.high if self.high_open else x <= self.high
+        return above and below
 
     def text(self, unit: str = "") -> str:
         lo = f"{_num(self.low)}"
         left = "(" if self.low_open else "["
+        right = ")" if self.high_open else "]"
         shown_unit = f" {unit}" if unit and unit not in ("–", "state units") else ""
-        return f"{left}{lo}, {_num(self.high)}]{shown_unit}"
+        return f"{left}{lo}, {_num(self.high)}{right}{shown_unit}"
 
 
 def _num(x: float) -> str:
     if isinstance(x, int) and not isinstance(x, bool):
-        return f"{x:.3g}" if abs(x) >= 1e6 else str(x)
+        return "2^63 - 1" if x == 2**63 - 1 else f"{x:,}" if abs(x) >= 1e6 else str(x)
     if x == math.inf:
         return "inf"
     if x == -math.inf:
@@ -74,7 +85,7 @@ def _value(x: Any) -> str:
     if isinstance(x, int):
         return (
             str(x)
-            if abs(x) < 10**15
+            if abs(x) < 10**21
             else f"{float(x):.3g}"
             if abs(x) < 10**300
             else "a huge integer"
@@ -93,6 +104,7 @@ RANGES: dict[str, Range] = {
     "body.theta0_rad": Range(-2 * math.pi, 2 * math.pi),
     "body.vx0_m_s": Range(-100.0, 100.0),
     "body.vz0_m_s": Range(-100.0, 100.0),
+    "body.outline_m": Range(-1.0, 1.0, "as the cilia roots"),  # every vertex's x and z
     "body.contact_stiffness_n_m": Range(0.0, 1e7),
     "body.contact_damping_s_m": Range(0.0, 1e4),
     "body.contact_friction_mu": Range(0.0, 10.0),
@@ -132,8 +144,17 @@ RANGES: dict[str, Range] = {
     "motor.duty": Range(0.0, 1.0),  # checked by the config (a constant or a schedule)
     # contact
     "contact.smooth_velocity_m_s": Range(1e-9, 1.0),
-    "contact.tip_friction": Range(0.0, 10.0),
     # terrain
+    "terrain.points_m": Range(-1e4, 1e4),  # both coordinates of every point
+    "terrain.steps.x_m": Range(-1e4, 1e4),
+    "terrain.steps.height_m": Range(-100.0, 100.0),
+    "terrain.steps.width_m": Range(1e-9, 1e4),
+    "terrain.rocks.x_m": Range(-1e4, 1e4),
+    "terrain.rocks.radius_m": Range(1e-6, 100.0),
+    "terrain.rocks.height_m": Range(1e-9, 100.0),
+    "terrain.friction_patches.x_from_m": Range(-1e4, 1e4),
+    "terrain.friction_patches.x_to_m": Range(-1e4, 1e4),
+    "terrain.friction_patches.mu0": Range(0.0, 10.0, "as `cilia.friction_mu0`"),
     "terrain.x_min_m": Range(-1e4, 1e4),
     "terrain.x_max_m": Range(-1e4, 1e4),
     "terrain.rock_field.per_metre": Range(0.0, 1e5),
@@ -142,10 +163,10 @@ RANGES: dict[str, Range] = {
     ),
     "terrain.rock_field.d_min_m": Range(1e-6, 100.0),
     "terrain.rock_field.d_max_m": Range(1e-6, 100.0),
-    "terrain.rock_field.height_ratio": Range(0.0, 0.5, low_open=True),
+    "terrain.rock_field.height_ratio": Range(0.0, 0.5, low_open=True, high_open=True),
     "terrain.rock_field.seed": Range(0, 2**63 - 1),
     "terrain.roughness.rms_m": Range(0.0, 1.0),
-    "terrain.roughness.hurst": Range(0.0, 1.0, low_open=True),
+    "terrain.roughness.hurst": Range(0.0, 1.0, low_open=True, high_open=True),
     "terrain.roughness.wavelength_min_m": Range(1e-6, 100.0),
     "terrain.roughness.wavelength_max_m": Range(1e-6, 1e4),
     "terrain.roughness.seed": Range(0, 2**63 - 1),
@@ -164,10 +185,43 @@ RANGES: dict[str, Range] = {
 }
 
 
+MAX_ENTRIES: dict[str, tuple[int, str, str]] = {
+    # key: (most entries, what an entry is, why)
+    "body.outline_m": (
+        16,
+        "vertices",
+        "the core tests each vertex against the terrain at every evaluation",
+    ),
+    "motor.duty": (100_000, "schedule points", "a longer schedule is a signal, not a duty"),
+    "terrain.points_m": (
+        100_000,
+        "points",
+        "a longer profile: `terrain.points_file`",
+    ),
+    "terrain.steps": (10_000, "steps", "each is checked in Python"),
+    "terrain.rocks": (
+        100_000,
+        "rocks",
+        "each is checked in Python; a denser field: `terrain.rock_field`",
+    ),
+    "terrain.friction_patches": (10_000, "patches", "each is checked in Python"),
+}
+"""The size bound of every list-valued key (the per-cilium lists have `cilia.count` entries),
+checked before its entries are."""
+
+
+def entries_text(key: str) -> str:
+    """The size bound of a list-valued key as written in docs/config.md, or ""."""
+    found = MAX_ENTRIES.get(key)
+    return "" if found is None else f"at most {found[0]:,} {found[1]}"
+
+
 def range_text(key: str, unit: str = "") -> str:
     """The range of `key` as written in docs/config.md, or "–" for a key without one."""
     found = RANGES.get(key)
-    return "–" if found is None else found.text(unit)
+    text = "" if found is None else found.text(unit)
+    size = entries_text(key)
+    return "; ".join(part for part in (text, size) if part) or "–"
 
 
 def _unit(key: str) -> str:
@@ -176,20 +230,31 @@ def _unit(key: str) -> str:
 
         return key_info(key).unit
     except (KeyError, ImportError):
-        return ""
+        return "m" if key.endswith("_m") else ""
 
 
 def _refuse(key: str, value: Any, message: str) -> ConfigError:
     return ConfigError(f"`{key}` = {_value(value)}: {message}", key=key, value=value)
 
 
-def _get(params: Any, key: str) -> Any:
-    value = params
-    for part in key.split("."):  # two parts, or three in a sub-table
-        value = getattr(value, part, None)
-        if value is None:
-            return None
-    return value
+def _values(value: Any, shown: str, rest: list[str]) -> Any:
+    """(shown key, number) for every number under `value`: a list's entries by index
+    (``cilia.angle_deg[2]``, ``terrain.points_m[4]`` for both coordinates of a point), a table
+    of a list by its key (``terrain.rocks[3].radius_m``)."""
+    if rest:
+        if isinstance(value, (list, tuple)):
+            for i, entry in enumerate(value):
+                yield from _values(
+                    getattr(entry, rest[0], None), f"{shown}[{i}].{rest[0]}", rest[1:]
+                )
+        else:
+            yield from _values(getattr(value, rest[0], None), f"{shown}.{rest[0]}", rest[1:])
+    elif isinstance(value, (list, tuple)):
+        for i, entry in enumerate(value):
+            for item in entry if isinstance(entry, (list, tuple)) else (entry,):
+                yield f"{shown}[{i}]", item
+    else:
+        yield shown, value
 
 
 def check_ranges(params: Any) -> None:
@@ -197,15 +262,18 @@ def check_ranges(params: Any) -> None:
     for key, allowed in RANGES.items():
         if key == "motor.duty":
             continue  # a constant or a schedule, checked by the config itself
-        value = _get(params, key)
-        items = list(enumerate(value)) if isinstance(value, (list, tuple)) else [(None, value)]
-        for index, item in items:
+        head, *rest = key.split(".")
+        for shown, item in _values(getattr(params, head, None), head, rest):
             if isinstance(item, bool) or not isinstance(item, (int, float)):
                 continue  # a string choice, "equilibrium", None: not a magnitude
-            x = float(item) if abs(item) < 1e308 else math.copysign(math.inf, item)
+            # an integer compared as an integer: 2^63 - 1 is not rounded up to 2^63
+            x = (
+                item
+                if isinstance(item, int) or abs(item) < 1e308
+                else math.copysign(math.inf, item)
+            )
             if allowed.contains(x):
                 continue
-            shown = key if index is None else f"{key}[{index}]"
             reason = f" ({allowed.reason})" if allowed.reason else ""
             raise _refuse(
                 shown,

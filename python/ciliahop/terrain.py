@@ -18,22 +18,28 @@ Example::
 
 from __future__ import annotations
 
+import codecs
 import functools
+import io
 import itertools
 import math
+import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
+import pandas as pd
 
 from .config import format_value
 from .errors import ConfigError
+from .limits import check_memory, not_a_regular_file
 
 if TYPE_CHECKING:
-    from .config import Params, RockFieldSection, RoughnessSection, TerrainSection
+    from .config import Params, RockFieldSection, RoughnessSection, StepTable, TerrainSection
 
 __all__ = [
+    "MAX_POINTS_FILE_BYTES",
     "MAX_ROCKS",
     "MAX_ROUGH_SAMPLES",
     "body_outline_m",
@@ -64,6 +70,15 @@ MAX_ROCKS = 1_000_000
 """More samples or rocks than these is a mistake of units, not a terrain (and would take
 gigabytes); refused by the key that asks for them."""
 
+MAX_POINTS_FILE_BYTES = 2**30
+"""The largest `terrain.points_file` read (checked before it is opened): about 25 million
+lines, more than the memory limit lets a terrain hold by default."""
+
+TERRAIN_BYTES_PER_POINT = 220
+TERRAIN_BYTES_PER_ROCK = 200
+"""The peak memory of a terrain per profile point and per rock, from composing it to the
+core's pieces (measured by benchmarks/bench_terrain.py --construction, with headroom)."""
+
 
 def _refuse(key: str, value: Any, message: str) -> ConfigError:
     return ConfigError(f"`{key}` = {format_value(value)}: {message}", key=key, value=value)
@@ -75,16 +90,99 @@ def _refuse(key: str, value: Any, message: str) -> ConfigError:
 
 def read_points_csv(path: str | Path) -> tuple[Array, Array]:
     """The x and z columns (m) of a CSV profile: two cells a line, a first line of names
-    optional, blank lines and lines starting with # skipped, x strictly increasing."""
+    optional, blank lines and lines starting with # skipped, x strictly increasing; a UTF-8
+    byte-order mark (as spreadsheets write) is skipped.
+
+    The file is checked with `os.stat` before it is opened (a FIFO, a device or a directory is
+    refused by name, and so is a file over `MAX_POINTS_FILE_BYTES`), read by pandas' compiled
+    reader, and kept while its size and modification time are unchanged: a run that validates
+    its config and then builds its terrain reads it once. The arrays are read-only."""
     key = "terrain.points_file"
-    file = Path(path)
+    problem = not_a_regular_file(path, "a CSV of x, z", MAX_POINTS_FILE_BYTES)
+    if problem is not None:
+        raise _refuse(key, str(path), problem)
     try:
-        text = file.read_text(encoding="utf-8")
+        st = os.stat(path)
     except FileNotFoundError:
         raise _refuse(key, str(path), "no such file (a CSV of x, z in metres)") from None
-    except (OSError, UnicodeDecodeError) as err:
-        reason = getattr(err, "strerror", None) or getattr(err, "reason", None) or err
-        raise _refuse(key, str(path), f"cannot read it as a CSV of x, z ({reason})") from None
+    except OSError as err:
+        raise _refuse(key, str(path), f"cannot read it as a CSV of x, z ({err.strerror})") from None
+    return _read_points(str(path), (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns))
+
+
+@functools.lru_cache(maxsize=4)
+def _read_points(path: str, signature: tuple[int, ...]) -> tuple[Array, Array]:
+    """`read_points_csv` once per file and `signature` (device, inode, size, mtime)."""
+    key = "terrain.points_file"
+    try:
+        raw = Path(path).read_bytes()
+    except FileNotFoundError:
+        raise _refuse(key, path, "no such file (a CSV of x, z in metres)") from None
+    except OSError as err:
+        raise _refuse(key, path, f"cannot read it as a CSV of x, z ({err.strerror})") from None
+    raw = raw.removeprefix(codecs.BOM_UTF8)
+    x, z = _parse_points_fast(raw)
+    if x is None or z is None or not _points_valid(x, z):
+        x, z = _parse_points_checked(raw, Path(path))  # finds the line at fault and says it
+    x.flags.writeable = z.flags.writeable = False  # cached: shared by every caller
+    return x, z
+
+
+def _parse_points_fast(raw: bytes) -> tuple[Array | None, Array | None]:
+    """The two columns by pandas' C reader (every number parsed as Python's float() parses it);
+    (None, None) where it cannot say more than that something is wrong."""
+    header_end = _header_end(raw)
+    if header_end is None:
+        return None, None
+    body = io.BytesIO(memoryview(raw)[header_end:])
+    try:
+        frame = pd.read_csv(
+            body,
+            header=None,
+            names=["x", "z"],
+            dtype=np.float64,
+            comment="#",
+            skip_blank_lines=True,
+            skipinitialspace=True,
+            float_precision="round_trip",
+            encoding="utf-8",
+            engine="c",
+        )
+    except (ValueError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError):
+        return None, None
+    return frame["x"].to_numpy(dtype=float), frame["z"].to_numpy(dtype=float)
+
+
+def _header_end(raw: bytes) -> int | None:
+    """The offset just past the first line that is not blank or a comment when that line is a
+    header (no cell a number), else 0; None when it cannot be decided (not UTF-8)."""
+    offset = 0
+    while offset < len(raw):
+        end = raw.find(b"\n", offset)
+        end = len(raw) if end < 0 else end + 1
+        try:
+            stripped = raw[offset:end].decode("utf-8").strip()
+        except UnicodeDecodeError:
+            return None
+        if stripped and not stripped.startswith("#"):
+            cells = [_number(cell.strip()) for cell in stripped.split(",")]
+            return end if all(v is None for v in cells) else offset
+        offset = end
+    return 0
+
+
+def _points_valid(x: Array, z: Array) -> bool:
+    return bool(x.size and np.isfinite(x).all() and np.isfinite(z).all() and (np.diff(x) > 0).all())
+
+
+def _parse_points_checked(raw: bytes, file: Path) -> tuple[Array, Array]:
+    """The profile line by line in Python, refusing the first bad line by its file, line and
+    column: the reader of a file the fast one refused."""
+    key = "terrain.points_file"
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise _refuse(key, str(file), f"cannot read it as a CSV of x, z ({err.reason})") from None
     xs: list[float] = []
     zs: list[float] = []
     first = True
@@ -105,13 +203,15 @@ def read_points_csv(path: str | Path) -> tuple[Array, Array]:
             )
 
         if len(cells) != 2:
-            raise bad(f"has {len(cells)} cells on this line: each line holds x, z (m)", stripped)
+            shown = stripped if len(stripped) <= 60 else stripped[:57] + "..."
+            raise bad(f"has {len(cells)} cells on this line: each line holds x, z (m)", shown)
         for column, (cell, value) in enumerate(zip(cells, numbers, strict=True), start=1):
             if value is None or not math.isfinite(value):
                 name = "x" if column == 1 else "z"
+                shown = cell if len(cell) <= 40 else cell[:37] + "..."
                 raise bad(
-                    f"column {column} ({name}) = {cell!r}: not a finite number; each line holds "
-                    "x, z in metres",
+                    f"column {column} ({name}) = {shown!r}: not a finite number; each line "
+                    "holds x, z in metres",
                     cell,
                 )
         x, z = numbers[0], numbers[1]
@@ -126,7 +226,7 @@ def read_points_csv(path: str | Path) -> tuple[Array, Array]:
         xs.append(x)
         zs.append(z)
     if not xs:
-        raise _refuse(key, str(path), "the file holds no x, z lines")
+        raise _refuse(key, str(file), "the file holds no x, z lines")
     return np.asarray(xs, dtype=float), np.asarray(zs, dtype=float)
 
 
@@ -165,7 +265,18 @@ def sample_rocks(field: RockFieldSection, x_min_m: float, x_max_m: float) -> Arr
     the truncated power law, cap radius D/2 and height height_ratio·D."""
     if field.per_metre == 0.0:
         return np.empty((0, 3))
-    mean = field.per_metre * (x_max_m - x_min_m)
+    mean = _rock_mean(field, x_min_m, x_max_m)
+    rng = np.random.default_rng(field.seed)
+    count = int(rng.poisson(mean))
+    x = rng.uniform(x_min_m, x_max_m, count)
+    d = rock_diameters(rng.uniform(size=count), field.alpha, field.d_min_m, field.d_max_m)
+    rocks = np.column_stack([x, d / 2.0, field.height_ratio * d])
+    return rocks[np.argsort(x, kind="stable")]
+
+
+def _rock_mean(field: RockFieldSection, x_min_m: float, x_max_m: float) -> float:
+    """The mean number of sampled rocks; more than MAX_ROCKS refused."""
+    mean = field.per_metre * (x_max_m - x_min_m) if field.per_metre > 0 else 0.0
     if mean > MAX_ROCKS:
         raise _refuse(
             "terrain.rock_field.per_metre",
@@ -173,12 +284,24 @@ def sample_rocks(field: RockFieldSection, x_min_m: float, x_max_m: float) -> Arr
             f"asks for {mean:.3g} rocks on the track, more than {MAX_ROCKS:,}; give fewer per "
             "metre (or a shorter track)",
         )
-    rng = np.random.default_rng(field.seed)
-    count = int(rng.poisson(mean))
-    x = rng.uniform(x_min_m, x_max_m, count)
-    d = rock_diameters(rng.uniform(size=count), field.alpha, field.d_min_m, field.d_max_m)
-    rocks = np.column_stack([x, d / 2.0, field.height_ratio * d])
-    return rocks[np.argsort(x, kind="stable")]
+    return mean
+
+
+def _rough_count(roughness: RoughnessSection, x_min_m: float, x_max_m: float) -> int:
+    """The number of samples of the rough profile (0 without one); more than
+    MAX_ROUGH_SAMPLES refused."""
+    if roughness.rms_m == 0.0:
+        return 0
+    length = x_max_m - x_min_m
+    count = math.ceil(length / (roughness.wavelength_min_m / SAMPLES_PER_WAVELENGTH)) + 1
+    if count > MAX_ROUGH_SAMPLES:
+        raise _refuse(
+            "terrain.roughness.wavelength_min_m",
+            roughness.wavelength_min_m,
+            f"needs {count:.3g} samples over the {length:g} m of track, more than "
+            f"{MAX_ROUGH_SAMPLES:,}; give a longer shortest wavelength (or a shorter track)",
+        )
+    return count
 
 
 def rough_profile(
@@ -191,15 +314,7 @@ def rough_profile(
     if roughness.rms_m == 0.0:
         return np.empty(0), np.empty(0)
     length = x_max_m - x_min_m
-    step = roughness.wavelength_min_m / SAMPLES_PER_WAVELENGTH
-    count = math.ceil(length / step) + 1
-    if count > MAX_ROUGH_SAMPLES:
-        raise _refuse(
-            "terrain.roughness.wavelength_min_m",
-            roughness.wavelength_min_m,
-            f"needs {count:.3g} samples over the {length:g} m of track, more than "
-            f"{MAX_ROUGH_SAMPLES:,}; give a longer shortest wavelength (or a shorter track)",
-        )
+    count = _rough_count(roughness, x_min_m, x_max_m)
     x = np.linspace(x_min_m, x_max_m, count)
     k = np.fft.rfftfreq(count, x[1] - x[0])  # cycles per metre
     band = (k >= 1.0 / roughness.wavelength_max_m) & (k <= 1.0 / roughness.wavelength_min_m)
@@ -253,16 +368,25 @@ def compose(params: Params) -> dict[str, list[list[float]]]:
 def composed_arrays(params: Params) -> tuple[Array, Array, list[list[float]]]:
     """`compose` as the core takes it fastest: the points (n, 2) and rocks (m, 3) as read-only
     arrays (a profile of 40,001 points as lists costs 6 ms each way), the patches as rows."""
-    base_x, base_z = _base_profile(params.terrain)  # read each time: the file may change
-    return _compose(params.terrain, tuple(base_x), tuple(base_z))
+    t = params.terrain
+    # the file's identity and modification time in the key: a changed file composes again
+    return _compose(t, _file_signature(t.points_file) if t.points_file else None)
+
+
+def _file_signature(path: str) -> tuple[int, ...] | None:
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return None  # reported by the read
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
 
 
 @functools.lru_cache(maxsize=16)
 def _compose(
-    t: TerrainSection, base_xs: tuple[float, ...], base_zs: tuple[float, ...]
+    t: TerrainSection, file_signature: tuple[int, ...] | None
 ) -> tuple[Array, Array, list[list[float]]]:
     # cached: the config composes once to validate, and every run again for the core
-    base_x, base_z = np.asarray(base_xs, dtype=float), np.asarray(base_zs, dtype=float)
+    base_x, base_z = _base_profile(t)
     sampled = t.rock_field.per_metre > 0 or t.roughness.rms_m > 0
     if sampled and not t.x_max_m > t.x_min_m:
         raise _refuse(
@@ -272,14 +396,14 @@ def _compose(
             "and roughness)",
         )
     _check_sizes(t)
+    _check_terrain_memory(t, base_x.size)
     rough_x, rough_z = rough_profile(t.roughness, t.x_min_m, t.x_max_m)
     corners = [np.array([s.x_m, s.x_m + s.width_m]) for s in t.steps]
     xs = np.unique(np.concatenate([base_x, rough_x, *corners]))
     zs = np.zeros_like(xs)
     if base_x.size:
         zs += np.interp(xs, base_x, base_z)  # level beyond its ends
-    for s in t.steps:
-        zs += np.interp(xs, [s.x_m, s.x_m + s.width_m], [0.0, s.height_m])
+    _add_steps(xs, zs, t.steps)
     if rough_x.size:
         zs += np.interp(xs, rough_x, rough_z, left=0.0, right=0.0)
     points = np.column_stack([xs, zs]) if xs.size else np.empty((0, 2))
@@ -288,6 +412,44 @@ def _compose(
     patches = [[p.x_from_m, p.x_to_m, p.mu0] for p in t.friction_patches]
     points.flags.writeable = rocks.flags.writeable = False  # cached: shared by every caller
     return points, rocks, patches
+
+
+def _add_steps(xs: Array, zs: Array, steps: tuple[StepTable, ...]) -> None:
+    """Add every step's ramp to the heights `zs` at the sorted `xs`, in O((n + steps) log n):
+    each ramp on the samples within it, the full rises beyond the ramps as one running sum
+    (rather than a pass over every sample per step)."""
+    if not steps:
+        return
+    rises = np.zeros(xs.size + 1)
+    for s in steps:
+        x_to = s.x_m + s.width_m
+        lo, hi = np.searchsorted(xs, [s.x_m, x_to], side="left")
+        zs[lo:hi] += np.interp(xs[lo:hi], [s.x_m, x_to], [0.0, s.height_m])
+        rises[hi] += s.height_m  # from x_to on, the whole rise
+    zs += np.cumsum(rises[:-1])
+
+
+def _check_terrain_memory(t: TerrainSection, base_points: int) -> None:
+    """Refuse a terrain whose estimated memory exceeds the limit before any of it is built,
+    by the key that asks for the most of it."""
+    rough_points = _rough_count(t.roughness, t.x_min_m, t.x_max_m)
+    sampled = _rock_mean(t.rock_field, t.x_min_m, t.x_max_m)
+    parts = {
+        "terrain.points_file" if t.points_file else "terrain.points_m": (
+            TERRAIN_BYTES_PER_POINT * base_points
+        ),
+        "terrain.roughness.wavelength_min_m": TERRAIN_BYTES_PER_POINT * rough_points,
+        "terrain.steps": TERRAIN_BYTES_PER_POINT * 2 * len(t.steps),
+        "terrain.rocks": TERRAIN_BYTES_PER_ROCK * len(t.rocks),
+        "terrain.rock_field.per_metre": TERRAIN_BYTES_PER_ROCK * sampled,
+    }
+    key = max(parts, key=lambda k: parts[k])
+    check_memory(
+        sum(parts.values()),
+        f"`{key}`: the terrain (this key its largest part)",
+        key=key,
+        hint="give a coarser or shorter terrain",
+    )
 
 
 def _base_profile(t: TerrainSection) -> tuple[Array, Array]:
