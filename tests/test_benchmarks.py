@@ -44,7 +44,8 @@ def test_bench_core_reports_both_laws_the_batch_and_memory() -> None:
         # DOP853: 12 stages a step at least (one shared with the step before).
         assert rhs >= 11 * steps > 0
         assert abs(_number(r"energy created (\S+) J", line)) < 1e-9
-    assert 0.5 < _number(r"speed-up (\S+)", out) < 2.5
+    # the batch's speed-up is a wall-time ratio: printed, not bounded (it depends on the load)
+    assert _number(r"speed-up (\S+)", out) > 0
     assert _number(r"\((\d+) rows x 24 columns\)", out) == 501
     assert _number(r"peak resident memory (\d+) MiB in memory", out) > 0
 

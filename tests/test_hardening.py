@@ -8,6 +8,7 @@ devices); the rest goes through click's runner, which runs the same code faster.
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -255,11 +256,12 @@ def test_ctrl_c_during_a_fit_writes_the_best_so_far_as_a_partial_config(tmp_path
 
 
 def test_wall_time_budgets_stop_runs_with_what_they_computed(tmp_path):
-    started = time.perf_counter()
     with pytest.raises(ciliahop.SimulationError) as err:
         ciliahop.simulate(100000.0, preset="paper", rate_hz=1.0, max_wall_s=0.2)
-    assert time.perf_counter() - started < 1.0
+    # stopped by the budget long before the end of the run, with the samples up to there
+    assert 0.0 < err.value.time_s < 100000.0
     assert err.value.kind == "WallTimeBudget" and len(err.value.result) > 10
+    assert len(err.value.result) == math.floor(err.value.time_s) + 1
     results = ciliahop.simulate_batch([{}, {}], 100000.0, keep_samples=False, max_wall_s=0.2)
     assert [r.error["kind"] for r in results] == ["WallTimeBudget"] * 2
     result = invoke(
@@ -309,13 +311,16 @@ def test_memory_is_estimated_before_allocating(tmp_path):
         '[sampling]\nmethod = "grid"\n',
     ],
 )
-def test_a_sweep_of_1e12_points_is_refused_with_the_estimate(tmp_path, body):
+def test_a_sweep_of_1e12_points_is_refused_with_the_estimate(tmp_path, body, monkeypatch):
     spec = tmp_path / "s.toml"
     spec.write_text("duration_s = 1.0\n[parameters]\n" + body)
-    started = time.perf_counter()
+    enumerated = []
+    monkeypatch.setattr(ciliahop.design.sweep, "iter_points", lambda *a: enumerated.append(a))
     line = refused(invoke("sweep", str(spec), "--out", str(tmp_path / "out")), "1e+12 sweep points")
-    assert "TiB" in line and f"{spec}:" in line
-    assert time.perf_counter() - started < 5 and not (tmp_path / "out").exists()
+    named = "`sampling.n` = 1000000000000" if "random" in body else "grid values and points"
+    assert "TiB" in line and f"{spec}:" in line and named in line, line
+    # refused from the estimate: no point was enumerated, nothing written
+    assert enumerated == [] and not (tmp_path / "out").exists()
 
 
 # --- 4. sweeps under concurrency ---------------------------------------------------------------

@@ -182,6 +182,13 @@ class Result:
         """Write the columns as CSV with a header row, floats at full precision. The file is
         written under a temporary name and renamed, so a failure never leaves half a file.
         `comment` is written first as a ``# `` line (a partial run's mark)."""
+        path = _file_argument("path", path)
+        if comment is not None and not isinstance(comment, str):
+            raise ConfigError(
+                f"`comment` = {comment!r:.40}: must be a string or None",
+                key="comment",
+                value=comment,
+            )
         frame = self.to_pandas()
         with atomic_path(Path(path)) as tmp:
             if comment:
@@ -201,6 +208,7 @@ class Result:
         status and error as file metadata under ``ciliahop.*`` keys. Written atomically."""
         import pyarrow.parquet as pq
 
+        path = _file_argument("path", path)
         table = _arrow_table(self.flat_columns()).replace_schema_metadata(self.metadata())
         with atomic_path(Path(path)) as tmp:
             pq.write_table(table, tmp)
@@ -266,6 +274,7 @@ def simulate(
             holds every sample recorded up to then.
     """
     duration_s, rate_hz = _check_run_arguments(duration_s, rate_hz)
+    _check_flags(record_forces=record_forces, record_accelerations=record_accelerations)
     params = load_params(preset, config, overrides)
     _check_run_memory(params, duration_s, rate_hz, record_forces, record_accelerations)
     raw = _run(
@@ -318,8 +327,11 @@ def simulate_to_parquet(
             key="chunk_samples",
             value=chunk_samples,
         )
-    target = Path(path)
-    failed_target = Path(partial) if partial is not None else partial_path(target)
+    _check_flags(record_forces=record_forces, record_accelerations=record_accelerations)
+    target = _file_argument("path", path)
+    failed_target = (
+        _file_argument("partial", partial) if partial is not None else partial_path(target)
+    )
     params = load_params(preset, config, overrides)
     in_place = _written_in_place(target)  # a device or a FIFO gets the samples as they come
     target, tmp = (target, target) if in_place else _temporary_beside(target)
@@ -389,7 +401,12 @@ def _arrow_table(columns: Mapping[str, Any]) -> pa.Table:
 
 
 def partial_path(path: Path) -> Path:
-    """Where a failed or interrupted run's data go: ``run.csv`` → ``run.partial.csv``."""
+    """Where a failed or interrupted run's data go: ``run.csv`` → ``run.partial.csv`` beside a
+    regular file (its extension kept); a device or a FIFO (``/dev/stdout``) takes them itself,
+    and nothing is created beside it."""
+    path = Path(path)
+    if _written_in_place(path):
+        return path
     return path.with_name(f"{path.stem}.partial{path.suffix}")
 
 
@@ -492,6 +509,11 @@ def simulate_batch(
             or argument, before any run.
     """
     duration_s, rate_hz = _check_run_arguments(duration_s, rate_hz)
+    _check_flags(
+        record_forces=record_forces,
+        record_accelerations=record_accelerations,
+        keep_samples=keep_samples,
+    )
     budget = _wall_budget(max_wall_s)
     if isinstance(overrides_list, (Mapping, str, bytes)) or not isinstance(
         overrides_list, Iterable
@@ -592,6 +614,30 @@ def _check_run_memory(
         key="rate_hz",
         hint="lower the rate",
     )
+
+
+def _check_flags(**flags: Any) -> None:
+    """Refuse a flag argument that is not True or False ("yes", 1), naming it."""
+    for name, value in flags.items():
+        if not isinstance(value, bool):
+            raise ConfigError(
+                f"`{name}` = {value!r:.40}: must be True or False", key=name, value=value
+            )
+
+
+def _file_argument(name: str, value: Any) -> Path:
+    """A file name argument (str or os.PathLike, not empty) as a Path; anything else refused
+    naming the argument."""
+    if isinstance(value, os.PathLike):
+        value = os.fspath(value)
+    if not isinstance(value, str) or not value.strip():
+        shown = "an empty name" if isinstance(value, str) else type(value).__name__
+        raise ConfigError(
+            f"`{name}` = {value!r:.40}: must be a file name (str or os.PathLike), not {shown}",
+            key=name,
+            value=value,
+        )
+    return Path(value)
 
 
 def _positive_finite(name: str, value: Any, unit: str) -> float:

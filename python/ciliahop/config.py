@@ -42,6 +42,7 @@ from .sites import SITES
 __all__ = [
     "DEFAULT_PRESET",
     "PRESETS",
+    "PRESET_DESCRIPTIONS",
     "BodySection",
     "CiliaSection",
     "ContactSection",
@@ -56,21 +57,28 @@ __all__ = [
     "unknown_key_message",
 ]
 
-PRESETS: tuple[str, ...] = ("table1", "paper", "paper-literal")
-"""Preset names: Table I with the equilibrium start height, and Table I as printed
-(``body.z0_m = 0.0345``)."""
+PRESET_DESCRIPTIONS: dict[str, str] = {
+    "table1": "Table I with the anchored contact law, from the quasi-static rest",
+    "paper": "Table I with the printed law (eqs. 1-7), from Σ F_iz = M g",
+    "paper-literal": "the printed law from the printed Z_G0 = 0.0345 m (cilia pressed in)",
+}
+"""What each preset is (the help of --preset is made from it)."""
+
+PRESETS: tuple[str, ...] = tuple(PRESET_DESCRIPTIONS)
+"""Preset names: Table I with the anchored law and its rest start, Table I with the printed
+law, and the printed law from the printed start height (``body.z0_m = 0.0345``)."""
 
 DEFAULT_PRESET = "table1"
 
 
-_SHOWN_ITEMS = 2
+_SHOWN_ITEMS = 3
 _SHOWN_CHARS = 60
 
 
-def format_value(value: Any) -> str:
-    """A value as it would be written in TOML, numbers short (for messages and tables); a list
-    longer than four entries is cut with a count ("[a, b, ... and 990 more]"), a long string
-    with an ellipsis, so that a message stays one short line."""
+def format_value(value: Any, *, full: bool = False) -> str:
+    """A value as it would be written in TOML, numbers short (for messages and tables). For a
+    message (not `full`) a list of more than eight entries is cut with a count ("[a, b, c,
+    ... and 990 more]") and a long string with an ellipsis, so that it stays one short line."""
     if value is None:
         return "unset"
     if isinstance(value, bool):
@@ -87,17 +95,19 @@ def format_value(value: Any) -> str:
         return text if len(text) <= 12 else f"{value:.10g}"
     if isinstance(value, str):
         text = json.dumps(value, ensure_ascii=False)
-        return text if len(text) <= _SHOWN_CHARS else f'{text[: _SHOWN_CHARS - 5]}..."'
+        return text if full or len(text) <= _SHOWN_CHARS else f'{text[: _SHOWN_CHARS - 5]}..."'
     if isinstance(value, (list, tuple)):
-        cut = len(value) > 2 * _SHOWN_ITEMS
-        shown = [format_value(v) for v in (value[:_SHOWN_ITEMS] if cut else value)]
+        cut = not full and len(value) > 8
+        shown = [format_value(v, full=full) for v in (value[:_SHOWN_ITEMS] if cut else value)]
         if cut:
             shown.append(f"... and {len(value) - _SHOWN_ITEMS:,} more")
         return "[" + ", ".join(shown) + "]"
     if isinstance(value, Mapping):
-        return "{" + ", ".join(f"{k} = {format_value(v)}" for k, v in value.items()) + "}"
+        return (
+            "{" + ", ".join(f"{k} = {format_value(v, full=full)}" for k, v in value.items()) + "}"
+        )
     if isinstance(value, BaseModel):
-        return format_value(_plain(value))
+        return format_value(_plain(value), full=full)
     return repr(value)
 
 
@@ -1752,6 +1762,17 @@ def reference_markdown() -> str:
         "tip pressed in by more than half its length) and `motor.eccentric_mass_kg` <",
         "`body.mass_kg`. TOML integers must fit in 64 bits and tables and arrays may nest 32 deep.",
         "",
+        "An integer key is checked as an integer (a seed of 2^63 - 1 is inside its range). Every",
+        "list-valued key has a size bound, checked before its entries, and the numbers inside it",
+        "a range: the points and outline vertices in the range column, the keys of each table",
+        "(steps, rocks, friction patches) beside their meaning. The bounds hold what can be read",
+        "and built in seconds: explicit rocks are read and checked table by table in Python",
+        "(100,000 take about 5 s, a million would take a minute), so a denser field is",
+        "`terrain.rock_field` (up to 1e6 rocks, 1.4 s); a profile longer than 100,000 points is",
+        "a `terrain.points_file` (1e7 lines in about 7 s). Before a terrain is built its memory",
+        "is estimated (about 220 B a profile point and 200 B a rock) and checked against the",
+        "limit of `ciliahop.limits` (docs/performance.md).",
+        "",
     ]
     for section in _tables_in_order():
         model = _model_at(section)
@@ -1768,7 +1789,7 @@ def reference_markdown() -> str:
             if info.default is None:
                 default = "computed" if info.key == "cilia.root_x_m" else "unset"
             else:
-                default = format_value(info.default)
+                default = format_value(info.default, full=True)
             doc = (info.doc + _table_keys_doc(field)).replace("|", "\\|")
             lines.append(
                 f"| `{section}.{name}` | {info.symbol} | `{default}` | {info.unit} | "

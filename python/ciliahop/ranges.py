@@ -292,7 +292,7 @@ def _check_start_height(params: Any) -> None:
     """A numeric `body.z0_m` must start the body above the surface: the centre of mass and
     every cilium root at z ≥ 0, and no undeformed tip pressed in by more than half its length
     (Table I's printed 0.0345 m presses them in by 0.5 mm of 16 mm: allowed, preset
-    "table1-printed")."""
+    "paper-literal")."""
     z0 = params.body.z0_m
     if isinstance(z0, str):
         return

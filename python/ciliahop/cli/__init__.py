@@ -11,6 +11,7 @@ import click
 
 from .._core import __version__
 from . import design, experiments, visual
+from ._common import name_every_path
 from .bench import bench
 from .params import params
 from .simulate import simulate
@@ -36,3 +37,4 @@ main.add_command(bench)
 main.add_command(terrain)
 for _command in experiments.COMMANDS + design.COMMANDS + visual.COMMANDS:
     main.add_command(_command)
+name_every_path(main)

@@ -24,7 +24,15 @@ from rich.table import Table
 from rich.text import Text
 
 from ..api import Result, jsonable
-from ..config import DEFAULT_PRESET, PRESETS, Params, load_params, parse_assignments
+from ..config import (
+    DEFAULT_PRESET,
+    PRESET_DESCRIPTIONS,
+    PRESETS,
+    SECTIONS,
+    Params,
+    load_params,
+    parse_assignments,
+)
 from ..errors import CiliahopError, SimulationError
 from ..units import format_number, unit_of
 
@@ -56,9 +64,8 @@ def config_options(command: F) -> F:
         type=click.Path(dir_okay=False, path_type=Path),
         metavar="FILE.toml",
         help=(
-            "TOML config file with [body], [environment], [cilia], [motor], [contact], "
-            "[terrain], [run] and [solver] sections; its keys replace the preset's "
-            "(`ciliahop params --toml` writes a complete one)."
+            f"TOML config file with {', '.join(f'[{name}]' for name in SECTIONS)} sections; "
+            "its keys replace the preset's (`ciliahop params --toml` writes a complete one)."
         ),
     )(command)
     command = click.option(
@@ -66,10 +73,9 @@ def config_options(command: F) -> F:
         type=click.Choice(PRESETS),
         default=DEFAULT_PRESET,
         show_default=True,
-        help=(
-            "Base parameter set: table1 is Table I of the paper starting at the equilibrium "
-            "height, table1-printed starts at the printed Z_G0 = 0.0345 m."
-        ),
+        help="Base parameter set: "
+        + "; ".join(f"{name}: {text}" for name, text in PRESET_DESCRIPTIONS.items())
+        + ".",
     )(command)
     return command
 
@@ -77,6 +83,27 @@ def config_options(command: F) -> F:
 def load_from_options(preset: str, config: Path | None, sets: Sequence[str]) -> Params:
     """Resolve the parameters of --preset, --config and --set (raises ConfigError)."""
     return load_params(preset=preset, config=config, overrides=parse_assignments(sets))
+
+
+class _NamedPath(click.Path):
+    """click's Path that refuses an empty name by its option (``--toml ""``), before the
+    command would try to write ".", and a name that is only spaces."""
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        if isinstance(value, str) and not value.strip():
+            self.fail("an empty file name; give a file", param, ctx)
+        return super().convert(value, param, ctx)
+
+
+def name_every_path(command: click.Command) -> None:
+    """Make every file option and argument of `command` and its subcommands refuse an empty
+    name (`_NamedPath`): one place for every command, so that none is missed."""
+    for param in command.params:
+        if type(param.type) is click.Path:
+            param.type.__class__ = _NamedPath
+    if isinstance(command, click.Group):
+        for sub in command.commands.values():
+            name_every_path(sub)
 
 
 def reports_errors(command: F) -> F:

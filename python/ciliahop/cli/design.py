@@ -168,7 +168,26 @@ SPEC_ARGUMENT = click.argument(
 # ---------------------------------------------------------------------------------------------
 
 
+def _list_metrics(ctx: click.Context, _param: click.Parameter, value: bool) -> None:
+    """--list-metrics: every metric a spec may record, one a line, then exit."""
+    if not value or ctx.resilient_parsing:
+        return
+    from ..design.spec import summary_metrics
+
+    for name in summary_metrics():
+        click.echo(name)
+    ctx.exit(0)
+
+
 @click.command("sweep")
+@click.option(
+    "--list-metrics",
+    is_flag=True,
+    expose_value=False,
+    is_eager=True,
+    callback=_list_metrics,
+    help="Print every metric a spec may record (`metrics`, objectives, constraints) and exit.",
+)
 @SPEC_ARGUMENT
 @click.option(
     "--out",
@@ -595,9 +614,11 @@ def plot_sweep(sweep_dir: Path, x: str, y: str | None, metric: str, output: Path
     if y is not None and y == x:
         fail(f"--y {y}: is the same parameter as --x")
     if metric not in metrics:
+        from ..design.spec import metrics_text
+
         fail(
             f"--metric {metric}: not recorded by the sweep in {sweep_dir} "
-            f"(its metrics: {', '.join(metrics)})"
+            f"({metrics_text(list(metrics), metric)})"
         )
     unreadable: list[str] = []
     frame = load_sweep(sweep_dir, unreadable=unreadable)

@@ -75,11 +75,11 @@ def params_table(params: Params, *, meanings: bool = True) -> Table:
 
 def _value_text(params: Params, key: str, value: Any) -> str:
     if key == "cilia.root_x_m" and value is None:
-        return format_value(params.cilia.values("root_x_m")) + " (default)"
+        return format_value(params.cilia.values("root_x_m"), full=True) + " (default)"
     if key == "body.z0_m" and value == "equilibrium":
         height = _equilibrium_height(params)
         return "equilibrium" if height is None else f"equilibrium = {height:.9g}"
-    return format_value(value)
+    return format_value(value, full=True)
 
 
 def _equilibrium_height(params: Params) -> float | None:

@@ -141,6 +141,21 @@ def check_values(spec: DesignSpec, base: Params) -> None:
         else:
             checks = [("low", axis.low), ("high", axis.high)]
         for where, value in checks:
+            if (
+                axis.values is not None
+                and isinstance(value, float)
+                and not value.is_integer()
+                and _is_integer(key, axis)
+            ):
+                raise spec.error(
+                    f'parameters."{key}".{where} = {format_value(value)}: `{key}` takes whole '
+                    "numbers; give an integer (it is not rounded for you)",
+                    "parameters",
+                    key,
+                    "values",
+                    key=key,
+                    value=value,
+                )
             value = canonical_value(key, value)
             try:
                 base.with_overrides({key: value})

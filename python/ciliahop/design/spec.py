@@ -19,6 +19,7 @@ the file, the line, the key, the value and what would be valid. docs/design.md i
 
 from __future__ import annotations
 
+import difflib
 import functools
 import hashlib
 import json
@@ -46,6 +47,7 @@ __all__ = [
     "SensitivitySection",
     "canonical_value",
     "load_spec",
+    "metrics_text",
     "parse_spec",
     "summary_metrics",
 ]
@@ -81,6 +83,20 @@ def canonical_value(key: str, value: Any) -> Any:
             return round(value)
         return float(value)
     return value
+
+
+LIST_METRICS = "ciliahop sweep --list-metrics"
+
+
+def metrics_text(names: Sequence[str], given: str | None = None, *, shown: int = 4) -> str:
+    """Valid metric names for a message, cut to one short line: the closest to `given` (or
+    the first few) and the count, "valid: a, b, c, d, ... (23 in all, `ciliahop sweep
+    --list-metrics`)"."""
+    close = difflib.get_close_matches(given, names, n=shown, cutoff=0.5) if given else []
+    first = close + [n for n in names if n not in close][: max(0, shown - len(close))]
+    if len(names) <= shown:
+        return "valid: " + ", ".join(names)
+    return f"valid: {', '.join(first)}, ... ({len(names)} in all, `{LIST_METRICS}`)"
 
 
 class _Strict(BaseModel):
@@ -452,12 +468,14 @@ def _check_names(spec: DesignSpec) -> None:
                 key=key,
             )
     known = summary_metrics()
-    valid = ", ".join(known)
 
     def check_metric(name: str, *path: str) -> None:
         if name not in known:
             raise spec.error(
-                f'unknown metric "{name}" (valid: {valid})', *path, key=".".join(path), value=name
+                f'unknown metric "{name}" ({metrics_text(list(known), name)})',
+                *path,
+                key=".".join(path),
+                value=name,
             )
 
     for i, name in enumerate(spec.metrics or []):

@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 
 from .. import _core
 from ..api import atomic_path, jsonable
-from ..config import Params
+from ..config import Params, format_value
 from ..errors import ConfigError
 from .backends import Backend, InProcessBackend, run_batch, split_batches
 from .sampling import check_sweep_spec, check_values, iter_points
@@ -431,11 +431,16 @@ def check_sweep_memory(spec: DesignSpec) -> None:
     estimate = float(points) * BYTES_PER_SWEEP_POINT
     if spec.bounded_keys and spec.sampling.method != "grid":
         estimate += float(spec.sampling.n or 0) * len(spec.bounded_keys) * 8.0 * 4
+    # named by the key that multiplies the points: the samples, or else the grid values
+    if spec.bounded_keys and spec.sampling.n is not None:
+        key, named = "sampling.n", f"`sampling.n` = {format_value(spec.sampling.n)}"
+    else:
+        key, named = "parameters", "the grid values and points of [parameters]"
     try:
         check_memory(
             estimate,
-            f"{points:.3g} sweep points",
-            key="sampling.n",
+            f"{named}: {points:.3g} sweep points",
+            key=key,
             hint="fewer samples or grid values, or split the sweep",
         )
     except ConfigError as err:

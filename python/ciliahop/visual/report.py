@@ -195,9 +195,9 @@ def _params_table(result: Result) -> str:
     rows = []
     for key, value, info in result.params.rows():
         if value is None and key == "cilia.root_x_m":
-            shown = format_value(result.params.cilia.values("root_x_m")) + " (default)"
+            shown = format_value(result.params.cilia.values("root_x_m"), full=True) + " (default)"
         else:
-            shown = format_value(value)
+            shown = format_value(value, full=True)
         # the first sentence: "eq. 7" and "i = 0…n−1." do not end one, ". Table I" does
         doc = re.split(r"\.\s+(?=[A-Z])", info.doc, maxsplit=1)[0].rstrip(".")
         rows.append([(key, ""), (info.symbol, ""), (shown, "val"), (info.unit, ""), (doc, "doc")])
