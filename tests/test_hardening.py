@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -29,6 +30,7 @@ from ciliahop import ConfigError, load_params
 from ciliahop.cli import main
 from ciliahop.config import KEYS, key_info, parse_assignment
 from ciliahop.ranges import RANGES
+from helpers import refusal
 
 CLI = [sys.executable, "-c", "from ciliahop.cli import main; main()"]
 
@@ -582,3 +584,382 @@ def test_json_of_a_refused_sweep_is_not_printed(tmp_path):
     result = invoke("sweep", str(spec), "--out", str(tmp_path / "o"), "--json")
     refused(result, "sweep points")
     assert not result.stdout.strip() or json.loads(result.stdout) is None
+
+
+# --- second round: terrain at its limits, files that are not files, both ends of every range ---
+
+
+def test_step_ramps_summed_at_once_equal_one_pass_per_step():
+    from ciliahop.terrain import _add_steps
+
+    rng = np.random.default_rng(5)
+    steps = [
+        ciliahop.config.StepTable(x_m=x, height_m=h, width_m=w)
+        for x, h, w in zip(
+            rng.uniform(0, 1, 300),
+            rng.uniform(-0.01, 0.01, 300),
+            rng.uniform(1e-4, 0.05, 300),
+            strict=True,
+        )
+    ]
+    xs = np.unique(
+        np.concatenate([rng.uniform(-0.1, 1.2, 5000), *[[s.x_m, s.x_m + s.width_m] for s in steps]])
+    )
+    fast = np.zeros_like(xs)
+    _add_steps(xs, fast, tuple(steps))
+    slow = np.zeros_like(xs)
+    for s in steps:
+        slow += np.interp(xs, [s.x_m, s.x_m + s.width_m], [0.0, s.height_m])
+    # the same sums, in another order of addition where ramps overlap
+    np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-15)
+    assert abs(fast[-1] - sum(s.height_m for s in steps)) < 1e-15 and np.ptp(fast) > 0.01
+
+
+def test_a_rock_field_at_the_top_of_its_range_builds():
+    params = load_params(
+        overrides={"terrain.rock_field.per_metre": 1e5, "terrain.rock_field.seed": 4}
+    )
+    rocks = ciliahop.terrain.compose(params)["rocks"]
+    assert abs(len(rocks) - 1e5) < 5 * 1e5**0.5
+    profile = ciliahop._core.terrain_profile(params.to_core_dict(), [0.5, 0.6])
+    assert len(profile["boundaries_m"]) > 100 and all(z > 0 for z in profile["z_m"])
+
+
+def test_the_memory_of_a_terrain_is_estimated_before_it_is_built(monkeypatch):
+    sampled = []
+    monkeypatch.setattr(ciliahop.terrain, "sample_rocks", lambda *a: sampled.append(a))
+    monkeypatch.setenv("CILIAHOP_MEMORY_LIMIT", "64MiB")
+    overrides = {"terrain.rock_field.per_metre": 1e5, "terrain.x_max_m": 10.15}
+    with pytest.raises(ConfigError) as err:
+        load_params(overrides=overrides)
+    assert err.value.key == "terrain.rock_field.per_metre" and sampled == []
+    assert "191 MiB" in str(err.value) and "64 MiB" in str(err.value), str(err.value)
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "\ufeff0.2,0\n0.3,0.001\n0.5,0.001\n",  # a spreadsheet's: BOM, no header
+        "\ufeffx_m,z_m\r\n0.2,0\r\n0.3,0.001\r\n0.5,0.001\r\n",  # BOM, header, CRLF
+        "# measured\n\n  # indented comment\nx, z\n0.2, 0\n0.3, 0.001\n0.5, 0.001\n",
+    ],
+)
+def test_a_profile_file_is_read_as_meant(tmp_path, text):
+    (tmp_path / "p.csv").write_bytes(text.encode("utf-8"))
+    params = load_params(overrides={"terrain.points_file": str(tmp_path / "p.csv")})
+    assert ciliahop.terrain.compose(params)["points_m"] == [[0.2, 0.0], [0.3, 0.001], [0.5, 0.001]]
+
+
+def test_a_profile_file_is_read_once_per_run(tmp_path, monkeypatch):
+    import pandas as pd
+
+    (tmp_path / "p.csv").write_text("0.2,0\n0.3,0.001\n0.5,0.001\n")
+    reads = []
+    real = pd.read_csv
+    monkeypatch.setattr(pd, "read_csv", lambda *a, **k: reads.append(1) or real(*a, **k))
+    ciliahop.simulate(0.01, overrides={"terrain.points_file": str(tmp_path / "p.csv")})
+    assert len(reads) == 1
+    (tmp_path / "p.csv").write_text("0.2,0\n0.3,0.002\n0.5,0.001\n")  # changed: read again
+    params = load_params(overrides={"terrain.points_file": str(tmp_path / "p.csv")})
+    assert ciliahop.terrain.compose(params)["points_m"][1] == [0.3, 0.002] and len(reads) == 2
+
+
+def test_files_that_are_not_files_are_refused_by_name_without_blocking(tmp_path, monkeypatch):
+    fifo = tmp_path / "pipe.csv"
+    os.mkfifo(fifo)
+    (tmp_path / "folder.csv").mkdir()
+    cases = {
+        str(fifo): "a FIFO (named pipe), not a CSV of x, z",
+        os.devnull: "a character device, not a CSV of x, z",
+        str(tmp_path / "folder.csv"): "a directory, not a CSV of x, z",
+    }
+    for path, fragment in cases.items():
+        # in a child process with a timeout: a blocking open would fail the test, not hang it
+        result = run_cli("params", "--set", f'terrain.points_file="{path}"', timeout=60)
+        assert result.returncode == 2, result.stderr
+        one_line_error(result.stderr, "`terrain.points_file`", path, fragment)
+    (tmp_path / "big.csv").write_text("0.2,0\n" * 100)
+    monkeypatch.setattr(ciliahop.terrain, "MAX_POINTS_FILE_BYTES", 512)
+    with pytest.raises(ConfigError, match=r"600 B, larger than the 512 B") as err:
+        load_params(overrides={"terrain.points_file": str(tmp_path / "big.csv")})
+    assert err.value.key == "terrain.points_file"
+
+
+def _overrides_for(key: str, value) -> dict:
+    """Overrides that set `key` (a table's key: one table of that list) to `value`, with the
+    other keys it is checked against at values that let it alone decide."""
+    table, _, name = key.rpartition(".")
+    if table == "terrain.rocks":
+        row = {"x_m": 5000.0, "radius_m": 100.0, "height_m": 1.0, name: value}
+        if name == "radius_m":
+            row["height_m"] = value / 2
+        return {"terrain.rocks": [row]}
+    if table == "terrain.steps":
+        return {"terrain.steps": [{"x_m": 5000.0, "height_m": 0.01, name: value}]}
+    if table == "terrain.friction_patches":
+        row = {"x_from_m": 5000.0, "x_to_m": 5001.0, "mu0": 0.1, name: value}
+        if name == "x_to_m":
+            row["x_from_m"] = -1e4
+        if name == "x_from_m":
+            row["x_to_m"] = 1e4
+        return {"terrain.friction_patches": [row]}
+    if key == "terrain.points_m":
+        return {key: [[-1e4, 0.0], [value, 0.0]] if value > -1e4 else [[value, 0.0], [0.0, 0.0]]}
+    if key == "body.outline_m":
+        return {
+            key: [[value, -0.03], [1.0, -0.03], [1.0, 0.03]]
+            if value < 1.0
+            else [[-0.05, -0.03], [value, -0.03], [value, 0.03]]
+        }
+    companions = {
+        # the eccentric mass is part of the robot; the start height has its own geometric check
+        "body.mass_kg": {"motor.eccentric_mass_kg": 0.0},
+        "motor.eccentric_mass_kg": {"body.mass_kg": 1000.0, "body.inertia_kg_m2": 1000.0},
+        # an anchored tip needs a damper; the printed law takes none
+        "cilia.damping_n_s_m": {"contact.law": "printed"},
+        # the motor's mechanical time constant J_M R_M/(K_E K_τ) stays above 1e-6 s
+        "motor.rotor_inertia_kg_m2": {"motor.resistance_ohm": 1e5},
+        "terrain.x_min_m": {"terrain.x_max_m": 1e4},
+        "terrain.x_max_m": {"terrain.x_min_m": -1e4},
+        "terrain.rock_field.d_min_m": {"terrain.rock_field.d_max_m": 100.0},
+        "terrain.rock_field.d_max_m": {"terrain.rock_field.d_min_m": 1e-6},
+        "terrain.roughness.wavelength_min_m": {"terrain.roughness.wavelength_max_m": 1e4},
+        "terrain.roughness.wavelength_max_m": {"terrain.roughness.wavelength_min_m": 1e-6},
+    }
+    return {key: value, **companions.get(key, {})}
+
+
+def _ends(key: str):
+    """(value, inside) at both ends of the range of `key` and one step beyond each."""
+    allowed = RANGES[key]
+    integer = isinstance(allowed.low, int) and isinstance(allowed.high, int)
+    for bound, is_open, outward in (
+        (allowed.low, allowed.low_open, -1),
+        (allowed.high, allowed.high_open, 1),
+    ):
+        if math.isinf(bound):
+            continue
+        if integer:
+            yield (bound - outward if is_open else bound), True
+            yield (bound if is_open else bound + outward), False
+        else:
+            step = math.nextafter(bound, -outward * math.inf)
+            yield (step if is_open else bound), True
+            yield (bound if is_open else math.nextafter(bound, outward * math.inf)), False
+
+
+# where an end of a range is refused by a check across keys of the default robot (not by the
+# range), the key named, and why the test cannot avoid it
+_GEOMETRY = {
+    "body.z0_m": "the default cilia put their roots below z = 0 at a start height of 0",
+    "motor.duty": "a constant or a schedule, checked by the config itself",
+}
+
+
+@pytest.mark.parametrize("key", sorted(RANGES))
+def test_every_documented_range_holds_at_both_ends(key):
+    base = {"body.z0_m": 1.0} if key.startswith("terrain.") else {}
+    for value, inside in _ends(key):
+        overrides = {**base, **_overrides_for(key, value)}
+        try:
+            load_params(overrides=overrides)
+        except ConfigError as err:
+            if inside and key not in _GEOMETRY:
+                pytest.fail(f"{key} = {value!r} (an end of its range) refused: {err}")
+            if not inside:
+                # refused by this key (an entry of a list by its index: `terrain.rocks[0].x_m`),
+                # or where a patch's end meets its other end, by the table entry
+                named = re.sub(r"\[\d+\]", "", err.key or "")
+                patch = key.startswith("terrain.friction_patches.") and "must exceed" in str(err)
+                assert named == key or (patch and named.startswith("terrain.friction_patches.")), (
+                    key,
+                    str(err),
+                )
+                assert "outside the plausible range" in str(err) or "must" in str(err), str(err)
+        else:
+            assert inside, f"{key} = {value!r} (beyond its range) accepted"
+
+
+def test_a_seed_of_2_63_minus_1_is_accepted_and_one_more_refused():
+    top = 2**63 - 1
+    assert load_params(overrides={"terrain.rock_field.seed": top}).terrain.rock_field.seed == top
+    line = str(refusal(overrides={"terrain.roughness.seed": top + 1}))
+    assert "`terrain.roughness.seed` = 9223372036854775808" in line and "2^63 - 1" in line
+
+
+def test_sweep_values_of_an_integer_key_are_not_rounded(tmp_path):
+    spec = tmp_path / "s.toml"
+    spec.write_text(
+        'duration_s = 0.1\n[parameters]\n"terrain.rock_field.seed" = { values = [1.5, 2.5] }\n'
+    )
+    line = refused(invoke("sweep", str(spec), "--out", str(tmp_path / "out")))
+    assert f"{spec}:3:" in line and 'parameters."terrain.rock_field.seed".values[0] = 1.5' in line
+    assert "whole numbers" in line and not (tmp_path / "out").exists()
+
+
+def _outline(n: int) -> list[list[float]]:
+    return [
+        [0.05 * math.cos(2 * math.pi * k / n), 0.05 * math.sin(2 * math.pi * k / n)]
+        for k in range(n)
+    ]
+
+
+@pytest.mark.parametrize(
+    ("args", "fragments"),
+    [
+        (
+            ["--set", f"body.outline_m={_outline(1000)}"],
+            ["`body.outline_m`", "and 998 more", "more than the 16"],
+        ),
+        (
+            ["--set", "terrain.friction_patches=[[0.3, 0.4, 1e300]]"],
+            ["`terrain.friction_patches[0].mu0`", "[0, 10]"],
+        ),
+        (
+            ["--set", "terrain.steps=[{x_m = 0.3, height_m = 1e300}]"],
+            ["`terrain.steps[0].height_m`", "[-100, 100] m"],
+        ),
+        (
+            ["--set", "terrain.rocks=[[0.3, 1e300, 0.1]]"],
+            ["`terrain.rocks[0].radius_m`", "[1e-06, 100] m"],
+        ),
+        (
+            ["--set", f"terrain.points_m={[[k * 1e-3, 0.0] for k in range(100_001)]}"],
+            ["`terrain.points_m`", "100,001 points", "and 99,999 more"],
+        ),
+        (["--set", "terrain.points_file=''"], ["`terrain.points_file`"]),
+        (
+            ["--set", "motor.duty=" + str([[k, 0.5] for k in range(100_001)])],
+            ["`motor.duty`", "schedule points"],
+        ),
+        (["--toml", ""], ["'--toml'", "empty file name"]),
+    ],
+)
+def test_every_refusal_is_one_short_line_naming_its_key(args, fragments):
+    result = invoke("params", *args)
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.stderr.splitlines() if line.lower().startswith("error: ")]
+    assert len(lines) == 1 and len(lines[0]) <= 220, (len(lines[0]), lines)
+    for fragment in fragments:
+        assert fragment in lines[0], lines[0]
+
+
+def test_unknown_metrics_are_cut_with_a_count_and_listed_by_a_flag(tmp_path):
+    spec = tmp_path / "s.toml"
+    spec.write_text(
+        'duration_s = 0.1\nmetrics = ["mean_velocity"]\n'
+        '[parameters]\n"motor.duty" = { values = [0.5] }\n'
+    )
+    line = refused(invoke("sweep", str(spec), "--out", str(tmp_path / "out")))
+    count = len(ciliahop.design.spec.summary_metrics())
+    assert f"({count} in all, `ciliahop sweep --list-metrics`)" in line, line
+    assert len(line) - len(str(spec)) <= 200, line
+    assert "valid: mean_velocity_m_s," in line, line
+    listed = invoke("sweep", "--list-metrics")
+    assert listed.exit_code == 0 and listed.output.split() == list(
+        ciliahop.design.spec.summary_metrics()
+    )
+
+
+def test_a_partial_output_keeps_its_extension_and_is_never_put_beside_a_device(tmp_path):
+    from ciliahop.api import partial_path
+
+    assert partial_path(tmp_path / "run.csv") == tmp_path / "run.partial.csv"
+    fifo = tmp_path / "run.csv"
+    os.mkfifo(fifo)
+    assert partial_path(fifo) == fifo and partial_path(Path(os.devnull)) == Path(os.devnull)
+    # a failing run (too few steps) into a FIFO: the partial samples come through it, and
+    # nothing is created beside it
+    proc = subprocess.Popen(
+        [*CLI, "simulate", "--duration", "0.5", "--set", "solver.max_steps=200", "-o", str(fifo)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    with fifo.open() as pipe:
+        data = pipe.read()
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2, err
+    assert data.startswith("# partial run: ") and data.count("\n") > 10
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv"]
+    result = run_cli(
+        "simulate",
+        "--duration",
+        "0.5",
+        "--set",
+        "solver.max_steps=200",
+        "-o",
+        "out.csv",
+        cwd=tmp_path,
+    )
+    assert result.returncode == 2 and (tmp_path / "out.partial.csv").is_file()
+    assert not (tmp_path / "out.csv").exists()
+
+
+def _all_commands(command, prefix=()):
+    yield prefix, command
+    for name, sub in getattr(command, "commands", {}).items():
+        yield from _all_commands(sub, (*prefix, name))
+
+
+def test_every_preset_key_and_command_named_in_help_exists():
+    from ciliahop.config import PRESETS, SUBSECTIONS
+
+    commands = set(main.commands)
+    checked = {"keys": 0, "commands": 0, "presets": 0}
+    for path, _command in _all_commands(main):
+        output = invoke(*path, "--help").output
+        text = " ".join(output.split())
+        # commands: in backquotes, and the examples (lines that start with one)
+        named = re.findall(r"`ciliahop ([a-z][a-z-]*)", text) + [
+            line.split()[1]
+            for line in output.splitlines()
+            if line.strip().startswith("ciliahop ") and line.split()[1][0].isalpha()
+        ]
+        for key in re.findall(
+            r"\b(?:body|environment|cilia|motor|contact|terrain|run|solver)\.[a-z0-9_.]*[a-z0-9_]",
+            text,
+        ):
+            if key.rpartition(".")[2] in ("csv", "parquet", "png", "toml", "json", "html", "gif"):
+                continue  # a file name (run.parquet), not a key
+            assert key in KEYS or key in SUBSECTIONS, (path, key)
+            checked["keys"] += 1
+        for name in named:
+            assert name in commands, (path, name)
+            checked["commands"] += 1
+        for name in re.findall(r"\b((?:table1|paper)[a-z0-9-]*)\b", text):
+            assert name in PRESETS, (path, name)
+            checked["presets"] += 1
+    assert all(n > 5 for n in checked.values()), checked
+
+
+@pytest.mark.parametrize(
+    ("call", "argument"),
+    [
+        (lambda: ciliahop.simulate_to_parquet(123, 0.1), "path"),
+        (lambda: ciliahop.simulate_to_parquet("", 0.1), "path"),
+        (lambda: ciliahop.simulate_to_parquet("a.parquet", 0.1, partial=5), "partial"),
+        (
+            lambda: ciliahop.simulate_to_parquet("a.parquet", 0.1, record_forces="yes"),
+            "record_forces",
+        ),
+        (lambda: ciliahop.simulate("1"), "duration_s"),
+        (lambda: ciliahop.simulate(0.1, rate_hz=None), "rate_hz"),
+        (lambda: ciliahop.simulate(0.1, record_forces="yes"), "record_forces"),
+        (lambda: ciliahop.simulate(0.1, record_accelerations=1), "record_accelerations"),
+        (lambda: ciliahop.simulate(0.1, max_wall_s="x"), "max_wall_s"),
+        (lambda: ciliahop.simulate_batch([{}], 0.1, keep_samples=None), "keep_samples"),
+        (lambda: ciliahop.simulate_batch(3, 0.1), "overrides_list"),
+        (lambda: ciliahop.read_parquet(3), "path"),
+        (lambda: ciliahop.Result.to_csv(None, 3), "path"),
+        (lambda: ciliahop.Result.to_parquet(None, 3.5), "path"),
+    ],
+)
+def test_every_entry_point_names_the_argument_of_a_wrong_type(
+    call, argument, tmp_path, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ConfigError) as err:
+        call()
+    assert err.value.key == argument and f"`{argument}`" in str(err.value), str(err.value)
+    assert list(tmp_path.iterdir()) == []

@@ -192,8 +192,11 @@ class Result:
         frame = self.to_pandas()
         with atomic_path(Path(path)) as tmp:
             if comment:
-                tmp.write_text("# " + " ".join(comment.split()) + "\n", encoding="utf-8")
-                frame.to_csv(tmp, mode="a", index=False, float_format=None)
+                # one open for the comment and the table: a FIFO is opened once, as its reader
+                # expects (a second open would wait for a reader that has gone)
+                with tmp.open("w", encoding="utf-8", newline="") as out:
+                    out.write("# " + " ".join(comment.split()) + "\n")
+                    frame.to_csv(out, index=False, float_format=None)
             else:
                 frame.to_csv(tmp, index=False, float_format=None)
         return Path(path)

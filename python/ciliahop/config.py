@@ -71,14 +71,14 @@ law, and the printed law from the printed start height (``body.z0_m = 0.0345``).
 DEFAULT_PRESET = "table1"
 
 
-_SHOWN_ITEMS = 3
-_SHOWN_CHARS = 60
+_SHOWN_ITEMS = 2
+_SHOWN_CHARS = 160
 
 
 def format_value(value: Any, *, full: bool = False) -> str:
     """A value as it would be written in TOML, numbers short (for messages and tables). For a
-    message (not `full`) a list of more than eight entries is cut with a count ("[a, b, c,
-    ... and 990 more]") and a long string with an ellipsis, so that it stays one short line."""
+    message (not `full`) a list of more than eight entries is cut with a count ("[a, b, ...
+    and 990 more]") and a long string with an ellipsis, so that it stays one short line."""
     if value is None:
         return "unset"
     if isinstance(value, bool):

@@ -112,7 +112,7 @@ RANGES: dict[str, Range] = {
     # environment
     "environment.gravity_m_s2": Range(0.0, 100.0, "Earth is 9.81, Jupiter's cloud tops 24.8"),
     "environment.escape_speed_m_s": Range(0.0, math.inf, low_open=True),
-    "environment.slope_deg": Range(-90.0, 90.0),
+    "environment.slope_deg": Range(-90.0, 90.0, low_open=True, high_open=True),
     "environment.drag_n_s_m": Range(0.0, 1e3),
     # cilia
     "cilia.count": Range(
@@ -151,9 +151,9 @@ RANGES: dict[str, Range] = {
     "terrain.steps.width_m": Range(1e-9, 1e4),
     "terrain.rocks.x_m": Range(-1e4, 1e4),
     "terrain.rocks.radius_m": Range(1e-6, 100.0),
-    "terrain.rocks.height_m": Range(1e-9, 100.0),
-    "terrain.friction_patches.x_from_m": Range(-1e4, 1e4),
-    "terrain.friction_patches.x_to_m": Range(-1e4, 1e4),
+    "terrain.rocks.height_m": Range(1e-9, 100.0, "less than its radius", high_open=True),
+    "terrain.friction_patches.x_from_m": Range(-1e4, 1e4, "below its x_to_m", high_open=True),
+    "terrain.friction_patches.x_to_m": Range(-1e4, 1e4, "beyond its x_from_m", low_open=True),
     "terrain.friction_patches.mu0": Range(0.0, 10.0, "as `cilia.friction_mu0`"),
     "terrain.x_min_m": Range(-1e4, 1e4),
     "terrain.x_max_m": Range(-1e4, 1e4),
@@ -190,7 +190,7 @@ MAX_ENTRIES: dict[str, tuple[int, str, str]] = {
     "body.outline_m": (
         16,
         "vertices",
-        "the core tests each vertex against the terrain at every evaluation",
+        "the core tests each vertex at every evaluation",
     ),
     "motor.duty": (100_000, "schedule points", "a longer schedule is a signal, not a duty"),
     "terrain.points_m": (

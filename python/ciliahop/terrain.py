@@ -144,13 +144,20 @@ def _parse_points_fast(raw: bytes) -> tuple[Array | None, Array | None]:
             comment="#",
             skip_blank_lines=True,
             skipinitialspace=True,
-            float_precision="round_trip",
             encoding="utf-8",
             engine="c",
+            **_EXACT_FLOATS,
         )
     except (ValueError, UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError):
         return None, None
     return frame["x"].to_numpy(dtype=float), frame["z"].to_numpy(dtype=float)
+
+
+# pandas 3 parses every float as Python's float() does (and deprecates the option); earlier
+# versions do so only with float_precision="round_trip"
+_EXACT_FLOATS: dict[str, Any] = (
+    {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+)
 
 
 def _header_end(raw: bytes) -> int | None:
