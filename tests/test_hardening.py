@@ -963,3 +963,16 @@ def test_every_entry_point_names_the_argument_of_a_wrong_type(
         call()
     assert err.value.key == argument and f"`{argument}`" in str(err.value), str(err.value)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_configs_specs_and_measurements_that_are_not_files_are_refused_without_blocking(tmp_path):
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    for args, fragment in (
+        (["params", "--config", str(fifo)], "is a FIFO (named pipe), not a config file"),
+        (["sweep", str(fifo), "--out", str(tmp_path / "o")], "is a FIFO (named pipe), not a spec"),
+        (["friction", str(fifo)], "is a FIFO (named pipe), not a slope-test angle file"),
+    ):
+        result = run_cli(*args, timeout=60)  # a blocking open would time out, not hang
+        assert result.returncode == 2, result.stderr
+        one_line_error(result.stderr, str(fifo), fragment)

@@ -36,6 +36,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr,
 
 from . import _toml
 from .errors import ConfigError
+from .limits import MAX_TEXT_FILE_BYTES, not_a_regular_file
 from .ranges import MAX_ENTRIES, RANGES, check_ranges, range_text
 from .sites import SITES
 
@@ -1210,6 +1211,9 @@ def load_params(
 
 def _read_toml(path: Path, *, label: str, file: Path | None) -> _Layer:
     shown = file if file is not None else path
+    problem = not_a_regular_file(path, "a config file", MAX_TEXT_FILE_BYTES)
+    if problem is not None:
+        raise ConfigError(problem, file=shown)
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:

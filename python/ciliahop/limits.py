@@ -20,6 +20,7 @@ __all__ = [
     "BYTES_PER_SWEEP_POINT",
     "DEFAULT_MEMORY_LIMIT",
     "ENV_MEMORY_LIMIT",
+    "MAX_TEXT_FILE_BYTES",
     "check_memory",
     "format_bytes",
     "memory_limit",
@@ -29,6 +30,10 @@ __all__ = [
 ]
 
 ENV_MEMORY_LIMIT = "CILIAHOP_MEMORY_LIMIT"
+
+MAX_TEXT_FILE_BYTES = 256 * 2**20
+"""The largest TOML config, sweep spec or measurement file read (checked before it is opened):
+a config of the most explicit rocks (100,000) is about 7 MiB."""
 DEFAULT_MEMORY_LIMIT = 4 * 2**30
 
 # what a sweep keeps per point while it runs: the run id in the set of seen and done ids, and
@@ -139,12 +144,12 @@ def special_kind(path: str | os.PathLike[str]) -> str | None:
 
 def not_a_regular_file(path: str | Path, what: str, max_bytes: int | None = None) -> str | None:
     """Why `path` cannot be read as `what` ("a CSV of x, z"), found by `os.stat` before it is
-    opened, so that a FIFO or a device never blocks the read: "a FIFO (named pipe), not a ...",
+    opened, so that a FIFO or a device never blocks the read: "is a FIFO (named pipe), not a",
     or larger than `max_bytes`; None for a regular file within the bound (or a missing one,
     which the read reports)."""
     kind = special_kind(path)
     if kind is not None:
-        return f"{kind}, not {what}; give a regular file"
+        return f"is {kind}, not {what}; give a regular file"
     if max_bytes is not None:
         try:
             size = os.stat(path).st_size

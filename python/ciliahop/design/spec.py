@@ -36,6 +36,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from .. import _toml
 from ..config import KEYS, Params, format_value, key_info, unknown_key_message
 from ..errors import ConfigError
+from ..limits import MAX_TEXT_FILE_BYTES, not_a_regular_file
 
 __all__ = [
     "Axis",
@@ -365,6 +366,9 @@ def load_spec(path: str | Path) -> DesignSpec:
             f"`path` must be a file name, not {type(path).__name__}", key="path", value=path
         )
     path = Path(path)
+    problem = not_a_regular_file(path, "a spec file", MAX_TEXT_FILE_BYTES)
+    if problem is not None:
+        raise ConfigError(problem, file=path)
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:

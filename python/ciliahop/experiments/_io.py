@@ -21,6 +21,7 @@ import numpy.typing as npt
 
 from ..config import format_value
 from ..errors import MeasurementError
+from ..limits import MAX_TEXT_FILE_BYTES, not_a_regular_file
 
 __all__ = ["MeasurementError", "Table", "read_table"]
 
@@ -126,6 +127,9 @@ def read_table(
             f"`path` must be a file name, not {type(path).__name__}", key="path", value=path
         )
     file = Path(path)
+    problem = not_a_regular_file(file, f"a {what}", MAX_TEXT_FILE_BYTES)
+    if problem is not None:
+        raise MeasurementError(problem, file=file)
     try:
         raw = file.read_bytes()
     except FileNotFoundError:
