@@ -91,8 +91,9 @@ its size once ciliahop is imported. The growth is log10 of the time's ratio to t
 (1.0 is linear; the construction before the envelope grew with 3.0)."""
 
 
-def _build_once(kind: str, n: int, folder: str) -> tuple[float, float, int]:
-    """In a fresh process: (seconds, MiB above the start, pieces) of building one terrain."""
+def _build_once(kind: str, n: int, folder: str) -> tuple[float, float, int] | str:
+    """In a fresh process: (seconds, MiB above the start, pieces) of building one terrain, or
+    the key that refuses it."""
     base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     overrides: dict = {}
     if kind == "rock field":
@@ -115,7 +116,10 @@ def _build_once(kind: str, n: int, folder: str) -> tuple[float, float, int]:
                 np.savetxt(f, np.column_stack([x, 1e-4 * np.sin(300 * x)]), "%.17g", ",")
         overrides = {"terrain.points_file": str(path)}
     start = time.perf_counter()
-    params = ciliahop.load_params(overrides=overrides)
+    try:
+        params = ciliahop.load_params(overrides=overrides)
+    except ciliahop.ConfigError as err:
+        return str(err.key)
     seconds = time.perf_counter() - start
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     pieces = len(_core.terrain_profile(params.to_core_dict(), [0.0])["boundaries_m"]) + 1
@@ -135,10 +139,14 @@ def construction(largest: float) -> None:
             last = None
             for n in sizes:
                 if kind == "rocks" and n > MAX_ENTRIES["terrain.rocks"][0]:
-                    print(f"{'':12} {n:9.0e} refused: more than `terrain.rocks` takes")
+                    print(f"{'':12} {n:9.0e} refused by `terrain.rocks` (its size bound)")
                     continue
                 with context.Pool(1) as pool:
-                    seconds, mib, pieces = pool.apply(_build_once, (kind, n, folder))
+                    built = pool.apply(_build_once, (kind, n, folder))
+                if isinstance(built, str):
+                    print(f"{'':12} {n:9.0e} refused by `{built}`")
+                    continue
+                seconds, mib, pieces = built
                 growth = f"{math.log10(seconds / last):7.2f}" if last else f"{'':7}"
                 last = seconds
                 per = mib * 2**20 / n

@@ -293,3 +293,34 @@ fn the_fast_construction_gives_the_pieces_of_the_exhaustive_one() {
     // The cases are not trivial: nearly two thousand pieces, most of them arcs.
     assert!(total_pieces > 1500 && 2 * total_arcs > total_pieces, "{total_pieces} pieces, {total_arcs} arcs");
 }
+
+/// Not a test but a measurement (`cargo test --release -p ciliahop-core --test terrain --
+/// --ignored --nocapture`): the time of both constructions on dense fields of 5-50 mm rocks
+/// (the truncated power law with α = 2.65) on one metre, and that their pieces agree.
+#[test]
+#[ignore]
+fn construction_times() {
+    let mut u = Uniform(1);
+    for n in [1000, 2000, 5000, 10_000, 20_000] {
+        let (alpha, low, high) = (2.65f64, 0.005f64.powf(-2.65), 0.05f64.powf(-2.65));
+        let rocks = (0..n)
+            .map(|_| {
+                let x_m = 0.15 + u.next();
+                let d = (low - u.next() * (low - high)).powf(-1.0 / alpha);
+                Rock { x_m, radius_m: d / 2.0, height_m: 0.25 * d }
+            })
+            .collect();
+        let spec = TerrainSpec { points_m: vec![], rocks, friction_patches: vec![] };
+        let start = std::time::Instant::now();
+        let fast = Terrain::new(&spec).unwrap();
+        let fast_s = start.elapsed().as_secs_f64();
+        let start = std::time::Instant::now();
+        let reference = Terrain::new_exhaustive(&spec).unwrap();
+        let exhaustive_s = start.elapsed().as_secs_f64();
+        let same = format!("{:?}", fast.pieces()) == format!("{:?}", reference.pieces());
+        println!(
+            "{n:6} rocks: envelope {fast_s:.4} s, exhaustive {exhaustive_s:.3} s, {} pieces, same: {same}",
+            fast.pieces().len()
+        );
+    }
+}
