@@ -847,7 +847,7 @@ class TerrainSection(_Section):
         (), "m", ""
     )
     """Rocks placed explicitly, a list of at most 100,000 tables (each is read and checked in
-    Python, about 5 s at the bound; a denser field: `terrain.rock_field`, up to 1e6 rocks)."""
+    Python, about 3 s at the bound; a denser field: `terrain.rock_field`, up to 1e6 rocks)."""
 
     friction_patches: Annotated[
         tuple[FrictionPatchTable, ...],
@@ -1771,7 +1771,7 @@ def reference_markdown() -> str:
         "a range: the points and outline vertices in the range column, the keys of each table",
         "(steps, rocks, friction patches) beside their meaning. The bounds hold what can be read",
         "and built in seconds: explicit rocks are read and checked table by table in Python",
-        "(100,000 take about 5 s, a million would take a minute), so a denser field is",
+        "(100,000 take about 3 s, a million would take a minute), so a denser field is",
         "`terrain.rock_field` (up to 1e6 rocks, 1.4 s); a profile longer than 100,000 points is",
         "a `terrain.points_file` (1e7 lines in about 7 s). Before a terrain is built its memory",
         "is estimated (about 220 B a profile point and 200 B a rock) and checked against the",
