@@ -756,9 +756,15 @@ _GEOMETRY = {
 }
 
 
+_ROTOR = ("motor.eccentric_mass_kg", "motor.eccentric_radius_m", "motor.rotor_inertia_kg_m2")
+
+
 @pytest.mark.parametrize("key", sorted(RANGES))
 def test_every_documented_range_holds_at_both_ends(key):
     base = {"body.z0_m": 1.0} if key.startswith("terrain.") else {}
+    if key in _ROTOR:
+        # the coupled drive joins these in J_r = J_M − m r_e² > 0; eqs. 8 and 11 do not
+        base = {"motor.eccentric": "centrifugal"}
     for value, inside in _ends(key):
         overrides = {**base, **_overrides_for(key, value)}
         try:

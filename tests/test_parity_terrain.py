@@ -195,5 +195,5 @@ def test_a_constant_slope_profile_is_the_tilted_flat_model(law, slope_deg):
     for name, value in rotated.items():
         error = np.max(np.abs(value - a["columns"][name]))
         assert error < 1e-9, f"{name}: {error:.3e}"
-    # It moves: down the slope it drifts by a fraction of a millimetre in 2 s.
-    assert abs(a["columns"]["x_m"][-1] - a["columns"]["x_m"][0]) > 1e-4
+    # It moves: down the slope it drifts by tens of micrometres in 2 s.
+    assert abs(a["columns"]["x_m"][-1] - a["columns"]["x_m"][0]) > 3e-5

@@ -143,12 +143,15 @@ def simulate(
     chunk_samples: int = 0,
     on_chunk: Callable[[dict[str, npt.NDArray[Any]]], object] | None = None,
     initial_state: dict[str, Any] | None = None,
+    stop_at_rotor_angle_rad: float | None = None,
 ) -> RawResult:
     """One run with the GIL released. `progress(t_s)` is called about ten times a second of
     wall time; Ctrl-C stops the run with error kind "Interrupted" and keeps the samples. With
     `chunk_samples` > 0 and `on_chunk`, every chunk of that many samples is handed to
     `on_chunk` as columns and dropped; the result's columns are the last, shorter chunk.
-    With `initial_state` (a `final_state` of an earlier run) the run goes on from it."""
+    With `initial_state` (a `final_state` of an earlier run) the run goes on from it; with
+    `stop_at_rotor_angle_rad` it ends where ψ = θ + Ω reaches that angle (stop reason
+    "section")."""
 
 def simulate_batch(
     params_list: list[dict[str, Any]],

@@ -355,6 +355,37 @@ impl<'a, S: Stepper> Driver<'a, S> {
         self.y_event = y_event;
     }
 
+    /// Where in the accepted step the rotor's angle ψ = θ + Ω reaches `section` (as a fraction of
+    /// the step), if it does.
+    fn section_crossing(&mut self, h_try: f64, section: Option<f64>) -> Option<f64> {
+        let target = section?;
+        let psi = |y: &[f64]| y[idx::THETA] + y[idx::MOTOR_ANGLE];
+        let (start, end) = (psi(&self.y), psi(&self.y1));
+        let direction = if target >= start { 1.0 } else { -1.0 };
+        // g ≥ 0 before the section and < 0 past it, as an event function.
+        let g = |p: f64| direction * (target - p);
+        let (g0, g1) = (g(start), g(end));
+        if !events::crossed(g0, g1) {
+            return None;
+        }
+        let model = &mut self.model;
+        self.stepper.prepare_dense(&mut |tt, yy, dd| model.derivatives(tt, yy, dd));
+        let width = (self.params.solver.event_tolerance_s.max(4.0 * f64::EPSILON * self.t.abs())) / h_try;
+        let (stepper, y_dense) = (&self.stepper, &mut self.y_dense);
+        let ix = [idx::THETA, idx::MOTOR_ANGLE];
+        Some(events::locate(
+            |theta| {
+                stepper.dense_components(theta, &ix, y_dense);
+                g(psi(y_dense))
+            },
+            0.0,
+            g0,
+            1.0,
+            g1,
+            width,
+        ))
+    }
+
     /// The hybrid state now, as a resumed run would start from it.
     fn hybrid_state(&self, energy_reference_j: f64) -> HybridState {
         HybridState {
@@ -413,6 +444,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
         // The state before the first step that the run's end clips: the uninterrupted run
         // passes through it unchanged, so a run resumed from it goes on bit for bit.
         let mut before_end: Option<HybridState> = None;
+        let section = self.options.stop_at_rotor_angle_rad;
 
         while self.t < t_final {
             if self.stats.steps + self.stats.rejected_steps >= solver.max_steps {
@@ -451,6 +483,24 @@ impl<'a, S: Stepper> Driver<'a, S> {
             self.g_end.copy_from_slice(self.model.law.events());
 
             let event = self.first_event(h_try).filter(|&theta| !passes_end || t + theta * h_try < t_final);
+            // A Poincaré section before the first switch (and the end) ends the run there.
+            if let Some(theta_section) = self.section_crossing(h_try, section) {
+                let t_section = t + theta_section * h_try;
+                if event.is_none_or(|theta| theta > theta_section) && (!passes_end || t_section <= t_final) {
+                    self.record_until(t, h_try, t_section);
+                    if touching {
+                        self.contact_time_s += (t_section - t.max(counted_from)).max(0.0);
+                    }
+                    let model = &mut self.model;
+                    self.stepper.prepare_dense(&mut |tt, yy, dd| model.derivatives(tt, yy, dd));
+                    self.stepper.dense(theta_section, &mut self.y);
+                    self.t = t_section;
+                    self.model.law.rebase(params, t_section);
+                    watch.step(&self.model, self.t, &self.y);
+                    self.stats.stop_reason = StopReason::Section;
+                    break;
+                }
+            }
             if !counting && t + h_try >= counted_from && event.is_none_or(|theta| t + theta * h_try >= counted_from) {
                 let model = &mut self.model;
                 self.stepper.prepare_dense(&mut |tt, yy, dd| model.derivatives(tt, yy, dd));

@@ -28,6 +28,10 @@ pub struct RunOptions {
     /// Hand the kept samples to `Observer::chunk` whenever this many have gathered (0: keep
     /// them all in `Run::recording`). The last, shorter chunk stays in `Run::recording`.
     pub chunk_samples: usize,
+    /// Stop where the rotor's absolute angle ψ = θ + Ω reaches this value (rad), located on
+    /// the dense output as an event is: a Poincaré section (the steady gait's revolution map).
+    /// The run then ends there, before its duration, with `StopReason::Section`.
+    pub stop_at_rotor_angle_rad: Option<f64>,
 }
 
 impl RunOptions {
@@ -40,6 +44,7 @@ impl RunOptions {
             record_forces: false,
             record_accelerations: false,
             chunk_samples: 0,
+            stop_at_rotor_angle_rad: None,
         }
     }
 
@@ -145,6 +150,8 @@ pub enum StopReason {
     Flipped,
     /// No cilium and no part of the body on the ground, faster than the escape speed.
     Escaped,
+    /// The rotor reached `RunOptions::stop_at_rotor_angle_rad`.
+    Section,
     /// An error ended it (`Run::error`).
     Failed,
 }
@@ -157,6 +164,7 @@ impl StopReason {
             StopReason::Stuck => "stuck",
             StopReason::Flipped => "flipped",
             StopReason::Escaped => "escaped",
+            StopReason::Section => "section",
             StopReason::Failed => "failed",
         }
     }

@@ -334,7 +334,14 @@ fn run_options(
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
         return Err(PyValueError::new_err(format!("rate_hz = {rate_hz}: must be a finite number > 0")));
     }
-    Ok(RunOptions { duration_s, rate_hz, keep_samples, record_forces, record_accelerations, chunk_samples: 0 })
+    Ok(RunOptions {
+        duration_s,
+        rate_hz,
+        keep_samples,
+        record_forces,
+        record_accelerations,
+        ..RunOptions::new(duration_s, rate_hz)
+    })
 }
 
 /// A finished run as the dict of `_core.pyi`'s RawResult; the column vectors move into NumPy
@@ -667,7 +674,7 @@ impl Observer for PyObserver {
 /// with `chunk_samples` > 0, `on_chunk(columns)` with every chunk of that many samples (the
 /// last, shorter one is the result's columns).
 #[pyfunction]
-#[pyo3(signature = (params, duration_s, rate_hz, record_forces = false, progress = None, *, keep_samples = true, record_accelerations = false, chunk_samples = 0, on_chunk = None, initial_state = None))]
+#[pyo3(signature = (params, duration_s, rate_hz, record_forces = false, progress = None, *, keep_samples = true, record_accelerations = false, chunk_samples = 0, on_chunk = None, initial_state = None, stop_at_rotor_angle_rad = None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -681,10 +688,12 @@ fn simulate<'py>(
     chunk_samples: usize,
     on_chunk: Option<Py<PyAny>>,
     initial_state: Option<Bound<'py, PyDict>>,
+    stop_at_rotor_angle_rad: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = to_params(params)?;
     let mut options = run_options(duration_s, rate_hz, keep_samples, record_forces, record_accelerations)?;
     options.chunk_samples = if on_chunk.is_some() { chunk_samples } else { 0 };
+    options.stop_at_rotor_angle_rad = stop_at_rotor_angle_rad.filter(|a| a.is_finite());
     let state = initial_state.as_ref().map(state_from_dict).transpose()?;
     let mut observer = PyObserver { last_report: Instant::now(), progress, on_chunk };
     let run = py.detach(|| match &state {

@@ -1,5 +1,5 @@
-"""The `ciliahop` command line: `simulate`, `params`, `bench`, `terrain`, and the commands of the
-experiments, design and visual modules.
+"""The `ciliahop` command line: `simulate`, `params`, `bench`, `terrain`, `gait`, and the
+commands of the experiments, design and visual modules.
 
 Each command lives in its own module; `_common` holds the shared --preset/--config/--set
 options and the one-line error report.
@@ -13,6 +13,7 @@ from .._core import __version__
 from . import design, experiments, visual
 from ._common import name_every_path
 from .bench import bench
+from .gait import gait
 from .params import params
 from .simulate import simulate
 from .terrain import terrain
@@ -35,6 +36,7 @@ main.add_command(simulate)
 main.add_command(params)
 main.add_command(bench)
 main.add_command(terrain)
+main.add_command(gait)
 for _command in experiments.COMMANDS + design.COMMANDS + visual.COMMANDS:
     main.add_command(_command)
 name_every_path(main)

@@ -213,6 +213,21 @@ impl AnchoredLaw {
         (i as i32, slot_kind(self.modes[i], k % SLOTS))
     }
 
+    /// Re-express every flight from t: its shape at t as the lift-off shape, and the loss so
+    /// far among the finished flights' (the same motion; a section state reads it directly).
+    pub fn rebase_flights(&mut self, p: &Params, t_s: f64) {
+        for (i, c) in p.cilia.iter().enumerate() {
+            if self.modes[i] == TipMode::Air {
+                let f = self.flights[i];
+                let (length, bend) = cilia::relaxed_shape(c, f.length_m, f.bend_rad, t_s - f.lift_off_s);
+                self.finished_flight_loss_j +=
+                    cilia::elastic_energy_j(c, f.length_m, f.bend_rad) - cilia::elastic_energy_j(c, length, bend);
+                self.flights[i] = Flight::new(t_s, length, bend);
+            }
+        }
+        self.reference_s = t_s;
+    }
+
     /// Move the reference time of the airborne bends to t (the start of a step).
     pub fn begin_step(&mut self, p: &Params, t_s: f64) {
         for (i, c) in p.cilia.iter().enumerate() {

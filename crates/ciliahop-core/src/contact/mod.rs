@@ -148,6 +148,14 @@ impl ContactLaw {
         }
     }
 
+    /// Re-express the law's discrete state from t where it refers to earlier times (the
+    /// anchored law's flights): a Poincaré section's state then holds the shapes at t.
+    pub fn rebase(&mut self, p: &Params, t_s: f64) {
+        if let ContactLaw::Anchored(l) = self {
+            l.rebase_flights(p, t_s);
+        }
+    }
+
     /// A step starts at t (the anchored law moves its airborne bends' reference time there).
     #[inline]
     pub fn begin_step(&mut self, p: &Params, t_s: f64) {

@@ -1,0 +1,98 @@
+"""The steady gait: Newton on the revolution map finds the periodic orbit a long run settles
+to, its period, its stability and its speed, at a fraction of the long run's cost."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+pytest.importorskip("ciliahop._core", reason="the compiled core is not built")
+
+import ciliahop
+from ciliahop import ConfigError
+from ciliahop.cli import main
+from ciliahop.gait import continue_gait, steady_gait
+
+
+@pytest.fixture(scope="module")
+def table1():
+    return steady_gait()
+
+
+def test_table1_walks_a_stable_period_one_gait(table1):
+    g = table1
+    assert g.found and g.period_revs == 1 and g.stable
+    assert g.residual < 1e-9
+    # one revolution at about the loaded motor speed (the no-load speed is 884.956 rad/s)
+    assert 870.0 < g.mean_motor_speed_rad_s < 884.956
+    assert g.period_s == pytest.approx(2 * math.pi / g.mean_motor_speed_rad_s, rel=1e-3)
+    # the slow forward-speed mode: a multiplier just inside 1, a time constant of seconds
+    assert 0.99 < max(abs(g.multipliers)) < 1.0
+    assert 1.0 < g.slow_time_constant_s < 200.0
+    assert 0.0 < g.contact_fraction < 1.0 and g.hop_height_m > 0.0
+    assert g.energy_per_metre_j_m > 0.0 and g.mean_current_a > 0.0
+    assert abs(g.energy_created_j) < 1e-6 * g.energy_per_revolution_j
+    # the cost: a fraction of the minutes a run takes to settle
+    assert g.simulated_s < 3.0
+
+
+def test_the_orbit_is_a_fixed_point_a_run_from_it_keeps(table1):
+    """Resumed from the orbit's state, a 2 s run keeps the gait's speed, where a run from rest
+    is still far below it."""
+    g = table1
+    on = ciliahop.simulate(2.0, initial_state=g.orbit_state, rate_hz=200.0)
+    assert on.summary["mean_velocity_m_s"] == pytest.approx(g.steady_speed_m_s, rel=0.02)
+    cold = ciliahop.simulate(2.0, rate_hz=200.0)
+    assert cold.summary["mean_velocity_m_s"] < 0.5 * g.steady_speed_m_s
+
+
+def test_the_gait_is_what_a_long_run_settles_to(table1):
+    """The speed of a run that has settled (a long run, brute force) over whole revolutions
+    agrees with the gait's: measured against the resumed orbit, the brute force is the slow
+    mode's decay, so the gap shrinks as e^(-t/τ)."""
+    g = table1
+    # from the orbit pushed off it in the slow direction, the speed returns at the rate of τ
+    state = json.loads(json.dumps(dict(g.orbit_state.raw)))
+    state["y"][3] -= 2e-4  # vx 0.2 mm/s below the gait's
+    run = ciliahop.simulate(3 * g.slow_time_constant_s, initial_state=state, rate_hz=50.0)
+    t, x = run["t_s"], run["x_m"]
+    tail = t >= t[-1] - 1.0
+    speed = (x[tail][-1] - x[tail][0]) / (t[tail][-1] - t[tail][0])
+    assert speed == pytest.approx(g.steady_speed_m_s, rel=0.02)
+
+
+def test_no_gait_on_terrain_or_under_a_schedule_or_with_the_motor_off():
+    with pytest.raises(ConfigError, match="flat ground"):
+        steady_gait(overrides={"terrain.steps": [[0.2, 0.001, 0.01]]})
+    with pytest.raises(ConfigError, match="schedule"):
+        steady_gait(overrides={"motor.duty": [[0.0, 0.5], [1.0, 1.0]]})
+    with pytest.raises(ConfigError, match="motor is off"):
+        steady_gait(overrides={"motor.duty": 0.0})
+
+
+def test_the_cli_reports_the_gait_as_json():
+    r = CliRunner().invoke(main, ["gait", "--json", "--set", "motor.supply_voltage_v=2.5"])
+    assert r.exit_code == 0, r.output
+    data = json.loads(r.output)
+    assert data["found"] is True and data["period_revs"] >= 1
+    assert data["steady_speed_m_s"] > 0 and data["residual"] < 1e-9
+    assert len(data["multiplier_moduli"]) >= 6
+
+
+def test_continuation_follows_the_voltage_and_writes_its_table(tmp_path):
+    branch = continue_gait("motor.supply_voltage_v", 2.6, 3.0, steps=3)
+    assert [round(r["motor.supply_voltage_v"], 6) for r in branch.rows] == [2.6, 2.8, 3.0]
+    assert all(r["found"] for r in branch.rows)
+    speeds = [r["steady_speed_m_s"] for r in branch.rows]
+    assert all(np.isfinite(speeds))
+    path = branch.write(tmp_path / "branch.csv")
+    import pandas as pd
+
+    frame = pd.read_csv(path)
+    assert len(frame) == 3 and "steady_speed_m_s" in frame
+    picture = branch.plot(tmp_path / "branch.png")
+    assert picture.stat().st_size > 10_000
