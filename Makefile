@@ -1,4 +1,5 @@
-# `make run`: install into .venv and simulate the paper's robot (preset table1) for 30 s.
+# `make run`: install into .venv, simulate the paper's robot (preset table1) for 30 s and find its
+# steady gait.
 # `make test`: install with the test extras and run the Rust and Python test suites.
 # `make lint`: install the pinned lint extras and run ruff, rustfmt, clippy, mypy and stubtest.
 PYTHON ?= python3
@@ -16,6 +17,7 @@ $(VENV)/.installed: $(SOURCES)
 
 run: $(VENV)/.installed
 	$(BIN)/ciliahop simulate --preset table1 --duration 30 --output out/table1.parquet --plot out/table1.png
+	$(BIN)/ciliahop gait --preset table1
 
 test: $(VENV)/.installed
 	cargo test --release -p ciliahop-core

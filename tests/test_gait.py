@@ -96,3 +96,26 @@ def test_continuation_follows_the_voltage_and_writes_its_table(tmp_path):
     assert len(frame) == 3 and "steady_speed_m_s" in frame
     picture = branch.plot(tmp_path / "branch.png")
     assert picture.stat().st_size > 10_000
+
+
+def test_the_gait_agrees_with_the_stored_brute_force_runs():
+    """benchmarks/data/gait_brute_force.json holds 300 s runs of nine designs (made by
+    benchmarks/gait_brute_force.py); the solver agrees with each that settled to a periodic
+    gait, to 0.5 %, at the same period."""
+    from pathlib import Path
+
+    data = json.loads(
+        (Path(__file__).parents[1] / "benchmarks/data/gait_brute_force.json").read_text()
+    )
+    checked = 0
+    for row in data["designs"]:
+        key = (row["cilia.angle_deg"], row["motor.supply_voltage_v"])
+        if key not in {(70.0, 3.0), (70.0, 4.0), (80.0, 2.0)}:
+            continue  # the others in the benchmark; these three here, to keep the suite short
+        overrides = {"cilia.angle_deg": key[0], "motor.supply_voltage_v": key[1]}
+        g = steady_gait(overrides=overrides)
+        assert g.found and g.stable
+        assert g.period_revs == row["brute_period_revs"]
+        assert g.steady_speed_m_s == pytest.approx(row["brute_speed_m_s"], rel=5e-3)
+        checked += 1
+    assert checked == 3

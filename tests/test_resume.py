@@ -32,10 +32,18 @@ def test_a_run_cut_twice_and_resumed_is_the_uninterrupted_run_bit_for_bit(overri
     whole = ciliahop.simulate(0.5, overrides=overrides, rate_hz=RATE_HZ, record_forces=True)
     first = ciliahop.simulate(0.15, overrides=overrides, rate_hz=RATE_HZ, record_forces=True)
     second = ciliahop.simulate(
-        0.2, overrides=overrides, rate_hz=RATE_HZ, record_forces=True, initial_state=first.final_state
+        0.2,
+        overrides=overrides,
+        rate_hz=RATE_HZ,
+        record_forces=True,
+        initial_state=first.final_state,
     )
     third = ciliahop.simulate(
-        0.15, overrides=overrides, rate_hz=RATE_HZ, record_forces=True, initial_state=second.final_state
+        0.15,
+        overrides=overrides,
+        rate_hz=RATE_HZ,
+        record_forces=True,
+        initial_state=second.final_state,
     )
     for name in (*COLUMNS, "mode_3", "anchor_m_3"):
         a = joined(first, second, third, name=name)

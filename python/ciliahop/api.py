@@ -110,9 +110,7 @@ class Result:
         self.written_to: Path | None = None
         self.samples_written = 0
         state = raw.get("final_state")
-        self.final_state: HybridState | None = (
-            None if state is None else HybridState(state, params)
-        )
+        self.final_state: HybridState | None = None if state is None else HybridState(state, params)
 
     @property
     def events(self) -> dict[str, np.ndarray]:

@@ -80,8 +80,9 @@ class Gait:
         simulated_s: the simulated time the search cost, warm-up included (s).
         newton_iterations: Newton steps taken at the period found.
         reason: why no gait was found (empty when one was).
-        long_run_speed_m_s, long_run_speed_stderr_m_s: without a gait, the mean speed over a
-            long window and its standard error (from the means of its sub-windows); NaN else.
+        long_run_speed_m_s, long_run_speed_stderr_m_s: without a gait, the mean speed over
+            20 s after a minute of running and its standard error (from the means of ten
+            sub-windows); NaN else.
         orbit_state: the hybrid state on the orbit at the section (resume from it: a run on
             the steady gait), or None.
     """
@@ -163,6 +164,12 @@ class _Map:
         self.inductance = params.motor.inductance_h > 0.0
         self.simulated_s = 0.0
         self.template: dict[str, Any] | None = None
+        # the nearest approach to an orbit seen: (scaled residual, hybrid state at X = 0)
+        self.best: tuple[float, dict[str, Any]] | None = None
+
+    def note(self, residual: float, s: npt.NDArray[np.float64]) -> None:
+        if self.best is None or residual < self.best[0]:
+            self.best = (residual, self.state(s))
 
     # -- the section state as a vector and back ---------------------------------------------
 
@@ -235,11 +242,11 @@ class _Map:
             stop_at_rotor_angle_rad=target,
         )
         if out["status"] != "ok" or out["stats"]["stop_reason"] != "section":
-            error = out.get("error") or {}
+            error: Mapping[str, Any] = out.get("error") or {}
             raise SimulationError(
                 "the revolution map did not reach its section: "
                 + str(error.get("message", out["stats"]["stop_reason"])),
-                result=None,
+                result=None,  # type: ignore[arg-type]
                 kind=str(error.get("kind", "NoSection")),
                 time_s=float(error.get("time_s", math.nan)),
             )
@@ -247,11 +254,24 @@ class _Map:
         return out
 
     def apply(self, s: npt.NDArray[np.float64], k: int) -> tuple[npt.NDArray[np.float64], Any]:
-        out = self.run(self.state(s), k)
+        """P_k(s), and the run; NaN where a tip ends in the air that began on the ground or
+        the other way round (the section state's layout changed: no fixed point here). A tip
+        may go from stick to slip: its component is its anchor either way."""
+        try:
+            out = self.run(self.state(s), k)
+        except SimulationError:
+            # a state far off the orbit (a flip, no section): a step too long
+            return np.full_like(s, np.inf), None
         end = out["final_state"]
-        if list(end["modes"]) != list(self.template["modes"]):  # type: ignore[index]
+        assert self.template is not None
+        if _airborne(end["modes"]) != _airborne(self.template["modes"]):
             return np.full_like(s, np.nan), out
         return self.vector(end), out
+
+    def adopt_modes(self, out: Any) -> None:
+        """Start the next evaluations in the modes this one ended in (the orbit's own)."""
+        assert self.template is not None
+        self.template = {**self.template, "modes": list(out["final_state"]["modes"])}
 
 
 def steady_gait(
@@ -297,33 +317,89 @@ def steady_gait(
     _check_periodic(params)
     tight = load_params(None, params, {"solver.rtol": rtol, "solver.atol": atol})
     direction = 1.0 if params.motor.supply_voltage_v * _duty(params) > 0 else -1.0
-    order = list(periods) if periods is not None else list(range(1, max_period + 1))
-
     if guess is not None and guess.orbit_state is not None:
         mapping = _Map(tight, math.radians(guess.section_deg), direction, 20_000.0)
         mapping.template = dict(guess.orbit_state.raw)
         start: Mapping[str, Any] = mapping.template
         s0 = mapping.vector(mapping.template)
+        order = list(periods) if periods is not None else list(range(1, max_period + 1))
     else:
         mapping, start, s0 = _warm_up(tight, direction, warmup_s, section_deg)
+        if periods is not None:
+            order = list(periods)
+        else:
+            # The warm-up's own crossings rank the periods: where s_{n+k} comes nearest s_n.
+            assert mapping.template is not None
+            sections = poincare_sections(
+                mapping.template,
+                2 * max_period + 1,
+                section_deg=math.degrees(mapping.section_rad),
+                preset=None,
+                config=tight,
+                rtol=rtol,
+                atol=atol,
+            )
+            mapping.simulated_s += float(sections.times_s[-1] - sections.times_s[0])
+            last = sections.raw_states[-1]
+            mapping.template = last
+            s0 = mapping.vector(last)
+            # the simplest gait first: where a period-1 orbit and a longer one coexist, a run
+            # from rest usually settles to the first
+            order = list(dict.fromkeys([1, *_candidate_periods(sections, max_period)]))
 
     tried: list[str] = []
-    for k in order:
-        found = _newton(mapping, s0, k, tolerance, max_iterations)
-        if found is None:
-            tried.append(str(k))
-            continue
-        s, jacobian, iterations, residual = found
-        multipliers = np.linalg.eigvals(jacobian)
-        multipliers = multipliers[np.argsort(-np.abs(multipliers))]
-        stable = bool(np.all(np.abs(multipliers) < 1.0))
-        flip = bool(np.any((multipliers.real < -1.0) & (np.abs(multipliers.imag) < 1e-9)))
-        if not stable and flip and periods is None and 2 * k <= max_period:
-            # past a period doubling: the observed gait has twice the period
-            tried.append(f"{k} (unstable: a multiplier below −1)")
-            continue
-        return _gait(mapping, s, k, multipliers, stable, residual, iterations)
+    for attempt in range(2):
+        for k in order:
+            found = _newton(mapping, s0, k, tolerance, max_iterations)
+            if found is None:
+                tried.append(str(k))
+                continue
+            s, jacobian, iterations, residual = found
+            shorter = _shortest_period(mapping, s, k, tolerance)
+            if shorter < k:
+                # a fixed point of P_k that P_d already returns: the gait's period is d
+                refined = _newton(mapping, s, shorter, tolerance, max_iterations)
+                if refined is not None:
+                    k = shorter
+                    s, jacobian, iterations, residual = refined
+            eigenvalues = np.linalg.eigvals(jacobian).astype(np.complex128)
+            multipliers = eigenvalues[np.argsort(-np.abs(eigenvalues))]
+            stable = bool(np.all(np.abs(multipliers) < 1.0))
+            flip = bool(np.any((multipliers.real < -1.0) & (np.abs(multipliers.imag) < 1e-9)))
+            if not stable and flip and periods is None and 2 * k <= max_period:
+                # past a period doubling: the observed gait has twice the period
+                tried.append(f"{k} (unstable: a multiplier below −1)")
+                continue
+            return _gait(mapping, s, k, multipliers, stable, residual, iterations)
+        if attempt == 0 and mapping.best is not None and section_deg is None:
+            # The section the warm-up chose may be grazed by a tip on the orbit (the contacts
+            # move with the slow mode): choose it again from the nearest approach to an orbit.
+            mapping, s0 = _resection(mapping, mapping.best[1])
+            tried.append("(the section moved)")
     return _no_gait(mapping, start, tried)
+
+
+def _resection(mapping: _Map, near: dict[str, Any]) -> tuple[_Map, npt.NDArray[np.float64]]:
+    """A map at the quietest phase of a short run from `near` (a state near the orbit)."""
+    run = _core.simulate(
+        mapping.core, 0.25, 20_000.0, True, keep_samples=True, initial_state=dict(near)
+    )
+    fresh = _Map(mapping.params, _quietest_phase(run["columns"]), mapping.direction, 20_000.0)
+    fresh.simulated_s = mapping.simulated_s + 0.25
+    end = run["final_state"]
+    psi = end["y"][_THETA] + end["y"][_ANGLE]
+    turns = (fresh.direction * (fresh.section_rad - psi) / _REVOLUTION) % 1.0 or 1.0
+    first = _core.simulate(
+        fresh.core,
+        10.0,
+        1.0,
+        keep_samples=False,
+        initial_state=dict(end),
+        stop_at_rotor_angle_rad=psi + fresh.direction * _REVOLUTION * turns,
+    )
+    fresh.simulated_s += first["summary"]["duration_s"]
+    fresh.template = first["final_state"]
+    return fresh, fresh.vector(first["final_state"])
 
 
 def _warm_up(
@@ -332,11 +408,12 @@ def _warm_up(
     """Run past the start, choose the section, and stop at its first crossing."""
     warm = _core.simulate(params.to_core_dict(), warmup_s, 20_000.0, True, keep_samples=True)
     if warm["status"] != "ok":
+        failure: Mapping[str, Any] = warm["error"] or {}
         raise SimulationError(
-            f"the warm-up run failed: {warm['error']['message']}",
-            result=None,
-            kind=str(warm["error"]["kind"]),
-            time_s=float(warm["error"]["time_s"]),
+            f"the warm-up run failed: {failure.get('message')}",
+            result=None,  # type: ignore[arg-type]
+            kind=str(failure.get("kind")),
+            time_s=float(failure.get("time_s", math.nan)),
         )
     if section_deg is None:
         section_rad = _quietest_phase(warm["columns"])
@@ -403,14 +480,25 @@ def _gait(
     )
 
 
-def _no_gait(mapping: _Map, start: Mapping[str, Any], tried: Sequence[str]) -> Gait:
-    """No period closed: the long-run mean speed over 20 s and its standard error."""
+def _no_gait(
+    mapping: _Map, start: Mapping[str, Any], tried: Sequence[str], settle_s: float = 60.0
+) -> Gait:
+    """No period closed: the mean speed over the 20 s after `settle_s` more of running (past
+    most of the slow transient) and its standard error from ten sub-windows."""
     window_s, parts = 20.0, 10
-    out = _core.simulate(
-        mapping.core, window_s, 100.0, keep_samples=True, initial_state=dict(start)
+    settled = _core.simulate(
+        mapping.core, settle_s, 1.0, keep_samples=False, initial_state=dict(start)
     )
-    mapping.simulated_s += window_s
-    t, x = np.asarray(out["columns"]["t_s"]), np.asarray(out["columns"]["x_m"])
+    out = _core.simulate(
+        mapping.core,
+        window_s,
+        100.0,
+        keep_samples=True,
+        initial_state=dict(settled["final_state"]),
+    )
+    mapping.simulated_s += settle_s + window_s
+    t = np.asarray(out["columns"]["t_s"], dtype=float)
+    x = np.asarray(out["columns"]["x_m"], dtype=float)
     edges = np.linspace(t[0], t[-1], parts + 1)
     speeds = np.diff(np.interp(edges, t, x)) / np.diff(edges)
     nan = math.nan
@@ -445,40 +533,86 @@ def _no_gait(mapping: _Map, start: Mapping[str, Any], tried: Sequence[str]) -> G
 def _newton(
     mapping: _Map, s0: npt.NDArray[np.float64], k: int, tolerance: float, max_iterations: int
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], int, float] | None:
-    """Newton on P_k(s) − s with a forward-difference Jacobian; None if it does not close."""
+    """Newton on P_k(s) − s; None if it does not close.
+
+    The Jacobian is taken by forward differences once, then kept up to date by Broyden's
+    rank-one updates (one map a step instead of n + 1), and taken afresh when a step fails to
+    halve the residual and at the orbit (for the multipliers). A step is halved while it
+    makes the residual grow. Where a step lands in another contact layout (a tip on the ground
+    at the section that was in the air, or the other way round), Newton starts again from
+    that map's end in its layout: the section state of the orbit is the orbit's own.
+    """
+    assert mapping.template is not None
+    for restarts in range(4):
+        outcome = _newton_in_layout(mapping, s0, k, tolerance, max_iterations - restarts)
+        if outcome is None:
+            return None
+        if isinstance(outcome, tuple):
+            s, jacobian, used, residual = outcome
+            return s, jacobian, restarts + used, residual
+        mapping.template = outcome
+        s0 = mapping.vector(outcome)
+    return None
+
+
+def _newton_in_layout(
+    mapping: _Map, s0: npt.NDArray[np.float64], k: int, tolerance: float, max_iterations: int
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], int, float] | dict[str, Any] | None:
+    """Newton in one layout: the orbit, None, or the state that left the layout."""
     assert mapping.template is not None
     scale = np.asarray([_SCALES[name] for name in mapping.layout(mapping.template)])
     s = s0.copy()
-    ps, _ = mapping.apply(s, k)
-    if not np.all(np.isfinite(ps)):
+    ps, out = mapping.apply(s, k)
+    if out is None:
         return None
+    if not np.all(np.isfinite(ps)):
+        return dict(out["final_state"])
+    mapping.adopt_modes(out)
     residual = float(np.max(np.abs(ps - s) / scale))
-    jacobian = np.eye(len(s))
+    mapping.note(residual, s)
+    jacobian: npt.NDArray[np.float64] | None = None
+    fresh = False
     for iteration in range(1, max_iterations + 1):
-        jacobian = _jacobian(mapping, s, ps, k, scale)
         if jacobian is None:
-            return None
+            jacobian = _jacobian(mapping, s, ps, k, scale)
+            fresh = True
+            if jacobian is None:
+                return None
         try:
             step = np.linalg.solve(np.eye(len(s)) - jacobian, ps - s)
         except np.linalg.LinAlgError:
             return None
-        # damped: halve the step while the residual grows
         for _ in range(6):
             trial = s + step
-            p_trial, _ = mapping.apply(trial, k)
-            if np.all(np.isfinite(p_trial)):
-                r_trial = float(np.max(np.abs(p_trial - trial) / scale))
-                if r_trial < residual or r_trial < tolerance:
-                    break
+            p_trial, out = mapping.apply(trial, k)
+            if out is None:
+                step = step / 2.0
+                continue
+            if not np.all(np.isfinite(p_trial)):
+                return dict(out["final_state"])
+            r_trial = float(np.max(np.abs(p_trial - trial) / scale))
+            if r_trial < residual or r_trial < tolerance:
+                break
             step = step / 2.0
         else:
-            return None
-        s, ps, residual = trial, p_trial, r_trial
-        if residual < tolerance:
-            jacobian = _jacobian(mapping, s, ps, k, scale)
-            if jacobian is None:
+            if fresh:
                 return None
-            return s, jacobian, iteration, residual
+            jacobian = None  # the updates went stale: take it afresh
+            continue
+        assert out is not None
+        mapping.adopt_modes(out)
+        # Broyden: the secant condition J Δs = ΔP on the step just taken.
+        ds, dp = trial - s, p_trial - ps
+        jacobian = jacobian + np.outer(dp - jacobian @ ds, ds) / float(ds @ ds)
+        halved = r_trial < 0.5 * residual
+        s, ps, residual = trial, p_trial, r_trial
+        mapping.note(residual, s)
+        fresh = False
+        if residual < tolerance:
+            final = _jacobian(mapping, s, ps, k, scale)
+            return (s, final, iteration, residual) if final is not None else None
+        if not halved:
+            jacobian = None
     return None
 
 
@@ -501,6 +635,44 @@ def _jacobian(
             return None
         jacobian[:, j] = (p_moved - ps) / delta
     return jacobian
+
+
+def _shortest_period(
+    mapping: _Map, s: npt.NDArray[np.float64], k: int, tolerance: float
+) -> int:
+    """The least divisor d of k whose map returns s to within 100 × tolerance."""
+    assert mapping.template is not None
+    scale = np.asarray([_SCALES[name] for name in mapping.layout(mapping.template)])
+    for d in range(1, k):
+        if k % d:
+            continue
+        pd, out = mapping.apply(s, d)
+        if out is not None and np.all(np.isfinite(pd)):
+            if float(np.max(np.abs(pd - s) / scale)) < 100.0 * tolerance:
+                return d
+    return k
+
+
+def _candidate_periods(sections: Sections, max_period: int, tries: int = 3) -> list[int]:
+    """The periods worth a Newton search, best first: those whose return gap at the last
+    crossing is within a factor of 3 of the least (the slow mode's drift is in every gap), the
+    shortest of them first; then the next best, up to `tries` in all."""
+    last = len(sections.vectors) - 1
+    gaps = []
+    for k in range(1, max_period + 1):
+        same = _airborne(sections.modes[last]) == _airborne(sections.modes[last - k])
+        gap = float(
+            np.max(np.abs(sections.vectors[last] - sections.vectors[last - k]) / sections.scale)
+        )
+        gaps.append((gap if same else math.inf, k))
+    least = min(g for g, _ in gaps)
+    near = sorted(k for g, k in gaps if g <= 3.0 * least)
+    rest = [k for _, k in sorted(gaps) if k not in near]
+    return (near + rest)[:tries]
+
+
+def _airborne(modes: Sequence[int]) -> list[bool]:
+    return [code == _AIR for code in modes]
 
 
 def _quietest_phase(columns: Mapping[str, Any]) -> float:
@@ -622,8 +794,14 @@ class Branch:
         ax.plot(x[~stable], v[~stable], "o", mfc="white", color="C0", label="unstable")
         for xi, vi, row in zip(x, v, self.rows, strict=True):
             if row["found"]:
-                ax.annotate(f"k={row['period_revs']}", (xi, vi), textcoords="offset points",
-                            xytext=(0, 6), ha="center", fontsize=7)
+                ax.annotate(
+                    f"k={row['period_revs']}",
+                    (xi, vi),
+                    textcoords="offset points",
+                    xytext=(0, 6),
+                    ha="center",
+                    fontsize=7,
+                )
         ax.set(xlabel=self.key, ylabel="steady speed (mm/s)", title="steady gaits")
         ax.grid(alpha=0.3)
         ax.legend(loc="best", fontsize=8)
@@ -697,7 +875,9 @@ def continue_gait(
         }
         gait = None
         if previous is not None and previous.found and period is not None:
-            gait = steady_gait(preset=None, config=point, guess=previous, periods=[period], **options)
+            gait = steady_gait(
+                preset=None, config=point, guess=previous, periods=[period], **options
+            )
             if not gait.found:
                 gait = None
         if gait is None:
@@ -747,3 +927,94 @@ def _detected(key: str, a: float, b: float, before: Gait, after: Gait) -> list[s
     if before.period_revs == after.period_revs and fold_sign(before) * fold_sign(after) < 0:
         notes.append(f"fold between {key} = {a:.6g} and {b:.6g}: det(I − DP) changed sign")
     return notes
+
+
+@dataclass
+class Sections:
+    """Successive crossings of a Poincaré section (`poincare_sections`).
+
+    Attributes:
+        vectors: one section state per crossing (Z, θ, Ẋ, Ż, θ̇, ω, then per cilium its bend
+            in the air or its anchor − X on the ground).
+        times_s: the crossings' times (s); x_m: X_G there (m).
+        modes: the cilia's mode codes at each crossing.
+        scale: each component's typical size, the yardstick of `period`.
+        raw_states: the hybrid states at the crossings (the core's dicts).
+    """
+
+    vectors: npt.NDArray[np.float64]
+    times_s: npt.NDArray[np.float64]
+    x_m: npt.NDArray[np.float64]
+    modes: list[list[int]]
+    scale: npt.NDArray[np.float64]
+    raw_states: list[dict[str, Any]] = field(repr=False, default_factory=list)
+
+    def period(self, *, max_period: int = 16, tolerance: float = 1e-6) -> int:
+        """The smallest k ≤ max_period with s_{n+k} = s_n at the last crossing (every
+        component within tolerance × its scale) and the same modes; 0 when none repeats."""
+        last = len(self.vectors) - 1
+        for k in range(1, max_period + 1):
+            if last - k < 0:
+                break
+            same_modes = self.modes[last] == self.modes[last - k]
+            gap = np.abs(self.vectors[last] - self.vectors[last - k]) / self.scale
+            if same_modes and np.all(gap <= tolerance):
+                return k
+        return 0
+
+    def speed_m_s(self, period: int) -> float:
+        """ΔX / Δt over the last `period` crossings."""
+        return float(
+            (self.x_m[-1] - self.x_m[-1 - period]) / (self.times_s[-1] - self.times_s[-1 - period])
+        )
+
+
+def poincare_sections(
+    state: HybridState | Mapping[str, Any],
+    count: int,
+    *,
+    section_deg: float,
+    preset: str | None = DEFAULT_PRESET,
+    config: Any = None,
+    overrides: Mapping[str, Any] | None = None,
+    rtol: float = 1e-11,
+    atol: float = 1e-14,
+) -> Sections:
+    """The first `count` crossings of ψ ≡ ψ₀ (mod 2π) of a run from `state`, each located as
+    an event: sampled output aliases (the eccentric swings Ẋ by about ±2.3 mm/s within a
+    revolution), the section itself does not."""
+    params = load_params(preset, config, overrides)
+    tight = load_params(None, params, {"solver.rtol": rtol, "solver.atol": atol})
+    direction = 1.0 if params.motor.supply_voltage_v * _duty(params) > 0 else -1.0
+    mapping = _Map(tight, math.radians(section_deg) % _REVOLUTION, direction, 1.0)
+    raw = dict(state.raw) if isinstance(state, HybridState) else dict(state)
+    psi = raw["y"][_THETA] + raw["y"][_ANGLE]
+    turns = (direction * (mapping.section_rad - psi) / _REVOLUTION) % 1.0 or 1.0
+    target = psi + direction * _REVOLUTION * turns
+    vectors, times, xs, modes, states = [], [], [], [], []
+    for _ in range(count):
+        out = _core.simulate(
+            mapping.core,
+            10.0,
+            1.0,
+            keep_samples=False,
+            initial_state=raw,
+            stop_at_rotor_angle_rad=target,
+        )
+        if out["stats"]["stop_reason"] != "section":
+            raise SimulationError(
+                "a run between sections did not reach the next one",
+                result=None,  # type: ignore[arg-type]
+                kind="NoSection",
+                time_s=float(raw["t_s"]),
+            )
+        raw = out["final_state"]
+        vectors.append(mapping.vector(raw))
+        times.append(float(raw["t_s"]))
+        xs.append(float(raw["y"][_X]))
+        modes.append(list(raw["modes"]))
+        states.append(raw)
+        target += direction * _REVOLUTION
+    mapping.template = raw
+    scale = np.asarray([_SCALES[name] for name in mapping.layout(raw)])
+    return Sections(np.asarray(vectors), np.asarray(times), np.asarray(xs), modes, scale, states)

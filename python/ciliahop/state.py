@@ -36,9 +36,9 @@ class HybridState:
 
     Attributes:
         raw: the core's dict of plain numbers and lists: ``t_s``, ``y`` (the continuous
-            state, the core's layout), ``law`` ("anchored" or "printed"), ``modes`` (per cilium, codes of
-            `Result.modes`), the law's ``pieces`` and, under the anchored law, ``flights``
-            ([lift-off time, length, bend, bend at the reference time] per cilium),
+            state, the core's layout), ``law`` ("anchored" or "printed"), ``modes`` (per
+            cilium, codes of `Result.modes`), the law's ``pieces`` and, under the anchored
+            law, ``flights`` ([lift-off time, length, bend, bend at the reference time] per cilium),
             ``reference_s`` and ``finished_flight_loss_j``; ``step`` (the controller's
             ``h_s``, ``err_previous``, ``rejected_last``), ``recorded_until_s`` and
             ``energy_reference_j`` (the audit's reference energy, J).

@@ -112,9 +112,14 @@ def gait(
     check_output_path(output, "--output", (".csv", ".parquet"))
     check_output_path(plot, "--plot", (".png",))
     params = load_from_options(preset, config, sets)
-    options = {"max_period": max_period, "warmup_s": warmup_s, "section_deg": section_deg}
     if continuation is None:
-        found = steady_gait(preset=None, config=params, **options)
+        found = steady_gait(
+            preset=None,
+            config=params,
+            max_period=max_period,
+            warmup_s=warmup_s,
+            section_deg=section_deg,
+        )
         if as_json:
             print_json(found.as_dict())
             return
@@ -138,7 +143,15 @@ def gait(
             f"{continuation!r}: give KEY=FROM:TO with finite numbers", param_hint="--continue"
         )
     branch = continue_gait(
-        key, values[0], values[1], steps=steps, preset=None, config=params, **options
+        key,
+        values[0],
+        values[1],
+        steps=steps,
+        preset=None,
+        config=params,
+        max_period=max_period,
+        warmup_s=warmup_s,
+        section_deg=section_deg,
     )
     make_parent(output)
     make_parent(plot)

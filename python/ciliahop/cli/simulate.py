@@ -157,11 +157,11 @@ def simulate(
     state = None
     if resume is not None:
         state = load_state(resume)
-        saved = state.params if config is None else None
+        saved_params = state.params if config is None else None
         params = (
             load_from_options(preset, config, sets)
-            if saved is None
-            else load_params(preset=None, config=saved, overrides=parse_assignments(sets))
+            if saved_params is None
+            else load_params(preset=None, config=saved_params, overrides=parse_assignments(sets))
         )
     else:
         params = load_from_options(preset, config, sets)
