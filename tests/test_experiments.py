@@ -17,6 +17,7 @@ import ciliahop
 from ciliahop.cli import main
 from ciliahop.experiments import (
     EXAMPLE_DATA,
+    EXAMPLE_DATA_PAPER,
     FreeParameter,
     butterworth_velocity,
     dominant_frequency,
@@ -25,6 +26,7 @@ from ciliahop.experiments import (
     frequency_sweep,
     mu0_from_angle,
     predicted_onset,
+    read_trajectory,
     rest_state,
     slope_test,
     trajectory,
@@ -521,22 +523,114 @@ def test_example_data_is_labelled_synthetic_and_regenerates(tmp_path):
     from ciliahop.experiments import make_example_data
 
     assert make_example_data.main([str(tmp_path)]) == 0
-    readme = (EXAMPLE_DATA / "README.md").read_text(encoding="utf-8")
-    assert "**synthetic**" in readme
-    assert (tmp_path / "README.md").read_text(encoding="utf-8") == readme
-    for name in ("frequency.csv", "slope_angles.csv", "trajectory.csv"):
-        shipped = (EXAMPLE_DATA / name).read_text(encoding="utf-8").splitlines()
-        fresh = (tmp_path / name).read_text(encoding="utf-8").splitlines()
-        assert shipped[0].startswith("# SYNTHETIC") and len(fresh) == len(shipped)
-        for old_line, new_line in zip(shipped, fresh, strict=True):
-            if old_line.startswith("#") or not old_line[:1].isdigit():
-                assert new_line == old_line
-                continue
-            # the same numbers to one unit in their last printed digit (a change in the core's
-            # rounding may flip one)
-            for a, b in zip(old_line.split(","), new_line.split(","), strict=True):
-                if a.replace(".", "").replace("-", "").isdigit():
-                    last = 10.0 ** -len(a.partition(".")[2])
-                    assert abs(float(a) - float(b)) <= 1.01 * last, (name, old_line, new_line)
-                else:
-                    assert a == b
+    for shipped_dir, fresh_dir, law, drive in (
+        (EXAMPLE_DATA, tmp_path, "anchored", "coupled"),
+        (EXAMPLE_DATA_PAPER, tmp_path / "paper", "printed", "centrifugal"),
+    ):
+        readme = (shipped_dir / "README.md").read_text(encoding="utf-8")
+        assert "**synthetic**" in readme
+        assert f'`contact.law = "{law}"`' in readme and f'`motor.eccentric = "{drive}"`' in readme
+        assert (fresh_dir / "README.md").read_text(encoding="utf-8") == readme
+        for name in ("frequency.csv", "slope_angles.csv", "trajectory.csv"):
+            shipped = (shipped_dir / name).read_text(encoding="utf-8").splitlines()
+            fresh = (fresh_dir / name).read_text(encoding="utf-8").splitlines()
+            assert shipped[0].startswith("# SYNTHETIC") and len(fresh) == len(shipped)
+            for old_line, new_line in zip(shipped, fresh, strict=True):
+                if old_line.startswith("#") or not old_line[:1].isdigit():
+                    assert new_line == old_line
+                    continue
+                # the same numbers to one unit in their last printed digit (a change in the
+                # core's rounding may flip one)
+                for a, b in zip(old_line.split(","), new_line.split(","), strict=True):
+                    if a.replace(".", "").replace("-", "").isdigit():
+                        last = 10.0 ** -len(a.partition(".")[2])
+                        assert abs(float(a) - float(b)) <= 1.01 * last, (name, old_line, new_line)
+
+
+def _rows(path: Path) -> list[str]:
+    return [line for line in path.read_text(encoding="utf-8").splitlines() if line[:1].isdigit()]
+
+
+def test_the_two_example_sets_share_their_noise_and_differ_by_the_model():
+    # the slope angles come from eq. 7 alone: one file in both sets
+    assert _rows(EXAMPLE_DATA / "slope_angles.csv") == _rows(EXAMPLE_DATA_PAPER / "slope_angles.csv")
+    default = read_trajectory(EXAMPLE_DATA / "trajectory.csv")
+    printed = read_trajectory(EXAMPLE_DATA_PAPER / "trajectory.csv")
+    assert np.array_equal(default.t_s, printed.t_s) and default.t_s[-1] == pytest.approx(10.0)
+    # the same noise draws on different motions: the two runs differ by far more than it
+    rmse_x = float(np.sqrt(np.mean((default.x_m - printed.x_m) ** 2)))
+    assert rmse_x > 1e-3, rmse_x  # m; the noise is 1e-4 m
+    # the default model moves forward from its start; eqs. 8 and 11 kick the robot backwards
+    # first (its lowest X in the first 2 s is 0.62 mm behind the start, under 0.3 mm of noise)
+    early = default.t_s <= 2.0
+    start = float(np.mean(default.x_m[:10]))
+    assert np.min(printed.x_m[early]) < start - 4e-4
+    assert np.min(default.x_m[early]) > start - 4e-4
+
+
+TESTBED_TOML = """# the example test bed: the supply from `ciliahop frequency`, mu0 from `ciliahop friction`
+[motor]
+supply_voltage_v = 3.33
+
+[cilia]
+friction_mu0 = 0.262
+"""
+
+
+def test_fit_recovers_the_eccentric_radius_of_the_default_example_set(tmp_path):
+    # The default set under the default model, as the tutorial runs it, with μ0 and the supply
+    # from the first two steps; a small budget (27 simulations of 10 s, about 20 s on two cores).
+    config = _write(tmp_path / "testbed.toml", TESTBED_TOML)
+    result = invoke(
+        "fit",
+        EXAMPLE_DATA / "trajectory.csv",
+        "--config",
+        config,
+        "--free",
+        "motor.eccentric_radius_m=0.0025:0.004",
+        "--popsize",
+        "4",
+        "--generations",
+        "3",
+        "--json",
+    )
+    assert result.exit_code == 0, result.output
+    payload = json.loads(result.stdout)
+    r_e = payload["params"]["motor.eccentric_radius_m"]
+    truth = make_example_truth()["motor.eccentric_radius_m"]
+    # measured 3.1673 ± 0.016 mm: 1.0 % and 2.1 stderr below the 3.2 mm that made the data
+    # (the supply read from the frequencies is 0.9 % above the 3.3 V that made them)
+    assert not r_e["at_bound"]
+    assert abs(r_e["value"] - truth) < 0.015 * truth, r_e
+    assert abs(r_e["value"] - truth) < 3.0 * r_e["stderr"], r_e
+    # the fit reaches the noise of the data (0.1 mm on X): measured 0.1052 mm, from 0.1107 mm
+    assert payload["rmse_x_m"] == pytest.approx(1.0e-4, rel=0.08)
+    assert payload["rmse_x_m"] < payload["before"]["rmse_x_m"]
+
+
+def test_fit_recovers_both_parameters_of_the_printed_example_set():
+    # The printed set under --preset paper (fast: 125 simulations in about 4 s).
+    fit = fit_trajectory(
+        EXAMPLE_DATA_PAPER / "trajectory.csv",
+        ["cilia.friction_mu0=0.15:0.35", "motor.eccentric_radius_m=0.0025:0.004"],
+        preset="paper",
+        overrides={"motor.supply_voltage_v": 3.33, "cilia.friction_mu0": 0.262},
+        popsize=6,
+        generations=6,
+    )
+    truth = make_example_truth()
+    # measured μ0 = 0.25746 ± 0.0023, r_e = 3.1632 ± 0.033 mm: 1.1 stderr each from the truth
+    for key, value, stderr, at_bound in zip(
+        (f.key for f in fit.free), fit.values, fit.stderr, fit.at_bound, strict=True
+    ):
+        assert not at_bound, key
+        assert abs(value - truth[key]) < 2.0 * stderr, (key, value, stderr)
+        assert abs(value - truth[key]) < 0.02 * truth[key], (key, value)
+    assert fit.after.rmse_x_m == pytest.approx(1.0e-4, rel=0.08)  # measured 0.1053 mm
+    assert fit.before.rmse_x_m > 2.0 * fit.after.rmse_x_m  # measured 0.2187 mm before
+
+
+def make_example_truth() -> dict[str, float]:
+    from ciliahop.experiments.make_example_data import TRUTH
+
+    return TRUTH

@@ -8,7 +8,8 @@
 - `fit`: config keys tuned to a measured trajectory (CMA-ES, then least squares).
 
 Each has a command: ``ciliahop frequency``, ``friction``, ``compare``, ``fit``. `EXAMPLE_DATA`
-is the folder of synthetic example measurements (see its README.md).
+is the folder of synthetic example measurements made by the default model, `EXAMPLE_DATA_PAPER`
+the same measurements made by the paper's equations as printed (see their README.md).
 """
 
 from __future__ import annotations
@@ -50,10 +51,17 @@ from .friction import (
 )
 
 EXAMPLE_DATA: Path = Path(str(resources.files("ciliahop") / "experiments" / "data"))
-"""The shipped synthetic measurements: frequency.csv, slope_angles.csv, trajectory.csv."""
+"""The shipped synthetic measurements made by the default model (preset `table1`: the anchored
+contact law and the coupled eccentric drive): frequency.csv, slope_angles.csv, trajectory.csv
+and a README.md with the parameters, the noise and the seed."""
+
+EXAMPLE_DATA_PAPER: Path = EXAMPLE_DATA / "paper"
+"""The same measurements (same parameters, noise and seed) made by the paper's equations as
+printed (preset `paper`: the printed contact law and eqs. 8 and 11), for `--preset paper`."""
 
 __all__ = [
     "EXAMPLE_DATA",
+    "EXAMPLE_DATA_PAPER",
     "Comparison",
     "FitResult",
     "FreeParameter",

@@ -2,16 +2,26 @@
 
     python -m ciliahop.experiments.make_example_data [OUT_DIR]
 
+Two sets are written, each complete (the same three files and a README.md):
+
+- OUT_DIR itself: made by the default model (preset `table1`: the anchored contact law and
+  the coupled eccentric drive), which `ciliahop fit` under the default model recovers;
+- OUT_DIR/paper: made by the paper's equations as printed (preset `paper`: the printed
+  contact law and eqs. 8 and 11), for the tutorial's `--preset paper` part.
+
 The paper publishes no measurements, so the examples are made from stated parameters plus
 noise of a plausible size, with a fixed seed: the same files come out every time (on the same
-NumPy). They are synthetic, not test-bed data; every file says so in its header, and the
-README.md written beside them lists the parameters and the noise.
+NumPy). Each set draws its noise from a fresh generator with the same seed in the same order,
+so the two sets carry the same noise and differ only by the model that made them. They are
+synthetic, not test-bed data; every file says so in its header, and the README.md written
+beside them lists the model, the parameters and the noise.
 """
 
 from __future__ import annotations
 
 import sys
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +39,7 @@ TRUTH: dict[str, float] = {
     "cilia.friction_mu0": 0.26,
     "motor.eccentric_radius_m": 0.0032,
 }
-"""The synthetic test bed: Table I with these keys changed."""
+"""The synthetic test bed: Table I with these keys changed (in both sets)."""
 
 FREQUENCY_DUTIES = tuple(round(0.1 * k, 1) for k in range(1, 11))
 FREQUENCY_NOISE_HZ = 1.5
@@ -46,6 +56,46 @@ TRAJECTORY_NOISE = {"x_m": 1.0e-4, "z_m": 5.0e-5, "theta_rad": 5.0e-4}
 
 REGENERATE = "python -m ciliahop.experiments.make_example_data"
 
+FILES = ("frequency.csv", "slope_angles.csv", "trajectory.csv")
+"""The measurement files of each set."""
+
+
+@dataclass(frozen=True)
+class ExampleSet:
+    """One set of example files: the preset that made it and where it goes."""
+
+    preset: str
+    subfolder: str
+    """"" for the folder itself, else a subfolder of it."""
+    model: str
+    """The model in words, for the headers and the README."""
+    purpose: str
+    """What the set is for, for the README."""
+
+
+DEFAULT_SET = ExampleSet(
+    preset="table1",
+    subfolder="",
+    model="the default model (preset table1: anchored contact law, coupled eccentric drive)",
+    purpose=(
+        "the commands under the default model (no `--preset`): `ciliahop fit` recovers the "
+        "parameters from it. The same measurements made by the paper's equations as printed "
+        "are in `paper/`."
+    ),
+)
+PRINTED_SET = ExampleSet(
+    preset="paper",
+    subfolder="paper",
+    model="the printed equations (preset paper: printed contact law, eqs. 8 and 11)",
+    purpose=(
+        "the commands under `--preset paper`: `ciliahop fit --preset paper` recovers the "
+        "parameters from it. The same measurements made by the default model are in the "
+        "folder above."
+    ),
+)
+SETS = (DEFAULT_SET, PRINTED_SET)
+"""Every set, in the order they are written."""
+
 
 def _truth_text() -> str:
     return ", ".join(f"{k} = {v:g}" for k, v in TRUTH.items())
@@ -60,15 +110,17 @@ def _header(lines: Sequence[str]) -> str:
     return "".join(f"# {line}\n" for line in lines)
 
 
-def write_frequency(directory: Path, rng: np.random.Generator) -> Path:
-    sweep = frequency_sweep(FREQUENCY_DUTIES, preset=PRESET, overrides=TRUTH)
+def write_frequency(directory: Path, rng: np.random.Generator, example: ExampleSet) -> Path:
+    sweep = frequency_sweep(FREQUENCY_DUTIES, preset=example.preset, overrides=TRUTH)
     measured = sweep.frequency_hz + rng.normal(0.0, FREQUENCY_NOISE_HZ, sweep.duty.shape)
     path = directory / "frequency.csv"
     header = _header(
         [
             "SYNTHETIC vibration-sensor frequencies, not test-bed data.",
-            "Made by ciliahop's simulated sensor and FFT (ciliahop frequency) on Table I with",
-            f"{_truth_text()}, plus Gaussian noise of {FREQUENCY_NOISE_HZ:g} Hz (seed {SEED}).",
+            "Made by ciliahop's simulated sensor and FFT (ciliahop frequency) with",
+            f"{example.model},",
+            f"on Table I with {_truth_text()},",
+            f"plus Gaussian noise of {FREQUENCY_NOISE_HZ:g} Hz (seed {SEED}).",
             f"Regenerate: {REGENERATE}",
         ]
     )
@@ -77,9 +129,10 @@ def write_frequency(directory: Path, rng: np.random.Generator) -> Path:
     return path
 
 
-def write_slope_angles(directory: Path, rng: np.random.Generator) -> Path:
+def write_slope_angles(directory: Path, rng: np.random.Generator, example: ExampleSet) -> Path:
     mu0 = TRUTH["cilia.friction_mu0"]
-    phi = float(load_params(PRESET, overrides=TRUTH).cilia.angle_deg)  # type: ignore[arg-type]
+    params = load_params(example.preset, overrides=TRUTH)
+    phi = float(params.cilia.angle_deg)  # type: ignore[arg-type]
     rows = []
     trial = 1
     for direction in ("forward", "backward"):
@@ -100,13 +153,9 @@ def write_slope_angles(directory: Path, rng: np.random.Generator) -> Path:
     return path
 
 
-# The law the shipped files were made with (fitting them under both laws is the tutorial's point).
-PRESET = "paper"
-
-
-def write_trajectory(directory: Path, rng: np.random.Generator) -> Path:
+def write_trajectory(directory: Path, rng: np.random.Generator, example: ExampleSet) -> Path:
     result = simulate(
-        TRAJECTORY_DURATION_S, preset=PRESET, overrides=TRUTH, rate_hz=TRAJECTORY_RATE_HZ
+        TRAJECTORY_DURATION_S, preset=example.preset, overrides=TRUTH, rate_hz=TRAJECTORY_RATE_HZ
     )
     t = np.asarray(result["t_s"])
     noisy = {
@@ -117,7 +166,8 @@ def write_trajectory(directory: Path, rng: np.random.Generator) -> Path:
     header = _header(
         [
             "SYNTHETIC motion-capture trajectory, not test-bed data.",
-            f"Made by ciliahop simulate on Table I with {_truth_text()},",
+            f"Made by ciliahop simulate with {example.model},",
+            f"on Table I with {_truth_text()},",
             f"{TRAJECTORY_DURATION_S:g} s at {TRAJECTORY_RATE_HZ:g} Hz,",
             f"plus Gaussian noise of {noise_text} (seed {SEED}).",
             f"Regenerate: {REGENERATE}",
@@ -132,9 +182,10 @@ def write_trajectory(directory: Path, rng: np.random.Generator) -> Path:
     return path
 
 
-def write_readme(directory: Path) -> Path:
+def write_readme(directory: Path, example: ExampleSet) -> Path:
     truth = "\n".join(f"| `{k}` | {v:g} |" for k, v in TRUTH.items())
     noise = _noise_text()
+    params = load_params(example.preset)
     files = "\n".join(
         "| " + " | ".join(cells) + " |"
         for cells in (
@@ -167,8 +218,13 @@ These files are **synthetic**: the paper publishes no measurements, so they were
 ciliahop itself from the parameters below plus Gaussian noise, with the seed {SEED}. They
 serve the tutorial in `docs/experiments.md` and the tests; they are not test-bed data.
 
-The synthetic test bed is Table I with the printed contact law (preset `{PRESET}`, the law of
-the earlier default under which these files were made) and:
+This set was made by {example.model}, that is
+`contact.law = "{params.get("contact.law")}"` and
+`motor.eccentric = "{params.get("motor.eccentric")}"`. Use it for {example.purpose} Both sets
+share the parameters, the noise draws and the seed; `slope_angles.csv` (eq. 7 alone) is the
+same file in both.
+
+The synthetic test bed is Table I with:
 
 | key | value |
 |---|---|
@@ -180,25 +236,34 @@ the earlier default under which these files were made) and:
 
 Lines starting with `#` are comments (read `pandas.read_csv(path, comment="#")`).
 
-Regenerate them with `{REGENERATE}` (or pass a folder to write elsewhere).
+Regenerate both sets with `{REGENERATE}` (or pass a folder to write
+elsewhere: the default model's set goes into it, the printed one into its subfolder
+`{PRINTED_SET.subfolder}/`).
 """
     path = directory / "README.md"
     path.write_text(text, encoding="utf-8")
     return path
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    args = list(sys.argv[1:] if argv is None else argv)
-    directory = Path(args[0]) if args else Path(__file__).with_name("data")
+def write_set(directory: Path, example: ExampleSet) -> list[Path]:
+    """Write one set's files and README into `directory` (created if needed)."""
     directory.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(SEED)
     # one generator in a fixed order, so that each file's noise is reproducible
-    written = [
-        write_frequency(directory, rng),
-        write_slope_angles(directory, rng),
-        write_trajectory(directory, rng),
-        write_readme(directory),
+    return [
+        write_frequency(directory, rng, example),
+        write_slope_angles(directory, rng, example),
+        write_trajectory(directory, rng, example),
+        write_readme(directory, example),
     ]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = list(sys.argv[1:] if argv is None else argv)
+    directory = Path(args[0]) if args else Path(__file__).with_name("data")
+    written: list[Path] = []
+    for example in SETS:
+        written += write_set(directory / example.subfolder, example)
     for path in written:
         print(f"wrote {path}")
     return 0
