@@ -8,7 +8,7 @@ One run of --duration seconds per drive (about 10 s of wall time each at the def
 tolerances), plus 0.5 s of free flight (gravity 0, `body.z0_m = 1.0`, from rest) per drive.
 Prints, for each drive:
 
-- X(t) − X(0) over the first 30 s at a few instants, and the lowest X − X(0) with its time
+- X(t) − X(0) at a few instants over the first 30 s and at 60 and 120 s, and the lowest X − X(0) with its time
   (a negative value is the backward start of eq. 8's spin-up kick), and the highest Z − Z(0)
   over the first second;
 - the mean speed over 0–30 s, 0–60 s and over the window (default 100–120 s);
@@ -33,7 +33,7 @@ import numpy as np
 import ciliahop
 
 DRIVES = ("coupled", "centrifugal")
-INSTANTS_S = (0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 30.0)
+INSTANTS_S = (0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 30.0, 60.0, 120.0)
 FREE_FLIGHT_S = 0.5
 FREE_FLIGHT_FIT_S = (0.25, 0.5)
 
@@ -72,7 +72,7 @@ def ground_figures(drive: str, duration_s: float, window: tuple[float, float]) -
     return {
         "drive": drive,
         "wall_s": wall_s,
-        "x_mm": {f"{s:g}": 1e3 * _at(t, x, s) for s in INSTANTS_S},
+        "x_mm": {f"{s:g}": 1e3 * _at(t, x, s) for s in INSTANTS_S if s <= duration_s},
         "min_x_mm_first_30s": 1e3 * float(x[first][k_min]),
         "min_x_at_s": float(t[first][k_min]),
         "max_z_rise_mm_first_1s": 1e3 * float(np.max(z[first_second])),
@@ -118,7 +118,7 @@ def _print(rows: list[dict]) -> None:
         print(f"{label:46s}" + "".join(f"{v:>{width}s}" for v in values))
 
     line("", [r["drive"] for r in rows])
-    for s in INSTANTS_S:
+    for s in (s for s in INSTANTS_S if f"{s:g}" in rows[0]["x_mm"]):
         line(f"X(t) - X(0) at t = {s:g} s (mm)", [f"{r['x_mm'][f'{s:g}']:.4f}" for r in rows])
     line("lowest X - X(0) over 0-30 s (mm)", [f"{r['min_x_mm_first_30s']:.4f}" for r in rows])
     line("  reached at t (s)", [f"{r['min_x_at_s']:.3f}" for r in rows])

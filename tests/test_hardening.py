@@ -241,7 +241,7 @@ def test_ctrl_c_stops_a_batch_within_a_second(tmp_path):
 
 
 def test_ctrl_c_during_a_fit_writes_the_best_so_far_as_a_partial_config(tmp_path):
-    data = Path(ciliahop.__file__).parent / "experiments" / "data" / "trajectory.csv"
+    data = Path(ciliahop.__file__).parent / "experiments" / "data" / "paper" / "trajectory.csv"
     (tmp_path / "tuned.toml").write_text("# an earlier result\n")
     args = ["fit", str(data), "--preset", "paper", "--free", "cilia.friction_mu0=0.1:0.35"]
     # A large population, so that the fit runs for tens of seconds (8 converges in about 7 s);
