@@ -8,9 +8,9 @@ One run of --duration seconds per drive (about 10 s of wall time each at the def
 tolerances), plus 0.5 s of free flight (gravity 0, `body.z0_m = 1.0`, from rest) per drive.
 Prints, for each drive:
 
-- X(t) − X(0) at a few instants over the first 30 s and at 60 and 120 s, and the lowest X − X(0) with its time
-  (a negative value is the backward start of eq. 8's spin-up kick), and the highest Z − Z(0)
-  over the first second;
+- X(t) − X(0) at a few instants over the first 30 s and at 60 and 120 s, the lowest
+  X − X(0) with its time (a negative value is the backward start of eq. 8's spin-up kick) and
+  the highest Z − Z(0) over the first second;
 - the mean speed over 0–30 s, 0–60 s and over the window (default 100–120 s);
 - over the window: the energy drawn from the supply per metre travelled (a battery figure), the
   motor's mean speed (ΔΩ / window, against the no-load V / K_E) and its mean current
@@ -28,9 +28,8 @@ import argparse
 import json
 import time
 
-import numpy as np
-
 import ciliahop
+import numpy as np
 
 DRIVES = ("coupled", "centrifugal")
 INSTANTS_S = (0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 30.0, 60.0, 120.0)
@@ -128,9 +127,7 @@ def _print(rows: list[dict]) -> None:
     lo, hi = rows[0]["window_s"]
     tag = f"over {lo:g}-{hi:g} s"
     line(f"energy drawn {tag} (J)", [f"{r['energy_drawn_window_j']:.4e}" for r in rows])
-    line(
-        f"energy per metre {tag} (J/m)", [f"{r['energy_per_metre_window_j_m']:.4g}" for r in rows]
-    )
+    line(f"energy per metre {tag} (J/m)", [f"{r['energy_per_metre_window_j_m']:.4g}" for r in rows])
     line(
         f"motor mean speed {tag} (rad/s)",
         [f"{r['mean_motor_speed_window_rad_s']:.6f}" for r in rows],
@@ -138,10 +135,7 @@ def _print(rows: list[dict]) -> None:
     line("  no load, V / K_E (rad/s)", [f"{r['no_load_speed_rad_s']:.6f}" for r in rows])
     line(
         "  below no load (rad/s)",
-        [
-            f"{r['no_load_speed_rad_s'] - r['mean_motor_speed_window_rad_s']:.3e}"
-            for r in rows
-        ],
+        [f"{r['no_load_speed_rad_s'] - r['mean_motor_speed_window_rad_s']:.3e}" for r in rows],
     )
     line(
         f"motor mean current {tag} (uA)",

@@ -553,7 +553,9 @@ def _rows(path: Path) -> list[str]:
 
 def test_the_two_example_sets_share_their_noise_and_differ_by_the_model():
     # the slope angles come from eq. 7 alone: one file in both sets
-    assert _rows(EXAMPLE_DATA / "slope_angles.csv") == _rows(EXAMPLE_DATA_PAPER / "slope_angles.csv")
+    assert _rows(EXAMPLE_DATA / "slope_angles.csv") == _rows(
+        EXAMPLE_DATA_PAPER / "slope_angles.csv"
+    )
     default = read_trajectory(EXAMPLE_DATA / "trajectory.csv")
     printed = read_trajectory(EXAMPLE_DATA_PAPER / "trajectory.csv")
     assert np.array_equal(default.t_s, printed.t_s) and default.t_s[-1] == pytest.approx(10.0)
@@ -568,7 +570,8 @@ def test_the_two_example_sets_share_their_noise_and_differ_by_the_model():
     assert np.min(default.x_m[early]) > start - 4e-4
 
 
-TESTBED_TOML = """# the example test bed: the supply from `ciliahop frequency`, mu0 from `ciliahop friction`
+TESTBED_TOML = """# the example test bed: the supply from `ciliahop frequency`,
+# mu0 from `ciliahop friction`
 [motor]
 supply_voltage_v = 3.33
 

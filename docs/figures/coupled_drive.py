@@ -43,7 +43,9 @@ def main(out: str = "docs/figures/coupled_drive.png") -> None:
     whole.legend(fontsize=8, loc="upper left")
     start.axhline(0.0, color="0.5", lw=0.6)
     start.set(
-        xlabel="t (s)", ylabel="X − X(0) (mm)", title=f"the first {START_S:g} s: eq. 8's kick sends it back"
+        xlabel="t (s)",
+        ylabel="X − X(0) (mm)",
+        title=f"the first {START_S:g} s: eq. 8's kick sends it back",
     )
     start.legend(fontsize=8, loc="upper left")
     for ax in (whole, start):
