@@ -637,9 +637,7 @@ def _jacobian(
     return jacobian
 
 
-def _shortest_period(
-    mapping: _Map, s: npt.NDArray[np.float64], k: int, tolerance: float
-) -> int:
+def _shortest_period(mapping: _Map, s: npt.NDArray[np.float64], k: int, tolerance: float) -> int:
     """The least divisor d of k whose map returns s to within 100 × tolerance."""
     assert mapping.template is not None
     scale = np.asarray([_SCALES[name] for name in mapping.layout(mapping.template)])
