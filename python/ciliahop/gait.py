@@ -645,9 +645,9 @@ def _shortest_period(mapping: _Map, s: npt.NDArray[np.float64], k: int, toleranc
         if k % d:
             continue
         pd, out = mapping.apply(s, d)
-        if out is not None and np.all(np.isfinite(pd)):
-            if float(np.max(np.abs(pd - s) / scale)) < 100.0 * tolerance:
-                return d
+        returned = out is not None and bool(np.all(np.isfinite(pd)))
+        if returned and float(np.max(np.abs(pd - s) / scale)) < 100.0 * tolerance:
+            return d
     return k
 
 
