@@ -119,3 +119,45 @@ def test_the_gait_agrees_with_the_stored_brute_force_runs():
         assert g.steady_speed_m_s == pytest.approx(row["brute_speed_m_s"], rel=5e-3)
         checked += 1
     assert checked == 3
+
+
+def test_a_design_sweep_ranks_steady_gaits_by_default(tmp_path):
+    import pandas as pd
+
+    spec = tmp_path / "gaits.toml"
+    spec.write_text(
+        'metrics = ["steady_speed_m_s", "gait_period_revs", "gait_stable", "gait_found"]\n'
+        "[parameters]\n"
+        '"motor.supply_voltage_v" = { values = [3.0, 4.0] }\n'
+    )
+    r = CliRunner().invoke(main, ["sweep", str(spec), "--out", str(tmp_path / "out")])
+    assert r.exit_code == 0, r.output
+    assert "note:" not in r.output
+    rows = pd.read_parquet(tmp_path / "out").sort_values("motor.supply_voltage_v")
+    assert list(rows["status"]) == ["ok", "ok"]
+    assert list(rows["gait_period_revs"]) == [1, 1] and list(rows["gait_stable"]) == [1, 1]
+    # the same numbers as the solver alone (the stored brute force: 2.22613 and 1.75756 mm/s)
+    np.testing.assert_allclose(rows["steady_speed_m_s"], [2.22613e-3, 1.75759e-3], rtol=1e-4)
+
+
+def test_a_spec_says_what_its_points_are():
+    from ciliahop.design.spec import DesignSpec
+
+    assert DesignSpec.model_validate({}).steady
+    old = DesignSpec.model_validate({"duration_s": 10.0})
+    assert not old.steady and "mean_velocity_m_s" in old.recorded_metrics
+    with pytest.raises(ValueError, match="no meaning under mode"):
+        DesignSpec.model_validate({"mode": "steady", "duration_s": 10.0})
+    with pytest.raises(ValueError, match="needs `duration_s`"):
+        DesignSpec.model_validate({"mode": "transient"})
+
+
+def test_an_old_spec_keeps_its_meaning_and_says_so_once(tmp_path):
+    spec = tmp_path / "old.toml"
+    spec.write_text(
+        'duration_s = 0.2\nmetrics = ["mean_velocity_m_s"]\n'
+        '[parameters]\n"motor.supply_voltage_v" = { values = [3.0] }\n'
+    )
+    r = CliRunner().invoke(main, ["sweep", str(spec), "--out", str(tmp_path / "out")])
+    assert r.exit_code == 0, r.output
+    assert r.output.count('mode = "steady" ranks steady gaits') == 1

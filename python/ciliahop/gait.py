@@ -32,7 +32,7 @@ from .config import DEFAULT_PRESET, Params, load_params
 from .errors import ConfigError, SimulationError
 from .state import HybridState
 
-__all__ = ["Gait", "steady_gait"]
+__all__ = ["GAIT_METRICS", "Gait", "continue_gait", "poincare_sections", "steady_gait"]
 
 # mode codes of the core (`_core.schema()["modes"]`): 0 is "air"
 _AIR = 0
@@ -54,6 +54,28 @@ _SCALES = {
     "anchor_m": 1e-3,
 }
 _REVOLUTION = 2.0 * math.pi
+
+
+GAIT_METRICS: dict[str, type] = {
+    "gait_found": int,
+    "gait_period_revs": int,
+    "steady_speed_m_s": float,
+    "gait_stable": int,
+    "energy_per_metre_j_m": float,
+    "energy_per_revolution_j": float,
+    "slow_time_constant_s": float,
+    "gait_period_s": float,
+    "gait_residual": float,
+    "hop_height_m": float,
+    "contact_fraction": float,
+    "mean_motor_speed_rad_s": float,
+    "mean_current_a": float,
+    "long_run_speed_m_s": float,
+    "long_run_speed_stderr_m_s": float,
+    "gait_simulated_s": float,
+}
+"""The metrics a design tool records of a steady gait (`mode = "steady"`) and their types:
+booleans as 0/1, NaN where there is no gait (the long-run figures where there is)."""
 
 
 @dataclass
@@ -140,6 +162,19 @@ class Gait:
         out["multipliers"] = [[float(z.real), float(z.imag)] for z in self.multipliers]
         out["multiplier_moduli"] = [float(abs(z)) for z in self.multipliers]
         return out
+
+    def metrics(self) -> dict[str, float | int]:
+        """The figures under the names of `GAIT_METRICS`."""
+        d = self.as_dict()
+        renamed = {
+            "gait_found": int(self.found),
+            "gait_period_revs": self.period_revs,
+            "gait_stable": int(self.stable),
+            "gait_period_s": d["period_s"],
+            "gait_residual": d["residual"],
+            "gait_simulated_s": d["simulated_s"],
+        }
+        return {name: renamed[name] if name in renamed else d[name] for name in GAIT_METRICS}
 
     def to_json(self) -> str:
         def plain(v: Any) -> Any:
@@ -314,7 +349,7 @@ def steady_gait(
             there is no periodic gait to find (use a long run, or a Monte Carlo).
     """
     params = load_params(preset, config, overrides)
-    _check_periodic(params)
+    check_periodic(params)
     tight = load_params(None, params, {"solver.rtol": rtol, "solver.atol": atol})
     direction = 1.0 if params.motor.supply_voltage_v * _duty(params) > 0 else -1.0
     if guess is not None and guess.orbit_state is not None:
@@ -705,19 +740,20 @@ def _duty(params: Params) -> float:
     return float(duty) if isinstance(duty, (int, float)) else math.nan
 
 
-def _check_periodic(params: Params) -> None:
+def check_periodic(params: Params) -> None:
     from .terrain import is_flat
 
     if not is_flat(params):
         raise ConfigError(
             "a steady gait needs flat ground: on terrain the motion is not periodic; use a long "
-            "run (`ciliahop simulate`) or a Monte Carlo over the terrain's seed",
+            'run (`ciliahop simulate`; in a design spec mode = "transient" with duration_s) or '
+            "a Monte Carlo over the terrain's seed",
             key="terrain",
         )
     if not isinstance(params.motor.duty, (int, float)):
         raise ConfigError(
             "`motor.duty` is a schedule: a steady gait needs a constant drive; give a number, or "
-            "use a long run (`ciliahop simulate`)",
+            'use a long run (`ciliahop simulate`; in a design spec mode = "transient")',
             key="motor.duty",
         )
     if params.motor.supply_voltage_v * float(params.motor.duty) == 0.0:

@@ -157,6 +157,18 @@ def _load(
 
     spec = load_spec(spec_path)
     base = load_from_options(preset, config, sets)
+    if spec.mode is None and spec.duration_s is not None:
+        # an old spec keeps its meaning, and says once what else there is
+        click.echo(
+            f"note: {spec_path} ranks {spec.duration_s:g} s runs from rest (the robot takes "
+            'minutes to reach its speed); mode = "steady" ranks steady gaits',
+            err=True,
+        )
+    if spec.steady:
+        from ..design.sweep import apply_fixed
+        from ..gait import check_periodic
+
+        check_periodic(apply_fixed(spec, base))
     return spec, base
 
 
@@ -173,9 +185,13 @@ def _list_metrics(ctx: click.Context, _param: click.Parameter, value: bool) -> N
     if not value or ctx.resilient_parsing:
         return
     from ..design.spec import summary_metrics
+    from ..gait import GAIT_METRICS
 
     for name in summary_metrics():
         click.echo(name)
+    for name in GAIT_METRICS:
+        if name not in summary_metrics():
+            click.echo(f'{name}  (mode = "steady")')
     ctx.exit(0)
 
 

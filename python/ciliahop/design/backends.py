@@ -27,6 +27,7 @@ __all__ = [
     "InProcessBackend",
     "RunOutcome",
     "make_backend",
+    "gait_batch",
     "run_batch",
 ]
 
@@ -101,6 +102,40 @@ def run_batch(
             message = f"{error.get('kind', 'Failed')}: {error.get('message', '')}"
             outcomes[i] = ("failed", message, [None] * len(metrics))
     return [o for o in outcomes if o is not None]
+
+
+def gait_batch(
+    base: Mapping[str, Any],
+    overrides_list: Sequence[Mapping[str, Any]],
+    duration_s: float | None,
+    rate_hz: float,
+    metrics: Sequence[str],
+    max_wall_s: float | None = None,
+) -> list[RunOutcome]:
+    """The steady gait of each override dict over `base` (`mode = "steady"`), with `metrics`
+    from `ciliahop.gait.GAIT_METRICS`. A point without a periodic gait is status "no_gait"
+    with the solver's reason and its long-run figures; a point the config refuses is
+    "invalid"; one whose search fails numerically is "failed". Same signature and plain data
+    as `run_batch` (`duration_s` and `max_wall_s` unused)."""
+    from ..errors import SimulationError
+    from ..gait import steady_gait
+
+    del duration_s, rate_hz, max_wall_s
+    params = load_params(preset=None, config=dict(base))
+    outcomes: list[RunOutcome] = []
+    for overrides in overrides_list:
+        try:
+            gait = steady_gait(preset=None, config=params.with_overrides(overrides))
+        except ConfigError as err:
+            outcomes.append(("invalid", str(err), [None] * len(metrics)))
+            continue
+        except SimulationError as err:
+            outcomes.append(("failed", f"{err.kind}: {err}", [None] * len(metrics)))
+            continue
+        figures = gait.metrics()
+        values = [_metric(figures.get(m)) for m in metrics]
+        outcomes.append(("ok", None, values) if gait.found else ("no_gait", gait.reason, values))
+    return outcomes
 
 
 def _metric(value: Any) -> float | int | None:

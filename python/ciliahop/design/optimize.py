@@ -333,6 +333,7 @@ class RobotProblem(UnitProblem):
             self.spec.rate_hz,
             self.metrics,
             self.batch_size,
+            batch=self.spec.batch_function,
         )
         n = len(points)
         values = {m: np.full(n, np.nan) for m in self.metrics}
@@ -368,6 +369,7 @@ def run_points(
     metrics: Sequence[str],
     batch_size: int,
     progress: Callable[[int, int], object] | None = None,
+    batch: Callable[..., Any] = run_batch,
 ) -> list[tuple[str, str | None, list[Any]]]:
     """Outcomes of `points` in their order, run as batches on `backend`; `progress` is called
     with (runs done, runs) as batches complete."""
@@ -380,7 +382,7 @@ def run_points(
     starts = {tag: int(tag.split("-")[1]) for tag, _ in tasks}
     outcomes: list[Any] = [None] * len(points)
     done = 0
-    for tag, result in backend.imap_unordered(run_batch, tasks):
+    for tag, result in backend.imap_unordered(batch, tasks):
         start = starts[tag]
         outcomes[start : start + len(result)] = result
         done += len(result)
@@ -564,7 +566,7 @@ def _write_design(result: OptimizationResult, row: int, path: Path, header: list
     for item in spec.optimize.objectives:
         lines.append(
             f"# {item.metric} = {_plain(result.history.at[row, item.metric])!r} ({item.goal}) "
-            f"over {spec.duration_s:g} s"
+            f"of {spec.describe_points()}"
         )
     for limit in spec.optimize.constraints:
         bounds = " and ".join(

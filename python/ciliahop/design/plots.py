@@ -299,7 +299,7 @@ def plot_pareto(result: OptimizationResult, path: str | os.PathLike[str]) -> Pat
     extra = f" (first two of {more + 2} objectives)" if more else ""
     ax.set_title(
         f"Pareto front{extra}: {len(h)} evaluations, {result.algorithm_name}, "
-        f"{spec.duration_s:g} s runs",
+        f"{spec.describe_points()}",
         fontsize=9,
     )
     ax.grid(True, linewidth=0.3)
@@ -347,7 +347,7 @@ def plot_convergence(result: OptimizationResult, path: str | os.PathLike[str]) -
     ax.set_xlabel("evaluation")
     ax.set_ylabel(_goal_label(objective.metric, objective.goal))
     ax.set_title(
-        f"{result.algorithm_name}: {len(h)} evaluations of {spec.duration_s:g} s runs", fontsize=9
+        f"{result.algorithm_name}: {len(h)} evaluations of {spec.describe_points()}", fontsize=9
     )
     ax.grid(True, linewidth=0.3)
     ax.legend(fontsize=8, loc="best")

@@ -161,7 +161,7 @@ def _plan(
     if not keys:
         raise spec.error("[parameters] is empty: name the keys to analyse", key="parameters")
     metrics = list(options.metrics or spec.recorded_metrics)
-    if options.metrics is None and spec.metrics is None:
+    if options.metrics is None and spec.metrics is None and "duration_s" in metrics:
         metrics.remove("duration_s")  # every run's: no variance
     base = apply_fixed(spec, base)
     U = saltelli_points(len(keys), options.n, options.seed)
@@ -202,6 +202,7 @@ def analyse_spec(
             metrics,
             batch_size,
             progress=progress,
+            batch=spec.batch_function,
         )
     finally:
         if own:

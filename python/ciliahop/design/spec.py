@@ -1,8 +1,8 @@
-"""The design spec: a TOML file naming the parameters to vary, how to sample them, the duration
-and the metrics to record, with optional [optimize] and [sensitivity] sections.
+"""The design spec: a TOML file naming the parameters to vary, how to sample them, what a point
+is (its steady gait, or a run of `duration_s`) and the metrics to record, with optional
+[optimize] and [sensitivity] sections.
 
-    duration_s = 10.0
-    metrics = ["mean_velocity_m_s"]
+    metrics = ["steady_speed_m_s", "energy_per_metre_j_m"]     # steady gaits (the default)
     [fixed]
     "motor.duty" = 1.0
     [parameters]
@@ -271,8 +271,12 @@ class SensitivitySection(_Strict):
 class DesignSpec(_Strict):
     """A validated spec. `file` and `text` locate errors found after parsing."""
 
-    duration_s: float = Field(gt=0.0)
-    """Simulated time of every run (s)."""
+    mode: Literal["steady", "transient"] | None = None
+    """What a point is: "steady", its steady gait (`ciliahop gait`: period, speed, stability,
+    energy per metre), the default when `duration_s` is not given; "transient", a run of
+    `duration_s` from rest (terrain studies), the meaning of a spec that gives `duration_s`."""
+    duration_s: float | None = Field(None, gt=0.0)
+    """Simulated time of every run (s), under mode = "transient"."""
     rate_hz: float = Field(1000.0, gt=0.0)
     """Sampling rate the summary is computed at (Hz), as in `simulate`."""
     metrics: list[str] | None = None
@@ -289,14 +293,54 @@ class DesignSpec(_Strict):
 
     @field_validator("duration_s", "rate_hz")
     @classmethod
-    def _finite_number(cls, value: float, info: Any) -> float:
-        return _finite(info.field_name, value)
+    def _finite_number(cls, value: float | None, info: Any) -> float | None:
+        return None if value is None else _finite(info.field_name, value)
+
+    @model_validator(mode="after")
+    def _mode_and_duration(self) -> DesignSpec:
+        if self.mode == "transient" and self.duration_s is None:
+            raise ValueError('mode = "transient" needs `duration_s` (s), the length of each run')
+        if self.mode == "steady" and self.duration_s is not None:
+            raise ValueError(
+                f'`duration_s` = {self.duration_s:g} has no meaning under mode = "steady" (each '
+                "point is its steady gait, its period found): remove it, or set mode = "
+                '"transient" to rank runs of that length'
+            )
+        return self
+
+    @property
+    def steady(self) -> bool:
+        """Each point is a steady gait (mode "steady", or neither mode nor duration given)."""
+        return self.mode == "steady" or (self.mode is None and self.duration_s is None)
+
+    @property
+    def run_duration_s(self) -> float:
+        """The transient runs' duration (s); NaN for steady gaits."""
+        return math.nan if self.duration_s is None else self.duration_s
+
+    def describe_points(self) -> str:
+        return "steady gaits" if self.steady else f"{self.duration_s:g} s runs"
+
+    @property
+    def batch_function(self) -> Any:
+        """What evaluates a batch of points on a back end: `run_batch` or `gait_batch`."""
+        from .backends import gait_batch, run_batch
+
+        return gait_batch if self.steady else run_batch
+
+    def metric_types(self) -> dict[str, type]:
+        """The metrics this spec's points have, with their types."""
+        if self.steady:
+            from ..gait import GAIT_METRICS
+
+            return dict(GAIT_METRICS)
+        return summary_metrics()
 
     # ---- derived views --------------------------------------------------------------------
 
     @property
     def recorded_metrics(self) -> list[str]:
-        return list(self.metrics) if self.metrics is not None else list(summary_metrics())
+        return list(self.metrics) if self.metrics is not None else list(self.metric_types())
 
     @property
     def grid_keys(self) -> list[str]:
@@ -337,6 +381,7 @@ class DesignSpec(_Strict):
             "format": 1,
             "base": base.to_dict(),
             "duration_s": self.duration_s,
+            **({"mode": "steady"} if self.steady else {}),
             "rate_hz": self.rate_hz,
             "metrics": self.recorded_metrics,
             "parameters": {
@@ -402,7 +447,7 @@ def parse_spec(text: str, *, file: str | None = None) -> DesignSpec:
 
 
 _SECTION_HELP = {
-    (): "duration_s, rate_hz, metrics, [fixed], [parameters], [sampling], [optimize], "
+    (): "mode, duration_s, rate_hz, metrics, [fixed], [parameters], [sampling], [optimize], "
     "[sensitivity]",
     ("sampling",): "method, n, seed",
     ("optimize",): "objectives, constraints, algorithm, evaluations, population, seed, sigma0",
@@ -471,7 +516,7 @@ def _check_names(spec: DesignSpec) -> None:
                 key,
                 key=key,
             )
-    known = summary_metrics()
+    known = spec.metric_types()
 
     def check_metric(name: str, *path: str) -> None:
         if name not in known:

@@ -213,7 +213,7 @@ def _schema(spec: DesignSpec) -> _Schema:
             types[key] = "string"
         else:
             types[key] = "json"  # lists, schedules, mixed: the value as JSON text
-    known = summary_metrics()
+    known = spec.metric_types()
     metrics = spec.recorded_metrics
     metric_types = {m: "int64" if known[m] is int else "float64" for m in metrics}
     return _Schema(list(spec.parameters), metrics, types, metric_types)
@@ -413,11 +413,13 @@ def check_run_arguments(spec: DesignSpec) -> None:
     """A duration and rate every run can take (the checks of `simulate`), at the spec's line."""
     from ..api import _check_run_arguments
 
+    if spec.steady:
+        return  # a gait's search has no duration to check
     try:
         _check_run_arguments(spec.duration_s, spec.rate_hz)
     except ConfigError as err:
         field = err.key if err.key in ("duration_s", "rate_hz") else "duration_s"
-        if "samples" in err.message and spec.duration_s * 1000.0 > 2**31:
+        if "samples" in err.message and spec.run_duration_s * 1000.0 > 2**31:
             field = "duration_s"  # too long at any usual rate
         raise spec.error(err.message, field, key=field, value=err.value) from None
 
@@ -585,7 +587,7 @@ def _run_locked(
 
     part_index = 1 + max((_part_number(p) for p in _parts(out)), default=-1)
     try:
-        for tag, outcomes in backend.imap_unordered(run_batch, tasks()):
+        for tag, outcomes in backend.imap_unordered(spec.batch_function, tasks()):
             batch = batches.pop(tag)
             columns: dict[str, list[Any]] = {name: [] for name in arrow_schema.names}
             for (index, rid, point), (status, error, values) in zip(batch, outcomes, strict=True):
