@@ -26,8 +26,8 @@ __all__ = [
     "DaskBackend",
     "InProcessBackend",
     "RunOutcome",
-    "make_backend",
     "gait_batch",
+    "make_backend",
     "run_batch",
 ]
 
@@ -45,7 +45,7 @@ class BackendError(CiliahopError):
 def run_batch(
     base: Mapping[str, Any],
     overrides_list: Sequence[Mapping[str, Any]],
-    duration_s: float,
+    duration_s: float | None,
     rate_hz: float,
     metrics: Sequence[str],
     max_wall_s: float | None = None,
@@ -58,6 +58,7 @@ def run_batch(
     stops the batch. Runs on any worker: it takes and returns plain data only."""
     from ..api import simulate_batch
 
+    assert duration_s is not None, "a transient run needs its duration"
     params = load_params(preset=None, config=dict(base))
     outcomes: list[RunOutcome | None] = [None] * len(overrides_list)
     valid: list[tuple[int, Params]] = []

@@ -364,7 +364,7 @@ def run_points(
     backend: Backend,
     base_dict: dict[str, Any],
     points: Sequence[dict[str, Any]],
-    duration_s: float,
+    duration_s: float | None,
     rate_hz: float,
     metrics: Sequence[str],
     batch_size: int,

@@ -31,9 +31,9 @@ from .. import _core
 from ..api import atomic_path, jsonable
 from ..config import Params, format_value
 from ..errors import ConfigError
-from .backends import Backend, InProcessBackend, run_batch, split_batches
+from .backends import Backend, InProcessBackend, split_batches
 from .sampling import check_sweep_spec, check_values, iter_points
-from .spec import DesignSpec, canonical_value, digest, summary_metrics
+from .spec import DesignSpec, canonical_value, digest
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -125,7 +125,7 @@ def flat_params(params: Params) -> dict[str, Any]:
 
 
 def run_id(
-    base_flat: Mapping[str, Any], point: Mapping[str, Any], duration_s: float, rate_hz: float
+    base_flat: Mapping[str, Any], point: Mapping[str, Any], duration_s: float | None, rate_hz: float
 ) -> str:
     """A 16-hex-digit id of one run: the SHA-256 of its complete parameters (base with the
     point applied, sorted, canonical numbers), duration and rate."""
