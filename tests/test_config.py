@@ -72,6 +72,7 @@ TABLE_1 = {
 # test bed, no stop before the duration.
 BEYOND_TABLE_1 = {
     "body.vx0_m_s": 0.0,
+    "body.start": "rest",
     "body.vz0_m_s": 0.0,
     "body.outline_m": None,
     "body.contact_stiffness_n_m": 1.0e3,

@@ -161,3 +161,15 @@ def test_an_old_spec_keeps_its_meaning_and_says_so_once(tmp_path):
     r = CliRunner().invoke(main, ["sweep", str(spec), "--out", str(tmp_path / "out")])
     assert r.exit_code == 0, r.output
     assert r.output.count('mode = "steady" ranks steady gaits') == 1
+
+
+def test_a_run_can_start_on_the_steady_gait(table1):
+    """body.start = "gait": the run starts on the orbit at X = x0 and walks at the gait's
+    speed from its first second, with the first sample at t = 0."""
+    r = ciliahop.simulate(2.0, overrides={"body.start": "gait"}, rate_hz=100.0)
+    assert r["t_s"][0] == 0.0 and len(r) == 201
+    assert r["x_m"][0] == pytest.approx(0.05, abs=1e-12)
+    assert r.summary["mean_velocity_m_s"] == pytest.approx(table1.steady_speed_m_s, rel=0.02)
+    assert abs(r.summary["energy_created_j"]) < 1e-6 * r.summary["energy_drawn_j"]
+    with pytest.raises(ConfigError, match="body.start"):
+        ciliahop.simulate(0.1, overrides={"body.start": "sometimes"})

@@ -305,7 +305,7 @@ def simulate(
     duration_s, rate_hz = _check_run_arguments(duration_s, rate_hz)
     _check_flags(record_forces=record_forces, record_accelerations=record_accelerations)
     params = load_params(preset, config, overrides)
-    state = resolve_state(initial_state)
+    state = resolve_state(initial_state) or gait_start(params)
     _check_run_memory(params, duration_s, rate_hz, record_forces, record_accelerations)
     raw = _run(
         params,
@@ -371,7 +371,7 @@ def simulate_to_parquet(
         _file_argument("partial", partial) if partial is not None else partial_path(target)
     )
     params = load_params(preset, config, overrides)
-    state = resolve_state(initial_state)
+    state = resolve_state(initial_state) or gait_start(params)
     in_place = _written_in_place(target)  # a device or a FIFO gets the samples as they come
     target, tmp = (target, target) if in_place else _temporary_beside(target)
     writer: pq.ParquetWriter | None = None
@@ -447,6 +447,34 @@ def resolve_state(initial_state: StateArg) -> HybridState | None:
     if isinstance(initial_state, (str, os.PathLike)):
         return load_state(initial_state)
     return HybridState.from_dict(initial_state)
+
+
+def gait_start(params: Params) -> HybridState | None:
+    """Under ``body.start = "gait"``, the state on the robot's steady gait on flat ground, moved
+    to X = `body.x0_m` (its anchors with it) at t = 0; None otherwise."""
+    if params.body.start != "gait":
+        return None
+    from .gait import steady_gait
+
+    flat = load_params(None, params, {"body.start": "rest"})
+    flat = flat.model_copy(update={"terrain": type(flat.terrain)()})
+    gait = steady_gait(preset=None, config=flat)
+    if not gait.found or gait.orbit_state is None:
+        raise ConfigError(
+            f'`body.start` = "gait": {gait.reason or "no steady gait"}; start from "rest"',
+            key="body.start",
+            value="gait",
+        )
+    raw = json.loads(json.dumps(dict(gait.orbit_state.raw), allow_nan=True))
+    # a first start on the gait: recorded from t = 0, the audit's reference taken there
+    raw["recorded_until_s"] = math.nan
+    raw["energy_reference_j"] = math.nan
+    shift = params.body.x0_m - raw["y"][0]
+    raw["y"][0] += shift
+    for i, code in enumerate(raw["modes"]):
+        if code != 0:  # on the ground: its anchor moves with the body
+            raw["y"][17 + i] += shift
+    return HybridState(raw, params)
 
 
 def partial_path(path: Path) -> Path:

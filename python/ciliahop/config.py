@@ -490,6 +490,13 @@ class BodySection(_Section):
     vz0_m_s: Finite = _field(0.0, "m/s", "Ż_G0")
     """Initial vertical velocity of the centre of mass (m/s), away from the ground positive."""
 
+    start: Annotated[Literal["rest", "gait"], _check(_Choice("rest", "gait"))] = _field(
+        "rest", "–", ""
+    )
+    """How a run starts: "rest" (the start of z0_m, x0_m, θ0 and the velocities above) or
+    "gait" (on the robot's steady gait on flat ground at x0_m, found first by `ciliahop gait`:
+    a run before a rock field that does not spend its first minutes reaching its speed)."""
+
     outline_m: Annotated[
         Points | None, _check(_Points(increasing=False, key="body.outline_m", min_count=3))
     ] = _field(None, "m", "")
@@ -1086,6 +1093,7 @@ class Params(BaseModel):
         # tables take seconds to copy)
         out = {name: {} if name == "terrain" else _plain(section) for name, section in self}
         out["environment"].pop("site", None)
+        out["body"].pop("start", None)  # resolved in Python: a state handed to the core
         out["body"]["outline_m"] = _plain(self.body.outline_m) or []  # []: the core's default
         out["cilia"] = {"count": self.cilia.count}
         for name in PER_CILIUM_FIELDS:

@@ -43,6 +43,8 @@ pub struct Driver<'a, S: Stepper> {
     /// The run starts from a saved state: no sample at its start, events logged after
     /// `recorded_until_s` only.
     resumed: bool,
+    /// The state continues a recording (else it is recorded from its start, t = 0).
+    continues: bool,
     /// Samples at or before this time were recorded by the run that saved the state (s).
     recorded_until_s: f64,
     /// Current time and state, its derivative, the attempted step's end and derivative.
@@ -75,10 +77,13 @@ impl<'a, S: Stepper> Driver<'a, S> {
         for k in idx::ENERGY_DRAWN..=idx::DISSIPATED_BODY_CONTACT {
             scale[k] = ErrorScale::Ignore;
         }
-        let recorded_until_s = if resumed { start.recorded_until_s } else { 0.0 };
+        // A state that records nothing yet (NaN) starts its recording at its time t = 0, as a
+        // first start does (a run started on a steady gait).
+        let continues = resumed && !start.recorded_until_s.is_nan();
+        let recorded_until_s = if continues { start.recorded_until_s } else { 0.0 };
         let t_end = recorded_until_s + options.duration_s;
         let last_sample = (t_end * options.rate_hz * (1.0 + 1e-12)).floor() as u64;
-        let first_sample = if resumed { first_sample_after(recorded_until_s, options.rate_hz) } else { 0 };
+        let first_sample = if continues { first_sample_after(recorded_until_s, options.rate_hz) } else { 0 };
         let samples = (last_sample + 1).saturating_sub(first_sample) as usize;
         let events = model.event_count();
         let zeros = || vec![0.0; dimension];
@@ -101,6 +106,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
             event_log: EventLog::default(),
             control: StepState::default(),
             resumed,
+            continues,
             recorded_until_s,
             t: 0.0,
             y: zeros(),
@@ -421,10 +427,10 @@ impl<'a, S: Stepper> Driver<'a, S> {
             if resumed { AuditStart::at(&self.model, t_start, &y_start) } else { AuditStart::fresh(energy_reference) };
         // A resumed run's summary starts where the saving run's ended, inside the first step
         // (the state is from before the step that passed that end).
-        let counted_from = if resumed { self.recorded_until_s.max(t_start) } else { t_start };
+        let counted_from = if self.continues { self.recorded_until_s.max(t_start) } else { t_start };
         let mut counting = counted_from <= t_start;
         self.recording.set_start_energy(energy_reference);
-        if !resumed {
+        if !self.continues {
             self.recording.push(&mut self.model, t_start, &y_start);
             self.next_sample = 1;
         }

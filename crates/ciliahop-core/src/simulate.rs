@@ -326,9 +326,11 @@ fn check_state(model: &Model, s: &HybridState) -> Result<(), String> {
         let name = idx::NAMES.get(k).copied().unwrap_or("anchor_m");
         return Err(format!("component {k} ({name}) of the state is {}: give a state a run saved", s.y[k]));
     }
-    if !(s.t_s.is_finite() && s.recorded_until_s >= s.t_s && s.recorded_until_s.is_finite()) {
+    let fresh_recording = s.recorded_until_s.is_nan() && s.t_s == 0.0;
+    if !(fresh_recording || (s.t_s.is_finite() && s.recorded_until_s >= s.t_s && s.recorded_until_s.is_finite())) {
         return Err(format!(
-            "t_s = {} and recorded_until_s = {}: need finite times with recorded_until_s >= t_s",
+            "t_s = {} and recorded_until_s = {}: need finite times with recorded_until_s >= t_s \
+             (or t_s = 0 and recorded_until_s NaN: a state recorded from its start)",
             s.t_s, s.recorded_until_s
         ));
     }

@@ -32,9 +32,11 @@ pub struct HybridState {
     pub law: LawState,
     pub step: StepState,
     /// The time up to which the run that saved this state recorded its samples (s), ≥ `t_s`:
-    /// a run resumed from it records only later samples and ends `duration_s` after it.
+    /// a run resumed from it records only later samples and ends `duration_s` after it. NaN
+    /// (with `t_s` = 0): nothing recorded yet, the run records from t = 0 (a start on a gait).
     pub recorded_until_s: f64,
     /// The mechanical energy at the first run's start (J): the audit's reference, so that the
-    /// cumulative columns of a resumed run stay those of the uninterrupted one.
+    /// cumulative columns of a resumed run stay those of the uninterrupted one. NaN: taken at
+    /// this state.
     pub energy_reference_j: f64,
 }
