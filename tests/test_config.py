@@ -102,6 +102,19 @@ BEYOND_TABLE_1 = {
     "run.target_x_m": math.inf,
     "run.stuck_window_s": 30.0,
     "run.stuck_progress_m": 1.0e-3,
+    "motor.pwm_hz": 0.0,
+    "control.kind": "feedforward",
+    "control.rate_hz": 1000.0,
+    "control.target_speed_m_s": 1.0e-3,
+    "control.kp_s_m": 200.0,
+    "control.ki_1_m": 40.0,
+    "control.duty_min": 0.0,
+    "control.duty_max": 1.0,
+    "control.speed_filter_s": 0.2,
+    "control.goto_speed_m_s": 1.0e-3,
+    "control.goto_decel_m_s2": 1.1e-4,
+    "control.goto_stop_short_m": 0.0,
+    "control.goto_band_m": 5.0e-4,
 }
 
 ROOT_X_TABLE_1 = [0.035, 0.025, 0.015, 0.005, -0.005, -0.015, -0.025, -0.035]
@@ -174,6 +187,7 @@ def test_core_dict_layout():
         "contact",
         "terrain",
         "run",
+        "control",
         "solver",
     ]
     assert core["cilia"]["count"] == 3
@@ -587,6 +601,7 @@ def test_toml_has_every_key_with_its_unit():
         "contact",
         "terrain",
         "run",
+        "control",
         "solver",
     }
     assert set(sections["terrain"]) >= {"rock_field", "roughness"}  # [terrain.rock_field], ...

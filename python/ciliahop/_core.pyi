@@ -144,6 +144,7 @@ def simulate(
     on_chunk: Callable[[dict[str, npt.NDArray[Any]]], object] | None = None,
     initial_state: dict[str, Any] | None = None,
     stop_at_rotor_angle_rad: float | None = None,
+    controller: Callable[[float, dict[str, float]], float] | None = None,
 ) -> RawResult:
     """One run with the GIL released. `progress(t_s)` is called about ten times a second of
     wall time; Ctrl-C stops the run with error kind "Interrupted" and keeps the samples. With
@@ -151,7 +152,8 @@ def simulate(
     `on_chunk` as columns and dropped; the result's columns are the last, shorter chunk.
     With `initial_state` (a `final_state` of an earlier run) the run goes on from it; with
     `stop_at_rotor_angle_rad` it ends where ψ = θ + Ω reaches that angle (stop reason
-    "section")."""
+    "section"). With `controller`, ``controller(t_s, observation) -> duty`` is called at every
+    update of `control.rate_hz`; the first exception it raises stops the run and is raised."""
 
 def simulate_batch(
     params_list: list[dict[str, Any]],

@@ -109,6 +109,8 @@ class Result:
         self.rate_hz = rate_hz
         self.written_to: Path | None = None
         self.samples_written = 0
+        if params.control.kind == "goto" and "x_m" in self._columns:
+            self.summary.update(goto_figures(self._columns, params))
         state = raw.get("final_state")
         self.final_state: HybridState | None = (
             None if state is None else HybridState(state, params)
@@ -257,6 +259,29 @@ class Result:
         }
 
 
+def goto_figures(columns: Mapping[str, np.ndarray], params: Params) -> dict[str, float]:
+    """The go-to controller's figures from the sampled X_G: `overshoot_m` (the largest X_G
+    beyond `run.target_x_m`, 0 if none), `final_error_m` (X_G − target at the end) and
+    `settling_time_s` (from which on X_G stays within `control.goto_band_m` of the target;
+    NaN if it does not by the end)."""
+    t, x = np.asarray(columns["t_s"]), np.asarray(columns["x_m"])
+    target, band = params.run.target_x_m, params.control.goto_band_m
+    if x.size == 0:
+        return {"overshoot_m": math.nan, "final_error_m": math.nan, "settling_time_s": math.nan}
+    outside = np.flatnonzero(np.abs(x - target) > band)
+    if outside.size == 0:
+        settling = float(t[0])
+    elif outside[-1] == x.size - 1:
+        settling = math.nan
+    else:
+        settling = float(t[outside[-1] + 1])
+    return {
+        "overshoot_m": max(float(np.max(x)) - target, 0.0),
+        "final_error_m": float(x[-1]) - target,
+        "settling_time_s": settling,
+    }
+
+
 def simulate(
     duration_s: float,
     *,
@@ -269,6 +294,7 @@ def simulate(
     progress: Callable[[float], object] | None = None,
     max_wall_s: float | None = None,
     initial_state: StateArg = None,
+    controller: Callable[[float, Mapping[str, float]], float] | None = None,
 ) -> Result:
     """Simulate one robot for `duration_s` seconds.
 
@@ -294,6 +320,11 @@ def simulate(
             samples after the saving run's end, the events and the final state are those of
             the uninterrupted run, bit for bit, when the parameters are the same. The summary
             covers this run alone. None: start afresh (the preset's start).
+        controller: ``controller(t_s, observation) -> duty``, called at every update of
+            `control.rate_hz` (t = k / rate) with the sensors' readings (a dict: ``x_m``,
+            ``z_m``, ``theta_rad``, ``motor_speed_rad_s``); the duty in [−1, 1] is held until
+            the next update (docs/control.md). It replaces `control.kind`. Its own state is
+            its own: a resumed run resumes the core's state, not the callable's.
 
     Returns:
         The `Result`, with ``status == "ok"``.
@@ -318,6 +349,7 @@ def simulate(
         progress,
         max_wall_s,
         initial_state=state,
+        controller=controller,
     )
     result = Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
     if result.status != "ok":
@@ -473,11 +505,18 @@ def _run(
     chunk_samples: int = 0,
     on_chunk: Callable[[Mapping[str, Any]], object] | None = None,
     initial_state: HybridState | None = None,
+    controller: Callable[[float, Mapping[str, float]], float] | None = None,
 ) -> RawResult:
     """One call of the core: the raw result, with a wall-time budget and the callbacks' own
     exceptions re-raised (the core stops the run when a callback raises)."""
     if progress is not None and not callable(progress):
         raise ConfigError("`progress` must be callable (it is called with t_s)", key="progress")
+    if controller is not None and not callable(controller):
+        raise ConfigError(
+            f"`controller` = {controller!r}: must be callable as controller(t_s, observation) "
+            "-> duty",
+            key="controller",
+        )
     budget = _wall_budget(max_wall_s)
     raised: list[BaseException] = []
     started = time.perf_counter()
@@ -513,6 +552,7 @@ def _run(
             chunk_samples=chunk_samples,
             on_chunk=None if on_chunk is None else chunk,
             initial_state=None if initial_state is None else dict(initial_state.raw),
+            controller=controller,
         )
     error = raw.get("error")
     if raised and isinstance(raised[0], _BudgetReached) and error:

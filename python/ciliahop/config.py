@@ -666,6 +666,62 @@ class MotorSection(_Section):
     the supply to the ground; the default) or "centrifugal" (eqs. 8 and 11 as printed: the
     centrifugal force alone, the rotor spun as if the body did not move; the paper presets)."""
 
+    pwm_hz: NonNegative = _field(0.0, "Hz", "")
+    """PWM carrier frequency (Hz). 0: the averaged, "pseudo-constant" voltage duty × supply
+    (the paper's drive). A frequency switches the supply on for the fraction |duty| of each
+    period (latched at the period's start; the sign of the duty is the direction) and off
+    otherwise; each edge ends a step (docs/control.md)."""
+
+
+class ControlSection(_Section):
+    """Who sets the duty: the feed-forward `motor.duty`, or a controller updated at `rate_hz`
+    whose duty is held between updates (docs/control.md). A Python callable
+    ``controller(t_s, observation) -> duty`` passed to `simulate` replaces `kind`."""
+
+    kind: Annotated[
+        Literal["feedforward", "speed", "goto"], _check(_Choice("feedforward", "speed", "goto"))
+    ] = _field("feedforward", "–", "")
+    """"feedforward" (`motor.duty` and its schedule, the default), "speed" (PI on the sensed
+    forward speed to target_speed_m_s) or "goto" (a speed profile to `run.target_x_m`, then the
+    motor off; the run goes on to its duration)."""
+
+    rate_hz: Positive = _field(1000.0, "Hz", "")
+    """Controller updates per second (each a time event; zero-order hold between them)."""
+
+    target_speed_m_s: Finite = _field(1.0e-3, "m/s", "")
+    """The forward speed the "speed" controller holds (m/s)."""
+
+    kp_s_m: NonNegative = _field(200.0, "1/(m/s)", "K_p")
+    """Proportional gain: duty per m/s of speed error."""
+
+    ki_1_m: NonNegative = _field(40.0, "1/m", "K_i")
+    """Integral gain: duty per metre of integrated speed error."""
+
+    duty_min: Annotated[float, _check(_Real(ge=-1.0, le=1.0))] = _field(0.0, "–", "")
+    """Least duty a controller commands, in [−1, 1] (negative: the motor reversed)."""
+
+    duty_max: Annotated[float, _check(_Real(ge=-1.0, le=1.0))] = _field(1.0, "–", "")
+    """Largest duty a controller commands, in [−1, 1]; the integrator stops at the limits
+    (anti-windup)."""
+
+    speed_filter_s: Positive = _field(0.2, "s", "")
+    """Time constant of the low-pass filter on the differenced sensed position (s): the
+    forward speed oscillates at the rotor's frequency by more than its mean."""
+
+    goto_speed_m_s: Positive = _field(1.0e-3, "m/s", "")
+    """Cruise speed of the "goto" profile (m/s)."""
+
+    goto_decel_m_s2: Positive = _field(1.1e-4, "m/s²", "")
+    """Deceleration of the coast with the motor off (m/s²): about μ0 g on the flat (1.1e-4
+    stops Table I within 0.5 mm of targets 10 and 20 mm away, docs/control.md). "goto" switches the motor off for good where the predicted coast
+    v̂²/(2 goto_decel_m_s2) reaches the target less goto_stop_short_m."""
+
+    goto_stop_short_m: NonNegative = _field(0.0, "m", "")
+    """A margin short of the target for the "goto" cut-off (m)."""
+
+    goto_band_m: Positive = _field(5.0e-4, "m", "")
+    """The band around the target of the "goto" summary's settling time (m)."""
+
 
 class ContactSection(_Section):
     """Contact and friction options (eqs. 5-7; docs/model.md explains both laws)."""
@@ -898,6 +954,7 @@ SECTIONS: dict[str, type[_Section]] = {
     "contact": ContactSection,
     "terrain": TerrainSection,
     "run": RunSection,
+    "control": ControlSection,
     "solver": SolverSection,
 }
 
@@ -1020,6 +1077,7 @@ class Params(BaseModel):
     contact: ContactSection = Field(default_factory=ContactSection)
     terrain: TerrainSection = Field(default_factory=TerrainSection)
     run: RunSection = Field(default_factory=RunSection)
+    control: ControlSection = Field(default_factory=ControlSection)
     solver: SolverSection = Field(default_factory=SolverSection)
 
     # the keys `environment.site` set (not given): left out of `to_dict`, so that a later

@@ -142,6 +142,7 @@ RANGES: dict[str, Range] = {
     "motor.initial_angle_rad": Range(-1e3, 1e3),
     "motor.supply_voltage_v": Range(-1e3, 1e3),
     "motor.duty": Range(0.0, 1.0),  # checked by the config (a constant or a schedule)
+    "motor.pwm_hz": Range(0.0, 1e7),
     # contact
     "contact.smooth_velocity_m_s": Range(1e-9, 1.0),
     # terrain
@@ -174,6 +175,18 @@ RANGES: dict[str, Range] = {
     "run.target_x_m": Range(-math.inf, math.inf),
     "run.stuck_window_s": Range(0.0, 1e6),
     "run.stuck_progress_m": Range(0.0, 1e3),
+    # control
+    "control.rate_hz": Range(1e-3, 1e6),
+    "control.target_speed_m_s": Range(-1.0, 1.0),
+    "control.kp_s_m": Range(0.0, 1e9),
+    "control.ki_1_m": Range(0.0, 1e12),
+    "control.duty_min": Range(-1.0, 1.0),
+    "control.duty_max": Range(-1.0, 1.0),
+    "control.speed_filter_s": Range(1e-6, 1e4),
+    "control.goto_speed_m_s": Range(1e-9, 1.0),
+    "control.goto_decel_m_s2": Range(1e-12, 1e3),
+    "control.goto_stop_short_m": Range(0.0, 100.0),
+    "control.goto_band_m": Range(1e-9, 100.0),
     # solver
     "solver.rtol": Range(1e-14, 0.1, "double precision cannot meet a tighter relative tolerance"),
     "solver.atol": Range(0.0, 1.0),

@@ -3,6 +3,7 @@
 //! step's dense output, in-step dips included) and bookkeeping (samples, mode switches, counts).
 
 use crate::contact::{self, start::StartReport};
+use crate::control::{self as drive, ControlState};
 use crate::events;
 use crate::integrate::{error_norm, ErrorScale, Stepper};
 use crate::model::{idx, Model};
@@ -40,6 +41,10 @@ pub struct Driver<'a, S: Stepper> {
     contact_time_s: f64,
     event_log: EventLog,
     control: StepState,
+    /// The PWM carrier's and the controller's memory.
+    drive: ControlState,
+    /// The next of the drive's time events (s); +∞ without any.
+    next_drive_event_s: f64,
     /// The run starts from a saved state: no sample at its start, events logged after
     /// `recorded_until_s` only.
     resumed: bool,
@@ -100,6 +105,8 @@ impl<'a, S: Stepper> Driver<'a, S> {
             contact_time_s: 0.0,
             event_log: EventLog::default(),
             control: StepState::default(),
+            drive: ControlState::default(),
+            next_drive_event_s: f64::INFINITY,
             resumed,
             recorded_until_s,
             t: 0.0,
@@ -395,7 +402,21 @@ impl<'a, S: Stepper> Driver<'a, S> {
             step: self.control,
             recorded_until_s: self.t,
             energy_reference_j,
+            control: self.drive,
         }
+    }
+
+    /// The drive's events due now (controller updates, carrier edges): the voltage they set
+    /// holds until the next, and with L_M = 0 the current jumps, so the derivative is new.
+    fn drive_events(&mut self, observer: &mut dyn Observer) {
+        let params = self.params;
+        let mut external = |t_s: f64, seen: &drive::Observation| observer.control(t_s, seen).unwrap_or(0.0);
+        if self.drive.apply(params, self.t, &self.y, &mut external) {
+            self.model.switch = self.drive.switch(params);
+            self.model.derivatives(self.t, &self.y, &mut self.f);
+            self.g_start.copy_from_slice(self.model.law.events());
+        }
+        self.next_drive_event_s = self.drive.next_event_s(params);
     }
 
     /// Run from `state` (a first start when not `resumed`: the law decides its initial modes)
@@ -413,6 +434,13 @@ impl<'a, S: Stepper> Driver<'a, S> {
         }
         let mut t_start = self.t;
         let mut y_start = self.y.clone();
+        if drive::has_events(params) {
+            if resumed {
+                self.drive = state.control;
+            }
+            self.model.switch = self.drive.switch(params);
+            self.drive_events(observer);
+        }
         self.model.derivatives(self.t, &self.y, &mut self.f);
         self.g_start.copy_from_slice(self.model.law.events());
         let energy_reference =
@@ -456,13 +484,16 @@ impl<'a, S: Stepper> Driver<'a, S> {
                 break;
             }
             let t = self.t;
-            let t_stop = stops[stop_index];
             let final_stop = stop_index == stops.len() - 1;
+            // The drive's events end steps as the schedule's breakpoints do, those after the
+            // run's end too: the uninterrupted run's step ends there.
+            let drive_stop = self.next_drive_event_s < stops[stop_index] || (final_stop && self.next_drive_event_s.is_finite());
+            let t_stop = if drive_stop { self.next_drive_event_s } else { stops[stop_index] };
             let mut h_try = self.control.h_s.min(solver.max_step_s);
             // A breakpoint of the duty ends a step; the run's end does not: the step that
             // passes it is the uninterrupted run's, and the end is read off its dense output.
-            let lands_on_stop =
-                !final_stop && (t + h_try >= t_stop * (1.0 - 1e-15) - 1e-300 || t + 1.01 * h_try >= t_stop);
+            let lands_on_stop = (drive_stop || !final_stop)
+                && (t + h_try >= t_stop * (1.0 - 1e-15) - 1e-300 || t + 1.01 * h_try >= t_stop);
             if lands_on_stop {
                 h_try = t_stop - t;
             }
@@ -526,7 +557,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
                     // rejected (docs/performance.md).
                     self.control.h_s *= AFTER_SLIP_START;
                 }
-                if self.t >= t_stop {
+                if self.t >= stops[stop_index] {
                     stop_index = (stop_index + 1).min(stops.len() - 1);
                 }
             } else if passes_end {
@@ -558,9 +589,12 @@ impl<'a, S: Stepper> Driver<'a, S> {
                 std::mem::swap(&mut self.y, &mut self.y1);
                 std::mem::swap(&mut self.f, &mut self.f1);
                 std::mem::swap(&mut self.g_start, &mut self.g_end);
-                if lands_on_stop {
+                if self.t >= stops[stop_index] {
                     stop_index = (stop_index + 1).min(stops.len() - 1);
                 }
+            }
+            if self.t >= self.next_drive_event_s {
+                self.drive_events(observer);
             }
             if !S::ADAPTIVE {
                 self.control.h_s = solver.fixed_step_s;

@@ -3,7 +3,7 @@
 //!
 //! Layout: `params` (resolved parameters), `model` (body, cilia, friction, motor), `contact`
 //! (the contact laws, the surface and the initial state), `integrate` (one-step methods),
-//! `events` (switch detection and location), `driver` (step control, event location,
+//! `events` (switch detection and location), `control` (the PWM carrier and the controllers), `driver` (step control, event location,
 //! bookkeeping), `simulate` (a run's options, result and errors), `record` (sampled output,
 //! energy audit and summary), `batch` (rayon).
 
@@ -13,6 +13,7 @@
 
 pub mod batch;
 pub mod contact;
+pub mod control;
 pub mod driver;
 pub mod events;
 pub mod integrate;

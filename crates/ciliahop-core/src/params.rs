@@ -175,6 +175,77 @@ pub struct Motor {
     /// τ_r = m g r_e cos(Ω+θ) when true (the paper drops it).
     pub gravity_load_torque: bool,
     pub eccentric: Eccentric,
+    /// The PWM carrier (Hz): 0 applies the averaged voltage duty × supply; a frequency
+    /// switches the supply on for the fraction |duty| of each period (docs/control.md).
+    pub pwm_hz: f64,
+}
+
+/// Who sets the duty (docs/control.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControlKind {
+    /// `motor.duty` and its schedule, as the paper drives the motor.
+    Feedforward,
+    /// PI on the sensed forward speed to `Control::target_speed_m_s`.
+    Speed,
+    /// A speed profile to `Stops::target_x_m`, then the motor off.
+    Goto,
+    /// A law outside the core, asked through `Observer::control` at each update.
+    External,
+}
+
+impl ControlKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            ControlKind::Feedforward => "feedforward",
+            ControlKind::Speed => "speed",
+            ControlKind::Goto => "goto",
+            ControlKind::External => "external",
+        }
+    }
+}
+
+/// The controller in the loop: updated at `rate_hz`, its duty held between updates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Control {
+    pub kind: ControlKind,
+    pub rate_hz: f64,
+    pub target_speed_m_s: f64,
+    /// PI gains on the speed error: duty per m/s, and duty per m (of integrated error).
+    pub kp_s_m: f64,
+    pub ki_1_m: f64,
+    /// The duty's limits; the integrator stops at them (anti-windup).
+    pub duty_min: f64,
+    pub duty_max: f64,
+    /// Time constant of the low-pass filter on the differenced sensed position (s): the
+    /// forward speed oscillates at the rotor's frequency with more than its mean.
+    pub speed_filter_s: f64,
+    /// Go-to: the cruise speed (m/s), the deceleration of the coast with the motor off
+    /// (m/s²; about μ0 g on the flat) and a margin short of the target (m): the motor goes
+    /// off for good where the predicted coast v̂²/(2a) reaches the target less the margin.
+    pub goto_speed_m_s: f64,
+    pub goto_decel_m_s2: f64,
+    pub goto_stop_short_m: f64,
+    /// Go-to: the band around the target of the settling time (m).
+    pub goto_band_m: f64,
+}
+
+impl Default for Control {
+    fn default() -> Self {
+        Control {
+            kind: ControlKind::Feedforward,
+            rate_hz: 1000.0,
+            target_speed_m_s: 1e-3,
+            kp_s_m: 200.0,
+            ki_1_m: 40.0,
+            duty_min: 0.0,
+            duty_max: 1.0,
+            speed_filter_s: 0.2,
+            goto_speed_m_s: 1e-3,
+            goto_decel_m_s2: 1.1e-4,
+            goto_stop_short_m: 0.0,
+            goto_band_m: 5e-4,
+        }
+    }
 }
 
 /// How the eccentric mass drives the body (docs/model.md, "The coupled eccentric drive").
@@ -317,6 +388,7 @@ pub struct Params {
     /// The body's own contact with the ground.
     pub body_contact: BodyContact,
     pub stops: Stops,
+    pub control: Control,
 }
 
 /// The penalty contact of the body's outline with the ground (docs/model.md, "Terrain"):
@@ -445,6 +517,7 @@ impl Params {
                 reaction_torque: ReactionTorque::Physical,
                 gravity_load_torque: false,
                 eccentric: Eccentric::Coupled,
+                pwm_hz: 0.0,
             },
             body_contact: BodyContact::around(&cilia),
             cilia,
@@ -452,6 +525,7 @@ impl Params {
             solver: SolverOptions::default(),
             surface: Surface::Flat,
             stops: Stops::default(),
+            control: Control::default(),
         }
     }
 
@@ -662,6 +736,28 @@ impl Params {
                 return bad("motor.duty", format!("= {d}: duty must lie in [0, 1]"));
             }
             previous_t = t;
+        }
+        non_negative("motor.pwm_hz", m.pwm_hz)?;
+        let c = &self.control;
+        positive("control.rate_hz", c.rate_hz)?;
+        finite("control.target_speed_m_s", c.target_speed_m_s)?;
+        non_negative("control.kp_s_m", c.kp_s_m)?;
+        non_negative("control.ki_1_m", c.ki_1_m)?;
+        for (key, d) in [("control.duty_min", c.duty_min), ("control.duty_max", c.duty_max)] {
+            if !(-1.0..=1.0).contains(&d) {
+                return bad(key, format!("= {d}: a duty must lie in [-1, 1] (its sign is the direction)"));
+            }
+        }
+        if !(c.duty_min <= c.duty_max) {
+            return bad("control.duty_min", format!("= {}: must be ≤ control.duty_max = {}", c.duty_min, c.duty_max));
+        }
+        positive("control.speed_filter_s", c.speed_filter_s)?;
+        positive("control.goto_speed_m_s", c.goto_speed_m_s)?;
+        positive("control.goto_decel_m_s2", c.goto_decel_m_s2)?;
+        non_negative("control.goto_stop_short_m", c.goto_stop_short_m)?;
+        positive("control.goto_band_m", c.goto_band_m)?;
+        if c.kind == ControlKind::Goto && !self.stops.target_x_m.is_finite() {
+            return bad("control.kind", "= \"goto\": needs a finite run.target_x_m to go to".into());
         }
         if let FrictionLaw::Smooth { velocity_m_s } = self.contact.friction_law {
             positive("contact.smooth_velocity_m_s", velocity_m_s)?;

@@ -465,11 +465,16 @@ impl StopWatch {
         if y[idx::THETA].abs() > std::f64::consts::FRAC_PI_2 {
             return Some(StopReason::Flipped);
         }
-        if x >= stops.target_x_m {
+        // The go-to controller stops the robot at the target itself: the run goes on to show
+        // the overshoot and the settling.
+        let goto = p.control.kind == crate::params::ControlKind::Goto;
+        if x >= stops.target_x_m && !(goto && self.traverse_time_s.is_finite()) {
             let fraction =
                 if x > x_before { ((stops.target_x_m - x_before) / (x - x_before)).clamp(0.0, 1.0) } else { 1.0 };
             self.traverse_time_s = t_before + fraction * (t_s - t_before);
-            return Some(StopReason::TargetReached);
+            if !goto {
+                return Some(StopReason::TargetReached);
+            }
         }
         if stops.stop_at_escape
             && speed > stops.escape_speed_m_s
@@ -479,7 +484,7 @@ impl StopWatch {
         {
             return Some(StopReason::Escaped);
         }
-        if stops.target_x_m.is_finite() && t_s >= self.window_end_s {
+        if stops.target_x_m.is_finite() && !goto && t_s >= self.window_end_s {
             if x - self.window_start_x_m < stops.stuck_progress_m {
                 return Some(StopReason::Stuck);
             }

@@ -4,6 +4,7 @@
 use std::fmt;
 
 use crate::contact::start::StartReport;
+use crate::control::{ControlState, Observation};
 use crate::driver::Driver;
 use crate::events::{EventCounts, EventKind};
 use crate::integrate::{Dop853, Dopri5, Rk4};
@@ -223,6 +224,12 @@ pub trait Observer {
     fn chunk(&mut self, _samples: Recording) -> bool {
         true
     }
+
+    /// The duty of an external controller (`ControlKind::External`) at an update, from the
+    /// sensors' readings; None (no such law here): the motor off.
+    fn control(&mut self, _t_s: f64, _observation: &Observation) -> Option<f64> {
+        None
+    }
 }
 
 impl<F: FnMut(f64) -> bool> Observer for F {
@@ -286,6 +293,7 @@ fn run(params: &Params, options: &RunOptions, resume: Option<&HybridState>, obse
                     step: StepState::default(),
                     recorded_until_s: 0.0,
                     energy_reference_j: f64::NAN,
+                    control: ControlState::default(),
                 };
                 (state, start)
             }
@@ -356,6 +364,7 @@ fn failed_before_start(params: &Params, error: SimulationError) -> Run {
             step: StepState::default(),
             recorded_until_s: 0.0,
             energy_reference_j: f64::NAN,
+            control: ControlState::default(),
         },
     }
 }

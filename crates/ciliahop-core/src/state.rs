@@ -1,9 +1,10 @@
 //! The hybrid state of a run at one instant, as one value (MuJoCo's mjData beside the model's
-//! mjModel): the continuous state, the contact law's discrete state and the step controller's
-//! memory. A run is a function of (parameters, state, options): saving this value and starting
+//! mjModel): the continuous state, the contact law's discrete state, the step controller's
+//! memory and the drive's (controller and PWM carrier). A run is a function of (parameters, state, options): saving this value and starting
 //! another run from it continues the first bit for bit (docs/numerics.md, "Resuming a run").
 
 use crate::contact::LawState;
+use crate::control::ControlState;
 
 /// The step controller's memory between steps.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -37,4 +38,6 @@ pub struct HybridState {
     /// The mechanical energy at the first run's start (J): the audit's reference, so that the
     /// cumulative columns of a resumed run stay those of the uninterrupted one.
     pub energy_reference_j: f64,
+    /// The controller's and the PWM carrier's memory.
+    pub control: ControlState,
 }

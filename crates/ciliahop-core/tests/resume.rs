@@ -135,3 +135,21 @@ fn a_state_that_does_not_fit_the_parameters_is_refused_by_name() {
         r.error
     );
 }
+
+#[test]
+fn a_switched_drive_under_a_speed_controller_resumes_bit_for_bit() {
+    let mut p = Params::table1();
+    p.motor.pwm_hz = 2000.0;
+    p.control.kind = ciliahop_core::params::ControlKind::Speed;
+    p.control.duty_max = 0.6;
+    // Cuts on and between the carrier's edges and the controller's updates.
+    assert_resumes_bit_for_bit(&p, 0.5, &[0.2, 0.2003, 0.35], 200);
+}
+
+#[test]
+fn the_goto_controller_resumes_bit_for_bit() {
+    let mut p = Params::table1();
+    p.control.kind = ciliahop_core::params::ControlKind::Goto;
+    p.stops.target_x_m = p.body.x0_m + 0.01;
+    assert_resumes_bit_for_bit(&p, 0.5, &[0.25], 20);
+}

@@ -17,7 +17,9 @@ use ciliahop_core::contact::MODE_NAMES;
 use ciliahop_core::events::EventKind;
 use ciliahop_core::model::friction::Mode;
 use ciliahop_core::model::idx;
+use ciliahop_core::control::{ControlState, Observation};
 use ciliahop_core::params::{
+    Control, ControlKind,
     Body, BodyContact, Cilium, Contact, ContactLawKind, DutySchedule, Eccentric, FrictionLaw, InitialHeight, Method,
     Motor, Params, ReactionTorque, SolverOptions, Stops, TipFriction,
 };
@@ -240,6 +242,7 @@ fn to_params(params: &Bound<'_, PyDict>) -> PyResult<Params> {
             "motor.eccentric",
             &[("coupled", Eccentric::Coupled), ("centrifugal", Eccentric::Centrifugal)],
         )?,
+        pwm_hz: optional_float(&m, "motor", "pwm_hz", 0.0)?,
     };
     let ct = section(params, "contact")?;
     let law = text(&ct, "contact", "friction_law")?;
@@ -304,7 +307,29 @@ fn to_params(params: &Bound<'_, PyDict>) -> PyResult<Params> {
         stops.stuck_window_s = optional_float(&r, "run", "stuck_window_s", stops.stuck_window_s)?;
         stops.stuck_progress_m = optional_float(&r, "run", "stuck_progress_m", stops.stuck_progress_m)?;
     }
+    let mut control = Control::default();
+    if params.contains("control")? {
+        let c = section(params, "control")?;
+        control.kind = choice(
+            &text(&c, "control", "kind")?,
+            "control.kind",
+            &[("feedforward", ControlKind::Feedforward), ("speed", ControlKind::Speed), ("goto", ControlKind::Goto)],
+        )?;
+        let get = |key: &str, default: f64| optional_float(&c, "control", key, default);
+        control.rate_hz = get("rate_hz", control.rate_hz)?;
+        control.target_speed_m_s = get("target_speed_m_s", control.target_speed_m_s)?;
+        control.kp_s_m = get("kp_s_m", control.kp_s_m)?;
+        control.ki_1_m = get("ki_1_m", control.ki_1_m)?;
+        control.duty_min = get("duty_min", control.duty_min)?;
+        control.duty_max = get("duty_max", control.duty_max)?;
+        control.speed_filter_s = get("speed_filter_s", control.speed_filter_s)?;
+        control.goto_speed_m_s = get("goto_speed_m_s", control.goto_speed_m_s)?;
+        control.goto_decel_m_s2 = get("goto_decel_m_s2", control.goto_decel_m_s2)?;
+        control.goto_stop_short_m = get("goto_stop_short_m", control.goto_stop_short_m)?;
+        control.goto_band_m = get("goto_band_m", control.goto_band_m)?;
+    }
     let p = Params {
+        control,
         surface: to_surface(params)?,
         body_contact,
         stops,
@@ -421,6 +446,18 @@ fn state_dict<'py>(py: Python<'py>, s: &HybridState) -> PyResult<Bound<'py, PyDi
     step.set_item("err_previous", s.step.err_previous)?;
     step.set_item("rejected_last", s.step.rejected_last)?;
     d.set_item("step", step)?;
+    let c = &s.control;
+    let control = PyDict::new(py);
+    control.set_item("updates", c.updates)?;
+    control.set_item("duty", c.duty)?;
+    control.set_item("integral_m", c.integral_m)?;
+    control.set_item("last_x_m", c.last_x_m)?;
+    control.set_item("speed_m_s", c.speed_m_s)?;
+    control.set_item("arrived", c.arrived)?;
+    control.set_item("pwm_periods", c.pwm_periods)?;
+    control.set_item("pwm_duty", c.pwm_duty)?;
+    control.set_item("pwm_on", c.pwm_on)?;
+    d.set_item("control", control)?;
     // As a list of ints (a Vec<u8> would become bytes).
     d.set_item("modes", s.law.mode_codes().into_iter().map(u32::from).collect::<Vec<u32>>())?;
     match &s.law {
@@ -482,7 +519,27 @@ fn state_from_dict(d: &Bound<'_, PyDict>) -> PyResult<HybridState> {
             return Err(PyValueError::new_err(format!("initial_state: `law` = {other:?}: \"anchored\" or \"printed\"")))
         }
     };
+    // A state saved before the drive had events: the averaged, feed-forward drive's.
+    let control = match d.get_item("control")? {
+        None => ControlState::default(),
+        Some(c) => {
+            let c: Bound<'_, PyDict> =
+                c.downcast_into().map_err(|_| PyValueError::new_err("initial_state: `control` must be a dict"))?;
+            ControlState {
+                updates: get(&c, "updates")?,
+                duty: get(&c, "duty")?,
+                integral_m: get(&c, "integral_m")?,
+                last_x_m: get(&c, "last_x_m")?,
+                speed_m_s: get(&c, "speed_m_s")?,
+                arrived: get(&c, "arrived")?,
+                pwm_periods: get(&c, "pwm_periods")?,
+                pwm_duty: get(&c, "pwm_duty")?,
+                pwm_on: get(&c, "pwm_on")?,
+            }
+        }
+    };
     Ok(HybridState {
+        control,
         t_s: get(d, "t_s")?,
         y: get(d, "y")?,
         law,
@@ -643,10 +700,17 @@ struct PyObserver {
     last_report: Instant,
     progress: Option<Py<PyAny>>,
     on_chunk: Option<Py<PyAny>>,
+    /// `controller(t_s, observation) -> duty`, and the first exception it raised (the motor
+    /// goes off and the run stops at the next progress check).
+    controller: Option<Py<PyAny>>,
+    controller_error: Option<PyErr>,
 }
 
 impl Observer for PyObserver {
     fn progress(&mut self, t_s: f64) -> bool {
+        if self.controller_error.is_some() {
+            return false;
+        }
         if self.last_report.elapsed() < Duration::from_millis(100) {
             return true;
         }
@@ -663,6 +727,26 @@ impl Observer for PyObserver {
         })
     }
 
+    fn control(&mut self, t_s: f64, observation: &Observation) -> Option<f64> {
+        let cb = self.controller.as_ref()?;
+        if self.controller_error.is_some() {
+            return Some(0.0);
+        }
+        Python::attach(|py| {
+            let seen = PyDict::new(py);
+            for (name, value) in Observation::NAMES.iter().zip(observation.values()) {
+                seen.set_item(*name, value).ok()?;
+            }
+            match cb.call1(py, (t_s, seen)).and_then(|d| d.extract::<f64>(py)) {
+                Ok(d) => Some(d),
+                Err(e) => {
+                    self.controller_error = Some(e);
+                    Some(0.0)
+                }
+            }
+        })
+    }
+
     fn chunk(&mut self, samples: Recording) -> bool {
         let Some(cb) = &self.on_chunk else { return true };
         // A callback that raises stops the run; the caller keeps the exception.
@@ -674,7 +758,7 @@ impl Observer for PyObserver {
 /// with `chunk_samples` > 0, `on_chunk(columns)` with every chunk of that many samples (the
 /// last, shorter one is the result's columns).
 #[pyfunction]
-#[pyo3(signature = (params, duration_s, rate_hz, record_forces = false, progress = None, *, keep_samples = true, record_accelerations = false, chunk_samples = 0, on_chunk = None, initial_state = None, stop_at_rotor_angle_rad = None))]
+#[pyo3(signature = (params, duration_s, rate_hz, record_forces = false, progress = None, *, keep_samples = true, record_accelerations = false, chunk_samples = 0, on_chunk = None, initial_state = None, stop_at_rotor_angle_rad = None, controller = None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -689,17 +773,25 @@ fn simulate<'py>(
     on_chunk: Option<Py<PyAny>>,
     initial_state: Option<Bound<'py, PyDict>>,
     stop_at_rotor_angle_rad: Option<f64>,
+    controller: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let p = to_params(params)?;
+    let mut p = to_params(params)?;
+    if controller.is_some() {
+        p.control.kind = ControlKind::External;
+    }
     let mut options = run_options(duration_s, rate_hz, keep_samples, record_forces, record_accelerations)?;
     options.chunk_samples = if on_chunk.is_some() { chunk_samples } else { 0 };
     options.stop_at_rotor_angle_rad = stop_at_rotor_angle_rad.filter(|a| a.is_finite());
     let state = initial_state.as_ref().map(state_from_dict).transpose()?;
-    let mut observer = PyObserver { last_report: Instant::now(), progress, on_chunk };
+    let mut observer =
+        PyObserver { last_report: Instant::now(), progress, on_chunk, controller, controller_error: None };
     let run = py.detach(|| match &state {
         Some(s) => ciliahop_core::simulate_from(&p, &options, s, &mut observer),
         None => ciliahop_core::simulate(&p, &options, &mut observer),
     });
+    if let Some(e) = observer.controller_error {
+        return Err(e);
+    }
     to_python(py, run)
 }
 

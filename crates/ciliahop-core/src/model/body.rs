@@ -36,6 +36,9 @@ pub struct Model<'a> {
     gravity_m_s2: [f64; 2],
     /// `body_contact::reach_m` of the outline.
     body_reach_m: f64,
+    /// The voltage's factor on the supply between the drive's time events (the PWM level or
+    /// the held duty, `ControlState::switch`); None: the duty schedule at each t.
+    pub switch: Option<f64>,
 }
 
 impl<'a> Model<'a> {
@@ -51,6 +54,7 @@ impl<'a> Model<'a> {
             tracking_minima: false,
             gravity_m_s2: gravity_in_surface_frame(params),
             body_reach_m: body_contact::reach_m(&params.body_contact),
+            switch: None,
         }
     }
 
@@ -88,7 +92,10 @@ impl<'a> Model<'a> {
 
     #[inline]
     pub fn voltage_v(&self, t_s: f64) -> f64 {
-        self.params.motor.duty.at(t_s) * self.params.motor.supply_voltage_v
+        match self.switch {
+            None => self.params.motor.duty.at(t_s) * self.params.motor.supply_voltage_v,
+            Some(level) => level * self.params.motor.supply_voltage_v,
+        }
     }
 
     /// Eqs. 8-11 at (t, y): voltage, current, torques and the centrifugal force.

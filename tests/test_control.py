@@ -1,0 +1,107 @@
+"""The switched PWM drive, the controllers in the loop and their resumable state
+(docs/control.md)."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+
+import ciliahop
+from ciliahop.errors import ConfigError
+
+# the default robot's rest: the target of the go-to runs is 10 mm beyond it
+X_REST_M = 0.05081539023445409
+
+
+def test_pwm_levels_and_unknown_values_are_refused_with_the_key():
+    r = ciliahop.simulate(0.02, overrides={"motor.pwm_hz": 1000.0, "motor.duty": 0.3}, rate_hz=1e5)
+    assert set(np.unique(r["voltage_v"])) <= {0.0, 3.0}
+    with pytest.raises(ConfigError, match=r"control\.kind.*\"feedforward\", \"speed\", \"goto\""):
+        ciliahop.simulate(0.01, overrides={"control.kind": "bang-bang"})
+    with pytest.raises(ConfigError, match=r"control\.duty_max.*\[-1, 1\]"):
+        ciliahop.simulate(0.01, overrides={"control.duty_max": 2.0})
+    with pytest.raises(ConfigError, match=r"control\.kind.*run\.target_x_m"):
+        ciliahop.simulate(0.01, overrides={"control.kind": "goto"})
+
+
+def test_the_pi_holds_1_mm_s_within_5_percent():
+    r = ciliahop.simulate(30.0, overrides={"control.kind": "speed"}, rate_hz=20)
+    x = r["x_m"]
+    # the rise overshoots by 7 % (10-15 s); from 15 s on each 5 s window's mean speed is
+    # within ±5 % of the setpoint
+    for a in (15, 20, 25):
+        speed = (x[(a + 5) * 20] - x[a * 20]) / 5.0
+        assert speed == pytest.approx(1e-3, rel=0.05), (a, speed)
+
+
+def test_goto_stops_within_half_a_millimetre_of_a_target_10_mm_away():
+    target = X_REST_M + 0.01
+    r = ciliahop.simulate(
+        30.0, overrides={"control.kind": "goto", "run.target_x_m": target}, rate_hz=20
+    )
+    assert r.stats["stop_reason"] == "duration"
+    assert abs(r.summary["final_error_m"]) <= 5e-4
+    assert r.summary["overshoot_m"] <= 5e-4
+    assert 10.0 < r.summary["settling_time_s"] < 30.0
+    # the motor is off for good once it cut
+    v = r["voltage_v"]
+    off = np.flatnonzero(v > 0)[-1] + 1
+    assert off < len(v) - 20 and not v[off:].any()
+
+
+def test_a_run_under_a_controller_is_deterministic_and_resumes_bit_for_bit():
+    overrides = {"control.kind": "speed", "motor.pwm_hz": 2000.0, "control.duty_max": 0.6}
+    whole = ciliahop.simulate(0.4, overrides=overrides)
+    again = ciliahop.simulate(0.4, overrides=overrides)
+    first = ciliahop.simulate(0.2, overrides=overrides)
+    # through JSON, as a saved state goes
+    state = json.loads(json.dumps(dict(first.final_state.raw)))
+    assert state["control"]["updates"] == 200
+    rest = ciliahop.simulate(0.2, overrides=overrides, initial_state=state)
+    for name in ("x_m", "motor_speed_rad_s", "voltage_v", "energy_drawn_j"):
+        assert np.array_equal(whole[name], again[name])
+        joined = np.concatenate([first[name], rest[name]])
+        assert joined.tobytes() == whole[name].tobytes(), name
+    assert rest.final_state.raw == whole.final_state.raw
+
+
+def test_a_python_controller_is_called_at_each_update_with_sensor_readings():
+    calls: list[tuple[float, dict[str, float]]] = []
+
+    def reverse_after_50_ms(t_s: float, seen: dict[str, float]) -> float:
+        calls.append((t_s, dict(seen)))
+        return 0.8 if t_s < 0.05 else -0.8
+
+    r = ciliahop.simulate(0.1, controller=reverse_after_50_ms, rate_hz=1e4)
+    assert len(calls) == 100 and calls[3][0] == 0.003
+    assert set(calls[0][1]) == {"x_m", "z_m", "theta_rad", "motor_speed_rad_s"}
+    v = r["voltage_v"]
+    assert v[100] == pytest.approx(2.4) and v[900] == pytest.approx(-2.4)
+    assert calls[-1][1]["motor_speed_rad_s"] < 0  # the rotor reversed
+
+    def broken(t_s: float, seen: dict[str, float]) -> float:
+        raise RuntimeError("controller failed")
+
+    with pytest.raises(RuntimeError, match="controller failed"):
+        ciliahop.simulate(0.01, controller=broken)
+
+
+def test_a_python_controller_at_1_khz_costs_at_most_half_again_the_built_in_one():
+    duty = {"control.kind": "speed", "control.kp_s_m": 0.0, "control.ki_1_m": 0.0}
+
+    def held(t_s: float, seen: dict[str, float]) -> float:
+        return 0.0
+
+    def wall(**kwargs: object) -> float:
+        best = np.inf
+        for _ in range(3):
+            started = time.perf_counter()
+            ciliahop.simulate(2.0, rate_hz=100, **kwargs)  # type: ignore[arg-type]
+            best = min(best, time.perf_counter() - started)
+        return float(best)
+
+    built_in, python = wall(overrides=duty), wall(controller=held)
+    assert python <= 1.5 * built_in, (python, built_in)
