@@ -29,6 +29,7 @@ nav:
   - Results: results.md
   - Experiments: experiments.md
   - Design exploration: design.md
+  - Control: control.md
   - Seeing a run: visual.md
   - Performance: performance.md
   - API reference:

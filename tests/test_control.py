@@ -90,10 +90,11 @@ def test_a_python_controller_is_called_at_each_update_with_sensor_readings():
 
 
 def test_a_python_controller_at_1_khz_costs_at_most_half_again_the_built_in_one():
-    duty = {"control.kind": "speed", "control.kp_s_m": 0.0, "control.ki_1_m": 0.0}
+    # the same duty and updates: the built-in PI pinned by its limits
+    duty = {"control.kind": "speed", "control.duty_min": 0.5, "control.duty_max": 0.5}
 
     def held(t_s: float, seen: dict[str, float]) -> float:
-        return 0.0
+        return 0.5
 
     def wall(**kwargs: object) -> float:
         best = np.inf
