@@ -18,9 +18,8 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
 import ciliahop
+import numpy as np
 
 CARRIERS_HZ = (50.0, 200.0, 1_000.0, 5_000.0, 20_000.0, 50_000.0)
 INDUCTANCES_H = (0.0, 1e-3)

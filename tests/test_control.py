@@ -6,10 +6,9 @@ from __future__ import annotations
 import json
 import time
 
+import ciliahop
 import numpy as np
 import pytest
-
-import ciliahop
 from ciliahop.errors import ConfigError
 
 # the default robot's rest: the target of the go-to runs is 10 mm beyond it

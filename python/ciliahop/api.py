@@ -112,9 +112,7 @@ class Result:
         if params.control.kind == "goto" and "x_m" in self._columns:
             self.summary.update(goto_figures(self._columns, params))
         state = raw.get("final_state")
-        self.final_state: HybridState | None = (
-            None if state is None else HybridState(state, params)
-        )
+        self.final_state: HybridState | None = None if state is None else HybridState(state, params)
 
     @property
     def events(self) -> dict[str, np.ndarray]:

@@ -713,8 +713,9 @@ class ControlSection(_Section):
 
     goto_decel_m_s2: Positive = _field(1.1e-4, "m/s²", "")
     """Deceleration of the coast with the motor off (m/s²): about μ0 g on the flat (1.1e-4
-    stops Table I within 0.5 mm of targets 10 and 20 mm away, docs/control.md). "goto" switches the motor off for good where the predicted coast
-    v̂²/(2 goto_decel_m_s2) reaches the target less goto_stop_short_m."""
+    stops Table I within 0.5 mm of targets 10 and 20 mm away, docs/control.md). "goto"
+    switches the motor off for good where the predicted coast v̂²/(2 goto_decel_m_s2)
+    reaches the target less goto_stop_short_m."""
 
     goto_stop_short_m: NonNegative = _field(0.0, "m", "")
     """A margin short of the target for the "goto" cut-off (m)."""

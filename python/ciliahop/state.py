@@ -41,7 +41,10 @@ class HybridState:
             ([lift-off time, length, bend, bend at the reference time] per cilium),
             ``reference_s`` and ``finished_flight_loss_j``; ``step`` (the controller's
             ``h_s``, ``err_previous``, ``rejected_last``), ``recorded_until_s`` and
-            ``energy_reference_j`` (the audit's reference energy, J).
+            ``energy_reference_j`` (the audit's reference energy, J); ``control`` (the
+            controller's and the PWM carrier's memory, docs/control.md: ``updates``,
+            ``duty``, ``integral_m``, ``last_x_m``, ``speed_m_s``, ``arrived``,
+            ``pwm_periods``, ``pwm_duty``, ``pwm_on``).
         params: the parameters of the run that saved it (saved with it, so that a resumed
             run is the same robot unless told otherwise), or None.
     """

@@ -33,12 +33,7 @@ impl Observation {
 
     /// The ideal sensors: the state itself.
     pub fn exact(y: &[f64]) -> Self {
-        Observation {
-            x_m: y[idx::X],
-            z_m: y[idx::Z],
-            theta_rad: y[idx::THETA],
-            motor_speed_rad_s: y[idx::MOTOR_SPEED],
-        }
+        Observation { x_m: y[idx::X], z_m: y[idx::Z], theta_rad: y[idx::THETA], motor_speed_rad_s: y[idx::MOTOR_SPEED] }
     }
 }
 
@@ -139,7 +134,13 @@ impl ControlState {
     /// Apply every event due at t (an update, then the carrier, so that a new duty starts
     /// with the period that starts with it). `external` is asked for the duty of an external
     /// law. Returns whether anything was due.
-    pub fn apply(&mut self, p: &Params, t_s: f64, y: &[f64], external: &mut dyn FnMut(f64, &Observation) -> f64) -> bool {
+    pub fn apply(
+        &mut self,
+        p: &Params,
+        t_s: f64,
+        y: &[f64],
+        external: &mut dyn FnMut(f64, &Observation) -> f64,
+    ) -> bool {
         let due = t_s + SAME_INSTANT * t_s.abs().max(1.0);
         let mut any = false;
         while self.next_update_s(p) <= due {

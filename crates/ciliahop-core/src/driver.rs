@@ -487,7 +487,8 @@ impl<'a, S: Stepper> Driver<'a, S> {
             let final_stop = stop_index == stops.len() - 1;
             // The drive's events end steps as the schedule's breakpoints do, those after the
             // run's end too: the uninterrupted run's step ends there.
-            let drive_stop = self.next_drive_event_s < stops[stop_index] || (final_stop && self.next_drive_event_s.is_finite());
+            let drive_stop =
+                self.next_drive_event_s < stops[stop_index] || (final_stop && self.next_drive_event_s.is_finite());
             let t_stop = if drive_stop { self.next_drive_event_s } else { stops[stop_index] };
             let mut h_try = self.control.h_s.min(solver.max_step_s);
             // A breakpoint of the duty ends a step; the run's end does not: the step that

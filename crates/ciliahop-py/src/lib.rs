@@ -14,14 +14,13 @@ use ciliahop_core::contact::terrain::{FrictionPatch, Rock, Terrain, TerrainSpec}
 use ciliahop_core::contact::LawState;
 use ciliahop_core::contact::Surface;
 use ciliahop_core::contact::MODE_NAMES;
+use ciliahop_core::control::{ControlState, Observation};
 use ciliahop_core::events::EventKind;
 use ciliahop_core::model::friction::Mode;
 use ciliahop_core::model::idx;
-use ciliahop_core::control::{ControlState, Observation};
 use ciliahop_core::params::{
-    Control, ControlKind,
-    Body, BodyContact, Cilium, Contact, ContactLawKind, DutySchedule, Eccentric, FrictionLaw, InitialHeight, Method,
-    Motor, Params, ReactionTorque, SolverOptions, Stops, TipFriction,
+    Body, BodyContact, Cilium, Contact, ContactLawKind, Control, ControlKind, DutySchedule, Eccentric, FrictionLaw,
+    InitialHeight, Method, Motor, Params, ReactionTorque, SolverOptions, Stops, TipFriction,
 };
 use ciliahop_core::record::{Figure, Recording, Summary};
 use ciliahop_core::state::StepState;
