@@ -171,5 +171,5 @@ def test_a_run_can_start_on_the_steady_gait(table1):
     assert r["x_m"][0] == pytest.approx(0.05, abs=1e-12)
     assert r.summary["mean_velocity_m_s"] == pytest.approx(table1.steady_speed_m_s, rel=0.02)
     assert abs(r.summary["energy_created_j"]) < 1e-6 * r.summary["energy_drawn_j"]
-    with pytest.raises(ConfigError, match="body.start"):
+    with pytest.raises(ConfigError, match=r"body\.start"):
         ciliahop.simulate(0.1, overrides={"body.start": "sometimes"})

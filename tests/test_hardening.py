@@ -862,9 +862,11 @@ def test_unknown_metrics_are_cut_with_a_count_and_listed_by_a_flag(tmp_path):
     assert len(line) - len(str(spec)) <= 200, line
     assert "valid: mean_velocity_m_s," in line, line
     listed = invoke("sweep", "--list-metrics")
-    assert listed.exit_code == 0 and listed.output.split() == list(
-        ciliahop.design.spec.summary_metrics()
-    )
+    runs = list(ciliahop.design.spec.summary_metrics())
+    from ciliahop.gait import GAIT_METRICS
+
+    gaits = [f'{m}  (mode = "steady")' for m in GAIT_METRICS if m not in runs]
+    assert listed.exit_code == 0 and listed.output.splitlines() == runs + gaits
 
 
 def test_a_partial_output_keeps_its_extension_and_is_never_put_beside_a_device(tmp_path):

@@ -150,6 +150,17 @@ class RunProgress:
             self._progress.stop()
 
 
+def _say_what_points_are(spec: DesignSpec, spec_path: Path) -> None:
+    """An old spec (a duration, no mode) keeps its meaning, and says once, as its work starts,
+    what else there is."""
+    if spec.mode is None and spec.duration_s is not None:
+        click.echo(
+            f"note: {spec_path} ranks {spec.duration_s:g} s runs from rest (the robot takes "
+            'minutes to reach its speed); mode = "steady" ranks steady gaits',
+            err=True,
+        )
+
+
 def _load(
     spec_path: Path, preset: str, config: Path | None, sets: tuple[str, ...]
 ) -> tuple[DesignSpec, Params]:
@@ -157,13 +168,6 @@ def _load(
 
     spec = load_spec(spec_path)
     base = load_from_options(preset, config, sets)
-    if spec.mode is None and spec.duration_s is not None:
-        # an old spec keeps its meaning, and says once what else there is
-        click.echo(
-            f"note: {spec_path} ranks {spec.duration_s:g} s runs from rest (the robot takes "
-            'minutes to reach its speed); mode = "steady" ranks steady gaits',
-            err=True,
-        )
     if spec.steady:
         from ..design.sweep import apply_fixed
         from ..gait import check_periodic
@@ -275,6 +279,7 @@ def sweep(
     plan = SweepPlan.make(spec, base)
     check_directory(out, plan.manifest(), resume=resume, bad=[] if resume else None)
     backend = _backend(scheduler, cluster, workers, connect_timeout_s)
+    _say_what_points_are(spec, spec_path)
     written = {"runs": 0}
 
     def count(_path: Path, runs: int) -> None:
@@ -416,6 +421,7 @@ def optimize(
     for note in notes:
         click.echo(f"note: {note}", err=True)
     backend = _backend(scheduler, cluster, workers, connect_timeout_s)
+    _say_what_points_are(spec, spec_path)
     try:
         with backend, RunProgress("optimize") as progress:
             result = optimize_spec(
@@ -527,6 +533,7 @@ def sensitivity(
 
     check_spec(spec, base)  # before any cluster starts
     backend = _backend(scheduler, cluster, workers, connect_timeout_s)
+    _say_what_points_are(spec, spec_path)
     try:
         with backend, RunProgress("sensitivity") as progress:
             result = analyse_spec(
