@@ -24,6 +24,7 @@ CASES = {
     "four cilia": {"cilia.count": 4, "cilia.root_x_m": [0.03, 0.01, -0.01, -0.03]},
     "eq7 tip friction": {"contact.tip_friction": "eq7"},
     "reversed motor, 60°": {"motor.supply_voltage_v": -2.5, "cilia.angle_deg": 60.0},
+    "off-centre motor axis": {"motor.force_point_x_m": 0.004, "motor.force_point_z_m": -0.002},
     "soft bending cilium": {
         "cilia.rot_stiffness_n_m_rad": 6e-6,
         "cilia.rot_damping_n_m_s_rad": 3e-6,
