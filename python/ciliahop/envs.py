@@ -1,0 +1,201 @@
+"""A Gymnasium environment of the robot (docs/control.md): ``ciliahop/CiliaHop-v0``.
+
+Importing `ciliahop.envs` registers it, so that ``gymnasium.make("ciliahop/CiliaHop-v0")``
+builds a `CiliaHopEnv`. The action is the motor's duty in [−1, 1]; the observation the latest
+reading of every sensor (`ciliahop.sensors`). Each `step` simulates `step_s` more from the
+previous step's final state with the action as ``motor.duty`` (the run resumed bit for bit,
+only the duty changed), so an episode is one run of the core cut into steps.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from .api import ConfigArg, Result, simulate
+from .config import DEFAULT_PRESET, Params, load_params
+from .errors import ConfigError
+from .sensors import Sensor, SensorSuite, default_sensors
+from .state import HybridState
+
+__all__ = ["ENV_ID", "CiliaHopEnv", "make_vector_env"]
+
+ENV_ID = "ciliahop/CiliaHop-v0"
+
+TERMINATIONS = ("target", "flipped", "escaped")
+
+# the first run of an episode: short enough to leave the start as it is (its samples hold
+# t = 0 alone), after which every step is a resumed run
+_START_S = 1e-9
+
+
+class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
+    """The robot under a policy that sets the duty every `step_s`.
+
+    Args:
+        preset, config, overrides: the robot, as for `ciliahop.simulate`; the duty is the
+            action's, and the controller must be the feed-forward one.
+        step_s: simulated time per step (s).
+        sample_rate_hz: the rate of the samples the sensors read (Hz); a multiple of every
+            sensor's rate reads them exactly.
+        sensors: the sensors (`ciliahop.sensors.Sensor` by name), `default_sensors()` by
+            default; `reset(seed=...)` reseeds their noise.
+        target_x_m: the target's X_G (m); None: `target_distance_m` ahead of the start.
+        target_distance_m: see `target_x_m`.
+        target_band_m: the target is reached within ± this of it (m).
+        progress_weight: reward per metre of progress toward the target (true X_G): the
+            decrease of the distance to it over the step.
+        energy_weight: penalty per joule of electrical energy drawn over the step.
+        target_reward, flip_penalty, escape_penalty: rewards added once when the episode
+            ends that way.
+        terminate_on: which of "target", "flipped" (|θ| > 90°), "escaped" (the body faster
+            than `environment.escape_speed_m_s`) end an episode.
+        episode_s: the time limit (s): the episode is truncated after it.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012 (gymnasium's attribute)
+
+    def __init__(
+        self,
+        *,
+        preset: str | None = DEFAULT_PRESET,
+        config: ConfigArg = None,
+        overrides: Mapping[str, Any] | None = None,
+        step_s: float = 0.01,
+        sample_rate_hz: float = 1000.0,
+        sensors: Mapping[str, Sensor] | None = None,
+        target_x_m: float | None = None,
+        target_distance_m: float = 0.01,
+        target_band_m: float = 5e-4,
+        progress_weight: float = 1000.0,
+        energy_weight: float = 0.0,
+        target_reward: float = 10.0,
+        flip_penalty: float = 10.0,
+        escape_penalty: float = 10.0,
+        terminate_on: Sequence[str] = TERMINATIONS,
+        episode_s: float = 30.0,
+    ) -> None:
+        for name, value in (("step_s", step_s), ("episode_s", episode_s)):
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ConfigError(f"`{name}` = {value!r}: must be finite and > 0")
+        unknown = sorted(set(terminate_on) - set(TERMINATIONS))
+        if unknown:
+            raise ConfigError(f"`terminate_on`: {unknown} not among {list(TERMINATIONS)}")
+        self.params: Params = load_params(preset, config, overrides)
+        if self.params.control.kind != "feedforward":
+            raise ConfigError("the environment sets the duty: `control.kind` must be feedforward")
+        self.step_s = float(step_s)
+        self.sample_rate_hz = float(sample_rate_hz)
+        self.suite = SensorSuite(
+            default_sensors() if sensors is None else sensors,
+            gravity_m_s2=self.params.environment.gravity_m_s2,
+        )
+        self.target_x_m = target_x_m
+        self.target_distance_m = float(target_distance_m)
+        self.target_band_m = float(target_band_m)
+        self.progress_weight = float(progress_weight)
+        self.energy_weight = float(energy_weight)
+        self.target_reward = float(target_reward)
+        self.flip_penalty = float(flip_penalty)
+        self.escape_penalty = float(escape_penalty)
+        self.terminate_on = frozenset(terminate_on)
+        self.max_steps = max(round(float(episode_s) / self.step_s), 1)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        n = len(self.suite.labels)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float32)
+        self._state: HybridState | None = None
+        self._steps = 0
+        self._x = math.nan
+        self._target = math.nan
+
+    @property
+    def observation_labels(self) -> tuple[str, ...]:
+        """``sensor.channel`` of each component of the observation."""
+        return self.suite.labels
+
+    def _run(self, duration_s: float, duty: float) -> Result:
+        result = simulate(
+            duration_s,
+            preset=None,
+            config=self.params,
+            overrides={"motor.duty": duty},
+            rate_hz=self.sample_rate_hz,
+            record_accelerations=self.suite.needs_accelerations,
+            initial_state=self._state,
+        )
+        self._state = result.final_state
+        self.suite.update(result)
+        return result
+
+    def _observation(self) -> np.ndarray:
+        return self.suite.latest().astype(np.float32)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        self.suite.reset(int(self.np_random.integers(2**63)))
+        self._state = None
+        self._steps = 0
+        start = self._run(_START_S, 0.0)
+        self._x = float(start["x_m"][-1])
+        self._target = (
+            self._x + self.target_distance_m if self.target_x_m is None else self.target_x_m
+        )
+        return self._observation(), {"t_s": 0.0, "x_m": self._x, "target_x_m": self._target}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._state is None:
+            raise RuntimeError("call reset() before step()")
+        duty = float(np.clip(np.asarray(action, dtype=float).reshape(-1)[0], -1.0, 1.0))
+        result = self._run(self.step_s, duty)
+        self._steps += 1
+        x, theta = float(result["x_m"][-1]), float(result["theta_rad"][-1])
+        energy = float(result.summary["energy_drawn_j"])
+        progress = abs(self._x - self._target) - abs(x - self._target)
+        self._x = x
+        reached = abs(x - self._target) <= self.target_band_m
+        flipped = abs(theta) > math.pi / 2 or result.stats.get("stop_reason") == "flipped"
+        escaped = (
+            float(result.summary["escape_speed_ratio"]) >= 1.0
+            or result.stats.get("stop_reason") == "escaped"
+        )
+        reward = self.progress_weight * progress - self.energy_weight * energy
+        terminated = False
+        for name, happened, bonus in (
+            ("target", reached, self.target_reward),
+            ("flipped", flipped, -self.flip_penalty),
+            ("escaped", escaped, -self.escape_penalty),
+        ):
+            if happened and name in self.terminate_on:
+                terminated = True
+                reward += bonus
+        truncated = not terminated and self._steps >= self.max_steps
+        info = {
+            "t_s": self._steps * self.step_s,
+            "x_m": x,
+            "theta_rad": theta,
+            "energy_drawn_j": energy,
+            "target_reached": reached,
+            "flipped": flipped,
+            "escaped": escaped,
+        }
+        return self._observation(), float(reward), terminated, truncated, info
+
+
+def make_vector_env(num_envs: int, **kwargs: Any) -> gym.vector.SyncVectorEnv:
+    """`num_envs` copies of `CiliaHopEnv(**kwargs)` stepped together (a
+    `gymnasium.vector.SyncVectorEnv`)."""
+    factories: list[Callable[[], gym.Env[Any, Any]]] = [
+        lambda: CiliaHopEnv(**kwargs) for _ in range(num_envs)
+    ]
+    return gym.vector.SyncVectorEnv(factories)
+
+
+if ENV_ID not in gym.registry:
+    gym.register(id=ENV_ID, entry_point="ciliahop.envs:CiliaHopEnv")
