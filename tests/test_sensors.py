@@ -19,7 +19,7 @@ def run() -> ciliahop.Result:
 def test_the_noise_has_the_configured_bias_and_sigma(run):
     sigma = {"mocap": (2e-4, 3e-4, 1e-3), "imu": (0.05, 0.02, 2e-3), "motor": (2.0,)}
     bias = {"mocap": (1e-4, -2e-4, 5e-3), "imu": (0.01, -0.03, 1e-3), "motor": (0.5,)}
-    noisy = {k: Sensor(k, 10_000.0, sigma[k], bias[k], seed=7) for k in sigma}
+    noisy = {k: Sensor(k, 10_000.0, sigma[k], bias[k], seed=7 + i) for i, k in enumerate(sigma)}
     exact = {k: Sensor(k, 10_000.0) for k in sigma}
     readings, truth = read_sensors(run, noisy), read_sensors(run, exact)
     for kind, sensor in noisy.items():

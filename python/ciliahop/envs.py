@@ -3,8 +3,11 @@
 Importing `ciliahop.envs` registers it, so that ``gymnasium.make("ciliahop/CiliaHop-v0")``
 builds a `CiliaHopEnv`. The action is the motor's duty in [−1, 1]; the observation the latest
 reading of every sensor (`ciliahop.sensors`). Each `step` simulates `step_s` more from the
-previous step's final state with the action as ``motor.duty`` (the run resumed bit for bit,
-only the duty changed), so an episode is one run of the core cut into steps.
+previous step's final state (the run resumed bit for bit) under a controller that holds the
+action's duty, so an episode is one run of the core cut into steps. The duty is a
+controller's (`control.rate_hz` = `control_rate_hz`, 10 kHz by default), since a reversed
+motor (a negative duty) is a controller's output and not a ``motor.duty``: each action takes
+effect at the first update of its step, at most 1 / `control_rate_hz` after the step starts.
 """
 
 from __future__ import annotations
@@ -41,6 +44,8 @@ class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
         preset, config, overrides: the robot, as for `ciliahop.simulate`; the duty is the
             action's, and the controller must be the feed-forward one.
         step_s: simulated time per step (s).
+        control_rate_hz: the rate at which the duty is updated (Hz): an action takes effect
+            at most 1 / this after its step starts.
         sample_rate_hz: the rate of the samples the sensors read (Hz); a multiple of every
             sensor's rate reads them exactly.
         sensors: the sensors (`ciliahop.sensors.Sensor` by name), `default_sensors()` by
@@ -67,6 +72,7 @@ class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
         config: ConfigArg = None,
         overrides: Mapping[str, Any] | None = None,
         step_s: float = 0.01,
+        control_rate_hz: float = 10_000.0,
         sample_rate_hz: float = 1000.0,
         sensors: Mapping[str, Sensor] | None = None,
         target_x_m: float | None = None,
@@ -86,9 +92,10 @@ class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
         unknown = sorted(set(terminate_on) - set(TERMINATIONS))
         if unknown:
             raise ConfigError(f"`terminate_on`: {unknown} not among {list(TERMINATIONS)}")
-        self.params: Params = load_params(preset, config, overrides)
-        if self.params.control.kind != "feedforward":
+        params = load_params(preset, config, overrides)
+        if params.control.kind != "feedforward":
             raise ConfigError("the environment sets the duty: `control.kind` must be feedforward")
+        self.params: Params = load_params(None, params, {"control.rate_hz": control_rate_hz})
         self.step_s = float(step_s)
         self.sample_rate_hz = float(sample_rate_hz)
         self.suite = SensorSuite(
@@ -107,7 +114,8 @@ class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
         self.max_steps = max(round(float(episode_s) / self.step_s), 1)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         n = len(self.suite.labels)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float32)
+        big = float(np.finfo(np.float32).max)  # unbounded readings, in float32
+        self.observation_space = spaces.Box(-big, big, shape=(n,), dtype=np.float32)
         self._state: HybridState | None = None
         self._steps = 0
         self._x = math.nan
@@ -123,7 +131,7 @@ class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
             duration_s,
             preset=None,
             config=self.params,
-            overrides={"motor.duty": duty},
+            controller=lambda _t, _observation: duty,
             rate_hz=self.sample_rate_hz,
             record_accelerations=self.suite.needs_accelerations,
             initial_state=self._state,
@@ -155,15 +163,20 @@ class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
         duty = float(np.clip(np.asarray(action, dtype=float).reshape(-1)[0], -1.0, 1.0))
         result = self._run(self.step_s, duty)
         self._steps += 1
-        x, theta = float(result["x_m"][-1]), float(result["theta_rad"][-1])
+        if len(result):
+            x, theta = float(result["x_m"][-1]), float(result["theta_rad"][-1])
+        else:  # the core stopped the run before its first sample: where it stopped
+            y = self._state.raw["y"] if self._state is not None else [self._x, 0.0, 0.0]
+            x, theta = float(y[0]), float(y[2])
+        stop = str(result.stats.get("stop_reason", "duration"))
         energy = float(result.summary["energy_drawn_j"])
         progress = abs(self._x - self._target) - abs(x - self._target)
         self._x = x
         reached = abs(x - self._target) <= self.target_band_m
-        flipped = abs(theta) > math.pi / 2 or result.stats.get("stop_reason") == "flipped"
+        flipped = abs(theta) > math.pi / 2 or stop == "flipped"
         escaped = (
             float(result.summary["escape_speed_ratio"]) >= 1.0
-            or result.stats.get("stop_reason") == "escaped"
+            or stop == "escaped"
         )
         reward = self.progress_weight * progress - self.energy_weight * energy
         terminated = False
@@ -175,6 +188,9 @@ class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
             if happened and name in self.terminate_on:
                 terminated = True
                 reward += bonus
+        # a run the core stopped (flipped, escaped, a run.target_x_m reached, stuck) ends the
+        # episode whatever `terminate_on` says: it would stop again at once
+        terminated = terminated or stop != "duration"
         truncated = not terminated and self._steps >= self.max_steps
         info = {
             "t_s": self._steps * self.step_s,
@@ -184,6 +200,7 @@ class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
             "target_reached": reached,
             "flipped": flipped,
             "escaped": escaped,
+            "stop_reason": stop,
         }
         return self._observation(), float(reward), terminated, truncated, info
 

@@ -1,0 +1,142 @@
+"""The Gymnasium environment (docs/control.md, "A Gymnasium environment")."""
+
+from __future__ import annotations
+
+import warnings
+
+import ciliahop
+import gymnasium
+import numpy as np
+import pytest
+from ciliahop.envs import ENV_ID, CiliaHopEnv, make_vector_env
+from ciliahop.errors import ConfigError
+from gymnasium.utils.env_checker import check_env
+
+X_REST_M = 0.05081539023445409  # the default robot's rest
+
+
+def test_it_passes_the_environment_checker():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # not a warning either
+        check_env(CiliaHopEnv(episode_s=0.1), skip_render_check=True)
+
+
+def test_it_is_registered_on_import():
+    env = gymnasium.make(ENV_ID, step_s=0.02, overrides={"body.x0_m": 0.1})
+    assert ENV_ID == "ciliahop/CiliaHop-v0"
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (7,) and obs.dtype == np.float32
+    assert info["x_m"] == pytest.approx(X_REST_M + 0.05)
+    env.close()
+
+
+def test_constant_duty_steps_make_the_uninterrupted_run():
+    env = CiliaHopEnv()
+    env.reset(seed=0)
+    for _ in range(100):
+        _, _, terminated, truncated, info = env.step(np.array([0.5], np.float32))
+        assert not (terminated or truncated)
+    # the same run as one, the duty 0 until the first update after t = 0 (0.1 ms)
+    whole = ciliahop.simulate(
+        1.0,
+        overrides={"control.rate_hz": 1e4},
+        controller=lambda t, _obs: 0.0 if t < 5e-5 else 0.5,
+    )
+    assert info["t_s"] == pytest.approx(1.0)
+    assert info["x_m"] == pytest.approx(whole["x_m"][-1], abs=1e-12)
+
+
+def test_reset_seeds_the_noise_and_not_the_robot():
+    env = CiliaHopEnv()
+
+    def episode(seed):
+        obs = [env.reset(seed=seed)[0]]
+        xs = []
+        for duty in (0.3, 0.8, -0.5, 1.0, 0.0):
+            o, _, _, _, info = env.step(np.array([duty], np.float32))
+            obs.append(o)
+            xs.append(info["x_m"])
+        return np.array(obs), np.array(xs)
+
+    a, xa = episode(5)
+    b, xb = episode(5)
+    c, xc = episode(6)
+    assert np.array_equal(a, b)
+    assert not np.allclose(a, c)
+    assert np.array_equal(xa, xc)  # the noise does not move the robot
+    # successive episodes without a seed differ in their noise
+    env.reset(seed=5)
+    assert not np.array_equal(env.reset()[0], a[0])
+    # the observation is the sensors' latest readings: mocap X within 5σ of the truth
+    assert abs(a[-1][0] - xa[-1]) < 5e-4
+
+
+def test_the_rewards_are_progress_and_energy():
+    env = CiliaHopEnv(progress_weight=1000.0, energy_weight=0.0)
+    _, info = env.reset(seed=1)
+    x0, target = info["x_m"], info["target_x_m"]
+    assert target == pytest.approx(X_REST_M + 0.01)
+    total = 0.0
+    for _ in range(50):
+        _, reward, _, _, info = env.step(np.array([1.0], np.float32))
+        total += reward
+    # mm of progress toward the target
+    assert total == pytest.approx(1000.0 * (abs(x0 - target) - abs(info["x_m"] - target)))
+    env = CiliaHopEnv(progress_weight=0.0, energy_weight=1e6)
+    env.reset(seed=1)
+    energy = 0.0
+    for _ in range(50):
+        _, reward, _, _, info = env.step(np.array([1.0], np.float32))
+        assert reward == pytest.approx(-1e6 * info["energy_drawn_j"])
+        energy += info["energy_drawn_j"]
+    whole = ciliahop.simulate(0.5, overrides={"motor.duty": 1.0})
+    # the duty 0 over the first 0.1 ms
+    assert energy == pytest.approx(whole.summary["energy_drawn_j"], rel=1e-6)
+
+
+def test_target_reached_terminates_and_the_time_limit_truncates():
+    env = CiliaHopEnv(target_x_m=X_REST_M + 2e-4, target_band_m=5e-5, target_reward=10.0)
+    env.reset(seed=0)
+    for step in range(1, 1001):
+        _, reward, terminated, truncated, info = env.step(np.array([1.0], np.float32))
+        if terminated or truncated:
+            break
+    assert terminated and not truncated and info["target_reached"]
+    assert abs(info["x_m"] - (X_REST_M + 2e-4)) <= 5e-5
+    assert reward > 10.0 - 1.0
+    assert 0.1 < info["t_s"] < 10.0, step
+    env = CiliaHopEnv(episode_s=0.05, terminate_on=())
+    env.reset(seed=0)
+    flags = [env.step(np.array([0.5], np.float32))[2:4] for _ in range(5)]
+    assert flags == [(False, False)] * 4 + [(False, True)]
+
+
+def test_flipping_terminates():
+    # a pitched start well past 90°: flipped at the first step
+    env = CiliaHopEnv(overrides={"body.theta0_rad": 2.0, "body.z0_m": 0.2}, flip_penalty=3.0)
+    env.reset(seed=0)
+    _, reward, terminated, _, info = env.step(np.array([0.0], np.float32))
+    assert info["flipped"] and terminated and reward < -2.0
+
+
+def test_bad_options_are_refused():
+    with pytest.raises(ConfigError, match="terminate_on"):
+        CiliaHopEnv(terminate_on=("bored",))
+    with pytest.raises(ConfigError, match="control.kind"):
+        CiliaHopEnv(overrides={"control.kind": "speed"})
+    with pytest.raises(ConfigError, match="step_s"):
+        CiliaHopEnv(step_s=0.0)
+
+
+def test_the_vector_form_steps_several_robots():
+    envs = make_vector_env(3, step_s=0.02)
+    obs, _ = envs.reset(seed=[1, 2, 3])
+    assert obs.shape == (3, 7)
+    obs, rewards, terminated, truncated, infos = envs.step(
+        np.array([[1.0], [0.0], [-1.0]], np.float32)
+    )
+    assert obs.shape == (3, 7) and rewards.shape == (3,)
+    # the motor's speed follows each duty's sign
+    speed = obs[:, 6]
+    assert speed[0] > 10.0 and abs(speed[1]) < 10.0 and speed[2] < -10.0
+    envs.close()
