@@ -59,7 +59,7 @@ def test_reset_seeds_the_noise_and_not_the_robot():
         return np.array(obs), np.array(xs)
 
     a, xa = episode(5)
-    b, xb = episode(5)
+    b, _ = episode(5)
     c, xc = episode(6)
     assert np.array_equal(a, b)
     assert not np.allclose(a, c)
@@ -97,14 +97,14 @@ def test_the_rewards_are_progress_and_energy():
 def test_target_reached_terminates_and_the_time_limit_truncates():
     env = CiliaHopEnv(target_x_m=X_REST_M + 2e-4, target_band_m=5e-5, target_reward=10.0)
     env.reset(seed=0)
-    for step in range(1, 1001):
+    for _ in range(1000):
         _, reward, terminated, truncated, info = env.step(np.array([1.0], np.float32))
         if terminated or truncated:
             break
     assert terminated and not truncated and info["target_reached"]
     assert abs(info["x_m"] - (X_REST_M + 2e-4)) <= 5e-5
     assert reward > 10.0 - 1.0
-    assert 0.1 < info["t_s"] < 10.0, step
+    assert 0.1 < info["t_s"] < 10.0
     env = CiliaHopEnv(episode_s=0.05, terminate_on=())
     env.reset(seed=0)
     flags = [env.step(np.array([0.5], np.float32))[2:4] for _ in range(5)]
@@ -122,7 +122,7 @@ def test_flipping_terminates():
 def test_bad_options_are_refused():
     with pytest.raises(ConfigError, match="terminate_on"):
         CiliaHopEnv(terminate_on=("bored",))
-    with pytest.raises(ConfigError, match="control.kind"):
+    with pytest.raises(ConfigError, match=r"control\.kind"):
         CiliaHopEnv(overrides={"control.kind": "speed"})
     with pytest.raises(ConfigError, match="step_s"):
         CiliaHopEnv(step_s=0.0)
@@ -132,9 +132,7 @@ def test_the_vector_form_steps_several_robots():
     envs = make_vector_env(3, step_s=0.02)
     obs, _ = envs.reset(seed=[1, 2, 3])
     assert obs.shape == (3, 7)
-    obs, rewards, terminated, truncated, infos = envs.step(
-        np.array([[1.0], [0.0], [-1.0]], np.float32)
-    )
+    obs, rewards, *_ = envs.step(np.array([[1.0], [0.0], [-1.0]], np.float32))
     assert obs.shape == (3, 7) and rewards.shape == (3,)
     # the motor's speed follows each duty's sign
     speed = obs[:, 6]

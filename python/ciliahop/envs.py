@@ -174,10 +174,7 @@ class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
         self._x = x
         reached = abs(x - self._target) <= self.target_band_m
         flipped = abs(theta) > math.pi / 2 or stop == "flipped"
-        escaped = (
-            float(result.summary["escape_speed_ratio"]) >= 1.0
-            or stop == "escaped"
-        )
+        escaped = float(result.summary["escape_speed_ratio"]) >= 1.0 or stop == "escaped"
         reward = self.progress_weight * progress - self.energy_weight * energy
         terminated = False
         for name, happened, bonus in (

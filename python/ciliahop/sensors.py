@@ -56,8 +56,7 @@ _COLUMNS: dict[str, tuple[str, ...]] = {
 def _per_channel(name: str, value: float | Sequence[float], n: int) -> tuple[float, ...]:
     values = (value,) * n if isinstance(value, int | float) else tuple(value)
     if len(values) != n or not all(
-        isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-        for v in values
+        isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in values
     ):
         raise ConfigError(f"`{name}` = {value!r}: must be a finite number or {n} of them")
     return tuple(float(v) for v in values)
