@@ -138,3 +138,21 @@ def test_the_vector_form_steps_several_robots():
     speed = obs[:, 6]
     assert speed[0] > 10.0 and abs(speed[1]) < 10.0 and speed[2] < -10.0
     envs.close()
+
+
+def test_the_step_rate_benchmark_runs():
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "benchmarks" / "bench_env.py"
+    done = subprocess.run(
+        [sys.executable, str(script), "--steps", "20", "--num-envs", "2"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    rates = [float(m) for m in re.findall(r"(\d+) (?:env )?steps/s", done.stdout)]
+    assert len(rates) == 2 and all(r > 10 for r in rates), done.stdout
