@@ -1002,7 +1002,7 @@ SUBSECTIONS: tuple[str, ...] = tuple(
 RESOLVED_KEYS: frozenset[str] = frozenset(
     k
     for k in KEYS
-    if k == "environment.site"
+    if k in ("environment.site", "body.start")
     or (
         k.startswith("terrain.")
         and k not in ("terrain.points_m", "terrain.rocks", "terrain.friction_patches")
