@@ -27,16 +27,26 @@ AUDIT_COLUMNS: tuple[tuple[str, str], ...] = (
     ("dissipated_drag_j", "dissipated by drag"),
 )
 
+# Under the coupled drive the audit is the system's: energy enters as electrical work.
+SYSTEM_AUDIT_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("energy_drawn_j", "electrical energy drawn"),
+    ("energy_dissipated_j", "dissipated: motor, dampers on the ground, friction"),
+    ("dissipated_drag_j", "dissipated by drag"),
+)
+
 
 def draw_energy_audit(ax_terms: Axes, ax_created: Axes, result: Result) -> bool:
-    """Draw the body's energy audit (docs/model.md): on `ax_terms` the works, dissipations and
-    the change of mechanical energy (µJ, cumulative), on `ax_created` the residual
-    `energy_created_j` (J). False when the run has no audit columns."""
-    needed = [name for name, _ in AUDIT_COLUMNS] + ["mechanical_energy_j", "energy_created_j"]
+    """Draw the energy audit (docs/model.md): on `ax_terms` the body's works, dissipations and
+    change of mechanical energy (eqs. 8 and 11), or the energy drawn, the dissipation and the
+    change of the system's stored energy (the coupled drive) (µJ, cumulative); on `ax_created`
+    the residual `energy_created_j` (J). False when the run has no audit columns."""
+    system = result.energy_audit == "system"
+    columns = SYSTEM_AUDIT_COLUMNS if system else AUDIT_COLUMNS
+    needed = [name for name, _ in columns] + ["mechanical_energy_j", "energy_created_j"]
     if not all(name in result for name in needed):
         return False
     t = np.asarray(result["t_s"])
-    for k, (name, label) in enumerate(AUDIT_COLUMNS):
+    for k, (name, label) in enumerate(columns):
         values = np.asarray(result[name])
         if name == "dissipated_drag_j" and not np.any(values):
             continue
@@ -49,7 +59,9 @@ def draw_energy_audit(ax_terms: Axes, ax_created: Axes, result: Result) -> bool:
             linewidth=0.9,
             color="black",
             linestyle="--",
-            label="change of mechanical energy",
+            label="change of the system's stored energy"
+            if system
+            else "change of mechanical energy",
         )
     ax_terms.set_ylabel("energy (µJ)")
     ax_terms.legend(fontsize=7, loc="upper left")
