@@ -497,16 +497,7 @@ def gait_start(params: Params) -> HybridState | None:
             key="body.start",
             value="gait",
         )
-    raw = json.loads(json.dumps(dict(gait.orbit_state.raw), allow_nan=True))
-    # a first start on the gait: recorded from t = 0, the audit's reference taken there
-    raw["recorded_until_s"] = math.nan
-    raw["energy_reference_j"] = math.nan
-    shift = params.body.x0_m - raw["y"][0]
-    raw["y"][0] += shift
-    for i, code in enumerate(raw["modes"]):
-        if code != 0:  # on the ground: its anchor moves with the body
-            raw["y"][17 + i] += shift
-    return HybridState(raw, params)
+    return gait.start_at(params.body.x0_m, params)
 
 
 def partial_path(path: Path) -> Path:

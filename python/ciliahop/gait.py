@@ -176,6 +176,20 @@ class Gait:
         }
         return {name: renamed[name] if name in renamed else d[name] for name in GAIT_METRICS}
 
+    def start_at(self, x0_m: float, params: Params | None = None) -> HybridState:
+        """The orbit's state moved to X = `x0_m` (anchors on the ground with it), as a first
+        start at t = 0: recorded from there, the audit's reference taken there."""
+        assert self.orbit_state is not None, "no orbit: the gait was not found"
+        raw = json.loads(json.dumps(dict(self.orbit_state.raw), allow_nan=True))
+        raw["recorded_until_s"] = math.nan
+        raw["energy_reference_j"] = math.nan
+        shift = x0_m - raw["y"][_X]
+        raw["y"][_X] += shift
+        for i, code in enumerate(raw["modes"]):
+            if code != _AIR:
+                raw["y"][_BASE + i] += shift
+        return HybridState(raw, params if params is not None else self.orbit_state.params)
+
     def to_json(self) -> str:
         def plain(v: Any) -> Any:
             if isinstance(v, float) and not math.isfinite(v):
@@ -263,18 +277,34 @@ class _Map:
         """Run from `raw` until the rotor has turned `revolutions` more from the section."""
         y = raw["y"]
         target = y[_THETA] + y[_ANGLE] + self.direction * _REVOLUTION * revolutions
+        return self.reach(raw, target, rate_hz=rate_hz)
+
+    def next_crossing_rad(self, raw: Mapping[str, Any]) -> float:
+        """The rotor angle of the section's next crossing after `raw` (a full turn if `raw`
+        is on the section)."""
+        psi = raw["y"][_THETA] + raw["y"][_ANGLE]
+        turns = (self.direction * (self.section_rad - psi) / _REVOLUTION) % 1.0 or 1.0
+        return float(psi + self.direction * _REVOLUTION * turns)
+
+    def reach(
+        self, raw: Mapping[str, Any], target_rad: float, *, rate_hz: float | None = None
+    ) -> Any:
+        """Run from `raw` until the rotor's angle ψ reaches `target_rad`; SimulationError if
+        it does not."""
+        y = raw["y"]
+        turns = abs(target_rad - (y[_THETA] + y[_ANGLE])) / _REVOLUTION
         # a generous bound: the no-load speed is the fastest the rotor turns
         speed = abs(self.params.motor.supply_voltage_v * _duty(self.params)) / max(
             self.params.motor.back_emf_v_s_rad, 1e-30
         )
-        bound = 4.0 * _REVOLUTION * revolutions / max(speed, 1e-9) + 1.0
+        bound = 4.0 * _REVOLUTION * turns / max(speed, 1e-9) + 1.0
         out = _core.simulate(
             self.core,
             bound,
             rate_hz or 1.0,
             keep_samples=False,
             initial_state=dict(raw),
-            stop_at_rotor_angle_rad=target,
+            stop_at_rotor_angle_rad=target_rad,
         )
         if out["status"] != "ok" or out["stats"]["stop_reason"] != "section":
             error: Mapping[str, Any] = out.get("error") or {}
@@ -287,6 +317,13 @@ class _Map:
             )
         self.simulated_s += out["summary"]["duration_s"]
         return out
+
+    def enter(self, raw: Mapping[str, Any]) -> npt.NDArray[np.float64]:
+        """Run from `raw` to the section's next crossing; it becomes the template, and its
+        section state is returned."""
+        out = self.reach(raw, self.next_crossing_rad(raw))
+        self.template = out["final_state"]
+        return self.vector(out["final_state"])
 
     def apply(self, s: npt.NDArray[np.float64], k: int) -> tuple[npt.NDArray[np.float64], Any]:
         """P_k(s), and the run; NaN where a tip ends in the air that began on the ground or
@@ -421,20 +458,7 @@ def _resection(mapping: _Map, near: dict[str, Any]) -> tuple[_Map, npt.NDArray[n
     )
     fresh = _Map(mapping.params, _quietest_phase(run["columns"]), mapping.direction, 20_000.0)
     fresh.simulated_s = mapping.simulated_s + 0.25
-    end = run["final_state"]
-    psi = end["y"][_THETA] + end["y"][_ANGLE]
-    turns = (fresh.direction * (fresh.section_rad - psi) / _REVOLUTION) % 1.0 or 1.0
-    first = _core.simulate(
-        fresh.core,
-        10.0,
-        1.0,
-        keep_samples=False,
-        initial_state=dict(end),
-        stop_at_rotor_angle_rad=psi + fresh.direction * _REVOLUTION * turns,
-    )
-    fresh.simulated_s += first["summary"]["duration_s"]
-    fresh.template = first["final_state"]
-    return fresh, fresh.vector(first["final_state"])
+    return fresh, fresh.enter(run["final_state"])
 
 
 def _warm_up(
@@ -457,19 +481,7 @@ def _warm_up(
     mapping = _Map(params, section_rad, direction, 20_000.0)
     mapping.simulated_s = warmup_s
     start = warm["final_state"]
-    psi = start["y"][_THETA] + start["y"][_ANGLE]
-    turns = (direction * (section_rad - psi) / _REVOLUTION) % 1.0 or 1.0
-    first = _core.simulate(
-        mapping.core,
-        10.0,
-        1.0,
-        keep_samples=False,
-        initial_state=dict(start),
-        stop_at_rotor_angle_rad=psi + direction * _REVOLUTION * turns,
-    )
-    mapping.simulated_s += first["summary"]["duration_s"]
-    mapping.template = first["final_state"]
-    return mapping, start, mapping.vector(first["final_state"])
+    return mapping, start, mapping.enter(start)
 
 
 def _gait(
@@ -1022,27 +1034,10 @@ def poincare_sections(
     direction = 1.0 if params.motor.supply_voltage_v * _duty(params) > 0 else -1.0
     mapping = _Map(tight, math.radians(section_deg) % _REVOLUTION, direction, 1.0)
     raw = dict(state.raw) if isinstance(state, HybridState) else dict(state)
-    psi = raw["y"][_THETA] + raw["y"][_ANGLE]
-    turns = (direction * (mapping.section_rad - psi) / _REVOLUTION) % 1.0 or 1.0
-    target = psi + direction * _REVOLUTION * turns
+    target = mapping.next_crossing_rad(raw)
     vectors, times, xs, modes, states = [], [], [], [], []
     for _ in range(count):
-        out = _core.simulate(
-            mapping.core,
-            10.0,
-            1.0,
-            keep_samples=False,
-            initial_state=raw,
-            stop_at_rotor_angle_rad=target,
-        )
-        if out["stats"]["stop_reason"] != "section":
-            raise SimulationError(
-                "a run between sections did not reach the next one",
-                result=None,  # type: ignore[arg-type]
-                kind="NoSection",
-                time_s=float(raw["t_s"]),
-            )
-        raw = out["final_state"]
+        raw = mapping.reach(raw, target)["final_state"]
         vectors.append(mapping.vector(raw))
         times.append(float(raw["t_s"]))
         xs.append(float(raw["y"][_X]))

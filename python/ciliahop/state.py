@@ -116,10 +116,14 @@ class HybridState:
 def load_state(path: str | os.PathLike[str]) -> HybridState:
     """Read a state saved by `HybridState.save` (JSON) or the final state in the metadata of
     a Parquet file written by ciliahop; ConfigError naming the file otherwise."""
+    from .limits import not_a_regular_file
+
     file = Path(path)
-    if not file.is_file():
-        what = "a directory" if file.is_dir() else "no such file" if not file.exists() else None
-        raise ConfigError(what or "is not a regular file", file=file)
+    if not file.exists():
+        raise ConfigError("no such file", file=file)
+    problem = not_a_regular_file(file, "a saved state")
+    if problem is not None:
+        raise ConfigError(problem, file=file)
     if file.suffix == ".parquet":
         import pyarrow as pa
         import pyarrow.parquet as pq
