@@ -173,3 +173,49 @@ def test_a_run_can_start_on_the_steady_gait(table1):
     assert abs(r.summary["energy_created_j"]) < 1e-6 * r.summary["energy_drawn_j"]
     with pytest.raises(ConfigError, match=r"body\.start"):
         ciliahop.simulate(0.1, overrides={"body.start": "sometimes"})
+
+
+def test_every_point_has_a_speed_to_rank_by(table1):
+    """`speed_m_s` is the gait's speed where one closed and the long-run mean where none did
+    (55° at 3 V: two cilia stay down through the revolution and no period closes; the
+    brute-force runs at 50° and 60° find none up to 16 either)."""
+    m = table1.metrics()
+    assert m["speed_m_s"] == table1.steady_speed_m_s == pytest.approx(2.22613e-3, rel=1e-4)
+    assert m["speed_stderr_m_s"] == 0.0
+    g = steady_gait(
+        overrides={"cilia.angle_deg": 55.0, "motor.supply_voltage_v": 3.0}, max_period=2
+    )
+    assert not g.found and "no periodic gait found" in g.reason
+    m = g.metrics()
+    assert math.isnan(m["steady_speed_m_s"])
+    assert m["speed_m_s"] == g.long_run_speed_m_s
+    assert m["speed_stderr_m_s"] == g.long_run_speed_stderr_m_s
+    # 2.370 mm/s over the 20 s window after a minute, known to about 0.2 %
+    assert 2.2e-3 < m["speed_m_s"] < 2.5e-3
+    assert 0.0 < m["speed_stderr_m_s"] < 0.01 * m["speed_m_s"]
+
+
+def test_an_optimiser_counts_a_point_without_a_gait_by_its_finite_metrics(monkeypatch):
+    """A `no_gait` row is feasible under an objective it has a value of (`speed_m_s`) and
+    infeasible under one it has not (`steady_speed_m_s`)."""
+    from ciliahop.design import optimize as opt
+    from ciliahop.design.spec import parse_spec
+
+    def outcomes(*args, **kwargs):
+        return [("ok", None, [2.0e-3, 2.0e-3]), ("no_gait", "none", [float("nan"), 2.5e-3])]
+
+    monkeypatch.setattr(opt, "run_points", outcomes)
+    spec = parse_spec(
+        "[parameters]\n"
+        '"cilia.angle_deg" = { low = 50.0, high = 80.0 }\n'
+        "[optimize]\n"
+        'objectives = [{ metric = "steady_speed_m_s", goal = "max" }]\n'
+    )
+    problem = opt.RobotProblem(spec, ciliahop.load_params(), backend=object())
+    problem.metrics = ["steady_speed_m_s", "speed_m_s"]
+    U = np.array([[0.2], [0.8]])
+    assert list(problem.evaluate(U).ok) == [True, False]
+    problem.objectives = [type(problem.objectives[0])(metric="speed_m_s", goal="max")]
+    evaluation = problem.evaluate(U)
+    assert list(evaluation.ok) == [True, True]
+    np.testing.assert_allclose(evaluation.F[:, 0], [-2.0e-3, -2.5e-3])

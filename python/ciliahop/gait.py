@@ -72,10 +72,14 @@ GAIT_METRICS: dict[str, type] = {
     "mean_current_a": float,
     "long_run_speed_m_s": float,
     "long_run_speed_stderr_m_s": float,
+    "speed_m_s": float,
+    "speed_stderr_m_s": float,
     "gait_simulated_s": float,
 }
 """The metrics a design tool records of a steady gait (`mode = "steady"`) and their types:
-booleans as 0/1, NaN where there is no gait (the long-run figures where there is)."""
+booleans as 0/1, NaN where there is no gait (the long-run figures where there is).
+`speed_m_s` ranks every point: the gait's speed where one closed (standard error 0), the
+long-run mean where none did."""
 
 
 @dataclass
@@ -173,6 +177,8 @@ class Gait:
             "gait_period_s": d["period_s"],
             "gait_residual": d["residual"],
             "gait_simulated_s": d["simulated_s"],
+            "speed_m_s": self.steady_speed_m_s if self.found else self.long_run_speed_m_s,
+            "speed_stderr_m_s": 0.0 if self.found else self.long_run_speed_stderr_m_s,
         }
         return {name: renamed[name] if name in renamed else d[name] for name in GAIT_METRICS}
 

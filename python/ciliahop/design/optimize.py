@@ -339,7 +339,8 @@ class RobotProblem(UnitProblem):
         values = {m: np.full(n, np.nan) for m in self.metrics}
         ok = np.zeros(n, dtype=bool)
         for i, (status, error, metric_values) in enumerate(outcomes):
-            ok[i] = status == "ok"
+            # a point without a periodic gait still has its long-run figures (`speed_m_s`)
+            ok[i] = status in ("ok", "no_gait")
             for m, v in zip(self.metrics, metric_values, strict=True):
                 values[m][i] = np.nan if v is None else float(v)
             self.records.append(

@@ -221,7 +221,8 @@ def analyse_spec(
             }
         )
     samples = pd.DataFrame.from_records(records)
-    bad = samples[samples["status"] != "ok"]
+    # a point without a periodic gait keeps its long-run figures (`speed_m_s`)
+    bad = samples[~samples["status"].isin(["ok", "no_gait"])]
     if len(bad):
         first = bad.iloc[0]
         raise SensitivityError(
@@ -234,7 +235,8 @@ def analyse_spec(
     if nonfinite:
         raise SensitivityError(
             f"`{nonfinite[0]}` is not finite in some runs (e.g. energy per metre without "
-            "displacement); leave it out of the sensitivity metrics or narrow the bounds",
+            "displacement, or a gait's figure where no periodic gait closed: `speed_m_s` has "
+            "one at every point); leave it out of the sensitivity metrics or narrow the bounds",
             samples,
         )
     indices = sobol_indices(
