@@ -31,12 +31,13 @@ import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
-from .config import format_value
 from .errors import ConfigError
+from .formatting import format_value
 from .limits import check_memory, not_a_regular_file
 
 if TYPE_CHECKING:
-    from .config import Params, RockFieldSection, RoughnessSection, StepTable, TerrainSection
+    from .config.params import Params
+    from .config.sections import RockFieldSection, RoughnessSection, StepTable, TerrainSection
 
 __all__ = [
     "MAX_POINTS_FILE_BYTES",

@@ -5,7 +5,8 @@ label themselves."""
 from __future__ import annotations
 
 import re
-from typing import Any
+
+from .formatting import format_number
 
 __all__ = ["format_number", "unit_of"]
 
@@ -40,16 +41,3 @@ def unit_of(name: str) -> str:
         if lowered.endswith(suffix):
             return unit
     return ""
-
-
-def format_number(value: Any) -> str:
-    """A table cell: integers with thousands separators, floats to 6 significant digits."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return f"{value:,}"
-    if isinstance(value, float):
-        return f"{value:.6g}"
-    if value is None:
-        return "–"
-    return str(value)
