@@ -213,7 +213,7 @@ def test_core_dict_is_a_copy():
     assert params.body.mass_kg == 1.4
 
 
-def test_params_are_immutable():
+def test_params_are_immutable() -> None:
     from pydantic import ValidationError
 
     params = load_params()

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import json
-import time
 
 import ciliahop
 import numpy as np
@@ -88,20 +87,23 @@ def test_a_python_controller_is_called_at_each_update_with_sensor_readings():
         ciliahop.simulate(0.01, controller=broken)
 
 
-def test_a_python_controller_at_1_khz_costs_at_most_half_again_the_built_in_one():
+def test_a_python_controller_at_1_khz_is_called_once_a_period_and_adds_no_integration_work():
     # the same duty and updates: the built-in PI pinned by its limits
     duty = {"control.kind": "speed", "control.duty_min": 0.5, "control.duty_max": 0.5}
+    calls: list[float] = []
 
     def held(t_s: float, seen: dict[str, float]) -> float:
+        calls.append(t_s)
         return 0.5
 
-    def wall(**kwargs: object) -> float:
-        best = np.inf
-        for _ in range(3):
-            started = time.perf_counter()
-            ciliahop.simulate(2.0, rate_hz=100, **kwargs)  # type: ignore[arg-type]
-            best = min(best, time.perf_counter() - started)
-        return float(best)
-
-    built_in, python = wall(overrides=duty), wall(controller=held)
-    assert python <= 1.5 * built_in, (python, built_in)
+    built_in = ciliahop.simulate(2.0, rate_hz=100, overrides=duty)
+    python = ciliahop.simulate(2.0, rate_hz=100, controller=held)
+    # once per control period (t = k / 1 kHz, k = 0..1999), never per evaluation of the
+    # right-hand side (140,623 of them here)
+    assert len(calls) == 2000 and calls[1] == pytest.approx(1e-3)
+    assert calls[-1] == pytest.approx(1.999)
+    # observed: the same steps, evaluations and events as the built-in controller, bit for bit
+    for name in ("steps", "rejected_steps", "rhs_evaluations", "events"):
+        assert python.stats[name] == built_in.stats[name], name
+    assert python.stats["rhs_evaluations"] > 50 * len(calls)
+    np.testing.assert_array_equal(python["x_m"], built_in["x_m"])

@@ -40,9 +40,15 @@ def _module_level_imports(tree: ast.Module) -> list[ast.Import | ast.ImportFrom]
     return found
 
 
-def import_graph() -> dict[str, set[str]]:
+def _every_import(tree: ast.Module) -> list[ast.Import | ast.ImportFrom]:
+    return [n for n in ast.walk(tree) if isinstance(n, (ast.Import, ast.ImportFrom))]
+
+
+def import_graph(*, deferred: bool = False) -> dict[str, set[str]]:
     """Module → the package's modules it imports at module level (`from . import x` of a
-    submodule counts as importing that submodule)."""
+    submodule counts as importing that submodule); with `deferred`, the imports inside
+    functions and under `if TYPE_CHECKING:` too."""
+    read = _every_import if deferred else _module_level_imports
     paths = {_module_name(p): p for p in PACKAGE_DIR.rglob("*.py")}
     # the compiled core (`_core.pyi`) is a module too, a leaf
     modules = set(paths) | {_module_name(p) for p in PACKAGE_DIR.rglob("*.pyi")}
@@ -51,7 +57,7 @@ def import_graph() -> dict[str, set[str]]:
         is_package = path.name == "__init__.py"
         package = name if is_package else name.rpartition(".")[0]
         edges: set[str] = set()
-        for node in _module_level_imports(ast.parse(path.read_text(encoding="utf-8"))):
+        for node in read(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.Import):
                 targets = [alias.name for alias in node.names]
             else:
@@ -105,6 +111,27 @@ def test_a_cycle_is_found_and_named() -> None:
     graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
     assert find_cycle(graph) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": set()}) is None
+
+
+# The only imports that point back up the layers, each deferred: the conveniences of `Params`
+# (its lowering, its TOML, `with_overrides`) and names imported for type annotations alone.
+DEFERRED_BACK_EDGES = {
+    ("ciliahop.config.params", "ciliahop.lowering"),  # Params.to_core_dict
+    ("ciliahop.config.params", "ciliahop.config.render"),  # Params.to_toml
+    ("ciliahop.config.params", "ciliahop.config.load"),  # Params.with_overrides
+    ("ciliahop.config.checks", "ciliahop.config.load"),  # annotations
+    ("ciliahop.terrain", "ciliahop.config.params"),  # annotations
+    ("ciliahop.errors", "ciliahop.api"),  # annotations
+}
+
+
+def test_no_cycles_through_deferred_imports_but_the_listed_back_edges() -> None:
+    graph = import_graph(deferred=True)
+    for source, target in DEFERRED_BACK_EDGES:
+        assert target in graph[source], f"{source} no longer imports {target}: drop the entry"
+        graph[source].discard(target)
+    cycle = find_cycle(graph)
+    assert cycle is None, "import cycle through a deferred import: " + " -> ".join(cycle or [])
 
 
 def test_no_import_cycles() -> None:

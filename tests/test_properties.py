@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+from typing import Any
 
 import ciliahop
 import numpy as np
@@ -17,6 +18,21 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import reference_model as rm
 
 DURATION_S = 0.5
+
+
+def _standing(r: dict[str, Any]) -> dict[str, Any]:
+    """The anchored rest is defined for level tips (θ0 = 0), and soft-bending cilia at shallow
+    angles or under heavy loads collapse (a refusal, tested elsewhere): robots that stand."""
+    if r["contact.law"] != "anchored":
+        return r
+    return {
+        **r,
+        "body.theta0_rad": 0.0,
+        "cilia.angle_deg": max(r["cilia.angle_deg"], 55.0),
+        "cilia.count": max(r["cilia.count"], 4),
+        "environment.gravity_m_s2": 5e-4,
+    }
+
 
 robots = st.fixed_dictionaries(
     {
@@ -30,21 +46,8 @@ robots = st.fixed_dictionaries(
         "environment.gravity_m_s2": st.sampled_from([5e-4, 1e-2, 0.1]),
         "contact.law": st.sampled_from(["anchored", "printed"]),
     }
-).map(
-    # The anchored rest is defined for level tips (θ0 = 0), and soft-bending cilia at shallow
-    # angles or under heavy loads collapse (a refusal, tested elsewhere): robots that stand.
-    lambda r: (
-        {
-            **r,
-            "body.theta0_rad": 0.0,
-            "cilia.angle_deg": max(r["cilia.angle_deg"], 55.0),
-            "cilia.count": max(r["cilia.count"], 4),
-            "environment.gravity_m_s2": 5e-4,
-        }
-        if r["contact.law"] == "anchored"
-        else r
-    )
-)
+).map(lambda r: _standing(dict(r)))
+
 
 # Derandomized: the same examples every run, so that CI cannot turn on a lucky draw.
 SETTINGS = settings(

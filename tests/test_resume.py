@@ -4,6 +4,7 @@ the API, a JSON state file, a streamed Parquet file and the command line."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -113,7 +114,7 @@ def test_the_cli_checkpoints_and_resumes_with_the_saved_parameters(tmp_path):
     np.testing.assert_array_equal(b["t_s"].to_numpy(), a["t_s"].to_numpy())
 
 
-def test_a_state_that_is_not_one_is_refused_by_name(tmp_path):
+def test_a_state_that_is_not_one_is_refused_by_name(tmp_path: Path) -> None:
     first = ciliahop.simulate(0.05)
     with pytest.raises(ConfigError, match="components"):
         ciliahop.simulate(

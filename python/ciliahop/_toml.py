@@ -115,3 +115,13 @@ def loads(text: str) -> dict[str, Any]:
         index = _first_long_integer(text) if "integer" in reason else _first_deep_bracket(text)
         raise _error(reason, text, index)
     return data
+
+
+def position(err: tomllib.TOMLDecodeError) -> tuple[str, int | None, int | None]:
+    """(what is wrong, line, column) of a decode error: tomllib (3.11) puts the position only
+    in the message, "... (at line 3, column 7)"."""
+    msg = str(err)
+    m = re.search(r"\(at line (\d+), column (\d+)\)", msg)
+    if m is None:
+        return msg, None, None
+    return msg[: m.start()].strip(), int(m.group(1)), int(m.group(2))

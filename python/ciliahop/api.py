@@ -10,7 +10,6 @@ import json
 import math
 import os
 import re
-import secrets
 import time
 import tomllib
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
@@ -22,6 +21,8 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
+from ._io import atomic_path, partial_path, temporary_beside, write_error, written_in_place
+from ._plain import jsonable
 from .config import DEFAULT_PRESET, Params, load_params
 from .errors import ConfigError, SimulationError
 from .limits import check_memory, run_bytes, run_columns
@@ -351,7 +352,7 @@ def simulate(
     )
     result = Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
     if result.status != "ok":
-        raise _failure(result)
+        raise run_failure(result)
     return result
 
 
@@ -404,8 +405,8 @@ def simulate_to_parquet(
     )
     params = load_params(preset, config, overrides)
     state = resolve_state(initial_state) or gait_start(params)
-    in_place = _written_in_place(target)  # a device or a FIFO gets the samples as they come
-    target, tmp = (target, target) if in_place else _temporary_beside(target)
+    in_place = written_in_place(target)  # a device or a FIFO gets the samples as they come
+    target, tmp = (target, target) if in_place else temporary_beside(target)
     writer: pq.ParquetWriter | None = None
     written = 0
 
@@ -442,7 +443,7 @@ def simulate_to_parquet(
         if not in_place:
             os.replace(tmp, destination)
     except OSError as err:
-        raise _write_error(target, err) from None
+        raise write_error(target, err) from None
     finally:
         if writer is not None:
             writer.close()
@@ -451,7 +452,7 @@ def simulate_to_parquet(
     result = Result({**raw, "columns": {}}, params, duration_s=duration_s, rate_hz=rate_hz)
     result.written_to, result.samples_written = destination, written
     if not result.ok:
-        raise _failure(result)
+        raise run_failure(result)
     return result
 
 
@@ -498,16 +499,6 @@ def gait_start(params: Params) -> HybridState | None:
             value="gait",
         )
     return gait.start_at(params.body.x0_m, params)
-
-
-def partial_path(path: Path) -> Path:
-    """Where a failed or interrupted run's data go: ``run.csv`` → ``run.partial.csv`` beside a
-    regular file (its extension kept); a device or a FIFO (``/dev/stdout``) takes them itself,
-    and nothing is created beside it."""
-    path = Path(path)
-    if _written_in_place(path):
-        return path
-    return path.with_name(f"{path.stem}.partial{path.suffix}")
 
 
 def _run(
@@ -760,12 +751,15 @@ def _positive_finite(name: str, value: Any, unit: str) -> float:
     return x
 
 
-def _failure(result: Result) -> SimulationError | ConfigError:
-    """The exception for a failed run; the core's message names the time and the quantity."""
+def run_failure(result: Result, what: str | None = None) -> SimulationError | ConfigError:
+    """The exception for a failed run; the core's message names the time and the quantity.
+    `what` ("the run at duty 0.5 failed") leads the message of a run inside a larger task."""
     error = result.error or {}
     time_s = float(error.get("time_s", math.nan))
     kind = str(error.get("kind", "Unknown"))
     message = str(error.get("message", kind))
+    if what is not None:
+        return SimulationError(f"{what}: {message}", result=result, kind=kind, time_s=time_s)
     if kind == "InvalidParameter":
         # the core's own validation, behind ciliahop.config's: a config error, not a failure
         named = re.match(r"invalid parameter `([^`]+)`: (.*)", message, re.S)
@@ -785,62 +779,6 @@ def _core_errors() -> Iterator[None]:
         yield
     except ValueError as err:
         raise ConfigError(f"the core refused the parameters: {err}") from None
-
-
-@contextmanager
-def atomic_path(path: Path) -> Iterator[Path]:
-    """A temporary path next to `path`, renamed onto it when the block succeeds, removed when
-    it fails: a failed write never leaves half a file, and never touches the file already
-    there. A symlink is written through (its target is replaced, the link kept); a device or a
-    FIFO (``/dev/null``, ``/dev/stdout``) is written in place. A write error is an OSError
-    naming `path`."""
-    path = Path(path)
-    if _written_in_place(path):
-        try:
-            yield path
-        except OSError as err:
-            raise _write_error(path, err) from None
-        return
-    target, tmp = _temporary_beside(path)
-    try:
-        yield tmp
-        os.replace(tmp, target)
-    except OSError as err:
-        tmp.unlink(missing_ok=True)
-        raise _write_error(path, err) from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def _written_in_place(path: Path) -> bool:
-    """A device or a FIFO (``/dev/null``, ``/dev/stdout``): written in place, never renamed over."""
-    return path.exists() and not path.is_file() and not path.is_dir()
-
-
-def _temporary_beside(path: Path) -> tuple[Path, Path]:
-    """The file a write to `path` replaces (a symlink's target: the link is kept) and a fresh
-    temporary name beside it (not mkstemp, so that the file gets the usual umask permissions)."""
-    target = Path(os.path.realpath(path)) if path.is_symlink() else path
-    return target, target.parent / f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
-
-
-def _write_error(path: Path, err: OSError) -> OSError:
-    reason = err.strerror or (str(err).splitlines()[0] if str(err) else type(err).__name__)
-    return OSError(err.errno, f"cannot write it: {reason}", str(path))
-
-
-def jsonable(value: Any) -> Any:
-    """Strict JSON: non-finite floats become None, NumPy scalars Python numbers."""
-    if isinstance(value, Mapping):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def read_parquet(path: str | os.PathLike[str]) -> Result:

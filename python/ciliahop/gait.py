@@ -28,6 +28,8 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
+from ._figures import new_figure, save_png
+from ._plain import jsonable
 from .config import DEFAULT_PRESET, Params, load_params
 from .errors import ConfigError, SimulationError
 from .state import HybridState
@@ -191,14 +193,7 @@ class Gait:
         return HybridState(raw, params if params is not None else self.orbit_state.params)
 
     def to_json(self) -> str:
-        def plain(v: Any) -> Any:
-            if isinstance(v, float) and not math.isfinite(v):
-                return None
-            if isinstance(v, list):
-                return [plain(x) for x in v]
-            return v
-
-        return json.dumps({k: plain(v) for k, v in self.as_dict().items()})
+        return json.dumps(jsonable(self.as_dict()))
 
 
 class _Map:
@@ -805,7 +800,7 @@ class Branch:
 
     def write(self, path: str | os.PathLike[str]) -> Path:
         """The table as CSV or Parquet (by the extension), written atomically."""
-        from .api import atomic_path
+        from ._io import atomic_path
 
         target = Path(path)
         frame = self.frame()
@@ -822,13 +817,7 @@ class Branch:
     def plot(self, path: str | os.PathLike[str]) -> Path:
         """The bifurcation diagram: steady speed (mm/s) against the key, stable solid,
         unstable dashed, each point's period written beside it."""
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-
-        from .api import atomic_path
-
-        fig = Figure(figsize=(7.0, 4.2), dpi=120, layout="constrained")
-        FigureCanvasAgg(fig)
+        fig = new_figure(7.0, 4.2, dpi=120)
         ax = fig.add_subplot()
         x = np.asarray([row[self.key] for row in self.rows], dtype=float)
         v = np.asarray([row["steady_speed_m_s"] for row in self.rows], dtype=float) * 1e3
@@ -851,10 +840,7 @@ class Branch:
         ax.set(xlabel=self.key, ylabel="steady speed (mm/s)", title="steady gaits")
         ax.grid(alpha=0.3)
         ax.legend(loc="best", fontsize=8)
-        target = Path(path)
-        with atomic_path(target) as tmp:
-            fig.savefig(tmp, format="png")
-        return target
+        return save_png(fig, path)
 
     def table(self) -> Any:
         from rich.table import Table

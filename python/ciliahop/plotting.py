@@ -11,10 +11,9 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
-from .api import Result, atomic_path
+from ._figures import add_grid, new_figure, save_png
+from .api import Result
 
 __all__ = ["AUDIT_COLUMNS", "draw_energy_audit", "plot_run"]
 
@@ -65,10 +64,10 @@ def draw_energy_audit(ax_terms: Axes, ax_created: Axes, result: Result) -> bool:
         )
     ax_terms.set_ylabel("energy (µJ)")
     ax_terms.legend(fontsize=7, loc="upper left")
-    ax_terms.grid(True, linewidth=0.3)
+    add_grid(ax_terms)
     ax_created.plot(t, np.asarray(result["energy_created_j"]), linewidth=0.9, color="C3")
     ax_created.set_ylabel("energy created (J)")
-    ax_created.grid(True, linewidth=0.3)
+    add_grid(ax_created)
     law = result.contact_law
     ax_created.set_title(
         f"{law} law: "
@@ -113,15 +112,14 @@ def plot_run(result: Result, path: str | os.PathLike[str], *, title: str | None 
     t = np.asarray(result["t_s"])
     audit = all(name in result for name, _ in AUDIT_COLUMNS)
     rows = len(_PANELS) + (2 if audit else 0)
-    figure = Figure(figsize=(8.0, 9.0 + (3.5 if audit else 0.0)), dpi=120, layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure(8.0, 9.0 + (3.5 if audit else 0.0), dpi=120)
     axes = figure.subplots(rows, 1, sharex=True)
     if audit:
         draw_energy_audit(axes[len(_PANELS)], axes[len(_PANELS) + 1], result)
     for ax, (name, label, scale) in zip(axes, _PANELS, strict=False):
         ax.plot(t, np.asarray(result[name]) * scale, linewidth=0.8, color="C0")
         ax.set_ylabel(label)
-        ax.grid(True, linewidth=0.3)
+        add_grid(ax)
     axes[-1].set_xlabel(r"$t$ (s)")
     if len(t):
         axes[-1].set_xlim(float(t[0]), float(t[-1]))
@@ -130,10 +128,7 @@ def plot_run(result: Result, path: str | os.PathLike[str], *, title: str | None 
         for ax in axes:
             ax.axvline(float(result.error["time_s"]), color="C3", linewidth=0.8, linestyle="--")
     figure.suptitle(title if title is not None else _default_title(result), fontsize=10)
-    target = Path(path)
-    with atomic_path(target) as tmp:
-        figure.savefig(tmp, format="png")
-    return target
+    return save_png(figure, path)
 
 
 def _default_title(result: Result) -> str:

@@ -4,23 +4,7 @@ check (`ciliahop.config.checks.check_ranges`), under the name they have always h
 from __future__ import annotations
 
 from .config.checks import check_ranges
-from .config.ranges import (
-    MAX_ENTRIES,
-    MIN_TIMESCALE_S,
-    RANGES,
-    RK4_STEPS_PER_TIMESCALE,
-    Range,
-    entries_text,
-    range_text,
-)
+from .config.ranges import *  # noqa: F403
+from .config.ranges import __all__ as _RANGES_NAMES
 
-__all__ = [
-    "MAX_ENTRIES",
-    "MIN_TIMESCALE_S",
-    "RANGES",
-    "RK4_STEPS_PER_TIMESCALE",
-    "Range",
-    "check_ranges",
-    "entries_text",
-    "range_text",
-]
+__all__ = [*_RANGES_NAMES, "check_ranges"]

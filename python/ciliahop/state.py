@@ -79,7 +79,7 @@ class HybridState:
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the state to `path` as JSON (atomically: a temporary file renamed)."""
-        from .api import atomic_path
+        from ._io import atomic_path
 
         target = Path(path)
         with atomic_path(target) as tmp:

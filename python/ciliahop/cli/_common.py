@@ -23,7 +23,8 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from ..api import Result, jsonable
+from .._plain import jsonable
+from ..api import Result
 from ..config import (
     DEFAULT_PRESET,
     PRESET_DESCRIPTIONS,

@@ -16,6 +16,7 @@ import click
 from rich.table import Table
 from rich.text import Text
 
+from .._plain import plain
 from ._common import (
     EXIT_INTERRUPTED,
     check_output_path,
@@ -401,7 +402,8 @@ def optimize(
     Example:
       ciliahop optimize speed-energy.toml --out opt/speed-energy --cluster local
     """
-    from ..design.optimize import check_output_directory, optimize_spec, write_outputs
+    from ..design.optimize import optimize_spec
+    from ..design.outputs import check_output_directory, write_outputs
 
     spec, base = _load(spec_path, preset, config, sets)
     if spec.optimize is None:
@@ -445,8 +447,8 @@ def optimize(
         table.add_column(f"{item.metric} ({item.goal})", justify="right", overflow="fold")
     for rank, row in enumerate(result.best[:20]):
         name = f"{rank:03d}" if len(objectives) > 1 else "best"
-        cells = [format_number(_plain(result.history.at[row, k])) for k in spec.bounded_keys]
-        cells += [format_number(_plain(result.history.at[row, o.metric])) for o in objectives]
+        cells = [format_number(plain(result.history.at[row, k])) for k in spec.bounded_keys]
+        cells += [format_number(plain(result.history.at[row, o.metric])) for o in objectives]
         table.add_row(Text(name), *(Text(c) for c in cells))
     console.print(table)
     if len(result.best) > 20:
@@ -454,10 +456,6 @@ def optimize(
     if not result.best:
         click.echo("no feasible design was found: relax the constraints or widen the bounds")
     click.echo(f"wrote {len(written)} files to {out}")
-
-
-def _plain(value: Any) -> Any:
-    return value.item() if hasattr(value, "item") else value
 
 
 def _optimum_title(result: Any) -> str:
@@ -517,8 +515,8 @@ def sensitivity(
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from ..api import atomic_path
-    from ..design.optimize import check_output_directory
+    from .._io import atomic_path
+    from ..design.outputs import check_output_directory
     from ..design.plots import plot_sensitivity
     from ..design.sensitivity import SensitivityError, analyse_spec
 

@@ -15,7 +15,8 @@ import numpy as np
 from rich.table import Table
 from rich.text import Text
 
-from ..api import atomic_path, partial_path
+from .._io import atomic_path, partial_path
+from .._plain import plain
 from ._common import (
     EXIT_INTERRUPTED,
     check_output_path,
@@ -63,25 +64,8 @@ def _columns_table(title: str, columns: Mapping[str, Iterable[Any]]) -> Table:
     for name in columns:
         table.add_column(name, justify="right")
     for row in zip(*columns.values(), strict=True):
-        table.add_row(*(Text(format_number(_plain(v))) for v in row))
+        table.add_row(*(Text(format_number(plain(v))) for v in row))
     return table
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
-def _lists(payload: Any) -> Any:
-    """NumPy arrays to lists, recursively, for JSON."""
-    if isinstance(payload, np.ndarray):
-        return payload.tolist()
-    if isinstance(payload, Mapping):
-        return {k: _lists(v) for k, v in payload.items()}
-    if isinstance(payload, (list, tuple)):
-        return [_lists(v) for v in payload]
-    return _plain(payload)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -267,7 +251,7 @@ def frequency(
         payload["supply_voltage_stderr_v"] = voltage.stderr_v
         payload["measured_rms_residual_hz"] = voltage.rms_residual_hz
     if as_json:
-        print_json(_lists(payload))
+        print_json(plain(payload))
         return
     console = stdout_console()
     console.print(_columns_table("Vibration frequency (Hz) by duty", sweep.table()))
@@ -431,7 +415,7 @@ def friction(
     if test is not None and prediction is not None:
         payload["slope_test"] = {**test.as_dict(), "predicted": prediction.as_dict()}
     if as_json:
-        print_json(_lists(payload))
+        print_json(plain(payload))
         return
     console = stdout_console()
     rows: dict[str, Any] = {"pooled μ0": result.pooled}
@@ -564,7 +548,7 @@ def compare(
         "align": align,
     }
     if as_json:
-        print_json(_lists(payload))
+        print_json(plain(payload))
         return
     console = stdout_console()
     console.print(
@@ -728,7 +712,7 @@ def fit(
         )
     payload = {"contact_law": params.contact.law, **result.as_dict()}
     if as_json:
-        print_json(_lists(payload))
+        print_json(plain(payload))
         return
     out = stdout_console()
     table = Table(title=f"Tuned parameters ({params.contact.law} law)", title_justify="left")

@@ -11,7 +11,7 @@ from rich.table import Table
 from rich.text import Text
 
 from .. import _core
-from ..api import atomic_path
+from .._io import atomic_path
 from ..config import Params, format_value
 from ._common import config_options, load_from_options, reports_errors, stdout_console
 

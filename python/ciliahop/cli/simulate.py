@@ -9,7 +9,7 @@ from typing import Any
 
 import click
 
-from ..api import partial_path
+from .._io import partial_path
 from ..config import load_params, parse_assignments
 from ..state import load_state
 from ._common import (

@@ -10,7 +10,7 @@ from typing import Any, TypeVar
 import click
 from click.core import ParameterSource
 
-from ..api import partial_path
+from .._io import partial_path
 from ..errors import ConfigError
 from ._common import (
     EXIT_FAILED,

@@ -17,10 +17,10 @@ from typing import Any
 from pydantic import ValidationError
 
 from .. import _toml
+from .._io import read_text_file
 from .._plain import plain
 from ..errors import ConfigError
 from ..formatting import format_value
-from ..limits import MAX_TEXT_FILE_BYTES, not_a_regular_file
 from ..sites import SITES
 from ._values import _UNIT, _Invalid, _Section
 from .checks import _check_anchored_placement, _check_consistency, check_ranges
@@ -129,28 +129,12 @@ def load_params(
 
 def _read_toml(path: Path, *, label: str, file: Path | None) -> _Layer:
     shown = file if file is not None else path
-    problem = not_a_regular_file(path, "a config file", MAX_TEXT_FILE_BYTES)
-    if problem is not None:
-        raise ConfigError(problem, file=shown)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError("no such config file", file=shown) from None
-    except IsADirectoryError:
-        raise ConfigError("is a directory, not a config file", file=shown) from None
-    except UnicodeDecodeError as err:
-        raise ConfigError(f"not UTF-8 text ({err.reason})", file=shown) from None
-    except OSError as err:
-        raise ConfigError(f"cannot read the config file: {err.strerror}", file=shown) from None
+    text = read_text_file(path, "config file", shown=shown)
     try:
         data = _toml.loads(text)
     except tomllib.TOMLDecodeError as err:
-        msg = str(err)
-        # tomllib (3.11) puts the position only in the message: "... (at line 3, column 7)"
-        m = re.search(r"\(at line (\d+), column (\d+)\)", msg)
-        line = int(m.group(1)) if m else None
-        what = msg[: m.start()].strip() if m else msg
-        col = f" at column {m.group(2)}" if m else ""
+        what, line, column = _toml.position(err)
+        col = f" at column {column}" if column is not None else ""
         raise ConfigError(f"invalid TOML{col}: {what}", file=shown, line=line) from None
     return _Layer(label, data, file=file, text=text)
 

@@ -10,7 +10,8 @@ docs/design.md describes the spec, the outputs and the execution back ends.
 """
 
 from .backends import BackendError, DaskBackend, InProcessBackend, make_backend
-from .optimize import OptimizationResult, optimize_spec, write_outputs
+from .optimize import OptimizationResult, optimize_spec
+from .outputs import write_outputs
 from .sensitivity import SensitivityError, SobolResult, analyse_spec
 from .spec import DesignSpec, load_spec, parse_spec
 from .success import success_probability, wilson_interval

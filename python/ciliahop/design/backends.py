@@ -349,8 +349,7 @@ class DaskBackend(Backend):
 
 
 def _worker_version() -> str:
-    from .. import __version__
-    from . import sweep  # noqa: F401  (the modules a batch needs)
+    from .. import __version__, api, gait  # noqa: F401  (the modules a batch needs)
 
     return __version__
 

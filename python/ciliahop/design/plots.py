@@ -12,10 +12,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from ..api import atomic_path
+from .._figures import add_grid, new_figure, save_png
 from ..config import KEYS, key_info
 from ..units import unit_of
 
@@ -37,16 +36,7 @@ def label(name: str) -> str:
 
 
 def _figure(width: float = 7.5, height: float = 5.0) -> Figure:
-    figure = Figure(figsize=(width, height), dpi=120, layout="constrained")
-    FigureCanvasAgg(figure)
-    return figure
-
-
-def _save(figure: Figure, path: str | os.PathLike[str]) -> Path:
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        figure.savefig(tmp, format="png")
-    return path
+    return new_figure(width, height, dpi=120)
 
 
 def _numeric(series: pd.Series) -> bool:
@@ -139,7 +129,7 @@ def plot_sweep(
     ax.set_xlabel(label(x))
     subtitle = f"{int(keep.sum())} runs" + (f"; {note}" if note else "")
     ax.set_title(f"{heading}\n{subtitle}", fontsize=9)
-    return _save(figure, path)
+    return save_png(figure, path)
 
 
 def _sweep_line(ax: Any, data: pd.DataFrame, x: str, metric: str, log_x: bool) -> None:
@@ -196,7 +186,7 @@ def _sweep_line(ax: Any, data: pd.DataFrame, x: str, metric: str, log_x: bool) -
         ax.set_xscale("log")
     if ticks is not None:
         ax.set_xticks(range(len(ticks)), ticks, rotation=30, ha="right", fontsize=7)
-    ax.grid(True, linewidth=0.3)
+    add_grid(ax)
     ax.legend(fontsize=8, loc="best")
 
 
@@ -302,9 +292,9 @@ def plot_pareto(result: OptimizationResult, path: str | os.PathLike[str]) -> Pat
         f"{spec.describe_points()}",
         fontsize=9,
     )
-    ax.grid(True, linewidth=0.3)
+    add_grid(ax)
     ax.legend(fontsize=8, loc="best")
-    return _save(figure, path)
+    return save_png(figure, path)
 
 
 def plot_convergence(result: OptimizationResult, path: str | os.PathLike[str]) -> Path:
@@ -349,9 +339,9 @@ def plot_convergence(result: OptimizationResult, path: str | os.PathLike[str]) -
     ax.set_title(
         f"{result.algorithm_name}: {len(h)} evaluations of {spec.describe_points()}", fontsize=9
     )
-    ax.grid(True, linewidth=0.3)
+    add_grid(ax)
     ax.legend(fontsize=8, loc="best")
-    return _save(figure, path)
+    return save_png(figure, path)
 
 
 def plot_sensitivity(
@@ -386,7 +376,7 @@ def plot_sensitivity(
         ax.set_ylabel("index")
         ax.set_title(label(metric), fontsize=9)
         ax.axhline(0.0, color="0.3", linewidth=0.6)
-        ax.grid(True, axis="y", linewidth=0.3)
+        add_grid(ax, axis="y")
         if np.all(np.isnan(rows["S1"].to_numpy(dtype=float))):
             ax.text(
                 0.5,
@@ -398,4 +388,4 @@ def plot_sensitivity(
                 fontsize=8,
             )
     axes[0].legend(fontsize=8, loc="best", title=f"{confidence:.0%} intervals", title_fontsize=8)
-    return _save(figure, path)
+    return save_png(figure, path)

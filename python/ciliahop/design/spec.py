@@ -34,9 +34,9 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from .. import _toml
+from .._io import read_text_file
 from ..config import KEYS, Params, format_value, key_info, unknown_key_message
 from ..errors import ConfigError
-from ..limits import MAX_TEXT_FILE_BYTES, not_a_regular_file
 
 __all__ = [
     "Axis",
@@ -411,19 +411,7 @@ def load_spec(path: str | Path) -> DesignSpec:
             f"`path` must be a file name, not {type(path).__name__}", key="path", value=path
         )
     path = Path(path)
-    problem = not_a_regular_file(path, "a spec file", MAX_TEXT_FILE_BYTES)
-    if problem is not None:
-        raise ConfigError(problem, file=path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError("no such spec file", file=path) from None
-    except IsADirectoryError:
-        raise ConfigError("is a directory, not a spec file", file=path) from None
-    except UnicodeDecodeError as err:
-        raise ConfigError(f"not UTF-8 text ({err.reason})", file=path) from None
-    except OSError as err:
-        raise ConfigError(f"cannot read the spec file: {err.strerror}", file=path) from None
+    text = read_text_file(path, "spec file")
     return parse_spec(text, file=str(path))
 
 
@@ -432,10 +420,7 @@ def parse_spec(text: str, *, file: str | None = None) -> DesignSpec:
     try:
         data = _toml.loads(text)
     except tomllib.TOMLDecodeError as err:
-        msg = str(err)
-        m = re.search(r"\(at line (\d+), column (\d+)\)", msg)
-        line = int(m.group(1)) if m else None
-        what = msg[: m.start()].strip() if m else msg
+        what, line, _ = _toml.position(err)
         raise ConfigError(f"invalid TOML: {what}", file=file, line=line) from None
     try:
         spec = DesignSpec.model_validate({**data, "file": None, "text": None})

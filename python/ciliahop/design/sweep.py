@@ -28,7 +28,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .. import _core
-from ..api import atomic_path, jsonable
+from .._io import atomic_path
+from .._plain import jsonable
 from ..config import Params, format_value
 from ..errors import ConfigError
 from .backends import Backend, InProcessBackend, split_batches

@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from ..config import format_value
+from .._io import read_text_file
 from ..errors import MeasurementError
-from ..limits import MAX_TEXT_FILE_BYTES, not_a_regular_file
+from ..formatting import format_value
 
 __all__ = ["MeasurementError", "Table", "read_table"]
 
@@ -127,21 +127,7 @@ def read_table(
             f"`path` must be a file name, not {type(path).__name__}", key="path", value=path
         )
     file = Path(path)
-    problem = not_a_regular_file(file, f"a {what}", MAX_TEXT_FILE_BYTES)
-    if problem is not None:
-        raise MeasurementError(problem, file=file)
-    try:
-        raw = file.read_bytes()
-    except FileNotFoundError:
-        raise MeasurementError(f"no such {what}", file=file) from None
-    except IsADirectoryError:
-        raise MeasurementError(f"is a directory, not a {what}", file=file) from None
-    except OSError as err:
-        raise MeasurementError(f"cannot read the {what}: {err.strerror}", file=file) from None
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as err:
-        raise MeasurementError(f"not UTF-8 text ({err.reason})", file=file) from None
+    text = read_text_file(file, what, error=MeasurementError, encoding="utf-8-sig")
 
     rows: list[tuple[int, list[str]]] = []
     for number, line in enumerate(text.splitlines(), start=1):

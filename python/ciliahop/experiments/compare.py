@@ -21,9 +21,10 @@ import numpy as np
 import numpy.typing as npt
 from scipy import signal
 
-from ..api import ConfigArg, Result, atomic_path, simulate_batch
+from .._figures import add_grid, new_figure, save_png
+from ..api import ConfigArg, Result, run_failure, simulate_batch
 from ..config import DEFAULT_PRESET, Params, load_params
-from ..errors import ConfigError, SimulationError
+from ..errors import ConfigError
 from ._io import MeasurementError, read_table
 
 __all__ = [
@@ -405,12 +406,7 @@ def compare_with_params(
         (simulated,) = simulate_at(measured, [params])
         if simulated is None:
             result = _failed_run(measured, params)
-            raise SimulationError(
-                f"the simulation failed: {(result.error or {}).get('message')}",
-                result=result,
-                kind=str((result.error or {}).get("kind", "Unknown")),
-                time_s=float((result.error or {}).get("time_s", math.nan)),
-            )
+            raise run_failure(result, "the simulation failed")
     x_offset = _offset(simulated["x_m"], measured.x_m, align)
     x_sim = simulated["x_m"] + x_offset
     v_sim = butterworth_velocity(t, x_sim, cutoff_hz)
@@ -493,15 +489,12 @@ def plot_comparison(
     velocities of the Fig. 4b filter (mm/s), and simulated minus measured X (mm). Each entry
     of `comparisons` is a labelled simulation of the same measurement ("simulated", or
     "before" and "after" a fit)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
 
     if not comparisons:
         raise ValueError("plot_comparison needs at least one comparison")
     first = comparisons[0][1]
     t = first.t_s
-    figure = Figure(figsize=(8.0, 8.0), dpi=85, layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure(8.0, 8.0, dpi=85)
     ax_x, ax_v, ax_r = figure.subplots(
         3, 1, sharex=True, gridspec_kw={"height_ratios": [3, 2, 1.5]}
     )
@@ -542,7 +535,7 @@ def plot_comparison(
     ax_r.legend(fontsize=7, loc="upper left")
     ax_r.set_xlabel("time since the first sample (s)")
     for ax in (ax_x, ax_v, ax_r):
-        ax.grid(True, linewidth=0.3)
+        add_grid(ax)
     ax_r.set_xlim(float(t[0]), float(t[-1]))
     figure.suptitle(
         title
@@ -550,7 +543,4 @@ def plot_comparison(
         else f"{first.measured.name}: measured and simulated X(t) (Fig. 9)",
         fontsize=10,
     )
-    target = Path(path)
-    with atomic_path(target) as tmp:
-        figure.savefig(tmp, format="png")
-    return target
+    return save_png(figure, path)

@@ -28,7 +28,8 @@ from typing import Any, cast
 import numpy as np
 import numpy.typing as npt
 
-from ..api import ConfigArg, atomic_path
+from .._io import atomic_path
+from ..api import ConfigArg
 from ..config import DEFAULT_PRESET, KEYS, Params, format_value, load_params
 from ..errors import CiliahopError, ConfigError, MeasurementError
 from .compare import (

@@ -25,9 +25,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ..api import ConfigArg, Result, atomic_path, simulate_batch
+from .._figures import add_grid, new_figure, save_png
+from ..api import ConfigArg, Result, run_failure, simulate_batch
 from ..config import DEFAULT_PRESET, Params, load_params
-from ..errors import ConfigError, SimulationError
+from ..errors import ConfigError
 from ._io import MeasurementError, read_table
 
 __all__ = [
@@ -436,13 +437,7 @@ def frequency_sweep(
     resolution = math.nan
     for i, run in enumerate(runs):
         if not run.ok:
-            error = run.error or {}
-            raise SimulationError(
-                f"the run at duty {values[i]:g} failed: {error.get('message', 'unknown error')}",
-                result=run,
-                kind=str(error.get("kind", "Unknown")),
-                time_s=float(error.get("time_s", math.nan)),
-            )
+            raise run_failure(run, f"the run at duty {values[i]:g} failed")
         signal = sensor_signal(run, sensor_point_m, axis)[-samples:]
         peak = dominant_frequency(signal, rate_hz)
         freq[i] = peak.frequency_hz
@@ -474,11 +469,8 @@ def plot_frequency(
     """Write Fig. 7 as a PNG: the simulated sensor frequencies against duty (%), their fitted
     line, the no-load line duty·V/(2πK_E) of the configured supply voltage, and, when given,
     the measurements with the model line at the estimated supply voltage."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(6.4, 4.6), dpi=100, layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure(6.4, 4.6, dpi=100)
     ax = figure.subplots()
     volts = sweep.params.motor.supply_voltage_v
     hi = max(1.0, float(np.max(sweep.duty)))
@@ -535,7 +527,7 @@ def plot_frequency(
     ax.set_ylabel("vibration frequency (Hz)")
     ax.set_xlim(0.0, 100 * hi)
     ax.set_ylim(bottom=0.0)
-    ax.grid(True, linewidth=0.3)
+    add_grid(ax)
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title(
         f"Vibration frequency vs PWM duty (Fig. 7): sensor at ({sweep.sensor_point_m[0] * 1e3:g}, "
@@ -543,7 +535,4 @@ def plot_frequency(
         f"{sweep.window_s:g} s window",
         fontsize=9,
     )
-    target = Path(path)
-    with atomic_path(target) as tmp:
-        figure.savefig(tmp, format="png")
-    return target
+    return save_png(figure, path)

@@ -31,9 +31,10 @@ import numpy.typing as npt
 from scipy import optimize, stats
 
 from .. import _core
-from ..api import atomic_path, simulate_batch
+from .._figures import add_grid, new_figure, save_png
+from ..api import run_failure, simulate_batch
 from ..config import Params, format_value
-from ..errors import CiliahopError, ConfigError, SimulationError
+from ..errors import CiliahopError, ConfigError
 from ._io import MeasurementError, read_table
 
 __all__ = [
@@ -740,13 +741,7 @@ def slope_test(
         results = simulate_batch(entries, hold_s, preset=None, config=base, rate_hz=4.0 / hold_s)
         for alpha, result in zip(todo, results, strict=True):
             if not result.ok:
-                raise SimulationError(
-                    f"the slope test at α = {alpha:g}° failed: "
-                    f"{(result.error or {}).get('message')}",
-                    result=result,
-                    kind=str((result.error or {}).get("kind", "Unknown")),
-                    time_s=float((result.error or {}).get("time_s", math.nan)),
-                )
+                raise run_failure(result, f"the slope test at α = {alpha:g}° failed")
             x = np.asarray(result["x_m"])
             moved = float(x[-1] - x[0])
             done[alpha] = (moved, int(np.sign(moved)) if abs(moved) > threshold_m else 0)
@@ -813,12 +808,9 @@ def plot_friction(
     simulated slope test, a lower panel shows the friction per unit load the robot needs to
     stay at rest, −(tan α + κ), against the tilt, with the bounds μ+ and μ− of eq. 7, the runs
     that held or slid, and the onsets: the model's and the paper's tan α = μ±."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
 
     rows = 2 if test is not None else 1
-    figure = Figure(figsize=(9.0, 4.2 * rows), dpi=85, layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure(9.0, 4.2 * rows, dpi=85)
     grid = figure.add_gridspec(rows, 2)
     ax_angle = figure.add_subplot(grid[0, 0])
     ax_mu = figure.add_subplot(grid[0, 1])
@@ -864,7 +856,7 @@ def plot_friction(
     ax_angle.set_xlabel("trial")
     ax_angle.set_ylabel("slope angle at the onset of sliding (deg)")
     ax_angle.set_title(f"measured angles; dashed: eq. 7 at the pooled μ0, φ = {phi:g}°", fontsize=9)
-    ax_angle.grid(True, linewidth=0.3)
+    add_grid(ax_angle)
     ax_angle.legend(fontsize=8)
     if math.isfinite(pooled.ci95[0]):
         ax_mu.axhspan(
@@ -875,7 +867,7 @@ def plot_friction(
     ax_mu.set_xlabel("trial")
     ax_mu.set_ylabel("μ0 (eq. 7 inverted)")
     ax_mu.set_title("identified friction coefficient μ0 (Fig. 8)", fontsize=9)
-    ax_mu.grid(True, linewidth=0.3)
+    add_grid(ax_mu)
     ax_mu.legend(fontsize=7, loc="lower right")
 
     if test is not None:
@@ -978,9 +970,6 @@ def plot_friction(
             "between its front and rear tips",
             fontsize=9,
         )
-        ax.grid(True, linewidth=0.3)
+        add_grid(ax)
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=3)
-    target = Path(path)
-    with atomic_path(target) as tmp:
-        figure.savefig(tmp, format="png")
-    return target
+    return save_png(figure, path)

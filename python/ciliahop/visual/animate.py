@@ -23,7 +23,8 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _core
-from ..api import Result, atomic_path
+from .._io import atomic_path
+from ..api import Result
 from ..api import read_parquet as read_run
 from ..errors import ConfigError
 from ..terrain import is_flat

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from ..api import atomic_path
+from .._figures import add_grid, new_figure, save_png
 from ..terrain import body_outline_m, compose, describe, ground_m, is_flat
 
 if TYPE_CHECKING:
@@ -119,14 +119,11 @@ def plot_terrain(
 ) -> Path:
     """Draw the terrain over `view` (m) with the robot at rest at its start, and the path of
     the centre of mass when given ((x, z) in m), to a PNG."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
 
     from .scene import Robot
 
     mm = 1e3
-    figure = Figure(figsize=(10, 3.6), dpi=120)
-    FigureCanvasAgg(figure)
+    figure = new_figure(10, 3.6, dpi=120, layout=None)
     ax = figure.add_subplot(1, 1, 1)
     x, z = ground_m(params, *view)
     low, high = float(z.min()), float(z.max())
@@ -174,7 +171,7 @@ def plot_terrain(
     ax.set_ylim((low - depth) * mm, (top + 0.3 * (top - low + 1e-3)) * mm)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("z (mm)")
-    ax.grid(True, linewidth=0.3)
+    add_grid(ax)
     _exaggeration_note(ax, figure)
     summary = describe(params)
     ax.set_title(
@@ -183,10 +180,7 @@ def plot_terrain(
         fontsize=10,
     )
     figure.tight_layout()
-    target = Path(path)
-    with atomic_path(target) as tmp:
-        figure.savefig(tmp, format="png")
-    return target
+    return save_png(figure, path)
 
 
 def _exaggeration_note(ax: Any, figure: Any) -> None:

@@ -19,11 +19,12 @@ from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from .. import _core
-from ..api import Result, atomic_path
+from .._figures import add_grid, new_figure, save_png
+from .._io import atomic_path
+from ..api import Result
 from ..config import format_value
 from ..errors import ConfigError
 from ..plotting import draw_energy_audit
@@ -42,11 +43,10 @@ _CHUNK_BYTES = 3 * 2**16
 
 
 def _figure(rows: int, height_in: float) -> tuple[Figure, Any]:
-    figure = Figure(figsize=(8.0, height_in), dpi=110, layout="constrained")
-    FigureCanvasAgg(figure)
+    figure = new_figure(8.0, height_in, dpi=110)
     axes = figure.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
     for ax in axes:
-        ax.grid(True, linewidth=0.3)
+        add_grid(ax)
     return figure, axes
 
 
@@ -54,10 +54,7 @@ def _finish(figure: Figure, axes: Any, t: np.ndarray, path: str | os.PathLike[st
     axes[-1].set_xlabel(r"$t$ (s)")
     if len(t) > 1:
         axes[-1].set_xlim(float(t[0]), float(t[-1]))
-    target = Path(path)
-    with atomic_path(target) as tmp:
-        figure.savefig(tmp, format="png")
-    return target
+    return save_png(figure, path)
 
 
 def plot_forces(result: Result, path: str | os.PathLike[str]) -> Path | None:
