@@ -61,8 +61,8 @@ def _check_consistency(params: Params, origin: Mapping[str, _Layer]) -> None:
         layer = origin.get(key)
         return -1 if layer is None else layer.rank
 
-    if params.contact.law == "anchored" and params.contact.tip_friction == "isotropic":
-        return  # eq. 7 is not used
+    if not params.contact.uses_eq7:
+        return
     angles, mus = cilia.values("angle_deg"), cilia.values("friction_mu0")
     per_angle = isinstance(cilia.angle_deg, tuple)
     per_mu = isinstance(cilia.friction_mu0, tuple)

@@ -337,6 +337,13 @@ class ContactSection(_Section):
     """A cilium in contact transmits no force while eq. 6 gives F_iz < 0 (it cannot pull on the
     surface). false applies eq. 6 as printed (printed law only; an anchored tip only pushes)."""
 
+    @property
+    def uses_eq7(self) -> bool:
+        """Eq. 7 (and so its μ0·|tanφ| < 1) is in use: the printed law, or anchored tips with
+        `tip_friction = "eq7"`; the isotropic anchored law has no such limit. The one place the
+        rule is written in Python (the core's validation has its own, for direct callers)."""
+        return self.law == "printed" or self.tip_friction == "eq7"
+
 
 class SolverSection(_Section):
     """The integrator (docs/numerics.md)."""

@@ -250,7 +250,7 @@ def coupled_overrides(
 
     Returns the overrides and notes describing each cut."""
     notes: list[str] = []
-    if base.contact.law == "anchored" and base.contact.tip_friction == "isotropic":
+    if not base.contact.uses_eq7:
         return [
             {
                 key: canonical_value(key, _mapped(key, axes[key], row[j]))
