@@ -1,19 +1,22 @@
 """The step rate of the Gymnasium environment `ciliahop/CiliaHop-v0`.
 
 A random policy (duties uniform in [−1, 1], seeded) steps one `CiliaHopEnv` STEPS times, then a
-`gymnasium.vector.SyncVectorEnv` of N of them; it prints environment steps per second of wall
-time (a vector step counts N) and the simulated time per wall second.
+`gymnasium.vector.SyncVectorEnv` of N of them (one core call per robot), then a
+`CiliaHopVectorEnv` of each size in BATCH (one call of the core's batch per step); it prints
+environment steps per second of wall time (a vector step counts its robots) and the simulated
+time per wall second.
 
-    python benchmarks/bench_env.py                   # 500 steps of 0.01 s; 4 robots
-    python benchmarks/bench_env.py --steps 100 --num-envs 2 --step-s 0.02
+    python benchmarks/bench_env.py                   # 500 steps of 0.01 s; Sync of 4; 4, 16, 64
+    python benchmarks/bench_env.py --steps 100 --num-envs 2 --batch 2 8 --step-s 0.02
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from typing import Any
 
-from ciliahop.envs import CiliaHopEnv, make_vector_env
+from ciliahop.envs import CiliaHopEnv, make_sync_vector_env, make_vector_env
 
 
 def single(steps: int, step_s: float) -> float:
@@ -26,8 +29,7 @@ def single(steps: int, step_s: float) -> float:
     return steps / (time.perf_counter() - started)
 
 
-def vector(steps: int, step_s: float, num_envs: int) -> float:
-    envs = make_vector_env(num_envs, step_s=step_s, episode_s=1e9)
+def vector(envs: Any, steps: int, num_envs: int) -> float:
     envs.action_space.seed(0)
     envs.reset(seed=0)
     started = time.perf_counter()
@@ -42,15 +44,21 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=500)
     parser.add_argument("--step-s", type=float, default=0.01)
-    parser.add_argument("--num-envs", type=int, default=4)
+    parser.add_argument("--num-envs", type=int, default=4, help="robots of the SyncVectorEnv")
+    parser.add_argument("--batch", type=int, nargs="*", default=[4, 16, 64])
     a = parser.parse_args()
-    one = single(a.steps, a.step_s)
-    print(f"single env: {one:.0f} steps/s ({one * a.step_s:.2f} simulated s per wall s)")
-    many = vector(a.steps, a.step_s, a.num_envs)
-    print(
-        f"SyncVectorEnv of {a.num_envs}: {many:.0f} env steps/s "
-        f"({many * a.step_s:.2f} simulated s per wall s)"
-    )
+
+    def show(form: str, rate: float) -> None:
+        print(f"| {form} | {rate:.0f} | {rate * a.step_s:.2f} |", flush=True)
+
+    print("| form | env steps/s | simulated s per wall s |\n|---|---|---|")
+    show(f"one `CiliaHopEnv` ({a.step_s:g} s steps)", single(a.steps, a.step_s))
+    sync = make_sync_vector_env(a.num_envs, step_s=a.step_s, episode_s=1e9)
+    show(f"`SyncVectorEnv` of {a.num_envs}", vector(sync, a.steps, a.num_envs))
+    for n in a.batch:
+        batch = make_vector_env(n, step_s=a.step_s, episode_s=1e9)
+        # as many robot steps as the others make, at least 20 batch steps
+        show(f"`CiliaHopVectorEnv` of {n}", vector(batch, max(a.steps // n, 20), n))
 
 
 if __name__ == "__main__":

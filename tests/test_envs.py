@@ -8,7 +8,7 @@ import ciliahop
 import gymnasium
 import numpy as np
 import pytest
-from ciliahop.envs import ENV_ID, CiliaHopEnv, make_vector_env
+from ciliahop.envs import ENV_ID, CiliaHopEnv, CiliaHopVectorEnv, make_vector_env
 from ciliahop.errors import ConfigError
 from gymnasium.utils.env_checker import check_env
 
@@ -148,11 +148,100 @@ def test_the_step_rate_benchmark_runs():
 
     script = Path(__file__).resolve().parent.parent / "benchmarks" / "bench_env.py"
     done = subprocess.run(
-        [sys.executable, str(script), "--steps", "20", "--num-envs", "2"],
+        [sys.executable, str(script), "--steps", "20", "--num-envs", "2", "--batch", "2"],
         capture_output=True,
         text=True,
         timeout=300,
     )
     assert done.returncode == 0, done.stderr
-    rates = [float(m) for m in re.findall(r"(\d+) (?:env )?steps/s", done.stdout)]
-    assert len(rates) == 2 and all(r > 10 for r in rates), done.stdout
+    rates = [float(m) for m in re.findall(r"^\| [^|]+ \| (\d+) \|", done.stdout, re.M)]
+    assert len(rates) == 3 and all(r > 10 for r in rates), done.stdout
+
+
+def test_the_batch_vector_env_equals_single_envs():
+    # 0.05 s episodes of 5 steps: the 12 steps end two episodes and reset them the step after
+    options = {"episode_s": 0.05, "energy_weight": 1e3}
+    robots = 3
+    vector = CiliaHopVectorEnv(robots, **options)
+    singles = [CiliaHopEnv(**options) for _ in range(robots)]
+    obs, _ = vector.reset(seed=5)
+    for i, env in enumerate(singles):
+        assert np.array_equal(obs[i], env.reset(seed=5 + i)[0])
+    actions = np.random.default_rng(1).uniform(-1.0, 1.0, size=(12, robots, 1))
+    ended = [False] * robots
+    resets = 0
+    for action in actions.astype(np.float32):
+        obs, rewards, terminated, truncated, infos = vector.step(action)
+        for i, env in enumerate(singles):
+            if ended[i]:  # the next-step autoreset of gymnasium's vector environments
+                single_obs, info = env.reset()
+                single_reward, single_terminated, single_truncated = 0.0, False, False
+                resets += 1
+            else:
+                single_obs, single_reward, single_terminated, single_truncated, info = env.step(
+                    action[i]
+                )
+                assert infos["x_m"][i] == pytest.approx(info["x_m"], rel=0, abs=1e-12)
+            assert np.array_equal(obs[i], single_obs)
+            assert rewards[i] == pytest.approx(single_reward, rel=0, abs=1e-12)
+            assert (terminated[i], truncated[i]) == (single_terminated, single_truncated)
+            ended[i] = single_terminated or single_truncated
+    assert resets == 2 * robots
+
+
+def test_the_batch_vector_env_makes_one_core_call_per_step(monkeypatch):
+    from ciliahop import _core
+
+    calls = {"simulate": 0, "simulate_batch": 0}
+
+    def counted(name):
+        original = getattr(_core, name)
+
+        def call(*args, **kwargs):
+            calls[name] += 1
+            return original(*args, **kwargs)
+
+        return call
+
+    envs = make_vector_env(4, step_s=0.02)
+    envs.reset(seed=0)
+    for name in calls:
+        monkeypatch.setattr(_core, name, counted(name))
+    for _ in range(5):
+        envs.step(np.full((4, 1), 0.5, np.float32))
+    assert calls == {"simulate": 0, "simulate_batch": 5}
+
+
+def test_the_batch_goes_on_from_states_under_held_duties():
+    start = ciliahop.simulate(0.05, overrides={"motor.duty": 0.5})
+    batch = ciliahop.simulate_batch(
+        [{}, {}, {}],
+        0.05,
+        initial_states=[start.final_state, None, start.final_state.to_dict()],
+        held_duties=[-0.6, None, None],
+    )
+    reversed_ = ciliahop.simulate(
+        0.05, initial_state=start.final_state, controller=lambda _t, _o: -0.6
+    )
+    fresh = ciliahop.simulate(0.05)
+    resumed = ciliahop.simulate(0.05, initial_state=start.final_state)
+    for result, single in zip(batch, (reversed_, fresh, resumed), strict=True):
+        for name in single.columns:
+            assert np.array_equal(result[name], single[name]), name
+        assert result.final_state.raw == single.final_state.raw
+    assert batch[0]["motor_speed_rad_s"][-1] < 0.0 < batch[2]["motor_speed_rad_s"][-1]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"held_duties": [0.5]}, r"`held_duties` has 1 entries for 2 runs"),
+        ({"held_duties": [0.5, 1.5]}, r"`held_duties\[1\]` = 1.5: must be a number in \[−1, 1\]"),
+        ({"held_duties": [0.5, float("nan")]}, r"`held_duties\[1\]` = nan"),
+        ({"initial_states": [None, 3]}, r"^initial_states\[1\]: `initial_state` must be a saved"),
+        ({"initial_states": {"t_s": 0}}, r"`initial_states` = .*: must be a list of states"),
+    ],
+)
+def test_the_batch_refuses_bad_states_and_duties(kwargs, message):
+    with pytest.raises(ConfigError, match=message):
+        ciliahop.simulate_batch([{}, {}], 0.01, **kwargs)

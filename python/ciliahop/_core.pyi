@@ -164,11 +164,15 @@ def simulate_batch(
     keep_samples: bool = True,
     record_accelerations: bool = False,
     max_wall_s: float | None = None,
+    initial_states: list[dict[str, Any] | None] | None = None,
+    held_duties: list[float | None] | None = None,
 ) -> list[RawResult]:
     """Many runs in parallel on the rayon pool (RAYON_NUM_THREADS respected), GIL released;
     each result equals that of `simulate` with the same parameters, bit for bit. Signals are
     checked every 50 ms (Ctrl-C stops every run and raises KeyboardInterrupt); a run longer
-    than `max_wall_s` of wall time fails with kind "WallTimeBudget"."""
+    than `max_wall_s` of wall time fails with kind "WallTimeBudget". Run i goes on from
+    `initial_states[i]` (None: the start), and a duty `held_duties[i]` replaces its controller
+    by one that holds it (as `simulate` with ``controller=lambda t, o: duty``)."""
 
 def cancel() -> None:
     """Stop every batch run in progress, from any thread (they end as "Interrupted")."""

@@ -333,9 +333,45 @@ def simulate(
             too many steps), is interrupted (Ctrl-C) or exceeds `max_wall_s`; its `.result`
             holds every sample recorded up to then.
     """
+    _check_run_arguments(duration_s, rate_hz)
+    _check_flags(record_forces=record_forces, record_accelerations=record_accelerations)
+    return simulate_resolved(
+        load_params(preset, config, overrides),
+        duration_s,
+        rate_hz=rate_hz,
+        record_forces=record_forces,
+        record_accelerations=record_accelerations,
+        progress=progress,
+        max_wall_s=max_wall_s,
+        initial_state=initial_state,
+        controller=controller,
+    )
+
+
+def simulate_resolved(
+    params: Params,
+    duration_s: float,
+    *,
+    rate_hz: float = 1000.0,
+    record_forces: bool = False,
+    record_accelerations: bool = False,
+    progress: Callable[[float], object] | None = None,
+    max_wall_s: float | None = None,
+    initial_state: StateArg = None,
+    controller: Callable[[float, Mapping[str, float]], float] | None = None,
+    core_params: Mapping[str, Any] | None = None,
+) -> Result:
+    """`simulate` of a resolved `Params` as it is, without resolving it again: it was
+    validated when `load_params` made it and is immutable since. The form for many short runs
+    of one robot (an environment's steps), with `core_params` its `to_core_dict()` kept by the
+    caller. The other arguments are `simulate`'s."""
+    if not isinstance(params, Params):
+        raise ConfigError(
+            f"`params` must be a Params (from `load_params`), not {type(params).__name__}",
+            key="params",
+        )
     duration_s, rate_hz = _check_run_arguments(duration_s, rate_hz)
     _check_flags(record_forces=record_forces, record_accelerations=record_accelerations)
-    params = load_params(preset, config, overrides)
     state = resolve_state(initial_state) or gait_start(params)
     _check_run_memory(params, duration_s, rate_hz, record_forces, record_accelerations)
     raw = _run(
@@ -348,6 +384,7 @@ def simulate(
         max_wall_s,
         initial_state=state,
         controller=controller,
+        core_params=core_params,
     )
     result = Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
     if result.status != "ok":
@@ -523,9 +560,11 @@ def _run(
     on_chunk: Callable[[Mapping[str, Any]], object] | None = None,
     initial_state: HybridState | None = None,
     controller: Callable[[float, Mapping[str, float]], float] | None = None,
+    core_params: Mapping[str, Any] | None = None,
 ) -> RawResult:
     """One call of the core: the raw result, with a wall-time budget and the callbacks' own
-    exceptions re-raised (the core stops the run when a callback raises)."""
+    exceptions re-raised (the core stops the run when a callback raises). `core_params`:
+    `params.to_core_dict()` when the caller has it."""
     if progress is not None and not callable(progress):
         raise ConfigError("`progress` must be callable (it is called with t_s)", key="progress")
     if controller is not None and not callable(controller):
@@ -560,7 +599,7 @@ def _run(
 
     with _core_errors():
         raw = _core.simulate(
-            params.to_core_dict(),
+            dict(params.to_core_dict() if core_params is None else core_params),
             duration_s,
             rate_hz,
             bool(record_forces),
@@ -594,6 +633,8 @@ def simulate_batch(
     record_accelerations: bool = False,
     keep_samples: bool = True,
     max_wall_s: float | None = None,
+    initial_states: Sequence[StateArg] | None = None,
+    held_duties: Sequence[float | None] | None = None,
 ) -> list[Result]:
     """Simulate many variants of one robot in parallel (on the core's thread pool; set
     RAYON_NUM_THREADS to bound it).
@@ -614,6 +655,11 @@ def simulate_batch(
     rows and no events) but the summary and statistics are those of a full run, sampled at
     `rate_hz`: the form for large sweeps.
 
+    `initial_states`, one per run (None for the start), are the states the runs go on from,
+    as `initial_state` in `simulate`. `held_duties`, one per run, each a duty in [−1, 1] or
+    None: a duty replaces that run's controller by one that holds it, as `simulate` with
+    ``controller=lambda t_s, observation: duty`` (bit for bit), but without calling Python.
+
     Raises:
         ConfigError: for an invalid entry (the message starts with its index, "overrides[3]:")
             or argument, before any run.
@@ -625,16 +671,7 @@ def simulate_batch(
         keep_samples=keep_samples,
     )
     budget = _wall_budget(max_wall_s)
-    if isinstance(overrides_list, (Mapping, str, bytes)) or not isinstance(
-        overrides_list, Iterable
-    ):
-        raise ConfigError(
-            f"`overrides_list` = {overrides_list!r:.40}: must be a list of override dicts "
-            f"(or Params), one per run, not {type(overrides_list).__name__}",
-            key="overrides_list",
-            value=overrides_list,
-        )
-    entries = list(overrides_list)
+    entries = _per_run_list("overrides_list", overrides_list, "override dicts (or Params)")
     base = load_params(preset, config) if any(not isinstance(e, Params) for e in entries) else None
     params_list: list[Params] = []
     for i, entry in enumerate(entries):
@@ -651,6 +688,8 @@ def simulate_batch(
                 )
         except ConfigError as err:
             raise err.prefixed(f"overrides[{i}]: ") from None
+    states = _per_run_states(initial_states, len(params_list))
+    duties = _per_run_duties(held_duties, len(params_list))
     if not params_list:
         return []
     if keep_samples:
@@ -666,15 +705,51 @@ def simulate_batch(
             key="rate_hz",
             hint="lower `rate_hz` or pass keep_samples=False",
         )
+    return simulate_batch_resolved(
+        params_list,
+        duration_s,
+        rate_hz=rate_hz,
+        record_forces=record_forces,
+        record_accelerations=record_accelerations,
+        keep_samples=keep_samples,
+        max_wall_s=budget,
+        initial_states=[s or gait_start(p) for s, p in zip(states, params_list, strict=True)],
+        held_duties=duties,
+    )
+
+
+def simulate_batch_resolved(
+    params_list: Sequence[Params],
+    duration_s: float,
+    *,
+    rate_hz: float,
+    record_forces: bool = False,
+    record_accelerations: bool = False,
+    keep_samples: bool = True,
+    max_wall_s: float | None = None,
+    initial_states: Sequence[HybridState | None],
+    held_duties: Sequence[float | None],
+    core_params: Sequence[Mapping[str, Any]] | None = None,
+    raise_on_failure: bool = False,
+) -> list[Result]:
+    """The core's batch of resolved, checked runs, as `simulate_batch` makes them: `Params`
+    used as they are, states resolved (the start of ``body.start = "gait"`` found), duties
+    finite in [−1, 1] or None, `core_params` their `to_core_dict()` when the caller keeps
+    them. The form for the many short batches of an environment's steps. With
+    `raise_on_failure`, the first run that failed raises, as `simulate` would."""
+    if core_params is None:
+        core_params = [p.to_core_dict() for p in params_list]
     with _core_errors():
         raws = _core.simulate_batch(
-            [p.to_core_dict() for p in params_list],
+            [dict(d) for d in core_params],
             duration_s,
             rate_hz,
             bool(record_forces),
             keep_samples=bool(keep_samples),
             record_accelerations=bool(record_accelerations),
-            max_wall_s=budget,
+            max_wall_s=max_wall_s,
+            initial_states=[None if s is None else dict(s.raw) for s in initial_states],
+            held_duties=list(held_duties),
         )
     results = [
         Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
@@ -685,7 +760,64 @@ def simulate_batch(
             raise ConfigError(
                 f"overrides[{i}]: the core refused the parameters: {result.error['message']}"
             )
+        if raise_on_failure and not result.ok:
+            raise _failure(result)
     return results
+
+
+def _per_run_list(name: str, values: Any, what: str) -> list[Any]:
+    """A batch's per-run argument as a list (a dict or a string is not one)."""
+    if isinstance(values, (Mapping, str, bytes)) or not isinstance(values, Iterable):
+        raise ConfigError(
+            f"`{name}` = {values!r:.40}: must be a list of {what}, one per run, not "
+            f"{type(values).__name__}",
+            key=name,
+            value=values,
+        )
+    return list(values)
+
+
+def _per_run_states(initial_states: Any, runs: int) -> list[HybridState | None]:
+    if initial_states is None:
+        return [None] * runs
+    given = _per_run_list("initial_states", initial_states, "states (or None)")
+    if len(given) != runs:
+        raise ConfigError(
+            f"`initial_states` has {len(given)} entries for {runs} runs: give one per run",
+            key="initial_states",
+        )
+    states: list[HybridState | None] = []
+    for i, state in enumerate(given):
+        try:
+            states.append(resolve_state(state))
+        except ConfigError as err:
+            raise err.prefixed(f"initial_states[{i}]: ") from None
+    return states
+
+
+def _per_run_duties(held_duties: Any, runs: int) -> list[float | None]:
+    if held_duties is None:
+        return [None] * runs
+    duties = _per_run_list("held_duties", held_duties, "duties in [−1, 1] (or None)")
+    if len(duties) != runs:
+        raise ConfigError(
+            f"`held_duties` has {len(duties)} entries for {runs} runs: give one per run",
+            key="held_duties",
+        )
+    for i, duty in enumerate(duties):
+        if duty is None:
+            continue
+        if (
+            isinstance(duty, bool)
+            or not isinstance(duty, (int, float))
+            or not (math.isfinite(duty) and -1.0 <= duty <= 1.0)
+        ):
+            raise ConfigError(
+                f"`held_duties[{i}]` = {duty!r}: must be a number in [−1, 1] or None",
+                key="held_duties",
+                value=duty,
+            )
+    return [None if d is None else float(d) for d in duties]
 
 
 def _check_run_arguments(duration_s: Any, rate_hz: Any) -> tuple[float, float]:

@@ -20,13 +20,19 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .api import ConfigArg, Result, simulate
+from .api import ConfigArg, Result, simulate_batch_resolved, simulate_resolved
 from .config import DEFAULT_PRESET, Params, load_params
 from .errors import ConfigError
 from .sensors import Sensor, SensorSuite, default_sensors
 from .state import HybridState
 
-__all__ = ["ENV_ID", "CiliaHopEnv", "make_vector_env"]
+__all__ = [
+    "ENV_ID",
+    "CiliaHopEnv",
+    "CiliaHopVectorEnv",
+    "make_sync_vector_env",
+    "make_vector_env",
+]
 
 ENV_ID = "ciliahop/CiliaHop-v0"
 
@@ -96,6 +102,8 @@ class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
         if params.control.kind != "feedforward":
             raise ConfigError("the environment sets the duty: `control.kind` must be feedforward")
         self.params: Params = load_params(None, params, {"control.rate_hz": control_rate_hz})
+        # resolved and validated once: every step runs these parameters as they are
+        self.core_params = self.params.to_core_dict()
         self.step_s = float(step_s)
         self.sample_rate_hz = float(sample_rate_hz)
         self.suite = SensorSuite(
@@ -127,18 +135,23 @@ class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
         return self.suite.labels
 
     def _run(self, duration_s: float, duty: float) -> Result:
-        result = simulate(
+        result = simulate_resolved(
+            self.params,
             duration_s,
-            preset=None,
-            config=self.params,
             controller=lambda _t, _observation: duty,
             rate_hz=self.sample_rate_hz,
             record_accelerations=self.suite.needs_accelerations,
             initial_state=self._state,
+            core_params=self.core_params,
         )
+        self._record(result)
+        return result
+
+    def _record(self, result: Result) -> None:
+        """Take a run of this episode's: its final state is the next step's start, and the
+        sensors read it."""
         self._state = result.final_state
         self.suite.update(result)
-        return result
 
     def _observation(self) -> np.ndarray:
         return self.suite.latest().astype(np.float32)
@@ -150,7 +163,10 @@ class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
         self.suite.reset(int(self.np_random.integers(2**63)))
         self._state = None
         self._steps = 0
-        start = self._run(_START_S, 0.0)
+        return self._started(self._run(_START_S, 0.0))
+
+    def _started(self, start: Result) -> tuple[np.ndarray, dict[str, Any]]:
+        """The episode's first observation and info from its first, `_START_S` run."""
         self._x = float(start["x_m"][-1])
         self._target = (
             self._x + self.target_distance_m if self.target_x_m is None else self.target_x_m
@@ -158,10 +174,16 @@ class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
         return self._observation(), {"t_s": 0.0, "x_m": self._x, "target_x_m": self._target}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        return self._stepped(self._run(self.step_s, self.duty(action)))
+
+    def duty(self, action: np.ndarray) -> float:
+        """The duty an action sets, clipped to [−1, 1]."""
         if self._state is None:
             raise RuntimeError("call reset() before step()")
-        duty = float(np.clip(np.asarray(action, dtype=float).reshape(-1)[0], -1.0, 1.0))
-        result = self._run(self.step_s, duty)
+        return float(np.clip(np.asarray(action, dtype=float).reshape(-1)[0], -1.0, 1.0))
+
+    def _stepped(self, result: Result) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """`step`'s return from the step's run (already recorded)."""
         self._steps += 1
         if len(result):
             x, theta = float(result["x_m"][-1]), float(result["theta_rad"][-1])
@@ -202,9 +224,110 @@ class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
         return self._observation(), float(reward), terminated, truncated, info
 
 
-def make_vector_env(num_envs: int, **kwargs: Any) -> gym.vector.SyncVectorEnv:
-    """`num_envs` copies of `CiliaHopEnv(**kwargs)` stepped together (a
-    `gymnasium.vector.SyncVectorEnv`)."""
+class CiliaHopVectorEnv(gym.vector.VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
+    """`num_envs` robots, each a `CiliaHopEnv(**kwargs)`, stepped by one call of the core's
+    batch (`ciliahop.simulate_batch`'s, on its thread pool) rather than one call each.
+
+    Its observations, rewards, terminations, truncations and infos are those of a
+    `gymnasium.vector.SyncVectorEnv` of the same environments, bit for bit: the robots' runs
+    are the same, only made together. An episode that ends is reset at the next step (the
+    "next step" autoreset of gymnasium's vector environments), whose reward is 0.
+    """
+
+    metadata: dict[str, Any] = {  # noqa: RUF012 (gymnasium's attribute)
+        "render_modes": [],
+        "autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP,
+    }
+
+    def __init__(self, num_envs: int, **kwargs: Any) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ConfigError(f"`num_envs` = {num_envs!r}: must be an integer ≥ 1")
+        self.envs = [CiliaHopEnv(**kwargs) for _ in range(num_envs)]
+        first = self.envs[0]
+        self.num_envs = num_envs
+        self.single_action_space = first.action_space
+        self.single_observation_space = first.observation_space
+        self.action_space = gym.vector.utils.batch_space(first.action_space, num_envs)
+        self.observation_space = gym.vector.utils.batch_space(first.observation_space, num_envs)
+        self._autoreset = np.zeros(num_envs, dtype=np.bool_)
+
+    @property
+    def observation_labels(self) -> tuple[str, ...]:
+        """``sensor.channel`` of each component of an environment's observation."""
+        return self.envs[0].observation_labels
+
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset every robot; an int seed seeds robot i with seed + i, as SyncVectorEnv does."""
+        if options is not None and "reset_mask" in options:
+            raise ConfigError("`options['reset_mask']`: not supported; reset every robot")
+        seeds: list[int | None]
+        if seed is None:
+            seeds = [None] * self.num_envs
+        elif isinstance(seed, int):
+            seeds = [seed + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+        if len(seeds) != self.num_envs:
+            raise ConfigError(f"`seed`: {len(seeds)} seeds for {self.num_envs} environments")
+        self._autoreset[:] = False
+        observations: list[np.ndarray] = []
+        infos: dict[str, Any] = {}
+        for i, (env, one_seed) in enumerate(zip(self.envs, seeds, strict=True)):
+            observation, info = env.reset(seed=one_seed, options=options)
+            observations.append(observation)
+            infos = self._add_info(infos, info, i)
+        return np.stack(observations), infos
+
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        actions = np.asarray(actions).reshape(self.num_envs, -1)
+        stepping = [i for i in range(self.num_envs) if not self._autoreset[i]]
+        first = self.envs[0]
+        results = simulate_batch_resolved(
+            [self.envs[i].params for i in stepping],
+            first.step_s,
+            rate_hz=first.sample_rate_hz,
+            record_accelerations=first.suite.needs_accelerations,
+            initial_states=[self.envs[i]._state for i in stepping],
+            held_duties=[self.envs[i].duty(actions[i]) for i in stepping],
+            core_params=[self.envs[i].core_params for i in stepping],
+            raise_on_failure=True,
+        )
+        stepped = dict(zip(stepping, results, strict=True))
+        observations = []
+        rewards = np.zeros(self.num_envs)
+        terminations = np.zeros(self.num_envs, dtype=np.bool_)
+        truncations = np.zeros(self.num_envs, dtype=np.bool_)
+        infos: dict[str, Any] = {}
+        for i, env in enumerate(self.envs):
+            if i in stepped:
+                env._record(stepped[i])
+                observation, rewards[i], terminations[i], truncations[i], info = env._stepped(
+                    stepped[i]
+                )
+            else:
+                observation, info = env.reset()
+            observations.append(observation)
+            infos = self._add_info(infos, info, i)
+        self._autoreset = terminations | truncations
+        return np.stack(observations), rewards, terminations, truncations, infos
+
+
+def make_vector_env(num_envs: int, **kwargs: Any) -> CiliaHopVectorEnv:
+    """`num_envs` copies of `CiliaHopEnv(**kwargs)` stepped together through the core's batch
+    (a `CiliaHopVectorEnv`)."""
+    return CiliaHopVectorEnv(num_envs, **kwargs)
+
+
+def make_sync_vector_env(num_envs: int, **kwargs: Any) -> gym.vector.SyncVectorEnv:
+    """`num_envs` copies of `CiliaHopEnv(**kwargs)` stepped one after the other (a
+    `gymnasium.vector.SyncVectorEnv`): the reference `CiliaHopVectorEnv` equals."""
     factories: list[Callable[[], gym.Env[Any, Any]]] = [
         lambda: CiliaHopEnv(**kwargs) for _ in range(num_envs)
     ]

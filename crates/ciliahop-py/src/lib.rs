@@ -803,12 +803,45 @@ fn cancel() {
     CANCEL_GENERATION.fetch_add(1, Ordering::SeqCst);
 }
 
+/// A batch run's observer: stops on Ctrl-C (the flag), `cancel` or its wall-time budget, and
+/// holds its duty (`ControlKind::External`) when it has one.
+struct BatchObserver<'a> {
+    stop: &'a AtomicBool,
+    generation: u64,
+    started: Instant,
+    budget: Option<Duration>,
+    over_budget: bool,
+    held_duty: Option<f64>,
+}
+
+impl Observer for BatchObserver<'_> {
+    fn progress(&mut self, _t_s: f64) -> bool {
+        if self.stop.load(Ordering::Relaxed) || CANCEL_GENERATION.load(Ordering::Relaxed) != self.generation {
+            return false;
+        }
+        self.over_budget = self.budget.is_some_and(|b| self.started.elapsed() > b);
+        !self.over_budget
+    }
+
+    fn control(&mut self, _t_s: f64, _observation: &Observation) -> Option<f64> {
+        self.held_duty
+    }
+}
+
+/// One run of a batch: its parameters, the state it goes on from (None: the start) and the duty
+/// its external controller holds (None: the parameters' own controller).
+struct BatchRun {
+    params: Params,
+    state: Option<HybridState>,
+    held_duty: Option<f64>,
+}
+
 /// The runs of a batch on the rayon pool, from a helper thread, while this thread checks for
 /// signals every 50 ms of wall time (Ctrl-C stops every run and raises KeyboardInterrupt). A run
 /// longer than `max_wall_s` stops as interrupted; the flag beside it says so.
 fn batch_interruptible(
     py: Python<'_>,
-    all: &[Params],
+    all: &[BatchRun],
     options: &RunOptions,
     max_wall_s: Option<f64>,
 ) -> PyResult<Vec<(Run, bool)>> {
@@ -824,17 +857,20 @@ fn batch_interruptible(
             let runs: Vec<(Run, bool)> = all
                 .par_iter()
                 .with_max_len(1)
-                .map(|p| {
-                    let started = Instant::now();
-                    let mut over_budget = false;
-                    let run = ciliahop_core::simulate(p, options, &mut |_| {
-                        if stop.load(Ordering::Relaxed) || CANCEL_GENERATION.load(Ordering::Relaxed) != generation {
-                            return false;
-                        }
-                        over_budget = budget.is_some_and(|b| started.elapsed() > b);
-                        !over_budget
-                    });
-                    (run, over_budget)
+                .map(|run| {
+                    let mut observer = BatchObserver {
+                        stop,
+                        generation,
+                        started: Instant::now(),
+                        budget,
+                        over_budget: false,
+                        held_duty: run.held_duty,
+                    };
+                    let out = match &run.state {
+                        Some(s) => ciliahop_core::simulate_from(&run.params, options, s, &mut observer),
+                        None => ciliahop_core::simulate(&run.params, options, &mut observer),
+                    };
+                    (out, observer.over_budget)
                 })
                 .collect();
             let _ = tx.send(());
@@ -859,8 +895,11 @@ fn batch_interruptible(
 
 /// Many runs in parallel on the rayon pool, GIL released; Ctrl-C raises KeyboardInterrupt.
 /// `max_wall_s` bounds each run's wall time: a run over it fails with kind "WallTimeBudget".
+/// `initial_states[i]` (a state dict, or None for the start) is the state run i goes on from;
+/// `held_duties[i]` (a duty in [−1, 1], or None) replaces run i's controller by an external one
+/// that holds it, as `simulate` with `controller = lambda t, o: duty`.
 #[pyfunction]
-#[pyo3(signature = (params_list, duration_s, rate_hz, record_forces = false, *, keep_samples = true, record_accelerations = false, max_wall_s = None))]
+#[pyo3(signature = (params_list, duration_s, rate_hz, record_forces = false, *, keep_samples = true, record_accelerations = false, max_wall_s = None, initial_states = None, held_duties = None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate_batch<'py>(
     py: Python<'py>,
@@ -871,15 +910,36 @@ fn simulate_batch<'py>(
     keep_samples: bool,
     record_accelerations: bool,
     max_wall_s: Option<f64>,
+    initial_states: Option<Vec<Option<Bound<'py, PyDict>>>>,
+    held_duties: Option<Vec<Option<f64>>>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    let all: Vec<Params> = params_list
+    let n = params_list.len();
+    for (name, len) in
+        [("initial_states", initial_states.as_ref().map(Vec::len)), ("held_duties", held_duties.as_ref().map(Vec::len))]
+    {
+        if let Some(len) = len.filter(|&len| len != n) {
+            return Err(PyValueError::new_err(format!("{name} has {len} entries for {n} runs")));
+        }
+    }
+    let all: Vec<BatchRun> = params_list
         .iter()
         .enumerate()
         .map(|(i, p)| {
             let d = p
                 .downcast_into::<PyDict>()
                 .map_err(|_| PyTypeError::new_err(format!("params_list[{i}] must be a dict")))?;
-            to_params(&d).map_err(|e| PyValueError::new_err(format!("params_list[{i}]: {e}")))
+            let mut params = to_params(&d).map_err(|e| PyValueError::new_err(format!("params_list[{i}]: {e}")))?;
+            let state = match initial_states.as_ref().and_then(|s| s[i].as_ref()) {
+                Some(s) => {
+                    Some(state_from_dict(s).map_err(|e| PyValueError::new_err(format!("initial_states[{i}]: {e}")))?)
+                }
+                None => None,
+            };
+            let held_duty = held_duties.as_ref().and_then(|d| d[i]);
+            if held_duty.is_some() {
+                params.control.kind = ControlKind::External;
+            }
+            Ok(BatchRun { params, state, held_duty })
         })
         .collect::<PyResult<_>>()?;
     let options = run_options(duration_s, rate_hz, keep_samples, record_forces, record_accelerations)?;
