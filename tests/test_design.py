@@ -692,3 +692,36 @@ def test_cli_sensitivity_on_the_robot(tmp_path):
         "Sobol indices need every point valid",
         "[50, 77.0347]",
     )
+
+
+def test_the_controller_gains_are_optimizable_like_any_key():
+    # the speed PI's gains as variables (docs/control.md, "Tuning the controller's gains")
+    spec = parse_spec(
+        """
+        duration_s = 2.0
+        rate_hz = 100.0
+        [fixed]
+        "control.kind" = "speed"
+        [parameters]
+        "control.kp_s_m" = { low = 50.0, high = 800.0, scale = "log" }
+        "control.ki_1_m" = { low = 10.0, high = 160.0, scale = "log" }
+        [optimize]
+        objectives = [{ metric = "energy_drawn_j", goal = "min" }]
+        evaluations = 8
+        population = 4
+        seed = 0
+        """,
+        file="gains.toml",
+    )
+    result = optimize_spec(spec, load_params())
+    history = result.history
+    assert len(history) == 8 and (history["status"] == "ok").all()
+    assert history["control.kp_s_m"].between(50.0, 800.0).all()
+    assert history["control.kp_s_m"].nunique() == 8
+    # the gains change the run: eight different energies, and the best is the run of its gains
+    assert history["energy_drawn_j"].nunique() == 8
+    best = result.design(result.best[0])
+    assert best.control.kind == "speed"
+    rerun = ciliahop.simulate(2.0, preset=None, config=best, rate_hz=100.0)
+    assert rerun.summary["energy_drawn_j"] == history.loc[result.best[0], "energy_drawn_j"]
+    assert rerun.summary["energy_drawn_j"] == history["energy_drawn_j"].min()
