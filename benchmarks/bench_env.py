@@ -4,7 +4,8 @@ A random policy (duties uniform in [−1, 1], seeded) steps one `CiliaHopEnv` ST
 `gymnasium.vector.SyncVectorEnv` of N of them (one core call per robot), then a
 `CiliaHopVectorEnv` of each size in BATCH (one call of the core's batch per step); it prints
 environment steps per second of wall time (a vector step counts its robots) and the simulated
-time per wall second.
+time per wall second, and the steps per second of the process's CPU time (all its threads), which
+other work on a shared machine disturbs less than the wall time.
 
     python benchmarks/bench_env.py                   # 500 steps of 0.01 s; Sync of 4; 4, 16, 64
     python benchmarks/bench_env.py --steps 100 --num-envs 2 --batch 2 8 --step-s 0.02
@@ -19,25 +20,26 @@ from typing import Any
 from ciliahop.envs import CiliaHopEnv, make_sync_vector_env, make_vector_env
 
 
-def single(steps: int, step_s: float) -> float:
+def single(steps: int, step_s: float) -> tuple[float, float]:
     env = CiliaHopEnv(step_s=step_s, episode_s=1e9)
     env.action_space.seed(0)
     env.reset(seed=0)
-    started = time.perf_counter()
+    wall, cpu = time.perf_counter(), time.process_time()
     for _ in range(steps):
         env.step(env.action_space.sample())
-    return steps / (time.perf_counter() - started)
+    return steps / (time.perf_counter() - wall), steps / (time.process_time() - cpu)
 
 
-def vector(envs: Any, steps: int, num_envs: int) -> float:
+def vector(envs: Any, steps: int, num_envs: int) -> tuple[float, float]:
     envs.action_space.seed(0)
     envs.reset(seed=0)
-    started = time.perf_counter()
+    wall, cpu = time.perf_counter(), time.process_time()
     for _ in range(steps):
         envs.step(envs.action_space.sample())
-    rate = steps * num_envs / (time.perf_counter() - started)
+    robot_steps = steps * num_envs
+    rates = robot_steps / (time.perf_counter() - wall), robot_steps / (time.process_time() - cpu)
     envs.close()
-    return rate
+    return rates
 
 
 def main() -> None:
@@ -48,10 +50,12 @@ def main() -> None:
     parser.add_argument("--batch", type=int, nargs="*", default=[4, 16, 64])
     a = parser.parse_args()
 
-    def show(form: str, rate: float) -> None:
-        print(f"| {form} | {rate:.0f} | {rate * a.step_s:.2f} |", flush=True)
+    def show(form: str, rates: tuple[float, float]) -> None:
+        wall, cpu = rates
+        print(f"| {form} | {wall:.0f} | {wall * a.step_s:.2f} | {cpu:.0f} |", flush=True)
 
-    print("| form | env steps/s | simulated s per wall s |\n|---|---|---|")
+    print("| form | env steps/s | simulated s per wall s | env steps per CPU s |")
+    print("|---|---|---|---|")
     show(f"one `CiliaHopEnv` ({a.step_s:g} s steps)", single(a.steps, a.step_s))
     sync = make_sync_vector_env(a.num_envs, step_s=a.step_s, episode_s=1e9)
     show(f"`SyncVectorEnv` of {a.num_envs}", vector(sync, a.steps, a.num_envs))

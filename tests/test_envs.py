@@ -8,6 +8,7 @@ import ciliahop
 import gymnasium
 import numpy as np
 import pytest
+from ciliahop.api import simulate_resolved
 from ciliahop.envs import ENV_ID, CiliaHopEnv, CiliaHopVectorEnv, make_vector_env
 from ciliahop.errors import ConfigError
 from gymnasium.utils.env_checker import check_env
@@ -230,6 +231,12 @@ def test_the_batch_goes_on_from_states_under_held_duties():
             assert np.array_equal(result[name], single[name]), name
         assert result.final_state.raw == single.final_state.raw
     assert batch[0]["motor_speed_rad_s"][-1] < 0.0 < batch[2]["motor_speed_rad_s"][-1]
+    # one run holding the duty in the core is the Python controller's run too
+    held = simulate_resolved(start.params, 0.05, initial_state=start.final_state, held_duty=-0.6)
+    for name in reversed_.columns:
+        assert np.array_equal(held[name], reversed_[name]), name
+    with pytest.raises(ConfigError, match=r"`held_duty` = -2: must be a number in \[−1, 1\]"):
+        simulate_resolved(start.params, 0.05, held_duty=-2)
 
 
 @pytest.mark.parametrize(

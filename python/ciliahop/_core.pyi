@@ -145,6 +145,7 @@ def simulate(
     initial_state: dict[str, Any] | None = None,
     stop_at_rotor_angle_rad: float | None = None,
     controller: Callable[[float, dict[str, float]], float] | None = None,
+    held_duty: float | None = None,
 ) -> RawResult:
     """One run with the GIL released. `progress(t_s)` is called about ten times a second of
     wall time; Ctrl-C stops the run with error kind "Interrupted" and keeps the samples. With
@@ -153,7 +154,9 @@ def simulate(
     With `initial_state` (a `final_state` of an earlier run) the run goes on from it; with
     `stop_at_rotor_angle_rad` it ends where ψ = θ + Ω reaches that angle (stop reason
     "section"). With `controller`, ``controller(t_s, observation) -> duty`` is called at every
-    update of `control.rate_hz`; the first exception it raises stops the run and is raised."""
+    update of `control.rate_hz`; the first exception it raises stops the run and is raised.
+    With `held_duty`, an external controller holds that duty at every update instead, as a
+    `controller` returning it would, without calling Python."""
 
 def simulate_batch(
     params_list: list[dict[str, Any]],

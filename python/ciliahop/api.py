@@ -360,11 +360,14 @@ def simulate_resolved(
     initial_state: StateArg = None,
     controller: Callable[[float, Mapping[str, float]], float] | None = None,
     core_params: Mapping[str, Any] | None = None,
+    held_duty: float | None = None,
 ) -> Result:
     """`simulate` of a resolved `Params` as it is, without resolving it again: it was
     validated when `load_params` made it and is immutable since. The form for many short runs
     of one robot (an environment's steps), with `core_params` its `to_core_dict()` kept by the
-    caller. The other arguments are `simulate`'s."""
+    caller. `held_duty` (in [−1, 1]) replaces the controller by one that holds it, as
+    ``controller=lambda t_s, observation: held_duty`` would, bit for bit, without calling
+    Python at each update. The other arguments are `simulate`'s."""
     if not isinstance(params, Params):
         raise ConfigError(
             f"`params` must be a Params (from `load_params`), not {type(params).__name__}",
@@ -372,6 +375,7 @@ def simulate_resolved(
         )
     duration_s, rate_hz = _check_run_arguments(duration_s, rate_hz)
     _check_flags(record_forces=record_forces, record_accelerations=record_accelerations)
+    held_duty = _checked_duty("held_duty", held_duty)
     state = resolve_state(initial_state) or gait_start(params)
     _check_run_memory(params, duration_s, rate_hz, record_forces, record_accelerations)
     raw = _run(
@@ -385,6 +389,7 @@ def simulate_resolved(
         initial_state=state,
         controller=controller,
         core_params=core_params,
+        held_duty=held_duty,
     )
     result = Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
     if result.status != "ok":
@@ -561,6 +566,7 @@ def _run(
     initial_state: HybridState | None = None,
     controller: Callable[[float, Mapping[str, float]], float] | None = None,
     core_params: Mapping[str, Any] | None = None,
+    held_duty: float | None = None,
 ) -> RawResult:
     """One call of the core: the raw result, with a wall-time budget and the callbacks' own
     exceptions re-raised (the core stops the run when a callback raises). `core_params`:
@@ -609,6 +615,7 @@ def _run(
             on_chunk=None if on_chunk is None else chunk,
             initial_state=None if initial_state is None else dict(initial_state.raw),
             controller=controller,
+            held_duty=held_duty,
         )
     error = raw.get("error")
     if raised and isinstance(raised[0], _BudgetReached) and error:
@@ -804,20 +811,22 @@ def _per_run_duties(held_duties: Any, runs: int) -> list[float | None]:
             f"`held_duties` has {len(duties)} entries for {runs} runs: give one per run",
             key="held_duties",
         )
-    for i, duty in enumerate(duties):
-        if duty is None:
-            continue
-        if (
-            isinstance(duty, bool)
-            or not isinstance(duty, (int, float))
-            or not (math.isfinite(duty) and -1.0 <= duty <= 1.0)
-        ):
-            raise ConfigError(
-                f"`held_duties[{i}]` = {duty!r}: must be a number in [−1, 1] or None",
-                key="held_duties",
-                value=duty,
-            )
-    return [None if d is None else float(d) for d in duties]
+    return [_checked_duty(f"held_duties[{i}]", duty) for i, duty in enumerate(duties)]
+
+
+def _checked_duty(name: str, duty: Any) -> float | None:
+    """A held duty: a number in [−1, 1], or None."""
+    if duty is None:
+        return None
+    if (
+        isinstance(duty, bool)
+        or not isinstance(duty, (int, float))
+        or not (math.isfinite(duty) and -1.0 <= duty <= 1.0)
+    ):
+        raise ConfigError(
+            f"`{name}` = {duty!r}: must be a number in [−1, 1] or None", key=name, value=duty
+        )
+    return float(duty)
 
 
 def _check_run_arguments(duration_s: Any, rate_hz: Any) -> tuple[float, float]:

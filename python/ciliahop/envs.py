@@ -4,8 +4,9 @@ Importing `ciliahop.envs` registers it, so that ``gymnasium.make("ciliahop/Cilia
 builds a `CiliaHopEnv`. The action is the motor's duty in [−1, 1]; the observation the latest
 reading of every sensor (`ciliahop.sensors`). Each `step` simulates `step_s` more from the
 previous step's final state (the run resumed bit for bit) under a controller that holds the
-action's duty, so an episode is one run of the core cut into steps. The duty is a
-controller's (`control.rate_hz` = `control_rate_hz`, 10 kHz by default), since a reversed
+action's duty, so an episode is one run of the core cut into steps. The duty is an external
+controller's, held inside the core (`control.rate_hz` = `control_rate_hz`, 10 kHz by
+default), since a reversed
 motor (a negative duty) is a controller's output and not a ``motor.duty``: each action takes
 effect at the first update of its step, at most 1 / `control_rate_hz` after the step starts.
 """
@@ -138,7 +139,7 @@ class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
         result = simulate_resolved(
             self.params,
             duration_s,
-            controller=lambda _t, _observation: duty,
+            held_duty=duty,
             rate_hz=self.sample_rate_hz,
             record_accelerations=self.suite.needs_accelerations,
             initial_state=self._state,

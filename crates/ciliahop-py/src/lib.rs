@@ -703,6 +703,8 @@ struct PyObserver {
     /// goes off and the run stops at the next progress check).
     controller: Option<Py<PyAny>>,
     controller_error: Option<PyErr>,
+    /// A duty an external controller holds through the run, without calling Python.
+    held_duty: Option<f64>,
 }
 
 impl Observer for PyObserver {
@@ -727,6 +729,9 @@ impl Observer for PyObserver {
     }
 
     fn control(&mut self, t_s: f64, observation: &Observation) -> Option<f64> {
+        if self.held_duty.is_some() {
+            return self.held_duty;
+        }
         let cb = self.controller.as_ref()?;
         if self.controller_error.is_some() {
             return Some(0.0);
@@ -757,7 +762,7 @@ impl Observer for PyObserver {
 /// with `chunk_samples` > 0, `on_chunk(columns)` with every chunk of that many samples (the
 /// last, shorter one is the result's columns).
 #[pyfunction]
-#[pyo3(signature = (params, duration_s, rate_hz, record_forces = false, progress = None, *, keep_samples = true, record_accelerations = false, chunk_samples = 0, on_chunk = None, initial_state = None, stop_at_rotor_angle_rad = None, controller = None))]
+#[pyo3(signature = (params, duration_s, rate_hz, record_forces = false, progress = None, *, keep_samples = true, record_accelerations = false, chunk_samples = 0, on_chunk = None, initial_state = None, stop_at_rotor_angle_rad = None, controller = None, held_duty = None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -773,9 +778,10 @@ fn simulate<'py>(
     initial_state: Option<Bound<'py, PyDict>>,
     stop_at_rotor_angle_rad: Option<f64>,
     controller: Option<Py<PyAny>>,
+    held_duty: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mut p = to_params(params)?;
-    if controller.is_some() {
+    if controller.is_some() || held_duty.is_some() {
         p.control.kind = ControlKind::External;
     }
     let mut options = run_options(duration_s, rate_hz, keep_samples, record_forces, record_accelerations)?;
@@ -783,7 +789,7 @@ fn simulate<'py>(
     options.stop_at_rotor_angle_rad = stop_at_rotor_angle_rad.filter(|a| a.is_finite());
     let state = initial_state.as_ref().map(state_from_dict).transpose()?;
     let mut observer =
-        PyObserver { last_report: Instant::now(), progress, on_chunk, controller, controller_error: None };
+        PyObserver { last_report: Instant::now(), progress, on_chunk, controller, controller_error: None, held_duty };
     let run = py.detach(|| match &state {
         Some(s) => ciliahop_core::simulate_from(&p, &options, s, &mut observer),
         None => ciliahop_core::simulate(&p, &options, &mut observer),
