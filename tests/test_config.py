@@ -116,6 +116,24 @@ BEYOND_TABLE_1 = {
     "control.goto_decel_m_s2": 1.1e-4,
     "control.goto_stop_short_m": 0.0,
     "control.goto_band_m": 5.0e-4,
+    **{
+        f"sensors.{kind}.{key}": 0.0
+        for kind in ("mocap", "imu", "motor")
+        for key in ("rate_hz", "delay_s")
+    },
+    **{f"sensors.{kind}.seed": 0 for kind in ("mocap", "imu", "motor")},
+    **{
+        f"sensors.mocap.{what}_{axis}": 0.0
+        for what in ("sigma", "bias")
+        for axis in ("x_m", "z_m", "theta_rad")
+    },
+    "sensors.imu.sigma_accel_m_s2": 0.0,
+    "sensors.imu.sigma_gyro_rad_s": 0.0,
+    "sensors.imu.bias_accel_x_m_s2": 0.0,
+    "sensors.imu.bias_accel_z_m_s2": 0.0,
+    "sensors.imu.bias_gyro_rad_s": 0.0,
+    "sensors.motor.sigma_rad_s": 0.0,
+    "sensors.motor.bias_rad_s": 0.0,
 }
 
 ROOT_X_TABLE_1 = [0.035, 0.025, 0.015, 0.005, -0.005, -0.015, -0.025, -0.035]
@@ -604,6 +622,7 @@ def test_toml_has_every_key_with_its_unit():
         "run",
         "control",
         "solver",
+        "sensors",
     }
     assert set(sections["terrain"]) >= {"rock_field", "roughness"}  # [terrain.rock_field], ...
     for key in KEYS:

@@ -15,6 +15,7 @@ pytest.importorskip("ciliahop._core", reason="the compiled core is not built")
 
 import ciliahop
 from ciliahop.cli import main
+from ciliahop.errors import ConfigError
 from ciliahop.experiments import (
     EXAMPLE_DATA,
     EXAMPLE_DATA_PAPER,
@@ -272,6 +273,37 @@ def test_a_simulation_compared_with_itself_agrees_after_alignment():
         assert abs(comparison.final_error_x_m) < 1e-12
         assert abs(comparison.mean_velocity_error_m_s) < 1e-12
         assert comparison.rmse_z_m < 1e-12 and comparison.rmse_theta_rad < 1e-12
+
+
+def test_compare_reads_the_simulated_motion_capture():
+    params = ciliahop.load_params()
+    run = ciliahop.simulate(5.0, rate_hz=100.0)
+    measured = trajectory(run["t_s"], run["x_m"], run["z_m"], run["theta_rad"])
+    # a perfect motion capture at the measured rate reads the truth: the same comparison
+    exact = params.with_overrides({"sensors.mocap.rate_hz": 100.0})
+    perfect = compare_with_params(measured, exact, sensor="mocap")
+    assert perfect.rmse_x_m < 1e-12 and perfect.rmse_theta_rad < 1e-12
+    # 0.1 mm of noise on X: the RMS difference is the noise's, to 4 standard errors
+    noisy = exact.with_overrides({"sensors.mocap.sigma_x_m": 1e-4, "sensors.mocap.seed": 2})
+    seen = compare_with_params(measured, noisy, sensor="mocap")
+    assert seen.rmse_x_m == pytest.approx(1e-4, abs=4 * 1e-4 / np.sqrt(2 * 501))
+    assert seen.rmse_z_m < 1e-12
+    with pytest.raises(ConfigError, match=r"`sensors.mocap.rate_hz` = 0; set it"):
+        compare_with_params(measured, params, sensor="mocap")
+
+
+def test_the_compare_command_takes_the_sensor(tmp_path):
+    data = EXAMPLE_DATA / "trajectory.csv"
+    truth = json.loads(invoke("compare", data, "--json").stdout)
+    sensed = json.loads(
+        invoke(
+            "compare", data, "--set", "sensors.mocap.rate_hz=100", "--sensor", "mocap", "--json"
+        ).stdout
+    )
+    assert sensed["simulated"] == "mocap readings" and truth["simulated"] == "true motion"
+    # a noiseless capture at the file's 100 Hz: the truth, held up to a reading's rounding
+    assert sensed["rmse_x_m"] == pytest.approx(truth["rmse_x_m"], rel=0.05)
+    refused(invoke("compare", data, "--sensor", "mocap"), "sensors.mocap.rate_hz")
 
 
 # --- parameter tuning ---------------------------------------------------------------------------

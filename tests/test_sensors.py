@@ -118,3 +118,97 @@ def test_bad_sensors_are_refused():
         Sensor("motor", delay_s=-1.0)
     with pytest.raises(ConfigError, match="record_accelerations"):
         read_sensors(ciliahop.simulate(0.01), {"i": Sensor("imu")})
+
+
+# the config's [sensors]: columns beside the truth
+
+SENSORS_ON = {
+    "sensors.mocap.rate_hz": 100.0,
+    "sensors.mocap.sigma_x_m": 2e-4,
+    "sensors.mocap.bias_z_m": -1e-4,
+    "sensors.mocap.delay_s": 0.01,
+    "sensors.mocap.seed": 3,
+    "sensors.imu.rate_hz": 250.0,
+    "sensors.imu.sigma_gyro_rad_s": 1e-3,
+    "sensors.motor.rate_hz": 1000.0,
+    "sensors.motor.sigma_rad_s": 1.0,
+    "sensors.motor.seed": 5,
+}
+
+
+def test_the_sensors_section_records_held_readings_as_columns():
+    r = ciliahop.simulate(0.5, overrides=SENSORS_ON, rate_hz=1000.0)
+    labels = [c for c in r.columns if "." in c]
+    assert labels == [
+        "mocap.x_m",
+        "mocap.z_m",
+        "mocap.theta_rad",
+        "imu.accel_x_m_s2",
+        "imu.accel_z_m_s2",
+        "imu.gyro_rad_s",
+        "motor.motor_speed_rad_s",
+    ]
+    assert "ax_m_s2" in r.columns  # the IMU made the run record its accelerations
+    same = {
+        "mocap": Sensor("mocap", 100.0, (2e-4, 0.0, 0.0), (0.0, -1e-4, 0.0), 0.01, 3),
+        "imu": Sensor("imu", 250.0, (0.0, 0.0, 1e-3)),
+        "motor": Sensor("motor", 1000.0, 1.0, seed=5),
+    }
+    readings = read_sensors(r, same)
+    every = {"mocap": 10, "imu": 4, "motor": 1}  # samples per reading
+    held = np.arange(501)  # sample i holds reading i // every, the latest taken at or before it
+    for kind, sensor in same.items():
+        assert readings[kind]["t_s"].size == {"mocap": 51, "imu": 126, "motor": 501}[kind]
+        for channel in sensor.channels:
+            column = r[f"{kind}.{channel}"]
+            assert np.array_equal(column, readings[kind][channel][held // every[kind]])
+    assert np.all(np.diff(r["mocap.x_m"][:10]) == 0.0) and r["mocap.x_m"][10] != r["mocap.x_m"][9]
+
+
+def test_the_sensor_columns_have_the_configured_noise():
+    overrides = {
+        "sensors.mocap.rate_hz": 1000.0,
+        "sensors.mocap.sigma_x_m": 2e-4,
+        "sensors.mocap.bias_x_m": 1e-4,
+        "sensors.mocap.seed": 11,
+    }
+    r = ciliahop.simulate(2.0, overrides=overrides, rate_hz=1000.0)
+    error = r["mocap.x_m"] - r["x_m"]
+    n = error.size
+    assert n == 2001
+    assert abs(error.mean() - 1e-4) < 4 * 2e-4 / np.sqrt(n)
+    assert abs(error.std(ddof=1) - 2e-4) < 4 * 2e-4 / np.sqrt(2 * n)
+    assert np.array_equal(r["mocap.z_m"], r["z_m"])  # no noise, no bias, no delay: the truth
+    # the same seed, the same columns; off by default
+    again = ciliahop.simulate(2.0, overrides=overrides, rate_hz=1000.0)
+    assert np.array_equal(again["mocap.x_m"], r["mocap.x_m"])
+    assert not any("." in c for c in ciliahop.simulate(0.1).columns)
+
+
+def test_streamed_and_batched_runs_record_the_same_sensor_columns(tmp_path):
+    whole = ciliahop.simulate(0.3, overrides=SENSORS_ON, rate_hz=1000.0)
+    path = tmp_path / "run.parquet"
+    ciliahop.simulate_to_parquet(path, 0.3, overrides=SENSORS_ON, rate_hz=1000.0, chunk_samples=77)
+    streamed = ciliahop.read_parquet(path)
+    (batched,) = ciliahop.simulate_batch([SENSORS_ON], 0.3, rate_hz=1000.0)
+    for name in whole.columns:
+        assert np.array_equal(streamed[name], whole[name], equal_nan=True), name
+        assert np.array_equal(batched[name], whole[name], equal_nan=True), name
+
+
+def test_the_environment_takes_the_configured_sensors():
+    from ciliahop.envs import CiliaHopEnv
+
+    env = CiliaHopEnv(overrides={"sensors.motor.rate_hz": 1000.0, "sensors.motor.sigma_rad_s": 2.0})
+    assert env.observation_labels == ("motor.motor_speed_rad_s",)
+    assert env.suite.sensors["motor"].sigmas == (2.0,)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (1,)
+    assert env.params.sensors.motor.rate_hz == 0.0  # its steps record no sensor columns
+
+
+def test_bad_sensor_keys_are_refused():
+    with pytest.raises(ConfigError, match=r"`sensors.mocap.sigma_x_m` = -1"):
+        ciliahop.simulate(0.1, overrides={"sensors.mocap.sigma_x_m": -1.0})
+    with pytest.raises(ConfigError, match=r"unknown key `sensors.mocap.sigma_m`"):
+        ciliahop.simulate(0.1, overrides={"sensors.mocap.sigma_m": 1.0})

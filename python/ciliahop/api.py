@@ -25,6 +25,7 @@ from . import _core
 from .config import DEFAULT_PRESET, Params, load_params
 from .errors import ConfigError, SimulationError
 from .limits import check_memory, run_bytes, run_columns
+from .sensors import SensorRecorder, configured_sensors, sensor_columns
 from .state import METADATA_KEY as STATE_METADATA
 from .state import HybridState, load_state
 
@@ -84,7 +85,13 @@ class Result:
     """
 
     def __init__(
-        self, raw: Mapping[str, Any], params: Params, *, duration_s: float, rate_hz: float
+        self,
+        raw: Mapping[str, Any],
+        params: Params,
+        *,
+        duration_s: float,
+        rate_hz: float,
+        record_sensors: bool = True,
     ) -> None:
         self._columns: dict[str, np.ndarray] = {}
         for name, values in raw["columns"].items():
@@ -111,6 +118,11 @@ class Result:
         self.samples_written = 0
         if params.control.kind == "goto" and "x_m" in self._columns:
             self.summary.update(goto_figures(self._columns, params))
+        if record_sensors and len(self._columns.get("t_s", ())):
+            # the [sensors]' readings (a streamed run's: by its writer, chunk by chunk)
+            for name, values in sensor_columns(self._columns, params).items():
+                values.flags.writeable = False
+                self._columns[name] = values
         state = raw.get("final_state")
         self.final_state: HybridState | None = None if state is None else HybridState(state, params)
 
@@ -450,10 +462,11 @@ def simulate_to_parquet(
     target, tmp = (target, target) if in_place else _temporary_beside(target)
     writer: pq.ParquetWriter | None = None
     written = 0
+    sensors = SensorRecorder(params)
 
     def write(columns: Mapping[str, Any]) -> None:
         nonlocal writer, written
-        table = _arrow_table(columns)
+        table = _arrow_table({**columns, **sensors.columns(columns)})
         if writer is None:
             # no dictionaries: sampled floats seldom repeat, and each column's would be buffered;
             # no stored Arrow schema, so that the metadata added at the end is the schema's
@@ -474,7 +487,7 @@ def simulate_to_parquet(
             on_chunk=write,
             initial_state=state,
         )
-        last = Result(raw, params, duration_s=duration_s, rate_hz=rate_hz)
+        last = Result(raw, params, duration_s=duration_s, rate_hz=rate_hz, record_sensors=False)
         write(last.flat_columns())
         assert writer is not None
         writer.add_key_value_metadata(last.metadata())
@@ -610,7 +623,7 @@ def _run(
             rate_hz,
             bool(record_forces),
             None if progress is None and budget is None else report,
-            record_accelerations=bool(record_accelerations),
+            record_accelerations=bool(record_accelerations) or _imu_on(params),
             chunk_samples=chunk_samples,
             on_chunk=None if on_chunk is None else chunk,
             initial_state=None if initial_state is None else dict(initial_state.raw),
@@ -753,7 +766,8 @@ def simulate_batch_resolved(
             rate_hz,
             bool(record_forces),
             keep_samples=bool(keep_samples),
-            record_accelerations=bool(record_accelerations),
+            record_accelerations=bool(record_accelerations)
+            or (keep_samples and any(_imu_on(p) for p in params_list)),
             max_wall_s=max_wall_s,
             initial_states=[None if s is None else dict(s.raw) for s in initial_states],
             held_duties=list(held_duties),
@@ -770,6 +784,11 @@ def simulate_batch_resolved(
         if raise_on_failure and not result.ok:
             raise _failure(result)
     return results
+
+
+def _imu_on(params: Params) -> bool:
+    """The configured IMU reads the run's accelerations, which it then records."""
+    return "imu" in configured_sensors(params)
 
 
 def _per_run_list(name: str, values: Any, what: str) -> list[Any]:

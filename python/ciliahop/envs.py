@@ -24,7 +24,7 @@ from gymnasium import spaces
 from .api import ConfigArg, Result, simulate_batch_resolved, simulate_resolved
 from .config import DEFAULT_PRESET, Params, load_params
 from .errors import ConfigError
-from .sensors import Sensor, SensorSuite, default_sensors
+from .sensors import Sensor, SensorSuite, configured_sensors, default_sensors
 from .state import HybridState
 
 __all__ = [
@@ -55,8 +55,9 @@ class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
             at most 1 / this after its step starts.
         sample_rate_hz: the rate of the samples the sensors read (Hz); a multiple of every
             sensor's rate reads them exactly.
-        sensors: the sensors (`ciliahop.sensors.Sensor` by name), `default_sensors()` by
-            default; `reset(seed=...)` reseeds their noise.
+        sensors: the sensors (`ciliahop.sensors.Sensor` by name); by default the config's
+            `[sensors]` that are on, or `default_sensors()` if none is; `reset(seed=...)`
+            reseeds their noise.
         target_x_m: the target's X_G (m); None: `target_distance_m` ahead of the start.
         target_distance_m: see `target_x_m`.
         target_band_m: the target is reached within ± this of it (m).
@@ -102,13 +103,18 @@ class CiliaHopEnv(gym.Env[np.ndarray, np.ndarray]):
         params = load_params(preset, config, overrides)
         if params.control.kind != "feedforward":
             raise ConfigError("the environment sets the duty: `control.kind` must be feedforward")
-        self.params: Params = load_params(None, params, {"control.rate_hz": control_rate_hz})
+        configured = configured_sensors(params)
+        # the steps' runs record no sensor columns: the suite reads the sensors across steps
+        off = {f"sensors.{kind}.rate_hz": 0.0 for kind in configured}
+        self.params: Params = load_params(None, params, {"control.rate_hz": control_rate_hz, **off})
         # resolved and validated once: every step runs these parameters as they are
         self.core_params = self.params.to_core_dict()
         self.step_s = float(step_s)
         self.sample_rate_hz = float(sample_rate_hz)
+        if sensors is None:
+            sensors = configured or default_sensors()
         self.suite = SensorSuite(
-            default_sensors() if sensors is None else sensors,
+            sensors,
             gravity_m_s2=self.params.environment.gravity_m_s2,
         )
         self.target_x_m = target_x_m

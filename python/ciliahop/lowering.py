@@ -22,6 +22,7 @@ def core_dict(params: Params) -> dict[str, dict[str, Any]]:
     # the terrain section is replaced by its composition below (not walked: 1e5 rock
     # tables take seconds to copy)
     out = {name: {} if name == "terrain" else plain(section) for name, section in params}
+    out.pop("sensors", None)  # read off the run's samples in Python (ciliahop.sensors)
     out["environment"].pop("site", None)
     out["body"].pop("start", None)  # resolved in Python: a state handed to the core
     out["body"]["outline_m"] = plain(params.body.outline_m) or []  # []: the core's default

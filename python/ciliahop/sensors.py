@@ -19,6 +19,9 @@ the same readings. `bias` and `sigma` are one number or one per channel.
 `read_sensors(result)` reads a whole run; a `SensorSuite` reads a run fed to it piece by piece
 (resumed runs, as the Gymnasium environment does) and gives the same readings as one piece.
 The IMU needs a run with ``record_accelerations=True``.
+
+The config's `[sensors]` section (`configured_sensors`) makes every run record its sensors'
+readings as columns ``sensor.channel`` beside the truth (`sensor_columns`).
 """
 
 from __future__ import annotations
@@ -35,8 +38,18 @@ from .errors import ConfigError
 
 if TYPE_CHECKING:
     from .api import Result
+    from .config import Params
 
-__all__ = ["CHANNELS", "Sensor", "SensorSuite", "default_sensors", "read_sensors"]
+__all__ = [
+    "CHANNELS",
+    "Sensor",
+    "SensorRecorder",
+    "SensorSuite",
+    "configured_sensors",
+    "default_sensors",
+    "read_sensors",
+    "sensor_columns",
+]
 
 CHANNELS: dict[str, tuple[str, ...]] = {
     "mocap": ("x_m", "z_m", "theta_rad"),
@@ -109,6 +122,84 @@ def default_sensors(seed: int = 0) -> dict[str, Sensor]:
     }
 
 
+def configured_sensors(params: Params) -> dict[str, Sensor]:
+    """The sensors the config's `[sensors]` section turns on (`rate_hz` > 0), by kind."""
+    config = params.sensors
+    sensors = {
+        "mocap": Sensor(
+            "mocap",
+            config.mocap.rate_hz or 1.0,
+            (config.mocap.sigma_x_m, config.mocap.sigma_z_m, config.mocap.sigma_theta_rad),
+            (config.mocap.bias_x_m, config.mocap.bias_z_m, config.mocap.bias_theta_rad),
+            config.mocap.delay_s,
+            config.mocap.seed,
+        ),
+        "imu": Sensor(
+            "imu",
+            config.imu.rate_hz or 1.0,
+            (config.imu.sigma_accel_m_s2, config.imu.sigma_accel_m_s2, config.imu.sigma_gyro_rad_s),
+            (
+                config.imu.bias_accel_x_m_s2,
+                config.imu.bias_accel_z_m_s2,
+                config.imu.bias_gyro_rad_s,
+            ),
+            config.imu.delay_s,
+            config.imu.seed,
+        ),
+        "motor": Sensor(
+            "motor",
+            config.motor.rate_hz or 1.0,
+            config.motor.sigma_rad_s,
+            config.motor.bias_rad_s,
+            config.motor.delay_s,
+            config.motor.seed,
+        ),
+    }
+    return {kind: sensor for kind, sensor in sensors.items() if getattr(config, kind).rate_hz > 0}
+
+
+class SensorRecorder:
+    """The configured sensors' columns of a run fed in consecutive chunks of its samples (a
+    whole run is one chunk): at each sample, the latest reading taken at or before it
+    (zero-order hold), NaN before the first. The chunks' columns are those of the run read
+    whole."""
+
+    def __init__(self, params: Params) -> None:
+        self.sensors = configured_sensors(params)
+        self._suite = (
+            SensorSuite(self.sensors, gravity_m_s2=params.environment.gravity_m_s2)
+            if self.sensors
+            else None
+        )
+        self._held = {n: np.full(len(s.channels), np.nan) for n, s in self.sensors.items()}
+
+    def columns(self, chunk: Mapping[str, npt.NDArray[np.float64]]) -> dict[str, np.ndarray]:
+        """Columns ``sensor.channel`` at the chunk's samples (empty when no sensor is on)."""
+        t = np.asarray(chunk["t_s"], dtype=float)
+        if self._suite is None or t.size == 0:
+            return {}
+        out: dict[str, np.ndarray] = {}
+        for name, readings in self._suite.update(chunk).items():
+            latest = np.searchsorted(readings["t_s"], t, side="right") - 1
+            for j, channel in enumerate(self.sensors[name].channels):
+                values = readings[channel]
+                held = np.full(t.shape, self._held[name][j])
+                taken = latest >= 0
+                held[taken] = values[latest[taken]]
+                out[f"{name}.{channel}"] = held
+                if values.size:
+                    self._held[name][j] = values[-1]
+        return out
+
+
+def sensor_columns(
+    columns: Mapping[str, npt.NDArray[np.float64]], params: Params
+) -> dict[str, np.ndarray]:
+    """The configured sensors' columns over a whole run's sampled `columns`
+    (`SensorRecorder`); empty when no sensor is on."""
+    return SensorRecorder(params).columns(columns)
+
+
 def _truth(kind: str, columns: Mapping[str, npt.NDArray[np.float64]], g: float) -> np.ndarray:
     """What a perfect sensor of `kind` reads at each sample, (samples, channels)."""
     if kind == "mocap":
@@ -160,7 +251,9 @@ class SensorSuite:
         self._truth: dict[str, np.ndarray] = {}
         self._latest = {n: np.full(len(s.channels), np.nan) for n, s in self.sensors.items()}
 
-    def update(self, result: Result) -> dict[str, dict[str, np.ndarray]]:
+    def update(
+        self, result: Result | Mapping[str, npt.NDArray[np.float64]]
+    ) -> dict[str, dict[str, np.ndarray]]:
         """Read the next piece of the run (the first, or a run resumed from the previous
         piece's final state): the readings taken over it, per sensor a dict of ``t_s`` and
         its channels."""

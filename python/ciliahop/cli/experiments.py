@@ -516,6 +516,13 @@ _ALIGN = click.option(
     help="Write the aligned series: t_s, x_measured_m, x_simulated_m, vx_measured_m_s, "
     "vx_simulated_m_s (and z, θ when measured).",
 )
+@click.option(
+    "--sensor",
+    type=click.Choice(["mocap"]),
+    default=None,
+    help="Compare with what the config's simulated motion capture reads ([sensors.mocap]: its "
+    "noise, bias and delay) instead of the true motion.",
+)
 @_plot_option("Plot Fig. 9: measured and simulated X, velocity and their difference.")
 @_json_option("Print one JSON object: rmse_x_m, final_error_x_m, mean_velocity_error_m_s and more.")
 @reports_errors
@@ -527,6 +534,7 @@ def compare(
     cutoff_hz: float,
     align: str,
     output: Path | None,
+    sensor: str | None,
     plot: Path | None,
     as_json: bool,
 ) -> None:
@@ -540,6 +548,7 @@ def compare(
     Examples:
       ciliahop compare run.csv --plot fig9.png
       ciliahop compare run.csv --config tuned.toml --json
+      ciliahop compare run.csv --set sensors.mocap.rate_hz=100 --sensor mocap
     """
     from ..experiments import compare as exp
 
@@ -547,7 +556,9 @@ def compare(
     check_output_path(plot, "--plot", (".png",))
     params = load_from_options(preset, config, sets)
     trajectory = exp.read_trajectory(measured)
-    comparison = exp.compare_with_params(trajectory, params, cutoff_hz=cutoff_hz, align=align)
+    comparison = exp.compare_with_params(
+        trajectory, params, cutoff_hz=cutoff_hz, align=align, sensor=sensor
+    )
     make_parent(output)
     make_parent(plot)
     if output is not None:
@@ -562,6 +573,7 @@ def compare(
         "samples": int(trajectory.t_s.shape[0]),
         "cutoff_hz": cutoff_hz,
         "align": align,
+        "simulated": "true motion" if sensor is None else f"{sensor} readings",
     }
     if as_json:
         print_json(_lists(payload))

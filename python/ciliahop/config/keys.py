@@ -50,6 +50,7 @@ RESOLVED_KEYS: frozenset[str] = frozenset(
     k
     for k in KEYS
     if k in ("environment.site", "body.start")
+    or k.startswith("sensors.")
     or (
         k.startswith("terrain.")
         and k not in ("terrain.points_m", "terrain.rocks", "terrain.friction_patches")
@@ -57,7 +58,7 @@ RESOLVED_KEYS: frozenset[str] = frozenset(
 )
 """The keys resolved before the core sees them: the site into gravity and escape speed, the
 terrain's parts into the one polyline (`terrain.points_m`), the rocks and the patches the core
-takes (`ciliahop.terrain.compose`)."""
+takes (`ciliahop.terrain.compose`); the sensors read the run after it (`ciliahop.sensors`)."""
 
 
 def _tables_in_order() -> list[str]:

@@ -19,6 +19,7 @@ from .sections import (
     EnvironmentSection,
     MotorSection,
     RunSection,
+    SensorsSection,
     SolverSection,
     TerrainSection,
 )
@@ -42,6 +43,7 @@ class Params(BaseModel):
     run: RunSection = Field(default_factory=RunSection)
     control: ControlSection = Field(default_factory=ControlSection)
     solver: SolverSection = Field(default_factory=SolverSection)
+    sensors: SensorsSection = Field(default_factory=SensorsSection)
 
     # the keys `environment.site` set (not given): left out of `to_dict`, so that a later
     # layer naming another site sets them again

@@ -151,6 +151,9 @@ RANGES: dict[str, Range] = {
     "control.goto_decel_m_s2": Range(1e-12, 1e3),
     "control.goto_stop_short_m": Range(0.0, 100.0),
     "control.goto_band_m": Range(1e-9, 100.0),
+    # sensors: readings are held in memory, one row a reading
+    **{f"sensors.{kind}.rate_hz": Range(0.0, 1e6) for kind in ("mocap", "imu", "motor")},
+    **{f"sensors.{kind}.delay_s": Range(0.0, 1e4) for kind in ("mocap", "imu", "motor")},
     # solver
     "solver.rtol": Range(1e-14, 0.1, "double precision cannot meet a tighter relative tolerance"),
     "solver.atol": Range(0.0, 1.0),

@@ -531,6 +531,105 @@ class RunSection(_Section):
     """The progress (m) that counts as not stuck within stuck_window_s."""
 
 
+# [sensors]: the sensors whose readings a run records as columns (ciliahop.sensors reads them
+# off the run's samples; the core never sees this section)
+
+_Seed = Annotated[int, _check(_Integer(ge=0))]
+
+
+class MocapSensorSection(_Section):
+    """The body's position as a motion-capture system sees it (the paper's Fig. 4): columns
+    ``mocap.x_m``, ``mocap.z_m``, ``mocap.theta_rad``."""
+
+    rate_hz: NonNegative = _field(0.0, "Hz", "")
+    """Readings per second, at t = k / rate_hz; 0: not recorded."""
+
+    sigma_x_m: NonNegative = _field(0.0, "m", "")
+    """White-noise standard deviation of X_G (m)."""
+
+    sigma_z_m: NonNegative = _field(0.0, "m", "")
+    """White-noise standard deviation of Z_G (m)."""
+
+    sigma_theta_rad: NonNegative = _field(0.0, "rad", "")
+    """White-noise standard deviation of θ (rad)."""
+
+    bias_x_m: Finite = _field(0.0, "m", "")
+    """Constant bias of X_G (m)."""
+
+    bias_z_m: Finite = _field(0.0, "m", "")
+    """Constant bias of Z_G (m)."""
+
+    bias_theta_rad: Finite = _field(0.0, "rad", "")
+    """Constant bias of θ (rad)."""
+
+    delay_s: NonNegative = _field(0.0, "s", "")
+    """A reading at t reports the truth at t − delay_s (s)."""
+
+    seed: _Seed = _field(0, "–", "")
+    """Seed of the noise: equal seeds give equal readings."""
+
+
+class ImuSensorSection(_Section):
+    """An IMU on the body, body frame: the accelerometer's specific force R(θ)ᵀ(a − g⃗) and the
+    gyro's pitch rate: columns ``imu.accel_x_m_s2``, ``imu.accel_z_m_s2``, ``imu.gyro_rad_s``.
+    On, it makes the run record its accelerations."""
+
+    rate_hz: NonNegative = _field(0.0, "Hz", "")
+    """Readings per second, at t = k / rate_hz; 0: not recorded."""
+
+    sigma_accel_m_s2: NonNegative = _field(0.0, "m/s²", "")
+    """White-noise standard deviation of each accelerometer axis (m/s²)."""
+
+    sigma_gyro_rad_s: NonNegative = _field(0.0, "rad/s", "")
+    """White-noise standard deviation of the gyro (rad/s)."""
+
+    bias_accel_x_m_s2: Finite = _field(0.0, "m/s²", "")
+    """Constant bias of the accelerometer's body-x axis (m/s²)."""
+
+    bias_accel_z_m_s2: Finite = _field(0.0, "m/s²", "")
+    """Constant bias of the accelerometer's body-z axis (m/s²)."""
+
+    bias_gyro_rad_s: Finite = _field(0.0, "rad/s", "")
+    """Constant bias of the gyro (rad/s)."""
+
+    delay_s: NonNegative = _field(0.0, "s", "")
+    """A reading at t reports the truth at t − delay_s (s)."""
+
+    seed: _Seed = _field(0, "–", "")
+    """Seed of the noise: equal seeds give equal readings."""
+
+
+class MotorSensorSection(_Section):
+    """The rotor's speed as its encoder reports it: column ``motor.motor_speed_rad_s``."""
+
+    rate_hz: NonNegative = _field(0.0, "Hz", "")
+    """Readings per second, at t = k / rate_hz; 0: not recorded."""
+
+    sigma_rad_s: NonNegative = _field(0.0, "rad/s", "")
+    """White-noise standard deviation (rad/s)."""
+
+    bias_rad_s: Finite = _field(0.0, "rad/s", "")
+    """Constant bias (rad/s)."""
+
+    delay_s: NonNegative = _field(0.0, "s", "")
+    """A reading at t reports the truth at t − delay_s (s)."""
+
+    seed: _Seed = _field(0, "–", "")
+    """Seed of the noise: equal seeds give equal readings."""
+
+
+class SensorsSection(_Section):
+    """Sensors whose readings a run records as columns ``sensor.channel`` beside the truth,
+    each at every sample the latest reading taken at or before it (zero-order hold; NaN before
+    the first): white noise, bias and delay, reproducible from the seed and independent of the
+    integrator's steps (docs/control.md, "Sensors"). All off by default. `ciliahop compare
+    --sensor mocap` compares a measurement with the simulated motion capture."""
+
+    mocap: MocapSensorSection = Field(default_factory=MocapSensorSection)
+    imu: ImuSensorSection = Field(default_factory=ImuSensorSection)
+    motor: MotorSensorSection = Field(default_factory=MotorSensorSection)
+
+
 SECTIONS: dict[str, type[_Section]] = {
     "body": BodySection,
     "environment": EnvironmentSection,
@@ -541,6 +640,7 @@ SECTIONS: dict[str, type[_Section]] = {
     "run": RunSection,
     "control": ControlSection,
     "solver": SolverSection,
+    "sensors": SensorsSection,
 }
 
 

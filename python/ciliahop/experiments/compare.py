@@ -270,11 +270,36 @@ def _simulation_rate(measured: Trajectory) -> float:
     )
 
 
+SENSORS = ("mocap",)
+"""The sensors whose readings `compare` can take for the simulated motion (`--sensor`)."""
+
+
+def _check_sensor(sensor: str | None, params_list: Sequence[Params]) -> None:
+    if sensor is None:
+        return
+    if sensor not in SENSORS:
+        raise ConfigError(
+            f"sensor {sensor!r}: must be one of " + ", ".join(f'"{s}"' for s in SENSORS),
+            key="sensor",
+            value=sensor,
+        )
+    if any(getattr(p.sensors, sensor).rate_hz <= 0 for p in params_list):
+        raise ConfigError(
+            f"the simulated {sensor} is off: `sensors.{sensor}.rate_hz` = 0; set it (e.g. "
+            f"--set sensors.{sensor}.rate_hz=100, the measurement's rate)",
+            key=f"sensors.{sensor}.rate_hz",
+            value=0.0,
+        )
+
+
 def simulate_at(
-    measured: Trajectory, params_list: Sequence[Params]
+    measured: Trajectory, params_list: Sequence[Params], *, sensor: str | None = None
 ) -> list[dict[str, npt.NDArray[np.float64]] | None]:
     """Run each parameter set for the measured duration (in parallel) and sample X, Z and θ
-    at the measured instants (time since the first sample). A failed run gives None."""
+    at the measured instants (time since the first sample). A failed run gives None. With
+    `sensor` ("mocap"), X, Z and θ are the readings of the config's `[sensors.mocap]` (its
+    noise, bias and delay; held between readings) rather than the truth."""
+    _check_sensor(sensor, params_list)
     rate = _simulation_rate(measured)
     t_rel = measured.t_rel_s
     duration = float(t_rel[-1]) + 1.0 / rate
@@ -287,7 +312,9 @@ def simulate_at(
         t = np.asarray(result["t_s"])
         out.append(
             {
-                name: np.interp(t_rel, t, np.asarray(result[name]))
+                name: np.interp(
+                    t_rel, t, np.asarray(result[name if sensor is None else f"{sensor}.{name}"])
+                )
                 for name in ("x_m", "z_m", "theta_rad")
             }
         )
@@ -390,9 +417,11 @@ def compare_with_params(
     cutoff_hz: float = 2.0,
     align: str = "fit",
     simulated: Mapping[str, npt.NDArray[np.float64]] | None = None,
+    sensor: str | None = None,
 ) -> Comparison:
     """Compare `measured` with a run of `params` (or with `simulated`, the arrays of
-    `simulate_at`, when already computed).
+    `simulate_at`, when already computed); with `sensor` ("mocap"), with what the run's
+    configured motion capture reads (`simulate_at`).
 
     Raises:
         ConfigError: for a bad cutoff or alignment.
@@ -402,7 +431,7 @@ def compare_with_params(
     t = measured.t_rel_s
     v_measured = butterworth_velocity(t, measured.x_m, cutoff_hz)
     if simulated is None:
-        (simulated,) = simulate_at(measured, [params])
+        (simulated,) = simulate_at(measured, [params], sensor=sensor)
         if simulated is None:
             result = _failed_run(measured, params)
             raise SimulationError(
