@@ -105,3 +105,21 @@ def test_a_python_controller_at_1_khz_costs_at_most_half_again_the_built_in_one(
 
     built_in, python = wall(overrides=duty), wall(controller=held)
     assert python <= 1.5 * built_in, (python, built_in)
+
+
+def test_a_python_controller_streams_to_parquet_as_it_runs_in_memory(tmp_path):
+    calls: list[float] = []
+
+    def reverse(t_s, observation):
+        calls.append(t_s)
+        return 0.8 if t_s < 0.05 else -0.8
+
+    whole = ciliahop.simulate(0.1, controller=reverse)
+    updates = len(calls)
+    path = tmp_path / "reverse.parquet"
+    ciliahop.simulate_to_parquet(path, 0.1, controller=reverse, chunk_samples=16)
+    assert updates == 100 and len(calls) == 2 * updates  # 1 kHz over 0.1 s, each run
+    streamed = ciliahop.read_parquet(path)
+    for name in whole.columns:
+        assert np.array_equal(streamed[name], whole[name]), name
+    assert streamed["motor_speed_rad_s"][-1] < 0.0 < streamed["motor_speed_rad_s"][50]

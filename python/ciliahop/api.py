@@ -424,6 +424,7 @@ def simulate_to_parquet(
     partial: str | os.PathLike[str] | None = None,
     chunk_samples: int = 8_192,
     initial_state: StateArg = None,
+    controller: Callable[[float, Mapping[str, float]], float] | None = None,
 ) -> Result:
     """Simulate one robot as `simulate` does, writing the samples to the Parquet file `path`
     while they are computed (a row group of `chunk_samples` at a time) and keeping none in
@@ -435,7 +436,8 @@ def simulate_to_parquet(
     computed to `partial` instead (by default ``NAME.partial.parquet`` beside `path`; status
     "failed" in its metadata) and raises `SimulationError`, so that a failed run never
     replaces an earlier result. A symlink is written through (its target replaced, the link
-    kept); a device or a FIFO is written in place, as the samples come.
+    kept); a device or a FIFO is written in place, as the samples come. A `controller` is
+    called as in `simulate`.
 
     Returns:
         The `Result` with the summary, statistics, start and status, and no columns: read
@@ -486,6 +488,7 @@ def simulate_to_parquet(
             chunk_samples=chunk_samples,
             on_chunk=write,
             initial_state=state,
+            controller=controller,
         )
         last = Result(raw, params, duration_s=duration_s, rate_hz=rate_hz, record_sensors=False)
         write(last.flat_columns())
