@@ -107,3 +107,21 @@ def test_a_python_controller_at_1_khz_is_called_once_a_period_and_adds_no_integr
         assert python.stats[name] == built_in.stats[name], name
     assert python.stats["rhs_evaluations"] > 50 * len(calls)
     np.testing.assert_array_equal(python["x_m"], built_in["x_m"])
+
+
+def test_a_python_controller_streams_to_parquet_as_it_runs_in_memory(tmp_path):
+    calls: list[float] = []
+
+    def reverse(t_s, observation):
+        calls.append(t_s)
+        return 0.8 if t_s < 0.05 else -0.8
+
+    whole = ciliahop.simulate(0.1, controller=reverse)
+    updates = len(calls)
+    path = tmp_path / "reverse.parquet"
+    ciliahop.simulate_to_parquet(path, 0.1, controller=reverse, chunk_samples=16)
+    assert updates == 100 and len(calls) == 2 * updates  # 1 kHz over 0.1 s, each run
+    streamed = ciliahop.read_parquet(path)
+    for name in whole.columns:
+        assert np.array_equal(streamed[name], whole[name]), name
+    assert streamed["motor_speed_rad_s"][-1] < 0.0 < streamed["motor_speed_rad_s"][50]

@@ -145,6 +145,7 @@ def simulate(
     initial_state: dict[str, Any] | None = None,
     stop_at_rotor_angle_rad: float | None = None,
     controller: Callable[[float, dict[str, float]], float] | None = None,
+    held_duty: float | None = None,
 ) -> RawResult:
     """One run with the GIL released. `progress(t_s)` is called about ten times a second of
     wall time; Ctrl-C stops the run with error kind "Interrupted" and keeps the samples. With
@@ -153,7 +154,9 @@ def simulate(
     With `initial_state` (a `final_state` of an earlier run) the run goes on from it; with
     `stop_at_rotor_angle_rad` it ends where ψ = θ + Ω reaches that angle (stop reason
     "section"). With `controller`, ``controller(t_s, observation) -> duty`` is called at every
-    update of `control.rate_hz`; the first exception it raises stops the run and is raised."""
+    update of `control.rate_hz`; the first exception it raises stops the run and is raised.
+    With `held_duty`, an external controller holds that duty at every update instead, as a
+    `controller` returning it would, without calling Python."""
 
 def simulate_batch(
     params_list: list[dict[str, Any]],
@@ -164,11 +167,15 @@ def simulate_batch(
     keep_samples: bool = True,
     record_accelerations: bool = False,
     max_wall_s: float | None = None,
+    initial_states: list[dict[str, Any] | None] | None = None,
+    held_duties: list[float | None] | None = None,
 ) -> list[RawResult]:
     """Many runs in parallel on the rayon pool (RAYON_NUM_THREADS respected), GIL released;
     each result equals that of `simulate` with the same parameters, bit for bit. Signals are
     checked every 50 ms (Ctrl-C stops every run and raises KeyboardInterrupt); a run longer
-    than `max_wall_s` of wall time fails with kind "WallTimeBudget"."""
+    than `max_wall_s` of wall time fails with kind "WallTimeBudget". Run i goes on from
+    `initial_states[i]` (None: the start), and a duty `held_duties[i]` replaces its controller
+    by one that holds it (as `simulate` with ``controller=lambda t, o: duty``)."""
 
 def cancel() -> None:
     """Stop every batch run in progress, from any thread (they end as "Interrupted")."""
