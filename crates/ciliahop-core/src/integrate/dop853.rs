@@ -210,20 +210,36 @@ const D: [[f64; EXTENDED]; 4] = [
     ],
 ];
 
-/// The coupling matrix, expanded once from its nonzero entries.
-pub fn coupling() -> [[f64; EXTENDED]; EXTENDED] {
+/// The coupling matrix, expanded from its nonzero entries at compile time.
+pub const A: [[f64; EXTENDED]; EXTENDED] = {
     let mut a = [[0.0; EXTENDED]; EXTENDED];
-    for &(i, j, v) in A_ENTRIES {
+    let mut e = 0;
+    while e < A_ENTRIES.len() {
+        let (i, j, v) = A_ENTRIES[e];
         a[i][j] = v;
+        e += 1;
     }
     a
+};
+
+/// `for n in 0..dim { body }`, with a loop over the compiled size N where the state fills it
+/// (unrolled and vectorised at compile time: the default robot's 25 components, the printed
+/// law's 17), over the state's length otherwise (a 17-cilium robot's 34 of 81).
+macro_rules! lanes {
+    ($dim:expr, $n:ident, $body:block) => {
+        if $dim == N {
+            for $n in 0..N $body
+        } else {
+            for $n in 0..$dim $body
+        }
+    };
 }
 
-/// DOP853 on states of up to `N` components (the run's `dimension` ≤ N; the rest is padding
-/// that stays zero). N is a compile-time size so that the stage loops unroll and vectorise;
+/// DOP853 on states of up to `N` components. N is a compile-time size so that the stage
+/// buffers live inline; the stage arithmetic runs over the run's `dimension` ≤ N only (a
+/// 17-cilium robot's 34 components in the 81-lane size do the work of 34, not of 81).
 /// `simulate` picks the smallest of a few sizes that fits.
 pub struct Dop853<const N: usize = 16> {
-    a: [[f64; EXTENDED]; EXTENDED],
     dim: usize,
     /// k[0..12] the stages, k[12] = f(y1), k[13..16] the dense-output stages.
     k: [[f64; N]; EXTENDED],
@@ -241,7 +257,6 @@ impl<const N: usize> Dop853<N> {
     pub fn new(dimension: usize) -> Self {
         assert!(dimension <= N, "DOP853<{N}> cannot hold {dimension} components");
         Dop853 {
-            a: coupling(),
             dim: dimension,
             k: [[0.0; N]; EXTENDED],
             t: 0.0,
@@ -255,19 +270,19 @@ impl<const N: usize> Dop853<N> {
     }
 
     fn stage<F: FnMut(f64, &[f64], &mut [f64])>(&mut self, rhs: &mut F, i: usize) {
+        let dim = self.dim;
         let mut sum = [0.0; N];
-        for (j, &aij) in self.a[i][..i].iter().enumerate() {
+        for (j, &aij) in A[i][..i].iter().enumerate() {
             if aij != 0.0 {
                 let k = &self.k[j];
-                for n in 0..N {
+                lanes!(dim, n, {
                     sum[n] += aij * k[n];
-                }
+                });
             }
         }
-        for n in 0..N {
+        lanes!(dim, n, {
             self.stage_y[n] = self.y0[n] + self.h * sum[n];
-        }
-        let dim = self.dim;
+        });
         rhs(self.t + C[i] * self.h, &self.stage_y[..dim], &mut self.k[i][..dim]);
     }
 }
@@ -316,11 +331,11 @@ impl<const N: usize> Stepper for Dop853<N> {
             self.stage(rhs, i);
         }
         let mut y_new = self.y0;
-        for (j, bj) in self.a[STAGES][..STAGES].iter().enumerate() {
+        for (j, bj) in A[STAGES][..STAGES].iter().enumerate() {
             if *bj != 0.0 {
-                for n in 0..N {
+                lanes!(dim, n, {
                     y_new[n] += h * bj * self.k[j][n];
-                }
+                });
             }
         }
         rhs(t + h, &y_new[..dim], &mut self.k[STAGES][..dim]);
@@ -333,23 +348,24 @@ impl<const N: usize> Stepper for Dop853<N> {
     /// Hairer's combination of the 5th- and 3rd-order estimates (DOP853's `err`).
     fn error(&self, rtol: f64, atol: f64, scale: &[ErrorScale]) -> f64 {
         // Component-wise sums over the stages, vectorised along the state.
+        let dim = self.dim;
         let (mut err5, mut err3) = ([0.0; N], [0.0; N]);
         for j in 0..STAGES {
-            let (e5, b) = (E5[j], self.a[STAGES][j]);
+            let (e5, b) = (E5[j], A[STAGES][j]);
             let k = &self.k[j];
-            for n in 0..N {
+            lanes!(dim, n, {
                 err5[n] += e5 * k[n];
                 err3[n] += b * k[n];
-            }
+            });
         }
         for &(j, v) in &BHH {
-            for n in 0..N {
+            lanes!(dim, n, {
                 err3[n] -= v * self.k[j][n];
-            }
+            });
         }
         let (mut e5, mut e3) = (0.0, 0.0);
         let mut count = 0usize;
-        for n in 0..self.dim {
+        for n in 0..dim {
             if let Some(sc) = tolerance_scale(self.y0[n], self.y1[n], rtol, atol, scale[n]) {
                 count += 1;
                 e5 += (err5[n] / sc).powi(2);
@@ -369,27 +385,27 @@ impl<const N: usize> Stepper for Dop853<N> {
         for i in STAGES + 1..EXTENDED {
             self.stage(rhs, i);
         }
-        let h = self.h;
-        for n in 0..N {
+        let (h, dim) = (self.h, self.dim);
+        lanes!(dim, n, {
             let dy = self.y1[n] - self.y0[n];
             let bspl = h * self.k[0][n] - dy;
             self.terms[0][n] = dy;
             self.terms[1][n] = bspl;
             self.terms[2][n] = dy - h * self.k[STAGES][n] - bspl;
-        }
+        });
         for (row, d) in D.iter().enumerate() {
             let mut acc = [0.0; N];
             for (j, &dj) in d.iter().enumerate() {
                 if dj != 0.0 {
                     let k = &self.k[j];
-                    for n in 0..N {
+                    lanes!(dim, n, {
                         acc[n] += dj * k[n];
-                    }
+                    });
                 }
             }
-            for n in 0..N {
+            lanes!(dim, n, {
                 self.terms[3 + row][n] = h * acc[n];
-            }
+            });
         }
         self.dense_ready = true;
     }
@@ -413,7 +429,7 @@ mod tests {
 
     #[test]
     fn tableau_invariants() {
-        let a = coupling();
+        let a = A;
         for i in 1..EXTENDED {
             let row: f64 = a[i].iter().sum();
             assert!((row - C[i]).abs() < 1e-14, "row {i}: Σa = {row}, c = {}", C[i]);
@@ -424,5 +440,64 @@ mod tests {
             assert!((s - 1.0 / q as f64).abs() < 1e-13, "q = {q}: {s}");
         }
         assert!(E5.iter().sum::<f64>().abs() < 1e-14);
+    }
+
+    /// y_k' = −λ_k y_k with λ_k = 1 + k/80, y_k(0) = 1: each component decays at its own rate.
+    fn decay(_t: f64, y: &[f64], dy: &mut [f64]) {
+        for (k, (d, v)) in dy.iter_mut().zip(y).enumerate() {
+            *d = -(1.0 + k as f64 / 80.0) * v;
+        }
+    }
+
+    /// Ten fixed steps of 0.1 on `dimension` components in the size N: the end state, the
+    /// dense output at the last step's middle and the error estimate.
+    fn decay_run<const N: usize>(dimension: usize) -> (Vec<f64>, Vec<f64>, f64) {
+        let mut s = Dop853::<N>::new(dimension);
+        let mut rhs = decay;
+        let (mut t, h) = (0.0, 0.1);
+        let mut y = vec![1.0; dimension];
+        let mut f = vec![0.0; dimension];
+        rhs(t, &y, &mut f);
+        let (mut y1, mut f1) = (vec![0.0; dimension], vec![0.0; dimension]);
+        let mut mid = vec![0.0; dimension];
+        let mut err = 0.0;
+        for _ in 0..10 {
+            s.attempt(&mut rhs, t, &y, &f, h, &mut y1, &mut f1);
+            err = s.error(1e-6, 1e-9, &vec![ErrorScale::Relative; dimension]);
+            s.prepare_dense(&mut rhs);
+            s.dense(0.5, &mut mid);
+            t += h;
+            std::mem::swap(&mut y, &mut y1);
+            std::mem::swap(&mut f, &mut f1);
+        }
+        (y, mid, err)
+    }
+
+    fn check_size<const N: usize>() {
+        for dimension in [N, N - 1, 17] {
+            let (y, mid, err) = decay_run::<N>(dimension);
+            for (k, v) in y.iter().enumerate() {
+                let exact = (-(1.0 + k as f64 / 80.0)).exp();
+                assert!((v - exact).abs() < 2e-11, "N = {N}, {dimension} components, y[{k}] = {v}, exact {exact}");
+                let exact_mid = (-(1.0 + k as f64 / 80.0) * 0.95).exp();
+                assert!((mid[k] - exact_mid).abs() < 2e-11, "N = {N}, dense y[{k}] = {}", mid[k]);
+            }
+            // At h = 0.1 the estimate is far below the tolerance, and not zero.
+            assert!(err > 0.0 && err < 1e-3, "N = {N}: error estimate {err}");
+            // The size only holds the state: the arithmetic is that of a size that fits exactly.
+            if dimension == 17 {
+                assert_eq!((y, mid, err), decay_run::<17>(17), "N = {N}");
+            }
+        }
+    }
+
+    /// Every size `simulate` compiles: the printed law (17), eight anchored cilia (25), up to
+    /// 16 (33) and up to 64 (81), each full, with one component of padding, and with 17.
+    #[test]
+    fn every_compiled_size_integrates_its_state_alone() {
+        check_size::<17>();
+        check_size::<25>();
+        check_size::<33>();
+        check_size::<81>();
     }
 }
