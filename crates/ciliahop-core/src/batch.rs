@@ -3,7 +3,8 @@
 use rayon::prelude::*;
 
 use crate::params::Params;
-use crate::simulate::{simulate, Run, RunOptions};
+use crate::run::{Run, RunOptions};
+use crate::simulate::simulate;
 
 /// Each run is independent and deterministic, so a batch returns exactly what single runs do.
 /// Every run is a task of its own: rayon's adaptive split hands out pieces of 8–16 of 64 runs

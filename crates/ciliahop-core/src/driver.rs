@@ -1,16 +1,19 @@
-//! The driver of a run, in three parts: step control (an attempted step accepted or rejected,
-//! Hairer's PI controller), event location (the earliest crossing of any event function on the
-//! step's dense output, in-step dips included) and bookkeeping (samples, mode switches, counts).
+//! The driver of a run: the loop of attempted steps (judged by `integrate::StepRule`), event
+//! location (the earliest crossing of any event function on the step's dense output, in-step
+//! dips included, of the functions `events::Detector` suspects) and bookkeeping (samples, mode
+//! switches, counts).
 
 use crate::contact::{self, start::StartReport};
 use crate::control::{self as drive, ControlState};
-use crate::events;
-use crate::integrate::{error_norm, ErrorScale, Stepper};
-use crate::model::{idx, Model};
+use crate::events::{self, Detector};
+use crate::integrate::{error_norm, ErrorScale, StepRule, Stepper, Verdict};
+use crate::model::idx;
 use crate::params::Params;
-use crate::record::{AuditStart, EnergyAudit, Recording, RunTotals, StopWatch, Summary};
-use crate::simulate::{EventLog, EventRecord, Observer, Run, RunOptions, SimulationError, Stats, StopReason};
+use crate::record::{AuditStart, EnergyAudit, Recording, RunTotals, Summary};
+use crate::run::{EventLog, EventRecord, Observer, Run, RunOptions, SimulationError, Stats, StopReason};
 use crate::state::{HybridState, StepState};
+use crate::stops::StopWatch;
+use crate::system::Model;
 
 /// The step after a switch that starts a tip sliding, as a fraction of the controller's: 0.3
 /// removes nearly every rejection there (15 % fewer evaluations on Table I).
@@ -58,9 +61,8 @@ pub struct Driver<'a, S: Stepper> {
     f: Vec<f64>,
     y1: Vec<f64>,
     f1: Vec<f64>,
-    /// Event functions at the step's start and end, and which fired at an event.
-    g_start: Vec<f64>,
-    g_end: Vec<f64>,
+    /// Event functions at the step's start, end and stages, and which fired at an event.
+    detector: Detector,
     fired: Vec<bool>,
     y_dense: Vec<f64>,
     y_event: Vec<f64>,
@@ -120,8 +122,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
             f: zeros(),
             y1: zeros(),
             f1: zeros(),
-            g_start: vec![0.0; events],
-            g_end: vec![0.0; events],
+            detector: Detector::new(events),
             fired: vec![false; events],
             y_dense: zeros(),
             y_event: zeros(),
@@ -147,7 +148,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
             }
             let theta = if h > 0.0 { ((ts - t0) / h).clamp(0.0, 1.0) } else { 1.0 };
             self.stepper.dense(theta, &mut y);
-            self.recording.push(&mut self.model, ts, &y);
+            sample(&mut self.model, &mut self.recording, &mut self.dy, ts, &y);
             self.next_sample += 1;
         }
         self.y_dense = y;
@@ -181,12 +182,15 @@ impl<'a, S: Stepper> Driver<'a, S> {
     /// `control.h` the next step.
     fn attempt(&mut self, h_try: f64, lands_on_stop: bool) -> Attempt {
         let solver = &self.params.solver;
-        let model = &mut self.model;
+        let (model, detector) = (&mut self.model, &mut self.detector);
         // The stages sample the event functions inside the step: a function that dips below
         // zero and returns within one step shows there.
-        model.stage_minima_start();
+        detector.begin_stages();
         self.stepper.attempt(
-            &mut |tt, yy, dd| model.derivatives(tt, yy, dd),
+            &mut |tt, yy, dd| {
+                model.derivatives(tt, yy, dd);
+                detector.observe_stage(model.law.events());
+            },
             self.t,
             &self.y,
             &self.f,
@@ -194,7 +198,6 @@ impl<'a, S: Stepper> Driver<'a, S> {
             &mut self.y1,
             &mut self.f1,
         );
-        model.stage_minima_stop();
         let non_finite = self.y1.iter().position(|v| !v.is_finite());
         let name = |k: usize| idx::NAMES.get(k).copied().unwrap_or("anchor_m");
         if !S::ADAPTIVE {
@@ -208,45 +211,27 @@ impl<'a, S: Stepper> Driver<'a, S> {
         } else {
             self.stepper.error(solver.rtol, solver.atol, &self.scale)
         };
-        let exponent = 1.0 / (S::ERROR_ORDER as f64 + 1.0);
-        let c = &mut self.control;
-        if !(e <= 1.0) {
-            self.stats.rejected_steps += 1;
-            let shrink =
-                if e.is_finite() { (0.9 * e.powf(-exponent)).clamp(S::MIN_FACTOR, 1.0) } else { S::MIN_FACTOR };
-            c.h_s = h_try * shrink;
-            c.rejected_last = true;
-            if c.h_s < 1e-14 * self.t.abs().max(1.0) {
-                return Attempt::Failed(match non_finite {
-                    Some(k) => SimulationError::NonFinite { t_s: self.t, field: name(k) },
-                    None => SimulationError::StepSizeTooSmall { t_s: self.t, h_s: c.h_s },
-                });
+        match StepRule::of::<S>().judge(&mut self.control, h_try, e, lands_on_stop) {
+            Verdict::Accepted => Attempt::Accepted,
+            Verdict::Rejected => {
+                self.stats.rejected_steps += 1;
+                let h_s = self.control.h_s;
+                if h_s < 1e-14 * self.t.abs().max(1.0) {
+                    return Attempt::Failed(match non_finite {
+                        Some(k) => SimulationError::NonFinite { t_s: self.t, field: name(k) },
+                        None => SimulationError::StepSizeTooSmall { t_s: self.t, h_s },
+                    });
+                }
+                Attempt::Rejected
             }
-            return Attempt::Rejected;
         }
-        // Hairer's PI control for the next step.
-        let beta = S::PI_BETA;
-        let fac = (e.max(1e-10).powf(exponent - 0.75 * beta) / c.err_previous.powf(beta) / 0.9)
-            .clamp(1.0 / S::MAX_FACTOR, 1.0 / S::MIN_FACTOR);
-        let mut h_next = h_try / fac;
-        if c.rejected_last {
-            h_next = h_next.min(h_try);
-        }
-        c.err_previous = e.max(1e-4);
-        c.rejected_last = false;
-        // Keep the step the controller wanted when a stop only clipped it.
-        c.h_s = if lands_on_stop { h_next.max(c.h_s) } else { h_next };
-        Attempt::Accepted
     }
 
     /// Event location: the earliest crossing in the accepted step, as a fraction θ of it.
     fn first_event(&mut self, h_try: f64) -> Option<f64> {
         let t = self.t;
-        let n_events = self.g_start.len();
-        let (g_start, g_end) = (&self.g_start, &self.g_end);
-        let minima = &self.model.stage_minima;
-        let suspect = |k: usize| g_start[k] >= 0.0 && (g_end[k] < 0.0 || minima[k] < 0.0);
-        if !(0..n_events).any(suspect) {
+        let n_events = self.detector.start.len();
+        if !self.detector.any_suspect() {
             return None;
         }
         let model = &mut self.model;
@@ -255,10 +240,10 @@ impl<'a, S: Stepper> Driver<'a, S> {
         let mut theta_event = f64::INFINITY;
         let (y_dense, dy) = (&mut self.y_dense, &mut self.dy);
         for k in 0..n_events {
-            let (g0, g1, minimum) = (self.g_start[k], self.g_end[k], self.model.stage_minima[k]);
-            if !(g0 >= 0.0 && (g1 < 0.0 || minimum < 0.0)) {
+            if !self.detector.suspect(k) {
                 continue;
             }
+            let (g0, g1) = (self.detector.start[k], self.detector.end[k]);
             // Slots that read a few components interpolate only those.
             let inputs = self.model.law.slot_inputs(k);
             let stepper = &self.stepper;
@@ -335,9 +320,9 @@ impl<'a, S: Stepper> Driver<'a, S> {
         if !per_slot {
             self.model.derivatives(t_event, &y_event, &mut self.dy);
         }
-        for k in 0..self.g_start.len() {
+        for k in 0..self.detector.start.len() {
             let g = if per_slot {
-                if self.g_start[k] >= 0.0 && self.g_end[k].min(self.model.stage_minima[k]) < 0.0 {
+                if self.detector.suspect(k) {
                     self.model.event_value(t_event, &y_event, k, &mut self.dy)
                 } else {
                     f64::INFINITY // no crossing anywhere in the step
@@ -345,7 +330,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
             } else {
                 self.model.law.events()[k]
             };
-            self.fired[k] = events::crossed(self.g_start[k], g);
+            self.fired[k] = events::crossed(self.detector.start[k], g);
             if self.fired[k] {
                 let (cilium, kind) = self.model.law.describe(k);
                 self.stats.event_counts.add(kind);
@@ -364,7 +349,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
         self.t = t_event;
         self.y.copy_from_slice(&y_event);
         self.model.derivatives(self.t, &self.y, &mut self.f);
-        self.g_start.copy_from_slice(self.model.law.events());
+        self.detector.start.copy_from_slice(self.model.law.events());
         self.y_event = y_event;
     }
 
@@ -420,7 +405,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
         if self.drive.apply(params, self.t, &self.y, &mut external) {
             self.model.switch = self.drive.switch(params);
             self.model.derivatives(self.t, &self.y, &mut self.f);
-            self.g_start.copy_from_slice(self.model.law.events());
+            self.detector.start.copy_from_slice(self.model.law.events());
         }
         self.next_drive_event_s = self.drive.next_event_s(params);
     }
@@ -435,7 +420,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
         self.t = state.t_s;
         self.y.copy_from_slice(&state.y);
         if !resumed {
-            let no_fired = vec![false; self.g_start.len()];
+            let no_fired = vec![false; self.detector.start.len()];
             contact::decide_modes(&mut self.model, self.t, &mut self.y, &no_fired, true);
         }
         let mut t_start = self.t;
@@ -448,7 +433,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
             self.drive_events(observer);
         }
         self.model.derivatives(self.t, &self.y, &mut self.f);
-        self.g_start.copy_from_slice(self.model.law.events());
+        self.detector.start.copy_from_slice(self.model.law.events());
         let energy_reference =
             if resumed { state.energy_reference_j } else { self.model.mechanical_energy_j(t_start, &self.y) };
         let mut audit_start =
@@ -459,7 +444,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
         let mut counting = counted_from <= t_start;
         self.recording.set_start_energy(energy_reference);
         if !self.continues {
-            self.recording.push(&mut self.model, t_start, &y_start);
+            sample(&mut self.model, &mut self.recording, &mut self.dy, t_start, &y_start);
             self.next_sample = 1;
         }
         let mut touching = self.model.law.contacts() > 0;
@@ -518,7 +503,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
                 Attempt::Accepted => {}
             }
             self.stats.steps += 1;
-            self.g_end.copy_from_slice(self.model.law.events());
+            self.detector.end.copy_from_slice(self.model.law.events());
 
             let event = self.first_event(h_try).filter(|&theta| !passes_end || t + theta * h_try < t_final);
             // A Poincaré section before the first switch (and the end) ends the run there.
@@ -595,7 +580,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
                 self.t = t_new;
                 std::mem::swap(&mut self.y, &mut self.y1);
                 std::mem::swap(&mut self.f, &mut self.f1);
-                std::mem::swap(&mut self.g_start, &mut self.g_end);
+                self.detector.advance();
                 if self.t >= stops[stop_index] {
                     stop_index = (stop_index + 1).min(stops.len() - 1);
                 }
@@ -630,7 +615,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
             t_end_s: self.t,
             hop_count: self.hop_count,
             contact_time_s: self.contact_time_s,
-            watch,
+            watched: watch.watched,
         };
         // A run that reached its end goes on from before the step that passed it; one that
         // stopped otherwise (a stop, an error, an interruption) from where it stopped.
@@ -666,4 +651,12 @@ fn first_sample_after(t_s: f64, rate_hz: f64) -> u64 {
         k -= 1;
     }
     k
+}
+
+/// A sample at (t, y): the model evaluated there where the recording needs it, then recorded.
+fn sample(model: &mut Model, recording: &mut Recording, derivative: &mut [f64], t_s: f64, y: &[f64]) {
+    if recording.needs_evaluation(&model.law) {
+        model.derivatives(t_s, y, derivative);
+    }
+    recording.push(model, t_s, y, derivative);
 }

@@ -8,6 +8,55 @@ pub fn crossed(start: f64, now: f64) -> bool {
     start >= 0.0 && now < 0.0
 }
 
+/// Detection over one step: every event function at the step's start and end and its least
+/// value over the stages (a function that dips below zero and returns within one step shows
+/// there), and the one test of whether a function may have crossed.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Detector {
+    pub start: Vec<f64>,
+    pub end: Vec<f64>,
+    pub stage_minima: Vec<f64>,
+}
+
+impl Detector {
+    pub fn new(functions: usize) -> Self {
+        Detector {
+            start: vec![0.0; functions],
+            end: vec![0.0; functions],
+            stage_minima: vec![f64::INFINITY; functions],
+        }
+    }
+
+    /// A step's stages begin.
+    pub fn begin_stages(&mut self) {
+        self.stage_minima.fill(f64::INFINITY);
+    }
+
+    /// The functions at a stage.
+    #[inline]
+    pub fn observe_stage(&mut self, values: &[f64]) {
+        for (m, e) in self.stage_minima.iter_mut().zip(values) {
+            *m = m.min(*e);
+        }
+    }
+
+    /// Function k may have ended its mode in the step: ≥ 0 at the start, below zero at the
+    /// end or at a stage.
+    #[inline]
+    pub fn suspect(&self, k: usize) -> bool {
+        self.start[k] >= 0.0 && (self.end[k] < 0.0 || self.stage_minima[k] < 0.0)
+    }
+
+    pub fn any_suspect(&self) -> bool {
+        (0..self.start.len()).any(|k| self.suspect(k))
+    }
+
+    /// The accepted step's end becomes the next step's start.
+    pub fn advance(&mut self) {
+        std::mem::swap(&mut self.start, &mut self.end);
+    }
+}
+
 /// What crossed (the discriminant is the code in the output). The printed law's events are
 /// the first four, the anchored law's the rest.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -153,6 +202,23 @@ impl EventCounts {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn detector_suspects_crossings_at_the_end_and_dips_at_the_stages_only() {
+        let mut d = Detector::new(4);
+        d.start.copy_from_slice(&[1.0, 1.0, -1.0, 0.0]);
+        d.begin_stages();
+        d.observe_stage(&[0.5, -0.1, -2.0, 0.0]);
+        d.observe_stage(&[0.2, 0.3, -3.0, 0.1]);
+        d.end.copy_from_slice(&[-0.5, 0.4, -1.0, 0.2]);
+        // Crossed by the end; dipped at a stage and back; already below at the start (its
+        // mode had ended); touched zero but never below.
+        let suspects: Vec<bool> = (0..4).map(|k| d.suspect(k)).collect();
+        assert_eq!(suspects, [true, true, false, false]);
+        assert_eq!(d.stage_minima, [0.2, -0.1, -3.0, 0.0]);
+        d.advance();
+        assert_eq!(d.start, [-0.5, 0.4, -1.0, 0.2]);
+    }
 
     #[test]
     fn locate_brackets_a_root_to_the_width() {

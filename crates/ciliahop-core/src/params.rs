@@ -6,10 +6,20 @@
 
 use std::fmt;
 
-use crate::contact::Surface;
+use crate::ground::Surface;
 
 /// The most cilia bundles a robot may have.
 pub const MAX_CILIA: usize = 64;
+
+/// The most vertices an outline may have (`body.outline_m`): they live on the stack.
+pub const MAX_OUTLINE_VERTICES: usize = 16;
+
+/// Eq. 7's (μ+, μ−) for a tip friction μ0 and the fixed cilia angle φ_i (docs/model.md):
+/// cached in `Cilium` at construction, and for friction patches by `model::friction::eq7`.
+#[inline]
+pub fn eq7_coefficients(mu0: f64, tan_angle: f64) -> (f64, f64) {
+    (mu0 / (1.0 + mu0 * tan_angle), mu0 / (1.0 - mu0 * tan_angle))
+}
 
 /// Where the body starts vertically.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -70,7 +80,7 @@ impl Cilium {
         let (sin_angle, cos_angle) = angle_rad.sin_cos();
         let tan_angle = sin_angle / cos_angle;
         // Eq. 7 with the fixed cilia angle φ_i (docs/model.md).
-        let (mu_forward, mu_backward) = crate::model::friction::eq7_coefficients(friction_mu0, tan_angle);
+        let (mu_forward, mu_backward) = eq7_coefficients(friction_mu0, tan_angle);
         Cilium {
             length_m,
             angle_rad,
@@ -626,7 +636,7 @@ impl Params {
             }
         }
         let bc = &self.body_contact;
-        let most = crate::model::body_contact::MAX_OUTLINE_VERTICES;
+        let most = MAX_OUTLINE_VERTICES;
         if !(3..=most).contains(&bc.outline_m.len()) || bc.outline_m.iter().flatten().any(|v| !v.is_finite()) {
             return bad("body.outline_m", format!("= {:?}: give 3 to {most} finite [x, z] vertices", bc.outline_m));
         }

@@ -1,8 +1,9 @@
 //! Output sampled at a fixed rate from the dense output, the energy audit and the run summary.
+//! A pure sink: it reads the model (its law's tips, the energy terms) but never evaluates it.
 
 use crate::contact::{ContactLaw, TipRecord};
-use crate::model::{idx, Model, BASE};
-use crate::params::ContactLawKind;
+use crate::model::{idx, BASE};
+use crate::system::Model;
 
 /// What to keep of each sample.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -52,7 +53,6 @@ pub struct Recording {
     /// The audit's reference for the cumulative columns: the first run's start.
     audit_reference: AuditStart,
     tips: Vec<TipRecord>,
-    scratch: Vec<f64>,
 }
 
 /// Figures of the summary that come from the samples (so that a run that keeps none has them).
@@ -254,32 +254,22 @@ impl Recording {
         self.audit_reference = AuditStart::fresh(start_energy_j);
     }
 
-    /// Record the state at t_s in the model's current modes.
-    pub fn push(&mut self, model: &mut Model, t_s: f64, y: &[f64]) {
+    /// Whether a sample needs an evaluation of the model at it (its tips or accelerations):
+    /// the caller evaluates, then pushes.
+    pub fn needs_evaluation(&self, law: &ContactLaw) -> bool {
+        law.tips_need_evaluation() || !self.normal_force_n.is_empty() || !self.acceleration.is_empty()
+    }
+
+    /// Record the state at t_s in the model's current modes. A pure sink: where
+    /// `needs_evaluation`, the model was evaluated at (t_s, y) and `derivative` holds dy/dt.
+    pub fn push(&mut self, model: &Model, t_s: f64, y: &[f64], derivative: &[f64]) {
         let p = model.params;
-        let printed = model.law.kind() == ContactLawKind::Printed;
         let per_cilium = !self.normal_force_n.is_empty();
-        // The anchored law's tips (airborne ones relax) come from an evaluation.
-        if !printed || per_cilium || !self.acceleration.is_empty() {
-            self.scratch.resize(model.dimension(), 0.0);
-            model.derivatives(t_s, y, &mut self.scratch);
+        let evaluated = self.needs_evaluation(&model.law);
+        if evaluated {
             model.law.tip_records(p, y, &mut self.tips);
         }
-        let clearance = match &model.law {
-            ContactLaw::Printed(_) => {
-                let pose = Model::pose(y);
-                p.cilia
-                    .iter()
-                    .map(|c| {
-                        let x = pose.x_m + crate::model::cilia::tip_x_offset(c, &pose);
-                        crate::model::cilia::tip_height(c, &pose) - model.surface.height_m(x)
-                    })
-                    .fold(f64::INFINITY, f64::min)
-            }
-            ContactLaw::Anchored(_) => {
-                self.tips.iter().map(|t| t.tip_z_m - model.surface.height_m(t.tip_x_m)).fold(f64::INFINITY, f64::min)
-            }
-        };
+        let clearance = model.law.clearance_m(p, &model.surface, y, &self.tips);
         let in_contact = model.law.contacts();
         let st = &mut self.stats;
         st.count += 1;
@@ -311,9 +301,9 @@ impl Recording {
         self.mechanical_energy_j.push(audit.mechanical_energy_end_j);
         self.energy_created_j.push(audit.energy_created_j);
         if !self.acceleration.is_empty() {
-            self.acceleration[0].push(self.scratch[idx::VX]);
-            self.acceleration[1].push(self.scratch[idx::VZ]);
-            self.acceleration[2].push(self.scratch[idx::THETA_DOT]);
+            self.acceleration[0].push(derivative[idx::VX]);
+            self.acceleration[1].push(derivative[idx::VZ]);
+            self.acceleration[2].push(derivative[idx::THETA_DOT]);
         }
         if per_cilium {
             for (i, t) in self.tips.iter().enumerate() {
@@ -416,83 +406,17 @@ pub struct RunTotals {
     pub t_end_s: f64,
     pub hop_count: u64,
     pub contact_time_s: f64,
-    pub watch: StopWatch,
+    pub watched: Watched,
 }
 
-/// Figures the driver follows at the end of every step, and the stops they trigger.
+/// The figures that the stop conditions follow at the end of every step (`crate::stops`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct StopWatch {
+pub struct Watched {
     pub max_speed_m_s: f64,
     pub max_body_depth_m: f64,
     pub max_body_contact_force_n: f64,
+    /// When X_G first reached `run.target_x_m` (s); NaN if it did not.
     pub traverse_time_s: f64,
-    /// The stuck check's window: when it ends and X_G at its start.
-    pub window_end_s: f64,
-    pub window_start_x_m: f64,
-    /// The last step's end.
-    pub t_s: f64,
-    pub x_m: f64,
-}
-
-impl StopWatch {
-    pub fn new(params: &crate::params::Params, t0_s: f64, y0: &[f64]) -> Self {
-        let window = params.stops.stuck_window_s;
-        StopWatch {
-            max_speed_m_s: y0[idx::VX].hypot(y0[idx::VZ]),
-            max_body_depth_m: 0.0,
-            max_body_contact_force_n: 0.0,
-            traverse_time_s: f64::NAN,
-            window_end_s: if window > 0.0 { t0_s + window } else { f64::INFINITY },
-            window_start_x_m: y0[idx::X],
-            t_s: t0_s,
-            x_m: y0[idx::X],
-        }
-    }
-
-    /// Follow the run to (t, y) at a step's end; the stop it calls for, if any.
-    pub fn step(&mut self, model: &Model, t_s: f64, y: &[f64]) -> Option<crate::simulate::StopReason> {
-        use crate::simulate::StopReason;
-        let p = model.params;
-        let stops = &p.stops;
-        let speed = y[idx::VX].hypot(y[idx::VZ]);
-        self.max_speed_m_s = self.max_speed_m_s.max(speed);
-        let body = model.body_contact(y);
-        self.max_body_depth_m = self.max_body_depth_m.max(body.max_depth_m);
-        self.max_body_contact_force_n = self.max_body_contact_force_n.max(body.normal_force_n);
-        let x = y[idx::X];
-        let (t_before, x_before) = (self.t_s, self.x_m);
-        (self.t_s, self.x_m) = (t_s, x);
-        if y[idx::THETA].abs() > std::f64::consts::FRAC_PI_2 {
-            return Some(StopReason::Flipped);
-        }
-        // The go-to controller stops the robot at the target itself: the run goes on to show
-        // the overshoot and the settling.
-        let goto = p.control.kind == crate::params::ControlKind::Goto;
-        if x >= stops.target_x_m && !(goto && self.traverse_time_s.is_finite()) {
-            let fraction =
-                if x > x_before { ((stops.target_x_m - x_before) / (x - x_before)).clamp(0.0, 1.0) } else { 1.0 };
-            self.traverse_time_s = t_before + fraction * (t_s - t_before);
-            if !goto {
-                return Some(StopReason::TargetReached);
-            }
-        }
-        if stops.stop_at_escape
-            && speed > stops.escape_speed_m_s
-            && model.law.contacts() == 0
-            && body.normal_force_n == 0.0
-            && body.max_depth_m == 0.0
-        {
-            return Some(StopReason::Escaped);
-        }
-        if stops.target_x_m.is_finite() && !goto && t_s >= self.window_end_s {
-            if x - self.window_start_x_m < stops.stuck_progress_m {
-                return Some(StopReason::Stuck);
-            }
-            self.window_start_x_m = x;
-            self.window_end_s += stops.stuck_window_s;
-        }
-        None
-    }
 }
 
 impl Summary {
@@ -521,11 +445,11 @@ impl Summary {
             energy_per_metre_j_m: if displacement != 0.0 { energy / displacement.abs() } else { f64::NAN },
             max_abs_pitch_rad: st.max_abs_pitch_rad,
             mean_motor_speed_rad_s: if st.count == 0 { 0.0 } else { st.sum_motor_speed_rad_s / st.count as f64 },
-            max_speed_m_s: totals.watch.max_speed_m_s,
-            escape_speed_ratio: totals.watch.max_speed_m_s / escape_speed_m_s,
-            traverse_time_s: totals.watch.traverse_time_s,
-            max_body_depth_m: totals.watch.max_body_depth_m,
-            max_body_contact_force_n: totals.watch.max_body_contact_force_n,
+            max_speed_m_s: totals.watched.max_speed_m_s,
+            escape_speed_ratio: totals.watched.max_speed_m_s / escape_speed_m_s,
+            traverse_time_s: totals.watched.traverse_time_s,
+            max_body_depth_m: totals.watched.max_body_depth_m,
+            max_body_contact_force_n: totals.watched.max_body_contact_force_n,
             audit,
         }
     }

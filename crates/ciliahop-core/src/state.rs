@@ -5,23 +5,7 @@
 
 use crate::contact::LawState;
 use crate::control::ControlState;
-
-/// The step controller's memory between steps.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct StepState {
-    /// The next step the controller will try (s); 0: choose one afresh (Hairer's starting step).
-    pub h_s: f64,
-    /// The last accepted step's scaled error (PI control's memory).
-    pub err_previous: f64,
-    /// Whether the last attempt was rejected.
-    pub rejected_last: bool,
-}
-
-impl Default for StepState {
-    fn default() -> Self {
-        StepState { h_s: 0.0, err_previous: 1e-4, rejected_last: false }
-    }
-}
+pub use crate::integrate::step_control::StepState;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct HybridState {

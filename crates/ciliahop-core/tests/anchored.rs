@@ -2,8 +2,10 @@
 
 use ciliahop_core::contact::{mode_code, start};
 use ciliahop_core::events::EventKind;
-use ciliahop_core::model::{cilia, idx, Model, BASE};
+use ciliahop_core::model::cilia::Pose;
+use ciliahop_core::model::{cilia, idx, BASE};
 use ciliahop_core::params::{Cilium, DutySchedule, Eccentric, InitialHeight, Method, Params, TipFriction};
+use ciliahop_core::system::Model;
 use ciliahop_core::{simulate, Run, RunOptions};
 
 mod common;
@@ -33,11 +35,11 @@ fn table1_equilibrium_matches_the_documented_rest() {
     // The rearmost tip sits at the forward-slip edge, its anchor moved by about 14 nm.
     assert_eq!(s.modes[..7], [mode_code::STICK; 7]);
     assert_eq!(s.modes[7], mode_code::SLIP_FORWARD);
-    let pose = Model::pose(&y);
+    let pose = Pose::of_state(&y);
     let undeformed_x = s.x_m - (s.x_m - p.body.x0_m)
         + cilia::tip_x_offset(
             &p.cilia[7],
-            &Model::pose(&{
+            &Pose::of_state(&{
                 let mut y0 = y.clone();
                 y0[idx::X] = p.body.x0_m;
                 y0[idx::Z] = s.touch_z_m;

@@ -3,10 +3,11 @@
 
 use ciliahop_core::contact::printed;
 use ciliahop_core::events::EventKind;
-use ciliahop_core::model::{cilia, idx, motor, Model};
+use ciliahop_core::model::{cilia, idx, motor};
 use ciliahop_core::params::{Cilium, InitialHeight, Method, Params};
 use ciliahop_core::record::Figure;
 use ciliahop_core::record::Recording;
+use ciliahop_core::system::Model;
 use ciliahop_core::{simulate, simulate_batch, Observer, RunOptions};
 
 mod common;

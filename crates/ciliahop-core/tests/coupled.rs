@@ -3,8 +3,9 @@
 //! drawn less the motor's losses; eq. 8 (the centrifugal force alone) breaks all three.
 
 use ciliahop_core::model::drive::{eccentric_offset, CarrierLoad};
-use ciliahop_core::model::{idx, Model};
+use ciliahop_core::model::idx;
 use ciliahop_core::params::{DutySchedule, Eccentric, InitialHeight, Params};
+use ciliahop_core::system::Model;
 use ciliahop_core::Run;
 
 mod common;

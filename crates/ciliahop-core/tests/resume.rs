@@ -3,8 +3,8 @@
 
 use std::sync::Arc;
 
-use ciliahop_core::contact::terrain::{Rock, Terrain, TerrainSpec};
-use ciliahop_core::contact::Surface;
+use ciliahop_core::ground::terrain::{Rock, Terrain, TerrainSpec};
+use ciliahop_core::ground::Surface;
 use ciliahop_core::params::{ContactLawKind, InitialHeight, Params};
 use ciliahop_core::{simulate, simulate_from, Run, RunOptions, SimulationError};
 

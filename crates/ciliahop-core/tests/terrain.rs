@@ -6,10 +6,12 @@
 use std::sync::Arc;
 
 use ciliahop_core::contact::anchored::{anchor_index, AnchoredLaw, TipMode, EPS_M, SLOTS};
-use ciliahop_core::contact::terrain::{FrictionPatch, Piece, Rock, Shape, Terrain, TerrainSpec};
-use ciliahop_core::contact::Surface;
-use ciliahop_core::model::{idx, BodyLoad, Model};
+use ciliahop_core::ground::terrain::{FrictionPatch, Piece, Rock, Shape, Terrain, TerrainSpec};
+use ciliahop_core::ground::Surface;
+use ciliahop_core::model::cilia::Pose;
+use ciliahop_core::model::{idx, BodyLoad};
 use ciliahop_core::params::Params;
+use ciliahop_core::system::Model;
 
 /// A cap of radius 10 mm standing 4 mm out of level ground at x = 0.1 m: its centre is
 /// (0.1, −6 mm), its feet 8 mm either side; a friction patch μ0 = 0.5 on its right flank.
@@ -128,7 +130,7 @@ fn evaluate(s: &Pressed, mode: TipMode) -> ciliahop_core::contact::anchored::Tip
     law.pieces[0] = [piece, piece];
     let mut dy = vec![0.0; s.y.len()];
     let mut load = BodyLoad::default();
-    law.contribute(&s.p, &s.p.surface, 0.0, &s.y, &Model::pose(&s.y), &mut load, &mut dy);
+    law.contribute_tips(&s.p, &s.p.surface, 0.0, &s.y, &Pose::of_state(&s.y), &mut load, &mut dy);
     assert_eq!(dy[anchor_index(0)], law.tips[0].slip_m_s);
     law.tips[0]
 }
@@ -185,10 +187,10 @@ fn an_airborne_tip_touches_down_on_the_cap() {
     let free = [root[0] - c.length_m * (theta + c.angle_rad).cos(), root[1] - c.length_m * (theta + c.angle_rad).sin()];
     assert!((free[0] - XC).abs() < 0.006, "above the cap: {free:?}");
     let above = free[1] - (ZC + (RADIUS * RADIUS - (free[0] - XC).powi(2)).sqrt());
-    let value = law.slot_value(&s.p, &s.p.surface, 0.0, &s.y, 0);
+    let value = law.slot_alone(&s.p, &s.p.surface, 0.0, &s.y, 0);
     assert!(close(value, above + EPS_M, 1e-15), "{value} vs {above}");
     // Only slot 0 is watched in the air, the kink slot in none but the slides.
-    assert_eq!(law.slot_value(&s.p, &s.p.surface, 0.0, &s.y, SLOTS - 1), f64::INFINITY);
+    assert_eq!(law.slot_alone(&s.p, &s.p.surface, 0.0, &s.y, SLOTS - 1), f64::INFINITY);
 }
 
 #[test]

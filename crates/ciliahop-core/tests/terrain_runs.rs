@@ -2,8 +2,8 @@
 
 use std::sync::Arc;
 
-use ciliahop_core::contact::terrain::{Rock, Terrain, TerrainSpec};
-use ciliahop_core::contact::Surface;
+use ciliahop_core::ground::terrain::{Rock, Terrain, TerrainSpec};
+use ciliahop_core::ground::Surface;
 use ciliahop_core::model::idx;
 use ciliahop_core::params::{InitialHeight, Params};
 use ciliahop_core::{Run, StopReason};
@@ -174,7 +174,7 @@ fn the_outline_must_be_a_convex_counter_clockwise_polygon() {
 #[test]
 fn the_equilibrium_start_uses_the_friction_patch_under_each_tip() {
     use ciliahop_core::contact::start::anchored_equilibrium;
-    use ciliahop_core::contact::terrain::FrictionPatch;
+    use ciliahop_core::ground::terrain::FrictionPatch;
     let with_patch = |mu0: f64| {
         let mut p = Params::table1();
         let patch = FrictionPatch { x_from_m: -1.0, x_to_m: 1.0, mu0 };

@@ -8,15 +8,15 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use ciliahop_core::contact::anchored::{AnchoredState, Flight, TipMode};
+use ciliahop_core::contact::printed::Mode;
 use ciliahop_core::contact::printed::PrintedState;
 use ciliahop_core::contact::start::StartReport;
-use ciliahop_core::contact::terrain::{FrictionPatch, Rock, Terrain, TerrainSpec};
 use ciliahop_core::contact::LawState;
-use ciliahop_core::contact::Surface;
 use ciliahop_core::contact::MODE_NAMES;
 use ciliahop_core::control::{ControlState, Observation};
 use ciliahop_core::events::EventKind;
-use ciliahop_core::model::friction::Mode;
+use ciliahop_core::ground::terrain::{FrictionPatch, Rock, Terrain, TerrainSpec};
+use ciliahop_core::ground::Surface;
 use ciliahop_core::model::idx;
 use ciliahop_core::params::{
     Body, BodyContact, Cilium, Contact, ContactLawKind, Control, ControlKind, DutySchedule, Eccentric, FrictionLaw,
@@ -605,7 +605,7 @@ fn start_dict<'py>(py: Python<'py>, s: &StartReport) -> PyResult<Bound<'py, PyDi
 #[pyfunction]
 fn start_state<'py>(py: Python<'py>, params: &Bound<'py, PyDict>) -> PyResult<Bound<'py, PyDict>> {
     let p = to_params(params)?;
-    let mut model = ciliahop_core::model::Model::new(&p);
+    let mut model = ciliahop_core::system::Model::new(&p);
     let (_, start) = ciliahop_core::contact::start::initial_state(&p, &mut model.law)
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
     start_dict(py, &start)
@@ -655,7 +655,7 @@ fn validate(params: &Bound<'_, PyDict>) -> PyResult<()> {
 fn equilibrium_height(params: &Bound<'_, PyDict>) -> PyResult<f64> {
     let mut p = to_params(params)?;
     p.body.z0 = InitialHeight::Equilibrium;
-    let mut model = ciliahop_core::model::Model::new(&p);
+    let mut model = ciliahop_core::system::Model::new(&p);
     ciliahop_core::contact::start::initial_state(&p, &mut model.law)
         .map(|(_, s)| s.z_m)
         .map_err(|e| PyValueError::new_err(e.to_string()))

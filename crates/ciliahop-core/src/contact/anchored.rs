@@ -4,12 +4,13 @@
 //! elastic gradient, a damper or friction, so the energy balance closes. On terrain the cone and
 //! the slip are in the frame of the ground under the tip (docs/model.md, "Terrain").
 
-use super::surface::Ground;
-use super::{Surface, TipRecord};
+use super::start::{anchored_equilibrium, anchored_placed, StartReport};
+use super::{ContactLaw, Decide, Law, LawState, System, TipRecord};
 use crate::events::EventKind;
+use crate::ground::{Ground, Surface};
 use crate::model::cilia::{self, AnchoredShape, Pose};
-use crate::model::{BodyLoad, Model, BASE};
-use crate::params::{Cilium, Params, TipFriction};
+use crate::model::{idx, BodyLoad, BASE};
+use crate::params::{Cilium, ContactLawKind, InitialHeight, InvalidParameter, Params, TipFriction};
 
 /// A switch leaves the new mode's functions at 0; they fire below −ε (docs/model.md): lengths,
 /// forces, and the slip denominators relative to the dampers.
@@ -185,7 +186,7 @@ impl AnchoredLaw {
         }
     }
 
-    pub fn state(&self) -> AnchoredState {
+    pub fn anchored_state(&self) -> AnchoredState {
         AnchoredState {
             modes: self.modes.clone(),
             flights: self.flights.clone(),
@@ -195,7 +196,7 @@ impl AnchoredLaw {
         }
     }
 
-    pub fn restore(&mut self, s: &AnchoredState) -> Result<(), String> {
+    pub fn restore_anchored(&mut self, s: &AnchoredState) -> Result<(), String> {
         let n = self.modes.len();
         if s.modes.len() != n || s.flights.len() != n || s.pieces.len() != n {
             return Err(format!("the state has {} cilia; these parameters have cilia.count = {n}", s.modes.len()));
@@ -208,7 +209,7 @@ impl AnchoredLaw {
         Ok(())
     }
 
-    pub fn describe(&self, k: usize) -> (i32, EventKind) {
+    pub fn describe_slot(&self, k: usize) -> (i32, EventKind) {
         let i = k / SLOTS;
         (i as i32, slot_kind(self.modes[i], k % SLOTS))
     }
@@ -229,7 +230,7 @@ impl AnchoredLaw {
     }
 
     /// Move the reference time of the airborne bends to t (the start of a step).
-    pub fn begin_step(&mut self, p: &Params, t_s: f64) {
+    pub fn rebase_bends(&mut self, p: &Params, t_s: f64) {
         for (i, c) in p.cilia.iter().enumerate() {
             if self.modes[i] == TipMode::Air {
                 let f = &mut self.flights[i];
@@ -418,14 +419,14 @@ impl AnchoredLaw {
     }
 
     /// Event slot k at (t, y) alone.
-    pub fn slot_value(&self, p: &Params, surface: &Surface, t_s: f64, y: &[f64], k: usize) -> f64 {
+    pub fn slot_alone(&self, p: &Params, surface: &Surface, t_s: f64, y: &[f64], k: usize) -> f64 {
         let i = k / SLOTS;
-        self.evaluate(p, i, &p.cilia[i], surface, t_s, y, &Model::pose(y)).events[k % SLOTS]
+        self.evaluate(p, i, &p.cilia[i], surface, t_s, y, &Pose::of_state(y)).events[k % SLOTS]
     }
 
     /// The cilia terms of eqs. 1-3, the anchors' rates, the events and the powers.
     #[allow(clippy::too_many_arguments)]
-    pub fn contribute(
+    pub fn contribute_tips(
         &mut self,
         p: &Params,
         surface: &Surface,
@@ -485,7 +486,7 @@ impl AnchoredLaw {
     /// on the surface at the start (`initial`). Touch-downs write the anchor into y; a sliding
     /// tip at the end of its piece sits on the boundary and is judged there.
     pub fn decide(&mut self, p: &Params, surface: &Surface, t_s: f64, y: &mut [f64], fired: &[bool], initial: bool) {
-        let pose = Model::pose(y);
+        let pose = Pose::of_state(y);
         for (i, c) in p.cilia.iter().enumerate() {
             let slots = &fired[SLOTS * i..SLOTS * (i + 1)];
             let mode = self.modes[i];
@@ -579,8 +580,8 @@ impl AnchoredLaw {
     }
 
     /// Elastic energy of every cilium (J), on the surface and in the air.
-    pub fn elastic_energy_j(&self, p: &Params, surface: &Surface, t_s: f64, y: &[f64]) -> f64 {
-        let pose = Model::pose(y);
+    pub fn bent_energy_j(&self, p: &Params, surface: &Surface, t_s: f64, y: &[f64]) -> f64 {
+        let pose = Pose::of_state(y);
         p.cilia
             .iter()
             .enumerate()
@@ -598,7 +599,7 @@ impl AnchoredLaw {
     }
 
     /// What the dampers dissipated in the air (J): ended flights and those under way at t.
-    pub fn airborne_loss_j(&self, p: &Params, t_s: f64) -> f64 {
+    pub fn flights_loss_j(&self, p: &Params, t_s: f64) -> f64 {
         let mut loss = self.finished_flight_loss_j;
         for (i, c) in p.cilia.iter().enumerate() {
             if self.modes[i] == TipMode::Air {
@@ -610,7 +611,7 @@ impl AnchoredLaw {
         loss
     }
 
-    pub fn tip_records(&self, y: &[f64], out: &mut Vec<TipRecord>) {
+    pub fn tracked_tips(&self, y: &[f64], out: &mut Vec<TipRecord>) {
         out.clear();
         for (i, (t, &mode)) in self.tips.iter().zip(&self.modes).enumerate() {
             out.push(TipRecord {
@@ -638,4 +639,136 @@ fn slip_possibility(forward: &(Local, f64), backward: &(Local, f64)) -> f64 {
     let backward =
         if backward_edge < 0.0 { d_b.min(lb.f0[1] * d_b + backward_edge * lb.f1[1]) } else { f64::NEG_INFINITY };
     forward.max(backward)
+}
+
+fn law(system: &mut dyn System) -> (&Params, &Surface, &mut AnchoredLaw) {
+    match system.parts() {
+        (p, surface, ContactLaw::Anchored(l)) => (p, surface, l),
+        _ => unreachable!("the anchored law's mode decision on another law"),
+    }
+}
+
+fn decide_modes(system: &mut dyn System, t_s: f64, y: &mut [f64], fired: &[bool], initial: bool) {
+    let (p, surface, l) = law(system);
+    l.decide(p, surface, t_s, y, fired, initial);
+}
+
+impl Law for AnchoredLaw {
+    fn kind(&self) -> ContactLawKind {
+        ContactLawKind::Anchored
+    }
+
+    fn state(&self) -> LawState {
+        LawState::Anchored(self.anchored_state())
+    }
+
+    fn restore(&mut self, state: &LawState) -> Option<Result<(), String>> {
+        match state {
+            LawState::Anchored(s) => Some(self.restore_anchored(s)),
+            _ => None,
+        }
+    }
+
+    /// The quasi-static rest of docs/numerics.md ("Initial state"), or the given height with
+    /// the tips that touch anchored where they are; those tips stuck, the others in the air.
+    fn start(&mut self, params: &Params, y: &mut [f64]) -> Result<StartReport, InvalidParameter> {
+        let solved = match params.body.z0 {
+            InitialHeight::Equilibrium => anchored_equilibrium(params)?,
+            InitialHeight::Fixed(z) => anchored_placed(params, z)?,
+        };
+        y[idx::X] = solved.x_m;
+        y[idx::Z] = solved.z_m;
+        y[idx::THETA] = solved.theta_rad;
+        for (i, c) in params.cilia.iter().enumerate() {
+            let on_surface = solved.modes[i] != super::mode_code::AIR;
+            self.modes[i] = if on_surface { TipMode::Stick } else { TipMode::Air };
+            self.flights[i] = Flight::new(0.0, c.length_m, 0.0);
+            y[anchor_index(i)] = if on_surface { solved.anchors_m[i] } else { 0.0 };
+        }
+        Ok(solved)
+    }
+
+    fn decider(&self) -> Decide {
+        decide_modes
+    }
+
+    fn extra_states(&self) -> usize {
+        self.modes.len()
+    }
+
+    #[inline]
+    fn events(&self) -> &[f64] {
+        &self.events
+    }
+
+    fn describe(&self, k: usize) -> (i32, EventKind) {
+        self.describe_slot(k)
+    }
+
+    #[inline]
+    fn contribute(
+        &mut self,
+        p: &Params,
+        surface: &Surface,
+        t_s: f64,
+        y: &[f64],
+        pose: &Pose,
+        load: &mut BodyLoad,
+        dy: &mut [f64],
+    ) {
+        self.contribute_tips(p, surface, t_s, y, pose, load, dy)
+    }
+
+    fn rebase(&mut self, p: &Params, t_s: f64) {
+        self.rebase_flights(p, t_s)
+    }
+
+    #[inline]
+    fn begin_step(&mut self, p: &Params, t_s: f64) {
+        self.rebase_bends(p, t_s)
+    }
+
+    #[inline]
+    fn slot_value(&self, p: &Params, surface: &Surface, t_s: f64, y: &[f64], k: usize) -> Option<f64> {
+        Some(self.slot_alone(p, surface, t_s, y, k))
+    }
+
+    fn slot_inputs(&self, k: usize) -> Option<[usize; 7]> {
+        use idx::*;
+        Some([X, Z, THETA, VX, VZ, THETA_DOT, anchor_index(k / SLOTS)])
+    }
+
+    /// Sliding anchors relax at about k_h/c_h.
+    fn sliding(&self) -> usize {
+        self.modes.iter().filter(|&&m| matches!(m, TipMode::SlipForward | TipMode::SlipBackward)).count()
+    }
+
+    fn contacts(&self) -> usize {
+        self.modes.iter().filter(|&&m| m != TipMode::Air).count()
+    }
+
+    fn elastic_energy_j(&self, p: &Params, surface: &Surface, t_s: f64, y: &[f64]) -> f64 {
+        self.bent_energy_j(p, surface, t_s, y)
+    }
+
+    fn airborne_loss_j(&self, p: &Params, t_s: f64) -> f64 {
+        self.flights_loss_j(p, t_s)
+    }
+
+    fn jams(&self) -> u64 {
+        self.jams
+    }
+
+    fn tips_need_evaluation(&self) -> bool {
+        true
+    }
+
+    fn tip_records(&self, _p: &Params, y: &[f64], out: &mut Vec<TipRecord>) {
+        self.tracked_tips(y, out)
+    }
+
+    /// The tracked tips' height above the ground under them.
+    fn clearance_m(&self, _p: &Params, surface: &Surface, _y: &[f64], tips: &[TipRecord]) -> f64 {
+        tips.iter().map(|t| t.tip_z_m - surface.height_m(t.tip_x_m)).fold(f64::INFINITY, f64::min)
+    }
 }

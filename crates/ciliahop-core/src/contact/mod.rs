@@ -1,21 +1,23 @@
-//! Contact laws: each owns its per-cilium state and modes, its forces on the body, its event
-//! functions and its mode decisions, and asks a `Surface` for the ground under a tip. The
-//! driver and the recording see only `ContactLaw`; a new law is a new variant here.
+//! Contact laws. A law is one unit (the `Law` trait): it owns its per-cilium modes and discrete
+//! state, its forces on the body, its event functions and their kinds, its start, its mode
+//! decisions, its tips and its recording hooks, and asks a `Surface` for the ground under a
+//! tip. The driver, the recording and the start see only `ContactLaw`, which dispatches to the
+//! law by `each_law!`. A new law is one new file implementing `Law`, one variant of
+//! `ContactLaw` and of `LawState`, and one entry in `each_law!` and in `ContactLaw::new`.
 
 pub mod anchored;
 pub mod printed;
 pub mod start;
-pub mod surface;
-pub mod terrain;
 
 pub use anchored::AnchoredLaw;
 pub use printed::PrintedLaw;
-pub use surface::Surface;
 
 use crate::events::EventKind;
+use crate::ground::Surface;
 use crate::model::cilia::Pose;
-use crate::model::{BodyLoad, Model};
-use crate::params::{ContactLawKind, Params};
+use crate::model::BodyLoad;
+use crate::params::{ContactLawKind, InvalidParameter, Params};
+use start::StartReport;
 
 /// Codes of the per-cilium `mode` column; `MODE_NAMES[code]` names them.
 pub mod mode_code {
@@ -45,6 +47,109 @@ pub struct TipRecord {
     pub friction_n: f64,
 }
 
+/// The assembled system as a law's decision sees it: the law in it, the parameters, the ground
+/// and the whole right-hand side (the printed law's active set of stuck tips evaluates it).
+pub trait System {
+    fn parts(&mut self) -> (&Params, &Surface, &mut ContactLaw);
+    fn evaluate(&mut self, t_s: f64, y: &[f64], dy: &mut [f64]);
+    fn dimension(&self) -> usize;
+}
+
+/// A law's mode decision at (t, y) after the slots in `fired` crossed (afresh when `initial`).
+pub type Decide = fn(system: &mut dyn System, t_s: f64, y: &mut [f64], fired: &[bool], initial: bool);
+
+/// A contact law as one unit. The methods with a default are those a law without the feature
+/// (airborne shapes, per-slot event functions, slip, jams) need not write.
+pub trait Law {
+    /// Which law this is.
+    fn kind(&self) -> ContactLawKind;
+
+    /// Its discrete state (part of the hybrid state).
+    fn state(&self) -> LawState;
+
+    /// Take up a saved discrete state; an error names what does not fit these parameters
+    /// (`None` where the state is another law's).
+    fn restore(&mut self, state: &LawState) -> Option<Result<(), String>>;
+
+    /// The start: the law's components of y and its initial modes, the body's X, Z, θ where the
+    /// law's rest sets them (y holds the shared components from the parameters).
+    fn start(&mut self, params: &Params, y: &mut [f64]) -> Result<StartReport, InvalidParameter>;
+
+    /// Its mode decision (see `Decide`).
+    fn decider(&self) -> Decide;
+
+    /// State components the law appends to the shared ones.
+    fn extra_states(&self) -> usize {
+        0
+    }
+
+    /// The event functions of the last evaluation, each ≥ 0 while its mode holds.
+    fn events(&self) -> &[f64];
+
+    /// Which cilium (−1: a group) and what the event in slot `k` is, in the current modes.
+    fn describe(&self, k: usize) -> (i32, EventKind);
+
+    /// Adds the cilia's forces, torques and powers to `load`; writes the law's own rates.
+    #[allow(clippy::too_many_arguments)]
+    fn contribute(
+        &mut self,
+        p: &Params,
+        surface: &Surface,
+        t_s: f64,
+        y: &[f64],
+        pose: &Pose,
+        load: &mut BodyLoad,
+        dy: &mut [f64],
+    );
+
+    /// Re-express the discrete state from t where it refers to earlier times (airborne shapes).
+    fn rebase(&mut self, _p: &Params, _t_s: f64) {}
+
+    /// A step starts at t.
+    fn begin_step(&mut self, _p: &Params, _t_s: f64) {}
+
+    /// Event slot k at (t, y) without a whole evaluation, where the law can (None: evaluate).
+    fn slot_value(&self, _p: &Params, _surface: &Surface, _t_s: f64, _y: &[f64], _k: usize) -> Option<f64> {
+        None
+    }
+
+    /// The state components slot k reads, where `slot_value` can evaluate it alone.
+    fn slot_inputs(&self, _k: usize) -> Option<[usize; 7]> {
+        None
+    }
+
+    /// Tips sliding with a fast relaxation (the step after a switch that adds one is shortened).
+    fn sliding(&self) -> usize {
+        0
+    }
+
+    /// Cilia on the surface.
+    fn contacts(&self) -> usize;
+
+    fn elastic_energy_j(&self, p: &Params, surface: &Surface, t_s: f64, y: &[f64]) -> f64;
+
+    /// Damper losses of airborne cilia, which no quadrature sees (J).
+    fn airborne_loss_j(&self, _p: &Params, _t_s: f64) -> f64 {
+        0.0
+    }
+
+    fn jams(&self) -> u64 {
+        0
+    }
+
+    /// Recording: whether the tips of a sample need an evaluation at it even without the
+    /// per-cilium columns (the anchored law's tips are tracked, not projected).
+    fn tips_need_evaluation(&self) -> bool;
+
+    /// Per-cilium records of the last evaluation.
+    fn tip_records(&self, p: &Params, y: &[f64], out: &mut Vec<TipRecord>);
+
+    /// Recording: min over the tips of their height above the ground (m) at y; `tips` are the
+    /// records of an evaluation at y where `tips_need_evaluation`.
+    fn clearance_m(&self, p: &Params, surface: &Surface, y: &[f64], tips: &[TipRecord]) -> f64;
+}
+
+/// The laws, each a variant holding its state.
 pub enum ContactLaw {
     Printed(PrintedLaw),
     Anchored(AnchoredLaw),
@@ -56,6 +161,17 @@ pub enum ContactLaw {
 pub enum LawState {
     Printed(printed::PrintedState),
     Anchored(anchored::AnchoredState),
+}
+
+/// `$body` with `$law` bound to the law inside `$value` (a `ContactLaw`, by value or reference):
+/// the one list of the laws that the dispatch reads.
+macro_rules! each_law {
+    ($value:expr, $law:ident => $body:expr) => {
+        match $value {
+            ContactLaw::Printed($law) => $body,
+            ContactLaw::Anchored($law) => $body,
+        }
+    };
 }
 
 impl LawState {
@@ -77,59 +193,43 @@ impl ContactLaw {
     }
 
     pub fn kind(&self) -> ContactLawKind {
-        match self {
-            ContactLaw::Printed(_) => ContactLawKind::Printed,
-            ContactLaw::Anchored(_) => ContactLawKind::Anchored,
-        }
+        each_law!(self, l => l.kind())
     }
 
     /// The law's discrete state.
     pub fn state(&self) -> LawState {
-        match self {
-            ContactLaw::Printed(l) => LawState::Printed(l.state()),
-            ContactLaw::Anchored(l) => LawState::Anchored(l.state()),
-        }
+        each_law!(self, l => l.state())
     }
 
     /// Take up a saved discrete state; an error names what does not fit these parameters.
     pub fn restore(&mut self, state: &LawState) -> Result<(), String> {
-        match (self, state) {
-            (ContactLaw::Printed(l), LawState::Printed(s)) => l.restore(s),
-            (ContactLaw::Anchored(l), LawState::Anchored(s)) => l.restore(s),
-            (law, _) => Err(format!(
+        let kind = self.kind();
+        each_law!(self, l => l.restore(state)).unwrap_or_else(|| {
+            Err(format!(
                 "the state is of the other contact law; these parameters have contact.law = \"{}\"",
-                law.kind().name()
-            )),
-        }
+                kind.name()
+            ))
+        })
     }
 
-    /// State components the law appends to the shared ones.
+    /// The law's start (see `Law::start`).
+    pub fn start(&mut self, params: &Params, y: &mut [f64]) -> Result<StartReport, InvalidParameter> {
+        each_law!(self, l => l.start(params, y))
+    }
+
     pub fn extra_states(&self) -> usize {
-        match self {
-            ContactLaw::Printed(_) => 0,
-            ContactLaw::Anchored(l) => l.modes.len(),
-        }
+        each_law!(self, l => l.extra_states())
     }
 
-    /// The event functions of the last evaluation, each ≥ 0 while its mode holds.
     #[inline]
     pub fn events(&self) -> &[f64] {
-        match self {
-            ContactLaw::Printed(l) => &l.events,
-            ContactLaw::Anchored(l) => &l.events,
-        }
+        each_law!(self, l => l.events())
     }
 
-    /// Which cilium (−1: the printed law's stuck group) and what the event in slot `k` is, in
-    /// the current modes.
     pub fn describe(&self, k: usize) -> (i32, EventKind) {
-        match self {
-            ContactLaw::Printed(l) => l.describe(k),
-            ContactLaw::Anchored(l) => l.describe(k),
-        }
+        each_law!(self, l => l.describe(k))
     }
 
-    /// Adds the cilia's forces, torques and powers to `load`; writes the law's own rates.
     #[allow(clippy::too_many_arguments)]
     #[inline]
     pub fn contribute(
@@ -142,105 +242,64 @@ impl ContactLaw {
         load: &mut BodyLoad,
         dy: &mut [f64],
     ) {
-        match self {
-            ContactLaw::Printed(l) => l.contribute(p, surface, pose, load),
-            ContactLaw::Anchored(l) => l.contribute(p, surface, t_s, y, pose, load, dy),
-        }
+        each_law!(self, l => l.contribute(p, surface, t_s, y, pose, load, dy))
     }
 
-    /// Re-express the law's discrete state from t where it refers to earlier times (the
-    /// anchored law's flights): a Poincaré section's state then holds the shapes at t.
     pub fn rebase(&mut self, p: &Params, t_s: f64) {
-        if let ContactLaw::Anchored(l) = self {
-            l.rebase_flights(p, t_s);
-        }
+        each_law!(self, l => l.rebase(p, t_s))
     }
 
-    /// A step starts at t (the anchored law moves its airborne bends' reference time there).
     #[inline]
     pub fn begin_step(&mut self, p: &Params, t_s: f64) {
-        if let ContactLaw::Anchored(l) = self {
-            l.begin_step(p, t_s);
-        }
+        each_law!(self, l => l.begin_step(p, t_s))
     }
 
-    /// Event slot k at (t, y) without a whole evaluation, where the law can (None: evaluate).
     #[inline]
     pub fn slot_value(&self, p: &Params, surface: &Surface, t_s: f64, y: &[f64], k: usize) -> Option<f64> {
-        match self {
-            ContactLaw::Printed(_) => None,
-            ContactLaw::Anchored(l) => Some(l.slot_value(p, surface, t_s, y, k)),
-        }
+        each_law!(self, l => l.slot_value(p, surface, t_s, y, k))
     }
 
-    /// The state components slot k reads, where `slot_value` can evaluate it alone.
     pub fn slot_inputs(&self, k: usize) -> Option<[usize; 7]> {
-        use crate::model::idx::*;
-        match self {
-            ContactLaw::Printed(_) => None,
-            ContactLaw::Anchored(_) => {
-                Some([X, Z, THETA, VX, VZ, THETA_DOT, anchored::anchor_index(k / anchored::SLOTS)])
-            }
-        }
+        each_law!(self, l => l.slot_inputs(k))
     }
 
-    /// Anchored tips sliding (their anchors relax at about k_h/c_h); 0 under the printed law.
     pub fn sliding(&self) -> usize {
-        match self {
-            ContactLaw::Printed(_) => 0,
-            ContactLaw::Anchored(l) => l
-                .modes
-                .iter()
-                .filter(|&&m| matches!(m, anchored::TipMode::SlipForward | anchored::TipMode::SlipBackward))
-                .count(),
-        }
+        each_law!(self, l => l.sliding())
     }
 
-    /// Cilia on the surface (the printed law: at or below it).
     pub fn contacts(&self) -> usize {
-        match self {
-            ContactLaw::Printed(l) => l.modes.iter().filter(|m| m.in_contact()).count(),
-            ContactLaw::Anchored(l) => l.modes.iter().filter(|&&m| m != anchored::TipMode::Air).count(),
-        }
+        each_law!(self, l => l.contacts())
     }
 
     pub fn elastic_energy_j(&self, p: &Params, surface: &Surface, t_s: f64, y: &[f64]) -> f64 {
-        match self {
-            ContactLaw::Printed(l) => l.elastic_energy_j(p, surface, y),
-            ContactLaw::Anchored(l) => l.elastic_energy_j(p, surface, t_s, y),
-        }
+        each_law!(self, l => l.elastic_energy_j(p, surface, t_s, y))
     }
 
-    /// Damper losses of airborne cilia, which no quadrature sees (J).
     pub fn airborne_loss_j(&self, p: &Params, t_s: f64) -> f64 {
-        match self {
-            ContactLaw::Printed(_) => 0.0,
-            ContactLaw::Anchored(l) => l.airborne_loss_j(p, t_s),
-        }
+        each_law!(self, l => l.airborne_loss_j(p, t_s))
     }
 
     pub fn jams(&self) -> u64 {
-        match self {
-            ContactLaw::Printed(_) => 0,
-            ContactLaw::Anchored(l) => l.jams,
-        }
+        each_law!(self, l => l.jams())
     }
 
-    /// Per-cilium records of the last evaluation.
+    pub fn tips_need_evaluation(&self) -> bool {
+        each_law!(self, l => l.tips_need_evaluation())
+    }
+
     pub fn tip_records(&self, p: &Params, y: &[f64], out: &mut Vec<TipRecord>) {
-        match self {
-            ContactLaw::Printed(l) => l.tip_records(p, &Model::pose(y), out),
-            ContactLaw::Anchored(l) => l.tip_records(y, out),
-        }
+        each_law!(self, l => l.tip_records(p, y, out))
+    }
+
+    pub fn clearance_m(&self, p: &Params, surface: &Surface, y: &[f64], tips: &[TipRecord]) -> f64 {
+        each_law!(self, l => l.clearance_m(p, surface, y, tips))
     }
 }
 
 /// New modes at (t, y) after the slots in `fired` crossed (afresh when `initial`). The anchored
 /// law writes touch-down anchors into y. The caller evaluates the right-hand side next (the
 /// printed law's active set has already done so).
-pub fn decide_modes(model: &mut Model, t_s: f64, y: &mut [f64], fired: &[bool], initial: bool) {
-    match &mut model.law {
-        ContactLaw::Printed(_) => printed::decide_modes(model, t_s, y, fired, initial),
-        ContactLaw::Anchored(l) => l.decide(model.params, &model.surface, t_s, y, fired, initial),
-    }
+pub fn decide_modes(system: &mut dyn System, t_s: f64, y: &mut [f64], fired: &[bool], initial: bool) {
+    let decide = each_law!(system.parts().2, l => l.decider());
+    decide(system, t_s, y, fired, initial);
 }

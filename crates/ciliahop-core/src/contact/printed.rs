@@ -2,13 +2,14 @@
 //! unilateral contact and the Filippov stick group of docs/numerics.md. Kept exactly as the
 //! paper's equations behave, including the energy its F_ix creates (docs/model.md).
 
-use super::surface::Ground;
-use super::{Surface, TipRecord};
+use super::start::{level_ground_under_tips, StartReport};
+use super::{ContactLaw, Decide, Law, LawState, System, TipRecord};
 use crate::events::EventKind;
+use crate::ground::{Ground, Surface};
 use crate::model::cilia::{self, Pose};
-use crate::model::friction::{self, Mode, StickGroup};
-use crate::model::{BodyLoad, Model};
-use crate::params::{Cilium, FrictionLaw, InvalidParameter, Params};
+use crate::model::friction::{self, StickGroup};
+use crate::model::{idx, BodyLoad};
+use crate::params::{Cilium, ContactLawKind, FrictionLaw, InitialHeight, InvalidParameter, Params};
 
 /// What one evaluation leaves behind for one cilium.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -80,6 +81,54 @@ pub enum Slot {
     StickBound,
 }
 
+/// The state of one cilium's contact. The right-hand side is smooth within a mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// p_iz > 0: eq. 5, no force.
+    Air,
+    /// In contact, but eq. 6 gives F_iz < 0 (unilateral contact): no force.
+    Unloaded,
+    /// Sliding toward +X: f = −μ+ F_iz.
+    Forward,
+    /// Sliding toward −X: f = +μ− F_iz.
+    Backward,
+    /// Zero slip; friction from the stick group (coulomb law only).
+    Stick,
+    /// Loaded, smooth friction law.
+    Smooth,
+}
+
+impl Mode {
+    pub const ALL: [Mode; 6] = [Mode::Air, Mode::Unloaded, Mode::Forward, Mode::Backward, Mode::Stick, Mode::Smooth];
+
+    /// The mode of a `mode_code`, if the printed law has it.
+    pub fn from_code(code: u8) -> Option<Mode> {
+        Self::ALL.into_iter().find(|m| m.code() == code)
+    }
+
+    /// The code of the per-cilium `mode` output column.
+    pub fn code(self) -> u8 {
+        use crate::contact::mode_code::*;
+        match self {
+            Mode::Air => AIR,
+            Mode::Unloaded => UNLOADED,
+            Mode::Forward => SLIP_FORWARD,
+            Mode::Backward => SLIP_BACKWARD,
+            Mode::Stick => STICK,
+            Mode::Smooth => SMOOTH,
+        }
+    }
+
+    pub fn in_contact(self) -> bool {
+        self != Mode::Air
+    }
+
+    /// Transmits the eq. 6 force.
+    pub fn loaded(self) -> bool {
+        !matches!(self, Mode::Air | Mode::Unloaded)
+    }
+}
+
 /// The printed law's discrete state: the modes, and the terrain piece under each tip (the next
 /// lookup's guess).
 #[derive(Clone, Debug, PartialEq)]
@@ -113,11 +162,11 @@ impl PrintedLaw {
         }
     }
 
-    pub fn state(&self) -> PrintedState {
+    pub fn printed_state(&self) -> PrintedState {
         PrintedState { modes: self.modes.clone(), pieces: self.pieces.clone() }
     }
 
-    pub fn restore(&mut self, s: &PrintedState) -> Result<(), String> {
+    pub fn restore_printed(&mut self, s: &PrintedState) -> Result<(), String> {
         let n = self.modes.len();
         if s.modes.len() != n || s.pieces.len() != n {
             return Err(format!("the state has {} cilia; these parameters have cilia.count = {n}", s.modes.len()));
@@ -149,7 +198,7 @@ impl PrintedLaw {
     }
 
     /// The cilium (−1 for the group) and the kind of the event in slot `k`.
-    pub fn describe(&self, k: usize) -> (i32, EventKind) {
+    pub fn describe_slot(&self, k: usize) -> (i32, EventKind) {
         match self.slot(k) {
             Slot::Contact(i) => (i as i32, EventKind::Contact),
             Slot::Load(i) => (i as i32, EventKind::Load),
@@ -160,7 +209,7 @@ impl PrintedLaw {
 
     /// Eqs. 1-3's cilia terms: F_ix + f_i, F_iz and their torques, into `load`.
     #[inline]
-    pub fn contribute(&mut self, p: &Params, surface: &Surface, pose: &Pose, load: &mut BodyLoad) {
+    pub fn contribute_forces(&mut self, p: &Params, surface: &Surface, pose: &Pose, load: &mut BodyLoad) {
         let unilateral = p.contact.unilateral;
         let n = p.cilia.len();
         let mut group = StickGroup::default();
@@ -297,8 +346,8 @@ impl PrintedLaw {
 
     /// ½k_h(h − h*)² + ½k_φ(φ − φ*)² with the projected h*, φ* of every tip at or below the
     /// surface (0 above it).
-    pub fn elastic_energy_j(&self, p: &Params, surface: &Surface, y: &[f64]) -> f64 {
-        let pose = Model::pose(y);
+    pub fn pressed_energy_j(&self, p: &Params, surface: &Surface, y: &[f64]) -> f64 {
+        let pose = Pose::of_state(y);
         p.cilia
             .iter()
             .map(|c| {
@@ -315,7 +364,7 @@ impl PrintedLaw {
             .sum()
     }
 
-    pub fn tip_records(&self, p: &Params, pose: &Pose, out: &mut Vec<TipRecord>) {
+    pub fn projected_tips(&self, p: &Params, pose: &Pose, out: &mut Vec<TipRecord>) {
         out.clear();
         for ((c, f), &mode) in p.cilia.iter().zip(&self.cilia).zip(&self.modes) {
             let tip = cilia::tip(c, pose);
@@ -416,9 +465,9 @@ pub fn touch_height_m(params: &Params) -> f64 {
         .fold(f64::NEG_INFINITY, f64::max)
 }
 
-fn law<'m>(model: &'m mut Model) -> &'m mut PrintedLaw {
-    match &mut model.law {
-        super::ContactLaw::Printed(l) => l,
+fn law(system: &mut dyn System) -> &mut PrintedLaw {
+    match system.parts().2 {
+        ContactLaw::Printed(l) => l,
         _ => unreachable!("the printed law's mode decision on another law"),
     }
 }
@@ -426,15 +475,16 @@ fn law<'m>(model: &'m mut Model) -> &'m mut PrintedLaw {
 /// Decide every cilium's mode at (t, y) after the slots in `fired` crossed (or afresh when
 /// `initial`), then settle which zero-slip cilia stick (docs/numerics.md). Leaves the law's
 /// diagnostics evaluated in the new modes.
-pub fn decide_modes(model: &mut Model, t_s: f64, y: &[f64], fired: &[bool], initial: bool) {
-    let p = model.params;
-    let n = p.cilia.len();
+pub fn decide_modes(model: &mut dyn System, t_s: f64, y: &mut [f64], fired: &[bool], initial: bool) {
+    let (coulomb, unilateral, n) = {
+        let p = model.parts().0;
+        (p.contact.friction_law == FrictionLaw::Coulomb, p.contact.unilateral, p.cilia.len())
+    };
     let mut dy = vec![0.0; model.dimension()];
     // Kinematics and the raw eq. 6 forces of every cilium, as if all touched.
     let old: Vec<Mode> = law(model).modes.clone();
     law(model).modes.fill(Mode::Unloaded);
-    model.derivatives(t_s, y, &mut dy);
-    let coulomb = p.contact.friction_law == FrictionLaw::Coulomb;
+    model.evaluate(t_s, y, &mut dy);
     let mut candidate = vec![false; n];
     let stick_fired = fired.len() > 3 * n && (fired[3 * n] || fired[3 * n + 1]);
     let l = law(model);
@@ -453,7 +503,7 @@ pub fn decide_modes(model: &mut Model, t_s: f64, y: &[f64], fired: &[bool], init
             l.modes[i] = Mode::Air;
             continue;
         }
-        let loaded = if !p.contact.unilateral {
+        let loaded = if !unilateral {
             true
         } else if initial || !was.in_contact() || fired[3 * i + 1] {
             normal >= 0.0
@@ -494,7 +544,7 @@ pub fn decide_modes(model: &mut Model, t_s: f64, y: &[f64], fired: &[bool], init
     }
     // Active set: while a member's bound is violated, the worst violator slides.
     loop {
-        model.derivatives(t_s, y, &mut dy);
+        model.evaluate(t_s, y, &mut dy);
         let l = law(model);
         if l.stick_group.members == 0 {
             break;
@@ -516,5 +566,100 @@ pub fn decide_modes(model: &mut Model, t_s: f64, y: &[f64], fired: &[bool], init
                 l.modes[i] = if rho < -l.cilia[i].mu_forward { Mode::Forward } else { Mode::Backward };
             }
         }
+    }
+}
+
+impl Law for PrintedLaw {
+    fn kind(&self) -> ContactLawKind {
+        ContactLawKind::Printed
+    }
+
+    fn state(&self) -> LawState {
+        LawState::Printed(self.printed_state())
+    }
+
+    fn restore(&mut self, state: &LawState) -> Option<Result<(), String>> {
+        match state {
+            LawState::Printed(s) => Some(self.restore_printed(s)),
+            _ => None,
+        }
+    }
+
+    /// The given height, or the rest of docs/numerics.md ("Initial state") over level ground;
+    /// every cilium in the air until the first decision.
+    fn start(&mut self, params: &Params, y: &mut [f64]) -> Result<StartReport, InvalidParameter> {
+        let n = params.cilia.len();
+        let (z, touch) = match params.body.z0 {
+            InitialHeight::Equilibrium => {
+                let ground = if params.surface.is_flat() { 0.0 } else { level_ground_under_tips(params)? };
+                (equilibrium_height_m(params)? + ground, touch_height_m(params) + ground)
+            }
+            InitialHeight::Fixed(z) => (z, f64::NAN),
+        };
+        y[idx::Z] = z;
+        Ok(StartReport {
+            x_m: y[idx::X],
+            z_m: z,
+            theta_rad: y[idx::THETA],
+            touch_z_m: touch,
+            anchors_m: vec![f64::NAN; n],
+            modes: vec![super::mode_code::AIR; n],
+            residual: 0.0,
+        })
+    }
+
+    fn decider(&self) -> Decide {
+        decide_modes
+    }
+
+    #[inline]
+    fn events(&self) -> &[f64] {
+        &self.events
+    }
+
+    fn describe(&self, k: usize) -> (i32, EventKind) {
+        self.describe_slot(k)
+    }
+
+    #[inline]
+    fn contribute(
+        &mut self,
+        p: &Params,
+        surface: &Surface,
+        _t_s: f64,
+        _y: &[f64],
+        pose: &Pose,
+        load: &mut BodyLoad,
+        _dy: &mut [f64],
+    ) {
+        self.contribute_forces(p, surface, pose, load)
+    }
+
+    fn contacts(&self) -> usize {
+        self.modes.iter().filter(|m| m.in_contact()).count()
+    }
+
+    fn elastic_energy_j(&self, p: &Params, surface: &Surface, _t_s: f64, y: &[f64]) -> f64 {
+        self.pressed_energy_j(p, surface, y)
+    }
+
+    fn tips_need_evaluation(&self) -> bool {
+        false
+    }
+
+    fn tip_records(&self, p: &Params, y: &[f64], out: &mut Vec<TipRecord>) {
+        self.projected_tips(p, &Pose::of_state(y), out)
+    }
+
+    /// The undeformed tips' height above the ground (negative while pressed in).
+    fn clearance_m(&self, p: &Params, surface: &Surface, y: &[f64], _tips: &[TipRecord]) -> f64 {
+        let pose = Pose::of_state(y);
+        p.cilia
+            .iter()
+            .map(|c| {
+                let x = pose.x_m + cilia::tip_x_offset(c, &pose);
+                cilia::tip_height(c, &pose) - surface.height_m(x)
+            })
+            .fold(f64::INFINITY, f64::min)
     }
 }

@@ -2,12 +2,12 @@
 //! given or the law's equilibrium. For the anchored law the equilibrium is quasi-static and
 //! path-dependent: lower the robot until the tips touch, anchor them, and ramp the load.
 
-use super::anchored::{anchor_index, Flight, TipMode};
-use super::{printed, ContactLaw, Surface};
+use super::{printed, ContactLaw};
+use crate::ground::Surface;
 use crate::model::body::gravity_in_surface_frame;
 use crate::model::cilia::{self, Pose};
 use crate::model::{idx, BASE};
-use crate::params::{InitialHeight, InvalidParameter, Params};
+use crate::params::{InvalidParameter, Params};
 
 /// How the start was reached, reported with the result.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -30,7 +30,7 @@ const TOUCH_M: f64 = 1e-12;
 /// Load steps of the ramp (docs/model.md: λ = 1/50 … 1).
 const RAMP_STEPS: usize = 50;
 
-/// The state vector at t = 0 and the report; sets the law's initial modes.
+/// The state vector at t = 0 and the report; the law sets its components and initial modes.
 pub fn initial_state(params: &Params, law: &mut ContactLaw) -> Result<(Vec<f64>, StartReport), InvalidParameter> {
     let mut y = vec![0.0; BASE + law.extra_states()];
     y[idx::X] = params.body.x0_m;
@@ -38,50 +38,13 @@ pub fn initial_state(params: &Params, law: &mut ContactLaw) -> Result<(Vec<f64>,
     y[idx::VX] = params.body.vx0_m_s;
     y[idx::VZ] = params.body.vz0_m_s;
     y[idx::MOTOR_ANGLE] = params.motor.initial_angle_rad;
-    let n = params.cilia.len();
-    match law {
-        ContactLaw::Printed(_) => {
-            let (z, touch) = match params.body.z0 {
-                InitialHeight::Equilibrium => {
-                    let ground = if params.surface.is_flat() { 0.0 } else { level_ground_under_tips(params)? };
-                    (printed::equilibrium_height_m(params)? + ground, printed::touch_height_m(params) + ground)
-                }
-                InitialHeight::Fixed(z) => (z, f64::NAN),
-            };
-            y[idx::Z] = z;
-            let report = StartReport {
-                x_m: y[idx::X],
-                z_m: z,
-                theta_rad: y[idx::THETA],
-                touch_z_m: touch,
-                anchors_m: vec![f64::NAN; n],
-                modes: vec![super::mode_code::AIR; n],
-                residual: 0.0,
-            };
-            Ok((y, report))
-        }
-        ContactLaw::Anchored(l) => {
-            let solved = match params.body.z0 {
-                InitialHeight::Equilibrium => anchored_equilibrium(params)?,
-                InitialHeight::Fixed(z) => anchored_placed(params, z)?,
-            };
-            y[idx::X] = solved.x_m;
-            y[idx::Z] = solved.z_m;
-            y[idx::THETA] = solved.theta_rad;
-            for i in 0..n {
-                let on_surface = solved.modes[i] != super::mode_code::AIR;
-                l.modes[i] = if on_surface { TipMode::Stick } else { TipMode::Air };
-                l.flights[i] = Flight::new(0.0, params.cilia[i].length_m, 0.0);
-                y[anchor_index(i)] = if on_surface { solved.anchors_m[i] } else { 0.0 };
-            }
-            Ok((y, solved))
-        }
-    }
+    let report = law.start(params, &mut y)?;
+    Ok((y, report))
 }
 
 /// The height of the ground under the undeformed tips at x0, θ0, which must be level for an
 /// equilibrium start (docs/model.md, "Terrain"); 0 on flat ground.
-fn level_ground_under_tips(params: &Params) -> Result<f64, InvalidParameter> {
+pub fn level_ground_under_tips(params: &Params) -> Result<f64, InvalidParameter> {
     let b = &params.body;
     let tips = undeformed_tips(params, &at_rest(b.x0_m, printed::touch_height_m(params), b.theta0_rad));
     let ground = params.surface.height_m(tips[0][0]);
@@ -113,7 +76,7 @@ fn undeformed_tips(params: &Params, pose: &Pose) -> Vec<[f64; 2]> {
 }
 
 /// A numeric z0: undeformed cilia that have never touched; tips within 1e-12 m anchor.
-fn anchored_placed(params: &Params, z_m: f64) -> Result<StartReport, InvalidParameter> {
+pub fn anchored_placed(params: &Params, z_m: f64) -> Result<StartReport, InvalidParameter> {
     let b = &params.body;
     let pose = at_rest(b.x0_m, z_m, b.theta0_rad);
     let tips = undeformed_tips(params, &pose);

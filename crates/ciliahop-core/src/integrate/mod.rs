@@ -4,10 +4,12 @@
 pub mod dop853;
 pub mod dopri5;
 pub mod rk4;
+pub mod step_control;
 
 pub use dop853::Dop853;
 pub use dopri5::Dopri5;
 pub use rk4::Rk4;
+pub use step_control::{StepRule, Verdict};
 
 /// A Runge–Kutta method that attempts one step and then interpolates within it. The state's
 /// length is fixed at construction (`new(dimension)`): it follows the contact law.

@@ -10,8 +10,9 @@
 //! and the friction dissipate.
 
 use super::cilia::Pose;
-use crate::contact::Surface;
+use crate::ground::Surface;
 use crate::params::BodyContact;
+pub use crate::params::MAX_OUTLINE_VERTICES;
 
 /// The body contact's forces on the body and its powers.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -59,9 +60,6 @@ impl BodyContactLoad {
         self.max_depth_m = self.max_depth_m.max(c.depth_m);
     }
 }
-
-/// The most vertices an outline may have (`body.outline_m`): they live on the stack.
-pub const MAX_OUTLINE_VERTICES: usize = 16;
 
 /// The outline's vertices in the world (surface) frame, and their count.
 fn vertices(bc: &BodyContact, pose: &Pose) -> ([[f64; 2]; MAX_OUTLINE_VERTICES], usize) {
@@ -147,7 +145,7 @@ fn inside(world: &[[f64; 2]], q: [f64; 2]) -> Option<(f64, [f64; 2])> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::contact::terrain::{Rock, Terrain, TerrainSpec};
+    use crate::ground::terrain::{Rock, Terrain, TerrainSpec};
     use std::sync::Arc;
 
     fn evaluate_square(bc: &BodyContact, s: &Surface, p: &Pose) -> Option<BodyContactLoad> {

@@ -15,6 +15,24 @@ pub struct Pose {
     pub theta_dot_rad_s: f64,
 }
 
+impl Pose {
+    /// The pose and rates of a state vector (`idx` layout).
+    #[inline(always)]
+    pub fn of_state(y: &[f64]) -> Pose {
+        use super::idx;
+        let (sin_theta, cos_theta) = crate::trig::sin_cos(y[idx::THETA]);
+        Pose {
+            x_m: y[idx::X],
+            z_m: y[idx::Z],
+            sin_theta,
+            cos_theta,
+            vx_m_s: y[idx::VX],
+            vz_m_s: y[idx::VZ],
+            theta_dot_rad_s: y[idx::THETA_DOT],
+        }
+    }
+}
+
 /// Where the undeformed tip is, relative to the COM and to the surface.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Tip {

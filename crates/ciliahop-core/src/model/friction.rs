@@ -1,61 +1,8 @@
 //! Friction at the cilia tips under the printed law: the anisotropic coefficient (eq. 7, cached
-//! in `Cilium`), the contact modes, kinetic friction, and the stick rule of docs/numerics.md.
+//! in `Cilium`), kinetic friction and the stick rule of docs/numerics.md.
 
+pub use crate::params::eq7_coefficients;
 use crate::params::Cilium;
-
-/// The state of one cilium's contact. The right-hand side is smooth within a mode.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Mode {
-    /// p_iz > 0: eq. 5, no force.
-    Air,
-    /// In contact, but eq. 6 gives F_iz < 0 (unilateral contact): no force.
-    Unloaded,
-    /// Sliding toward +X: f = −μ+ F_iz.
-    Forward,
-    /// Sliding toward −X: f = +μ− F_iz.
-    Backward,
-    /// Zero slip; friction from the stick group (coulomb law only).
-    Stick,
-    /// Loaded, smooth friction law.
-    Smooth,
-}
-
-impl Mode {
-    pub const ALL: [Mode; 6] = [Mode::Air, Mode::Unloaded, Mode::Forward, Mode::Backward, Mode::Stick, Mode::Smooth];
-
-    /// The mode of a `mode_code`, if the printed law has it.
-    pub fn from_code(code: u8) -> Option<Mode> {
-        Self::ALL.into_iter().find(|m| m.code() == code)
-    }
-
-    /// The code of the per-cilium `mode` output column.
-    pub fn code(self) -> u8 {
-        use crate::contact::mode_code::*;
-        match self {
-            Mode::Air => AIR,
-            Mode::Unloaded => UNLOADED,
-            Mode::Forward => SLIP_FORWARD,
-            Mode::Backward => SLIP_BACKWARD,
-            Mode::Stick => STICK,
-            Mode::Smooth => SMOOTH,
-        }
-    }
-
-    pub fn in_contact(self) -> bool {
-        self != Mode::Air
-    }
-
-    /// Transmits the eq. 6 force.
-    pub fn loaded(self) -> bool {
-        !matches!(self, Mode::Air | Mode::Unloaded)
-    }
-}
-
-/// Eq. 7's (μ+, μ−) for a tip friction μ0 and the fixed cilia angle φ_i (docs/model.md).
-#[inline]
-pub fn eq7_coefficients(mu0: f64, tan_angle: f64) -> (f64, f64) {
-    (mu0 / (1.0 + mu0 * tan_angle), mu0 / (1.0 - mu0 * tan_angle))
-}
 
 /// Eq. 7 for cilium c with another μ0 (a friction patch).
 #[inline]

@@ -1,6 +1,7 @@
-//! The model of the paper: body (eqs. 1-3), cilia (eqs. 4-6), friction (eq. 7), motor (eqs. 8-12)
-//! and the coupled eccentric drive that replaces eqs. 8 and 11 by default (`drive`).
-//! The contact laws that use the cilia and friction live in `crate::contact`.
+//! The model's equations: body loads (eqs. 1-3), cilia (eqs. 4-6), friction (eq. 7), motor
+//! (eqs. 8-12), the coupled eccentric drive that replaces eqs. 8 and 11 by default (`drive`)
+//! and the body's contact with the ground. Only equations: the contact laws that use the
+//! cilia and friction live in `crate::contact`, their assembly in `crate::system`.
 
 pub mod body;
 pub mod body_contact;
@@ -9,8 +10,7 @@ pub mod drive;
 pub mod friction;
 pub mod motor;
 
-pub use body::{BodyLoad, Model};
-pub use friction::Mode;
+pub use body::BodyLoad;
 
 /// Components of the state every law shares (docs/numerics.md); a law may append its own
 /// (the anchored law: one anchor per cilium).
