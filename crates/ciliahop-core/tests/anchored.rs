@@ -261,3 +261,35 @@ fn the_rest_exists_over_the_range_of_angles_and_matches_the_documented_set_at_50
         vec![SLIP_BACKWARD, SLIP_BACKWARD, STICK, SLIP_FORWARD, SLIP_FORWARD, SLIP_FORWARD, SLIP_FORWARD, SLIP_FORWARD]
     );
 }
+
+#[test]
+fn default_tolerances_of_the_anchored_law_are_pinned_against_a_converged_run() {
+    // The default robot at its default tolerances (rtol 1e-10, atol 1e-13) against rtol 1e-12,
+    // atol 1e-15 over 2 s: observed 3.3e-11 m (X), 4.2e-11 m (Z) and 5.8e-10 rad (θ); the
+    // bounds are about ten times that, so that a loss of accuracy shows.
+    let p = Params::table1();
+    let mut converged = p.clone();
+    converged.solver.rtol = 1e-12;
+    converged.solver.atol = 1e-15;
+    let (a, b) = (run(&p, 2.0, 1000.0), run(&converged, 2.0, 1000.0));
+    for (name, tolerance) in [("x_m", 3e-10), ("z_m", 4e-10), ("theta_rad", 6e-9)] {
+        let worst = col(&a, name).iter().zip(col(&b, name)).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
+        assert!(worst < tolerance, "{name}: {worst:e}");
+    }
+    // The same touch-downs and lift-offs (2,216 and 2,224); of about 3,500 slip starts and 2,800
+    // stops, one pair more in the converged run (a slip that starts and stops within the tolerance).
+    let (ka, kb) = (&a.stats.event_counts, &b.stats.event_counts);
+    for kind in [EventKind::TouchDown, EventKind::LiftOff, EventKind::Jam, EventKind::Unjam, EventKind::Kink] {
+        assert_eq!(ka.get(kind), kb.get(kind), "{kind:?}");
+    }
+    assert_eq!(ka.get(EventKind::TouchDown), 2216);
+    for kind in [EventKind::SlipStart, EventKind::SlipStop] {
+        assert!(ka.get(kind).abs_diff(kb.get(kind)) <= 1, "{kind:?}: {ka:?} {kb:?}");
+    }
+    // The audit closes to 6.6e-8 of the throughput at the default tolerances, 1.7e-9 converged.
+    for (r, bound) in [(&a, 2e-7), (&b, 1e-8)] {
+        let s = &r.summary.audit;
+        let throughput = s.work_eccentric_j + s.dissipated_dampers_j + s.dissipated_friction_j;
+        assert!(s.energy_created_j.abs() < bound * throughput, "{s:?}");
+    }
+}
