@@ -5,7 +5,8 @@
 
 For each preset and each rtol (atol = 1e-3 rtol), against the reference (DOP853 at rtol
 1e-12, atol 1e-15, docs/numerics.md, "The work-precision plan"): wall time per simulated
-second (best of --repeat), the largest position error of the centre of mass over the 1 kHz
+second and the process's CPU time per simulated second (best of --repeat; on a loaded
+machine the CPU time is the steadier figure), the largest position error of the centre of mass over the 1 kHz
 samples, |energy_created| over the energy throughput (eccentric work + damper and friction
 dissipation), and the counters: right-hand-side evaluations per event, per-cilium evaluations
 per simulated second (whole evaluations x cilia; the event slots evaluated alone are not
@@ -25,17 +26,18 @@ def _run(preset: str, duration_s: float, rtol: float, atol: float, repeat: int):
     import ciliahop
 
     overrides = {"solver.rtol": rtol, "solver.atol": atol}
-    best = math.inf
+    best, best_cpu = math.inf, math.inf
     result = None
     for _ in range(repeat):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         result = ciliahop.simulate(duration_s, preset=preset, overrides=overrides)
         best = min(best, time.perf_counter() - start)
+        best_cpu = min(best_cpu, time.process_time() - start_cpu)
     assert result is not None
-    return best, result
+    return (best, best_cpu), result
 
 
-def _row(preset: str, label: str, wall_s: float, run, reference, duration_s: float) -> str:
+def _row(preset: str, label: str, times: tuple[float, float], run, reference, duration_s: float) -> str:
     s, st = run.summary, run.stats
     throughput = s["work_eccentric_j"] + s["dissipated_dampers_j"] + s["dissipated_friction_j"]
     x, z = np.asarray(run["x_m"]), np.asarray(run["z_m"])
@@ -45,7 +47,8 @@ def _row(preset: str, label: str, wall_s: float, run, reference, duration_s: flo
     cilia = len(run.start["anchors_m"])
     events = max(st["events"], 1)
     return (
-        f"{preset:7s} {label:>7s} {1e3 * wall_s / duration_s:9.2f} {error:10.2e} "
+        f"{preset:7s} {label:>7s} {1e3 * times[0] / duration_s:9.2f} "
+        f"{1e3 * times[1] / duration_s:8.2f} {error:10.2e} "
         f"{abs(s['energy_created_j']) / throughput:10.2e} {st['rhs_evaluations'] / events:8.1f} "
         f"{st['rhs_evaluations'] * cilia / duration_s:10.0f} {st['events'] / duration_s:8.0f} "
         f"{st['rejected_steps']:6d} {st['events'] - reference.stats['events']:+7d}"
@@ -66,7 +69,7 @@ def main(argv: list[str] | None = None) -> None:
 
     ciliahop.simulate(0.1)  # load the extension before timing
     print(
-        "preset     rtol  ms/sim-s  max |dG| m  |E_c|/thru  RHS/evt  cilium-ev/s  evt/s "
+        "preset     rtol  wall ms/s  cpu ms/s  max |dG| m  |E_c|/thru  RHS/evt  cilium-ev/s  evt/s "
         " rejct  evt-ref"
     )
     for preset in args.preset:
