@@ -6,11 +6,12 @@
 For each preset and each rtol (atol = 1e-3 rtol), against the reference (DOP853 at rtol
 1e-12, atol 1e-15, docs/numerics.md, "The work-precision plan"): wall time per simulated
 second and the process's CPU time per simulated second (best of --repeat; on a loaded
-machine the CPU time is the steadier figure), the largest position error of the centre of mass over the 1 kHz
-samples, |energy_created| over the energy throughput (eccentric work + damper and friction
-dissipation), and the counters: right-hand-side evaluations per event, per-cilium evaluations
-per simulated second (whole evaluations x cilia; the event slots evaluated alone are not
-counted), events per simulated second, rejected steps, and the events against the reference's.
+machine the CPU time is the steadier figure), the largest position error of the centre of
+mass over the 1 kHz samples, |energy_created| over the energy throughput (eccentric work +
+damper and friction dissipation), and the counters: right-hand-side evaluations per event,
+per-cilium evaluations per simulated second (whole evaluations x cilia; the event slots
+evaluated alone are not counted), events per simulated second, rejected steps, and the
+events against the reference's.
 """
 
 from __future__ import annotations
@@ -37,7 +38,9 @@ def _run(preset: str, duration_s: float, rtol: float, atol: float, repeat: int):
     return (best, best_cpu), result
 
 
-def _row(preset: str, label: str, times: tuple[float, float], run, reference, duration_s: float) -> str:
+def _row(
+    preset: str, label: str, times: tuple[float, float], run, reference, duration_s: float
+) -> str:
     s, st = run.summary, run.stats
     throughput = s["work_eccentric_j"] + s["dissipated_dampers_j"] + s["dissipated_friction_j"]
     x, z = np.asarray(run["x_m"]), np.asarray(run["z_m"])
@@ -59,9 +62,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=10.0, help="simulated time (s)")
     parser.add_argument("--preset", nargs="+", default=["table1", "paper"])
-    parser.add_argument(
-        "--rtol", nargs="+", type=float, default=[1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
-    )
+    parser.add_argument("--rtol", nargs="+", type=float, default=[1e-6, 1e-7, 1e-8, 1e-9, 1e-10])
     parser.add_argument("--repeat", type=int, default=2, help="timings per point (best)")
     args = parser.parse_args(argv)
 
