@@ -585,24 +585,6 @@ impl Params {
         non_negative("environment.drag_n_s_m", self.drag_n_s_m)?;
         let anchored = self.contact.law == ContactLawKind::Anchored;
         let eq7_used = !anchored || self.contact.tip_friction == TipFriction::Eq7;
-        if anchored {
-            if matches!(self.contact.friction_law, FrictionLaw::Smooth { .. }) {
-                return bad(
-                    "contact.friction_law",
-                    "= \"smooth\" is a printed-law option; the anchored law has Coulomb friction \
-                     (set contact.friction_law = \"coulomb\" or contact.law = \"printed\")"
-                        .into(),
-                );
-            }
-            if !self.contact.unilateral {
-                return bad(
-                    "contact.unilateral",
-                    "= false is a printed-law option; an anchored tip can only push \
-                     (set contact.unilateral = true or contact.law = \"printed\")"
-                        .into(),
-                );
-            }
-        }
         if self.cilia.is_empty() || self.cilia.len() > MAX_CILIA {
             return bad("cilia.count", format!("= {}: must be an integer from 1 to {MAX_CILIA}", self.cilia.len()));
         }
@@ -617,16 +599,6 @@ impl Params {
             non_negative(&key("rot_stiffness_n_m_rad"), c.rot_stiffness_n_m_rad)?;
             non_negative(&key("rot_damping_n_m_s_rad"), c.rot_damping_n_m_s_rad)?;
             non_negative(&key("friction_mu0"), c.friction_mu0)?;
-            if anchored && !(c.damping_n_s_m > 0.0) {
-                return bad(
-                    &key("damping_n_s_m"),
-                    format!(
-                        "= {}: the anchored law needs an axial damping > 0 (a massless tip slides at the \
-                         rate the damper allows); give a value > 0 or set contact.law = \"printed\"",
-                        c.damping_n_s_m
-                    ),
-                );
-            }
             let q = c.friction_mu0 * (c.sin_angle / c.cos_angle).abs();
             if eq7_used && (q >= 1.0 || !q.is_finite()) {
                 return bad(
@@ -819,22 +791,6 @@ mod tests {
         q.validate().unwrap();
         q.contact.tip_friction = TipFriction::Eq7;
         assert_eq!(q.validate().unwrap_err().field, "cilia.angle_deg[3]");
-    }
-
-    #[test]
-    fn printed_law_options_and_zero_damping_are_refused_under_the_anchored_law() {
-        let mut p = Params::table1();
-        p.contact.unilateral = false;
-        assert_eq!(p.validate().unwrap_err().field, "contact.unilateral");
-        let mut p = Params::table1();
-        p.contact.friction_law = FrictionLaw::Smooth { velocity_m_s: 1e-4 };
-        assert_eq!(p.validate().unwrap_err().field, "contact.friction_law");
-        let mut p = Params::table1();
-        p.cilia[2].damping_n_s_m = 0.0;
-        let e = p.validate().unwrap_err();
-        assert_eq!(e.field, "cilia.damping_n_s_m[2]");
-        assert!(e.message.contains("contact.law = \"printed\""), "{e}");
-        Params { contact: Contact::printed(), ..p }.validate().unwrap();
     }
 
     #[test]

@@ -27,7 +27,7 @@ pub fn simulate_from(params: &Params, options: &RunOptions, state: &HybridState,
 }
 
 fn run(params: &Params, options: &RunOptions, resume: Option<&HybridState>, observer: &mut dyn Observer) -> Run {
-    if let Err(e) = params.validate() {
+    if let Err(e) = crate::contact::validate(params) {
         return failed_before_start(params, SimulationError::Invalid(e));
     }
     let mut model = Model::new(params);

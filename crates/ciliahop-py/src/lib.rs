@@ -341,7 +341,7 @@ fn to_params(params: &Bound<'_, PyDict>) -> PyResult<Params> {
         contact,
         solver,
     };
-    p.validate().map_err(|e| PyValueError::new_err(e.to_string()))?;
+    ciliahop_core::contact::validate(&p).map_err(|e| PyValueError::new_err(e.to_string()))?;
     Ok(p)
 }
 

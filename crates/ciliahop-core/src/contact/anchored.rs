@@ -10,7 +10,7 @@ use crate::events::EventKind;
 use crate::ground::{Ground, Surface};
 use crate::model::cilia::{self, AnchoredShape, Pose};
 use crate::model::{idx, BodyLoad, BASE};
-use crate::params::{Cilium, ContactLawKind, InitialHeight, InvalidParameter, Params, TipFriction};
+use crate::params::{Cilium, ContactLawKind, FrictionLaw, InitialHeight, InvalidParameter, Params, TipFriction};
 
 /// A switch leaves the new mode's functions at 0; they fire below −ε (docs/model.md): lengths,
 /// forces, and the slip denominators relative to the dampers.
@@ -690,6 +690,40 @@ impl Law for AnchoredLaw {
 
     fn decider(&self) -> Decide {
         decide_modes
+    }
+
+    /// The printed law's options are refused, and a tip needs an axial damper to slide.
+    fn validate(&self, params: &Params) -> Result<(), InvalidParameter> {
+        let bad = |field: String, message: String| Err(InvalidParameter { field, message });
+        if matches!(params.contact.friction_law, FrictionLaw::Smooth { .. }) {
+            return bad(
+                "contact.friction_law".into(),
+                "= \"smooth\" is a printed-law option; the anchored law has Coulomb friction \
+                 (set contact.friction_law = \"coulomb\" or contact.law = \"printed\")"
+                    .into(),
+            );
+        }
+        if !params.contact.unilateral {
+            return bad(
+                "contact.unilateral".into(),
+                "= false is a printed-law option; an anchored tip can only push \
+                 (set contact.unilateral = true or contact.law = \"printed\")"
+                    .into(),
+            );
+        }
+        for (i, c) in params.cilia.iter().enumerate() {
+            if !(c.damping_n_s_m > 0.0) {
+                return bad(
+                    format!("cilia.damping_n_s_m[{i}]"),
+                    format!(
+                        "= {}: the anchored law needs an axial damping > 0 (a massless tip slides at the \
+                         rate the damper allows); give a value > 0 or set contact.law = \"printed\"",
+                        c.damping_n_s_m
+                    ),
+                );
+            }
+        }
+        Ok(())
     }
 
     fn extra_states(&self) -> usize {

@@ -78,6 +78,11 @@ pub trait Law {
     /// Its mode decision (see `Decide`).
     fn decider(&self) -> Decide;
 
+    /// The checks of parameters that only this law makes (after `Params::validate`).
+    fn validate(&self, _params: &Params) -> Result<(), InvalidParameter> {
+        Ok(())
+    }
+
     /// State components the law appends to the shared ones.
     fn extra_states(&self) -> usize {
         0
@@ -221,6 +226,10 @@ impl ContactLaw {
         each_law!(self, l => l.extra_states())
     }
 
+    pub fn validate(&self, params: &Params) -> Result<(), InvalidParameter> {
+        each_law!(self, l => l.validate(params))
+    }
+
     #[inline]
     pub fn events(&self) -> &[f64] {
         each_law!(self, l => l.events())
@@ -296,10 +305,38 @@ impl ContactLaw {
     }
 }
 
+/// Every check of the parameters: `Params::validate`, then the law's own.
+pub fn validate(params: &Params) -> Result<(), InvalidParameter> {
+    params.validate()?;
+    ContactLaw::new(params).validate(params)
+}
+
 /// New modes at (t, y) after the slots in `fired` crossed (afresh when `initial`). The anchored
 /// law writes touch-down anchors into y. The caller evaluates the right-hand side next (the
 /// printed law's active set has already done so).
 pub fn decide_modes(system: &mut dyn System, t_s: f64, y: &mut [f64], fired: &[bool], initial: bool) {
     let decide = each_law!(system.parts().2, l => l.decider());
     decide(system, t_s, y, fired, initial);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::{Contact, FrictionLaw};
+
+    #[test]
+    fn printed_law_options_and_zero_damping_are_refused_under_the_anchored_law() {
+        let mut p = Params::table1();
+        p.contact.unilateral = false;
+        assert_eq!(validate(&p).unwrap_err().field, "contact.unilateral");
+        let mut p = Params::table1();
+        p.contact.friction_law = FrictionLaw::Smooth { velocity_m_s: 1e-4 };
+        assert_eq!(validate(&p).unwrap_err().field, "contact.friction_law");
+        let mut p = Params::table1();
+        p.cilia[2].damping_n_s_m = 0.0;
+        let e = validate(&p).unwrap_err();
+        assert_eq!(e.field, "cilia.damping_n_s_m[2]");
+        assert!(e.message.contains("contact.law = \"printed\""), "{e}");
+        validate(&Params { contact: Contact::printed(), ..p }).unwrap();
+    }
 }
