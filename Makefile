@@ -1,13 +1,14 @@
 # `make run`: install into .venv, simulate the paper's robot (preset table1) for 30 s and find its
 # steady gait.
-# `make test`: install with the test extras and run the Rust and Python test suites.
+# `make test`: install with the test extras and run the Rust and Python test suites, all of them.
+# `make test-fast`: the Python tests not marked `slow` (under a minute on 2 cores).
 # `make lint`: install the pinned lint extras and run ruff, rustfmt, clippy, mypy and stubtest.
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 SOURCES := pyproject.toml Cargo.toml $(shell find crates python -type f -not -path '*/__pycache__/*' 2>/dev/null)
 
-.PHONY: run test lint bench bench-sweep clean
+.PHONY: run test test-fast lint bench bench-sweep clean
 
 $(VENV)/.installed: $(SOURCES)
 	$(PYTHON) -m venv $(VENV)
@@ -22,6 +23,9 @@ run: $(VENV)/.installed
 test: $(VENV)/.installed
 	cargo test --release -p ciliahop-core
 	$(BIN)/python -m pytest -q
+
+test-fast: $(VENV)/.installed
+	$(BIN)/python -m pytest -q -m "not slow"
 
 # The `lint` extra of pyproject.toml alone, beside the installed package (no second build).
 $(VENV)/.lint-installed: $(VENV)/.installed pyproject.toml

@@ -135,6 +135,7 @@ def test_a_numerical_failure_raises_with_the_partial_result():
     assert "max_steps" in str(err) and "t = " in str(err)
 
 
+@pytest.mark.slow
 def test_the_progress_callback_sees_simulated_time():
     seen: list[float] = []
     ciliahop.simulate(150.0, rate_hz=10.0, progress=seen.append)

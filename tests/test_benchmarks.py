@@ -11,6 +11,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
 
 
@@ -31,6 +33,7 @@ def _number(pattern: str, text: str) -> float:
     return float(match.group(1))
 
 
+@pytest.mark.slow
 def test_bench_core_reports_both_laws_the_batch_and_memory() -> None:
     out = _run(
         "bench_core.py",
@@ -50,18 +53,21 @@ def test_bench_core_reports_both_laws_the_batch_and_memory() -> None:
     assert _number(r"peak resident memory (\d+) MiB in memory", out) > 0
 
 
+@pytest.mark.slow
 def test_bench_sweep_dask_and_in_process_agree() -> None:
     out = _run("bench_sweep.py", "--runs", "8", "--duration", "0.2", "--loop-runs", "2")
     assert "(8 ok, 0 failed, 0 invalid)" in out
     assert "same numbers: True" in out
 
 
+@pytest.mark.slow
 def test_bench_terrain_runs_both_grounds() -> None:
     out = _run("bench_terrain.py", "--duration", "0.5", "--repeat", "1", "--law", "printed")
     assert "40001 profile points, 200 rocks" in out
     assert _number(r"terrain / flat: (\S+)x", out) > 0
 
 
+@pytest.mark.slow
 def test_bench_vs_scipy_agrees_with_its_reference() -> None:
     out = _run(
         "bench_vs_scipy.py", "--law", "printed", "--duration", "0.5", "--scipy-duration", "0.2"

@@ -111,7 +111,8 @@ def test_simulate_refuses_bad_input_in_one_line(args, fragments, tmp_path, monke
 def test_simulate_creates_the_output_directory(tmp_path):
     out = tmp_path / "out" / "run.parquet"
     assert invoke("simulate", "--duration", "0.1", "-o", str(out)).exit_code == 0
-    assert out.exists()
+    run = ciliahop.read_parquet(out)  # 0.1 s at the default 1 kHz: t = 0, 1 ms, ..., 0.1 s
+    assert run.status == "ok" and len(run) == 101 and run["t_s"][-1] == pytest.approx(0.1)
 
 
 def test_bad_config_file_names_file_and_line(tmp_path):
@@ -227,10 +228,12 @@ def test_simulate_json_summary():
     assert payload["status"] == "ok" and payload["error"] is None
     assert payload["samples"] == 301
     assert payload["summary"]["duration_s"] == 0.3
-    assert payload["stats"]["rhs_evaluations"] > 0
+    # the same run through the API: the same integration, evaluation for evaluation
+    assert payload["stats"]["rhs_evaluations"] == ciliahop.simulate(0.3).stats["rhs_evaluations"]
     assert 0.034 < payload["z0_m"] < 0.036
 
 
+@pytest.mark.slow
 def test_simulate_plot_writes_a_png(tmp_path):
     out = tmp_path / "run.png"
     result = invoke("simulate", "--duration", "0.3", "--plot", str(out))
@@ -352,6 +355,7 @@ def _entry_point() -> str | None:
     return str(beside) if beside.exists() else shutil.which("ciliahop")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(_entry_point() is None, reason="the ciliahop script is not installed")
 def test_installed_entry_point(tmp_path):
     exe = _entry_point()
@@ -364,7 +368,8 @@ def test_installed_entry_point(tmp_path):
     )
     assert ok.returncode == 0, ok.stderr
     assert json.loads(ok.stdout)["status"] == "ok"
-    assert (tmp_path / "run.csv").exists()
+    rows = (tmp_path / "run.csv").read_text().splitlines()
+    assert rows[0].startswith("t_s,x_m,") and len(rows) == 1 + 201  # the header, 0 to 0.2 s
 
     bad = subprocess.run(
         [exe, "simulate", "--preset", "paper", "--set", "cilia.angle_deg=80"],

@@ -25,6 +25,7 @@ def test_pwm_levels_and_unknown_values_are_refused_with_the_key():
         ciliahop.simulate(0.01, overrides={"control.kind": "goto"})
 
 
+@pytest.mark.slow
 def test_the_pi_holds_1_mm_s_within_5_percent():
     r = ciliahop.simulate(30.0, overrides={"control.kind": "speed"}, rate_hz=20)
     x = r["x_m"]
@@ -35,6 +36,7 @@ def test_the_pi_holds_1_mm_s_within_5_percent():
         assert speed == pytest.approx(1e-3, rel=0.05), (a, speed)
 
 
+@pytest.mark.slow
 def test_goto_stops_within_half_a_millimetre_of_a_target_10_mm_away():
     target = X_REST_M + 0.01
     r = ciliahop.simulate(

@@ -184,9 +184,10 @@ def test_bad_spec_is_one_line_naming_file_line_and_key(tmp_path, monkeypatch, te
     result = invoke("sweep", "bad.toml", "--out", str(tmp_path / "out"))
     assert_refused(result, *fragments)
     assert not (tmp_path / "out").exists()
-    assert spec.exists()
+    assert spec.read_text(encoding="utf-8") == text  # the spec left as it was
 
 
+@pytest.mark.slow
 def test_unreachable_scheduler_fails_after_the_connect_timeout(tmp_path):
     spec = write(
         tmp_path, "s.toml", 'duration_s = 0.5\n[parameters]\n"motor.duty" = { values = [0.5] }\n'
@@ -289,6 +290,7 @@ class Interrupted(Exception):
     pass
 
 
+@pytest.mark.slow
 def test_resume_after_an_interruption_gives_the_uninterrupted_dataset(tmp_path):
     spec = parse_spec(
         """
@@ -327,6 +329,7 @@ def test_resume_after_an_interruption_gives_the_uninterrupted_dataset(tmp_path):
     assert run_sweep(spec, load_params(), out, resume=True).ran == 0
 
 
+@pytest.mark.slow
 def test_cli_sweep_then_plots(tmp_path):
     spec = write(
         tmp_path,
@@ -409,6 +412,7 @@ seed = 3
 """
 
 
+@pytest.mark.slow
 def test_dask_sweep_survives_a_killed_worker(tmp_path, design_dask_cluster):
     from ciliahop.design.backends import DaskBackend
 
@@ -450,6 +454,7 @@ def test_dask_sweep_survives_a_killed_worker(tmp_path, design_dask_cluster):
     assert (frame["status"] == "ok").sum() == 180
 
 
+@pytest.mark.slow
 def test_cli_sweep_on_a_scheduler_and_on_a_local_cluster(tmp_path, design_dask_cluster):
     cluster, _ = design_dask_cluster
     spec = write(tmp_path, "s.toml", KILL_SPEC.replace("n = 60", "n = 6"))
@@ -493,6 +498,7 @@ def test_cmaes_finds_the_optimum_of_a_constrained_quadratic():
     assert len(U) <= 600
 
 
+@pytest.mark.slow
 def test_nsga2_finds_the_zdt1_front():
     # ZDT1 (Zitzler, Deb, Thiele 2000): the front is f2 = 1 − √f1 for f1 in [0, 1]
     def zdt1(U):
@@ -516,6 +522,7 @@ def test_pareto_mask():
     assert pareto_mask(F, feasible).tolist() == [True, True, False, True, False, False]
 
 
+@pytest.mark.slow
 def test_eq7_is_respected_by_construction():
     spec = parse_spec(
         """
@@ -567,6 +574,7 @@ seed = 0
 """
 
 
+@pytest.mark.slow
 def test_cmaes_beats_equal_budget_random_search_on_the_robot(tmp_path):
     spec = parse_spec(ROBOT_OPTIMIZE, file="robot.toml")
     cma = optimize_spec(spec, load_params("paper"))
@@ -585,6 +593,7 @@ def test_cmaes_beats_equal_budget_random_search_on_the_robot(tmp_path):
     assert len(pd.read_parquet(tmp_path / "opt" / "history.parquet")) == 96
 
 
+@pytest.mark.slow
 def test_cli_optimize_writes_a_pareto_set_that_simulate_runs(tmp_path):
     spec = write(
         tmp_path,
@@ -626,6 +635,7 @@ def test_cli_optimize_writes_a_pareto_set_that_simulate_runs(tmp_path):
 # --- sensitivity ----------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_sobol_indices_of_the_ishigami_function():
     a, b = 7.0, 0.1  # Ishigami & Homma (1990); indices from Saltelli et al. (2008)
     V = a**2 / 8 + b * math.pi**4 / 5 + b**2 * math.pi**8 / 18 + 0.5
@@ -653,6 +663,7 @@ def test_sobol_indices_of_the_ishigami_function():
     assert (np.abs(table["ST"].to_numpy() - ST) < table["ST_conf"].to_numpy()).all()
 
 
+@pytest.mark.slow
 def test_cli_sensitivity_on_the_robot(tmp_path):
     spec = write(
         tmp_path,

@@ -30,6 +30,7 @@ def test_it_is_registered_on_import():
     env.close()
 
 
+@pytest.mark.slow
 def test_constant_duty_steps_make_the_uninterrupted_run():
     env = CiliaHopEnv()
     env.reset(seed=0)
@@ -94,6 +95,7 @@ def test_the_rewards_are_progress_and_energy():
     assert energy == pytest.approx(whole.summary["energy_drawn_j"], rel=1e-6)
 
 
+@pytest.mark.slow
 def test_target_reached_terminates_and_the_time_limit_truncates():
     env = CiliaHopEnv(target_x_m=X_REST_M + 2e-4, target_band_m=5e-5, target_reward=10.0)
     env.reset(seed=0)
@@ -140,6 +142,7 @@ def test_the_vector_form_steps_several_robots():
     envs.close()
 
 
+@pytest.mark.slow
 def test_the_step_rate_benchmark_runs():
     import re
     import subprocess

@@ -72,6 +72,7 @@ def test_interpolated_peak_of_a_pure_tone_is_exact_between_bins():
     assert max(errors) < 1e-3 * peak.resolution_hz  # measured 2.5e-4 Hz
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("volts", [2.0, 3.0, 5.0])
 def test_sensor_frequency_equals_the_steady_motor_speed(volts):
     duties = [0.2, 0.5, 1.0]
@@ -90,6 +91,7 @@ def test_sensor_frequency_equals_the_steady_motor_speed(volts):
     assert abs(sweep.fit.intercept_hz) < 0.01
 
 
+@pytest.mark.slow
 def test_supply_voltage_is_recovered_from_measurements():
     params = ciliahop.load_params()
     duty = np.round(np.arange(1, 11) * 0.1, 1)
@@ -134,6 +136,7 @@ def test_eq7_inversion_recovers_mu0_exactly():
     assert angle_from_mu0(0.23, "backward", PHI_DEG) == pytest.approx(31.99977, abs=1e-5)
 
 
+@pytest.mark.slow
 def test_confidence_interval_covers_the_true_mu0_at_95_percent():
     rng = np.random.default_rng(1)
     mu0, n, draws, sigma_deg = 0.23, 10, 2000, 0.5
@@ -177,6 +180,7 @@ def test_rest_state_carries_the_weight_component_normal_to_the_slope():
         assert state.kappa == pytest.approx(1 / math.tan(math.radians(PHI_DEG)), rel=1e-4)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("mu0", "phi", "backward_mode"),
     [(0.23, 70.0, "slide"), (0.26, 70.0, "tip"), (0.23, 60.0, "slide")],
@@ -213,6 +217,7 @@ def test_simulated_slope_test_matches_the_derived_onsets(mu0, phi, backward_mode
     assert test.onset_backward_deg > prediction.paper_backward_deg + 5.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("tip_friction", ["isotropic", "eq7"])
 def test_anchored_slope_test_onsets_are_the_tip_friction_angles(tip_friction):
     # A massless cilium passes the surface's force to the body: the robot is held while
@@ -260,6 +265,7 @@ def test_butterworth_velocity_matches_the_derivative_away_from_the_ends():
     assert error[inner].max() < 2e-3 * np.abs(vj).max()
 
 
+@pytest.mark.slow
 def test_a_simulation_compared_with_itself_agrees_after_alignment():
     params = ciliahop.load_params()
     run = ciliahop.simulate(5.0, rate_hz=100.0)
@@ -283,6 +289,7 @@ FREE = [
 ]
 
 
+@pytest.mark.slow
 def test_fit_recovers_two_parameters_within_its_uncertainty():
     # The fit's statistics on the printed law (fast); the commands' test runs the anchored law.
     run = ciliahop.simulate(10.0, preset="paper", rate_hz=100.0, overrides=TRUTH)
@@ -315,6 +322,7 @@ def test_each_command_has_help(command):
         assert option in result.output
 
 
+@pytest.mark.slow
 def test_frequency_command_on_the_example_data(tmp_path):
     out, plot = tmp_path / "freq.csv", tmp_path / "fig7.png"
     result = invoke(
@@ -339,6 +347,7 @@ def test_frequency_command_on_the_example_data(tmp_path):
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_friction_command_on_the_example_data(tmp_path):
     result = invoke(
         "friction",
@@ -365,6 +374,7 @@ def test_friction_command_on_the_example_data(tmp_path):
     assert rows[0] == "trial,direction,angle_deg,mu_apparent,mu0" and len(rows) == 17
 
 
+@pytest.mark.slow
 def test_compare_and_fit_commands_round_trip_the_tuned_config(tmp_path):
     data = EXAMPLE_DATA / "trajectory.csv"
     before = json.loads(invoke("compare", data, "--json").stdout)
@@ -519,6 +529,7 @@ def test_other_bad_options_are_refused_in_one_line(tmp_path):
 # --- the shipped example data -------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_example_data_is_labelled_synthetic_and_regenerates(tmp_path):
     from ciliahop.experiments import make_example_data
 
@@ -580,6 +591,7 @@ friction_mu0 = 0.262
 """
 
 
+@pytest.mark.slow
 def test_fit_recovers_the_eccentric_radius_of_the_default_example_set(tmp_path):
     # The default set under the default model, as the tutorial runs it, with μ0 and the supply
     # from the first two steps; a small budget (27 simulations of 10 s, about 20 s on two cores).
@@ -611,6 +623,7 @@ def test_fit_recovers_the_eccentric_radius_of_the_default_example_set(tmp_path):
     assert payload["rmse_x_m"] < payload["before"]["rmse_x_m"]
 
 
+@pytest.mark.slow
 def test_fit_recovers_both_parameters_of_the_printed_example_set():
     # The printed set under --preset paper (fast: 125 simulations in about 4 s).
     fit = fit_trajectory(

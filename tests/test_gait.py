@@ -50,6 +50,7 @@ def test_the_orbit_is_a_fixed_point_a_run_from_it_keeps(table1):
     assert cold.summary["mean_velocity_m_s"] < 0.5 * g.steady_speed_m_s
 
 
+@pytest.mark.slow
 def test_the_gait_is_what_a_long_run_settles_to(table1):
     """The speed of a run that has settled (a long run, brute force) over whole revolutions
     agrees with the gait's: measured against the resumed orbit, the brute force is the slow
@@ -98,6 +99,7 @@ def test_continuation_follows_the_voltage_and_writes_its_table(tmp_path):
     assert picture.stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_the_gait_agrees_with_the_stored_brute_force_runs():
     """benchmarks/data/gait_brute_force.json holds 300 s runs of nine designs (made by
     benchmarks/gait_brute_force.py); the solver agrees with each that settled to a periodic
@@ -121,6 +123,7 @@ def test_the_gait_agrees_with_the_stored_brute_force_runs():
     assert checked == 3
 
 
+@pytest.mark.slow
 def test_a_design_sweep_ranks_steady_gaits_by_default(tmp_path):
     import pandas as pd
 

@@ -185,6 +185,7 @@ def test_the_range_table_tolerates_keys_it_does_not_know_and_lists_the_new_ones(
     assert all(params.get(k) is not None or k in unset for k in KEYS)
 
 
+@pytest.mark.slow
 def test_huge_integers_and_deep_nesting_are_one_clean_line(tmp_path):
     (tmp_path / "big.toml").write_text("[body]\nmass_kg = " + "1" * 5000 + "\n")
     (tmp_path / "deep.toml").write_text("a = " + "[" * 5000 + "]" * 5000 + "\n")
@@ -208,6 +209,7 @@ def test_a_set_value_with_a_newline_is_refused():
 # --- 2. Ctrl-C and budgets ----------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_a_long_run_and_writes_the_partial_run(tmp_path):
     old = tmp_path / "run.csv"
     old.write_text("t_s,x_m\n0.0,0.05\n")
@@ -222,6 +224,7 @@ def test_ctrl_c_stops_a_long_run_and_writes_the_partial_run(tmp_path):
     assert partial[1].startswith("t_s,x_m,") and len(partial) > 10
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_a_batch(tmp_path):
     script = (
         "import ciliahop\n"
@@ -242,6 +245,7 @@ def test_ctrl_c_stops_a_batch(tmp_path):
     assert proc.returncode == 130
 
 
+@pytest.mark.slow
 def test_ctrl_c_during_a_fit_writes_the_best_so_far_as_a_partial_config(tmp_path):
     data = Path(ciliahop.__file__).parent / "experiments" / "data" / "paper" / "trajectory.csv"
     (tmp_path / "tuned.toml").write_text("# an earlier result\n")
@@ -260,6 +264,7 @@ def test_ctrl_c_during_a_fit_writes_the_best_so_far_as_a_partial_config(tmp_path
     assert 0.1 <= mu0 <= 0.35
 
 
+@pytest.mark.slow
 def test_wall_time_budgets_stop_runs_with_what_they_computed(tmp_path):
     with pytest.raises(ciliahop.SimulationError) as err:
         ciliahop.simulate(100000.0, preset="paper", rate_hz=1.0, max_wall_s=0.2)
@@ -342,6 +347,7 @@ seed = 3
 """
 
 
+@pytest.mark.slow
 def test_a_second_sweep_into_a_locked_directory_is_refused_naming_the_holder(tmp_path):
     from ciliahop.design.sweep import SweepLock
 
@@ -357,6 +363,7 @@ def test_a_second_sweep_into_a_locked_directory_is_refused_naming_the_holder(tmp
     assert invoke("sweep", str(spec), "--out", str(out)).exit_code == 0  # released
 
 
+@pytest.mark.slow
 def test_an_unreadable_part_is_reported_and_run_again_on_resume(tmp_path):
     import pandas as pd
 
@@ -382,6 +389,7 @@ def test_an_unreadable_part_is_reported_and_run_again_on_resume(tmp_path):
     assert len(frame) == 12 and frame["run_id"].is_unique
 
 
+@pytest.mark.slow
 def test_ctrl_c_in_a_sweep_exits_130_keeping_the_finished_parts(tmp_path):
     import pandas as pd
 
@@ -413,6 +421,7 @@ def test_a_sweep_whose_duration_or_rate_no_run_could_take_is_refused_before_any_
         assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_a_sweep_budget_stops_it_and_resume_continues(tmp_path):
     import pandas as pd
 
@@ -432,6 +441,7 @@ def test_a_sweep_budget_stops_it_and_resume_continues(tmp_path):
 # --- 5. outputs --------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_failed_run_leaves_the_previous_output_untouched(tmp_path):
     out = tmp_path / "run.csv"
     assert invoke("simulate", "--duration", "0.2", "--output", str(out)).exit_code == 0
@@ -453,6 +463,7 @@ def test_a_failed_run_leaves_the_previous_output_untouched(tmp_path):
     assert (tmp_path / "run.partial.png").exists() and not (tmp_path / "run.png").exists()
 
 
+@pytest.mark.slow
 def test_symlinks_are_written_through_and_devices_in_place(tmp_path):
     target = tmp_path / "target.csv"
     target.write_text("old\n")
@@ -680,6 +691,7 @@ def test_a_profile_file_is_read_once_per_run(tmp_path, monkeypatch):
     assert ciliahop.terrain.compose(params)["points_m"][1] == [0.3, 0.002] and len(reads) == 2
 
 
+@pytest.mark.slow
 def test_files_that_are_not_files_are_refused_by_name_without_blocking(tmp_path, monkeypatch):
     fifo = tmp_path / "pipe.csv"
     os.mkfifo(fifo)
@@ -775,6 +787,7 @@ _GEOMETRY = {
 _ROTOR = ("motor.eccentric_mass_kg", "motor.eccentric_radius_m", "motor.rotor_inertia_kg_m2")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", sorted(RANGES))
 def test_every_documented_range_holds_at_both_ends(key):
     base = {"body.z0_m": 1.0} if key.startswith("terrain.") else {}
@@ -826,6 +839,7 @@ def _outline(n: int) -> list[list[float]]:
     ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("args", "fragments"),
     [
@@ -885,6 +899,7 @@ def test_unknown_metrics_are_cut_with_a_count_and_listed_by_a_flag(tmp_path):
     assert listed.exit_code == 0 and listed.output.splitlines() == runs + gaits
 
 
+@pytest.mark.slow
 def test_a_partial_output_keeps_its_extension_and_is_never_put_beside_a_device(tmp_path):
     from ciliahop._io import partial_path
 
@@ -989,6 +1004,7 @@ def test_every_entry_point_names_the_argument_of_a_wrong_type(
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_configs_specs_and_measurements_that_are_not_files_are_refused_without_blocking(tmp_path):
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)

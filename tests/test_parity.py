@@ -46,6 +46,7 @@ CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES.keys())
 def test_core_matches_the_reference(case):
     overrides = CASES[case]

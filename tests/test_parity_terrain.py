@@ -108,6 +108,7 @@ CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES.values(), ids=CASES.keys())
 def test_anchored_core_matches_the_reference_on_terrain(case):
     build, duration, tolerance_m, tolerance_rad, fewest_kinks = case
@@ -166,6 +167,7 @@ def test_a_flat_profile_runs_as_the_flat_model(law):
     assert a["stats"]["events"] == b["stats"]["events"] > 50
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("law", ["anchored", "printed"])
 @pytest.mark.parametrize("slope_deg", [5.0, -5.0])
 def test_a_constant_slope_profile_is_the_tilted_flat_model(law, slope_deg):

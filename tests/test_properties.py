@@ -10,6 +10,7 @@ from typing import Any
 
 import ciliahop
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -60,6 +61,7 @@ def _with_roots(robot: dict) -> dict:
     return {**robot, "cilia.root_x_m": [0.035 - 0.07 * i / (n - 1) for i in range(n)]}
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(robots)
 def test_mirror_image_follows_the_mirrored_trajectory(robot):
@@ -85,6 +87,7 @@ def test_mirror_image_follows_the_mirrored_trajectory(robot):
         np.testing.assert_array_equal(a["contacts"], b["contacts"])
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(robots)
 def test_runs_are_deterministic_and_batches_equal_single_runs(robot):

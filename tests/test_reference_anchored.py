@@ -150,6 +150,7 @@ def test_equilibrium_table1_isotropic():
     _check_balance(p, eq)
 
 
+@pytest.mark.slow
 def test_equilibrium_table1_eq7():
     p = ra.default_params()
     p["contact"]["tip_friction"] = "eq7"
@@ -161,6 +162,7 @@ def test_equilibrium_table1_eq7():
     _check_balance(p, eq)
 
 
+@pytest.mark.slow
 def test_equilibrium_at_50_degrees_mixed_edges():
     """docs/model.md: at 50 degrees tips 0-1 at the backward edge, 2 stuck, 3-7 forward."""
     p = ra.default_params()
@@ -170,6 +172,7 @@ def test_equilibrium_at_50_degrees_mixed_edges():
     _check_balance(p, eq)
 
 
+@pytest.mark.slow
 def test_equilibrium_mirror():
     p = ra.default_params()
     p["contact"]["tip_friction"] = "eq7"
@@ -195,6 +198,7 @@ def test_equilibrium_without_gravity_is_the_touch_point():
 # -- runs -------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_motor_off_rest_holds():
     # The rest is exact to round-off of the solve: with a step bound that keeps DOP853 inside
     # its stability region for the axial cilia mode (about 110 rad/s), to 1e-15 m over 10 s.
@@ -271,6 +275,7 @@ def test_air_relaxation_closed_form():
         assert 1e-5 * (robot.phi[0] - ps) == pytest.approx(1e-5 * ps_dot, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_default_run_energy_closes(default_run):
     _, info = default_run
     e = info["energy"]
@@ -290,6 +295,7 @@ def test_default_run_energy_closes(default_run):
     assert abs(e["energy_created_j"]) < 1e-7 * e["work_eccentric_j"]
 
 
+@pytest.mark.slow
 def test_default_run_hops(default_run):
     r, info = default_run
     assert info["jams"] == 0 and info["inconsistent_starts"] == 0 and info["grazes"] == 0
@@ -315,6 +321,7 @@ def test_default_run_hops(default_run):
     assert r["motor_speed_rad_s"][-1] == pytest.approx(3.0 / 3.39e-3, rel=0.01)
 
 
+@pytest.mark.slow
 def test_energy_error_shrinks_with_the_tolerance():
     p = ra.default_params()
     e = []
@@ -326,6 +333,7 @@ def test_energy_error_shrinks_with_the_tolerance():
     assert abs(e[1]["energy_created_j"]) < abs(e[0]["energy_created_j"]) / 100
 
 
+@pytest.mark.slow
 def test_drag_dissipation_is_accounted():
     p = ra.default_params()
     p["environment"]["drag_n_s_m"] = 0.05
@@ -336,6 +344,7 @@ def test_drag_dissipation_is_accounted():
     assert abs(e["energy_created_j"]) < 1e-7 * e["work_eccentric_j"]
 
 
+@pytest.mark.slow
 def test_mirror_symmetry_short_run():
     p = ra.default_params()
     p["contact"]["tip_friction"] = "eq7"

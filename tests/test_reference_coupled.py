@@ -151,6 +151,7 @@ def free_flights():
     return run
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("start", STARTS.keys())
 @pytest.mark.parametrize("name", REFERENCES.keys())
 def test_free_flight_conserves_momentum_and_com(free_flights, name, start):
@@ -171,6 +172,7 @@ def test_free_flight_conserves_momentum_and_com(free_flights, name, start):
         assert np.max(np.abs(r["vx_m_s"])) > 2e-3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("start", STARTS.keys())
 @pytest.mark.parametrize("name", REFERENCES.keys())
 def test_free_flight_energy_is_drawn_minus_losses(free_flights, name, start):
@@ -289,6 +291,7 @@ def test_a_clamped_carrier_feels_eq8(name):
 # -- the printed drive, for contrast -----------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_centrifugal_free_flight_drifts(free_flights):
     """The same free flight under eqs. 8 and 11: the spin-up's momentum kick never goes away.
 
@@ -318,6 +321,7 @@ def test_centrifugal_free_flight_drifts(free_flights):
 # -- on the ground ----------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_coupled_equilibrium_carries_the_whole_weight():
     p = ra.default_params()
     p["motor"]["eccentric"] = "coupled"
@@ -341,6 +345,7 @@ def test_coupled_equilibrium_carries_the_whole_weight():
     )
 
 
+@pytest.mark.slow
 def test_ground_audit_closes_under_the_anchored_law():
     """Default robot at 3 V on the ground, 0.5 s, at the reference's own tolerances (rtol
     1e-10, atol 1e-13): the system's residual is integration error only."""

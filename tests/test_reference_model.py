@@ -293,6 +293,7 @@ def _assert_mirrored(a, b, tol_x):
         assert np.max(np.abs(a[name] - b[name])) <= 1e-7 * np.max(np.abs(a[name])), name
 
 
+@pytest.mark.slow
 def test_mirror_symmetry_default_robot():
     p = rm.default_params()
     ia, ib = {}, {}
@@ -303,6 +304,7 @@ def test_mirror_symmetry_default_robot():
     _assert_mirrored(a, b, 1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", ["options", "smooth"])
 def test_mirror_symmetry_options(variant):
     p = rm.default_params()

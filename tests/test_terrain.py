@@ -495,6 +495,7 @@ def test_cli_terrain_bad_input_exits_without_a_traceback(tmp_path, args, fragmen
 # --- the terrain drawn under a run ----------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_animation_and_report_draw_the_terrain(tmp_path):
     import ciliahop
     from ciliahop.visual.animate import FrameRenderer

@@ -199,6 +199,7 @@ def test_frames_fall_on_samples():
     assert len(frame_times(2.9, 3.0, 0.01, 25.0)) == 251
 
 
+@pytest.mark.slow
 def test_gif_has_the_frames_and_size_and_is_written_as_it_renders(run, tmp_path):
     from PIL import Image, ImageSequence
 
@@ -223,6 +224,7 @@ def test_gif_has_the_frames_and_size_and_is_written_as_it_renders(run, tmp_path)
         assert not np.array_equal(firsts[0], firsts[15])  # it moves
 
 
+@pytest.mark.slow
 def test_mp4_has_the_frames_and_size(run, tmp_path):
     import imageio_ffmpeg
 
@@ -236,6 +238,7 @@ def test_mp4_has_the_frames_and_size(run, tmp_path):
     assert count == 17
 
 
+@pytest.mark.slow
 def test_a_saved_run_reads_back_and_animates(tmp_path):
     runner = CliRunner()
     saved = tmp_path / "run.parquet"
@@ -425,6 +428,7 @@ def short_run() -> ciliahop.Result:
     return ciliahop.simulate(2.0, rate_hz=1000.0, record_forces=True)
 
 
+@pytest.mark.slow
 def test_gif_report_shows_its_figures_and_animation_in_chromium(short_run, tmp_path):
     report, info = write_report(short_run, tmp_path / "run.html", fps=10.0, size_px=(480, 270))
     assert info.frames == 21 and info.path == report  # 2 s at 10 frames/s, embedded
@@ -453,6 +457,7 @@ def test_gif_report_shows_its_figures_and_animation_in_chromium(short_run, tmp_p
     assert ink[1300:2400].mean() > 0.02  # the figures further down the page
 
 
+@pytest.mark.slow
 def test_mp4_report_plays_in_chromium(short_run, tmp_path):
     report, info = write_report(
         short_run, tmp_path / "run.html", animation="mp4", fps=10.0, size_px=(480, 270)
@@ -465,6 +470,7 @@ def test_mp4_report_plays_in_chromium(short_run, tmp_path):
     assert video["ready"] >= 2  # decoded a frame at least
 
 
+@pytest.mark.slow
 def test_report_of_a_file_without_forces_says_so(tmp_path):
     saved = tmp_path / "run.parquet"
     ciliahop.simulate(1.0).to_parquet(saved)
