@@ -753,7 +753,7 @@ def _positive_finite(name: str, value: Any, unit: str) -> float:
 
 def run_failure(result: Result, what: str | None = None) -> SimulationError | ConfigError:
     """The exception for a failed run; the core's message names the time and the quantity.
-    `what` ("the run at duty 0.5 failed") leads the message of a run inside a larger task."""
+    `what` ("the run at duty 0.5 failed") leads the message of a run inside a larger computation."""
     error = result.error or {}
     time_s = float(error.get("time_s", math.nan))
     kind = str(error.get("kind", "Unknown"))

@@ -1,4 +1,4 @@
-"""The value checks of the config keys and the field helpers the sections are written with.
+"""The value checks of the config keys and the field constructors the sections are written with.
 
 Each check runs before pydantic's own type check, so that every refusal carries one sentence
 saying what is valid; the caller adds the key, the value and the unit."""
