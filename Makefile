@@ -20,9 +20,11 @@ run: $(VENV)/.installed
 	$(BIN)/ciliahop simulate --preset table1 --duration 30 --output out/table1.parquet --plot out/table1.png
 	$(BIN)/ciliahop gait --preset table1
 
+# The Python suite on every core (pytest-xdist), a module's tests on one worker (they share
+# module-scoped fixtures).
 test: $(VENV)/.installed
 	cargo test --release -p ciliahop-core
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadscope
 
 test-fast: $(VENV)/.installed
 	$(BIN)/python -m pytest -q -m "not slow"

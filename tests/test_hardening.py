@@ -251,10 +251,10 @@ def test_ctrl_c_during_a_fit_writes_the_best_so_far_as_a_partial_config(tmp_path
     (tmp_path / "tuned.toml").write_text("# an earlier result\n")
     args = ["fit", str(data), "--preset", "paper", "--free", "cilia.friction_mu0=0.1:0.35"]
     # A large population, so that the fit runs for minutes (8 converges in about 7 s); the
-    # interrupt comes late enough for the first generation (about 1 s here, several on a loaded
-    # machine) to be done.
+    # interrupt comes late enough for the first generation (about 1 s here, over 10 s on a
+    # machine loaded by other work and a parallel test run) to be done.
     args += ["--generations", "500", "--popsize", "40"]
-    code, seconds, _, err = start_sigint([*args, "--output", "tuned.toml"], tmp_path, 10.0)
+    code, seconds, _, err = start_sigint([*args, "--output", "tuned.toml"], tmp_path, 25.0)
     assert code == 130, (code, seconds, err)
     one_line_error(err, "fit interrupted", "tuned.partial.toml")
     assert (tmp_path / "tuned.toml").read_text() == "# an earlier result\n"
