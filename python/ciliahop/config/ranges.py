@@ -154,6 +154,18 @@ RANGES: dict[str, Range] = {
     # sensors: readings are held in memory, one row a reading
     **{f"sensors.{kind}.rate_hz": Range(0.0, 1e6) for kind in ("mocap", "imu", "motor")},
     **{f"sensors.{kind}.delay_s": Range(0.0, 1e4) for kind in ("mocap", "imu", "motor")},
+    **{f"sensors.{kind}.seed": Range(0, 2**63 - 1) for kind in ("mocap", "imu", "motor")},
+    **{f"sensors.mocap.sigma_{axis}_m": Range(0.0, 100.0) for axis in ("x", "z")},
+    **{f"sensors.mocap.bias_{axis}_m": Range(-100.0, 100.0) for axis in ("x", "z")},
+    "sensors.mocap.sigma_theta_rad": Range(0.0, 100.0),
+    "sensors.mocap.bias_theta_rad": Range(-100.0, 100.0),
+    "sensors.imu.sigma_accel_m_s2": Range(0.0, 1e6),
+    "sensors.imu.bias_accel_x_m_s2": Range(-1e6, 1e6),
+    "sensors.imu.bias_accel_z_m_s2": Range(-1e6, 1e6),
+    "sensors.imu.sigma_gyro_rad_s": Range(0.0, 1e6),
+    "sensors.imu.bias_gyro_rad_s": Range(-1e6, 1e6),
+    "sensors.motor.sigma_rad_s": Range(0.0, 1e7),
+    "sensors.motor.bias_rad_s": Range(-1e7, 1e7),
     # solver
     "solver.rtol": Range(1e-14, 0.1, "double precision cannot meet a tighter relative tolerance"),
     "solver.atol": Range(0.0, 1.0),
