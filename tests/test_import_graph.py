@@ -122,6 +122,7 @@ DEFERRED_BACK_EDGES = {
     ("ciliahop.config.checks", "ciliahop.config.load"),  # annotations
     ("ciliahop.terrain", "ciliahop.config.params"),  # annotations
     ("ciliahop.errors", "ciliahop.api"),  # annotations
+    ("ciliahop.sensors", "ciliahop.api"),  # annotations
 }
 
 
