@@ -199,6 +199,7 @@ class Gait:
         return HybridState(raw, params if params is not None else self.orbit_state.params)
 
     def to_json(self) -> str:
+        """`as_dict` as JSON (NaN as null), as `ciliahop gait --json` prints it."""
         return json.dumps(jsonable(self.as_dict()))
 
 
@@ -795,9 +796,11 @@ class Branch:
     gaits: list[Gait] = field(repr=False)
 
     def as_dict(self) -> dict[str, Any]:
+        """The branch as plain data: the key, one row per point, the notes."""
         return {"key": self.key, "rows": self.rows, "notes": self.notes}
 
     def frame(self) -> Any:
+        """The rows as a pandas DataFrame, one row per point along the key."""
         import pandas as pd
 
         return pd.DataFrame(
@@ -849,6 +852,7 @@ class Branch:
         return save_png(fig, path)
 
     def table(self) -> Any:
+        """The rows as a rich table, as the CLI prints them."""
         from rich.table import Table
 
         table = Table(title=f"steady gaits along {self.key}")

@@ -65,6 +65,7 @@ class HybridState:
 
     @property
     def contact_law(self) -> str:
+        """The contact law the state belongs to (`"anchored"` or `"printed"`)."""
         return str(self.raw["law"])
 
     def to_dict(self) -> dict[str, Any]:
@@ -73,6 +74,7 @@ class HybridState:
         return {"format": FORMAT, "version": VERSION, **self.raw, **params}
 
     def to_json(self) -> str:
+        """The state and its parameters as JSON, every float exact (`load_state` reads it)."""
         # NaN and infinities (a step of 0, a flight never begun) as JSON's non-standard
         # literals, which json.loads reads back exactly
         return json.dumps(self.to_dict(), allow_nan=True)
