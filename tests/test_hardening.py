@@ -72,13 +72,20 @@ def default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+def cpu_seconds(pid: int) -> float:
+    """The CPU time a process has used, all its threads (Linux's /proc/PID/stat)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def start_sigint(
-    args: list[str], cwd: Path, wait_s: float = 3.0, ready=None
+    args: list[str], cwd: Path, wait_s: float = 3.0, ready=None, cpu_s: float | None = None
 ) -> tuple[int, float, str, str]:
-    """Start the CLI, send SIGINT `wait_s` after `ready()` holds (polled; the wait is past the
-    imports, where an interrupt is Python's), return (code, seconds to exit, out, err). A run
-    that does not stop fails at the 30 s timeout; the seconds are for the message only (a
-    loaded machine sets them, not the code)."""
+    """Start the CLI, send SIGINT `wait_s` after `ready()` holds and the process has used
+    `cpu_s` of CPU time (polled; the wait is past the imports, where an interrupt is Python's),
+    return (code, seconds to exit, out, err). Work measured in CPU time is the same on a loaded
+    machine. A run that does not stop fails at the 30 s timeout; the seconds are for the
+    message only (a loaded machine sets them, not the code)."""
     proc = subprocess.Popen(
         [*CLI, *args],
         cwd=cwd,
@@ -88,8 +95,15 @@ def start_sigint(
         preexec_fn=default_sigint,
     )
     try:
-        deadline = time.perf_counter() + 30
+        deadline = time.perf_counter() + 120
         while ready is not None and not ready() and time.perf_counter() < deadline:
+            time.sleep(0.05)
+        while (
+            cpu_s is not None
+            and proc.poll() is None
+            and cpu_seconds(proc.pid) < cpu_s
+            and time.perf_counter() < deadline
+        ):
             time.sleep(0.05)
         time.sleep(wait_s)
         assert proc.poll() is None, proc.communicate()
@@ -250,11 +264,13 @@ def test_ctrl_c_during_a_fit_writes_the_best_so_far_as_a_partial_config(tmp_path
     data = Path(ciliahop.__file__).parent / "experiments" / "data" / "paper" / "trajectory.csv"
     (tmp_path / "tuned.toml").write_text("# an earlier result\n")
     args = ["fit", str(data), "--preset", "paper", "--free", "cilia.friction_mu0=0.1:0.35"]
-    # A large population, so that the fit runs for minutes (8 converges in about 7 s); the
-    # interrupt comes late enough for the first generation (about 1 s here, over 10 s on a
-    # machine loaded by other work and a parallel test run) to be done.
+    # A large population, so that the fit takes tens of seconds of CPU time (24 generations,
+    # 976 runs); the interrupt comes after 8 s of it, past the imports and the first
+    # generation (about 1 s of CPU time each), whatever else loads the machine.
     args += ["--generations", "500", "--popsize", "40"]
-    code, seconds, _, err = start_sigint([*args, "--output", "tuned.toml"], tmp_path, 25.0)
+    code, seconds, _, err = start_sigint(
+        [*args, "--output", "tuned.toml"], tmp_path, 0.0, cpu_s=8.0
+    )
     assert code == 130, (code, seconds, err)
     one_line_error(err, "fit interrupted", "tuned.partial.toml")
     assert (tmp_path / "tuned.toml").read_text() == "# an earlier result\n"
