@@ -382,23 +382,6 @@ def test_cli_sweep_then_plots(tmp_path):
 # --- the Dask back end ----------------------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def design_dask_cluster():
-    distributed = pytest.importorskip("distributed")
-    cluster = distributed.LocalCluster(
-        n_workers=2,
-        processes=True,
-        threads_per_worker=1,
-        host="127.0.0.1",
-        dashboard_address=None,
-        silence_logs=50,
-    )
-    client = distributed.Client(cluster, set_as_default=False)
-    yield cluster, client
-    client.close()
-    cluster.close()
-
-
 KILL_SPEC = """\
 duration_s = 1.0
 metrics = ["mean_velocity_m_s", "hop_count", "energy_drawn_j"]

@@ -682,3 +682,47 @@ def make_example_truth() -> dict[str, float]:
     from ciliahop.experiments.make_example_data import TRUTH
 
     return TRUTH
+
+
+# --- the experiments on a Dask cluster ------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_fit_on_a_dask_cluster_equals_the_fit_in_process(design_dask_cluster):
+    from ciliahop.design.backends import DaskBackend
+    from distributed import get_task_stream
+
+    _, client = design_dask_cluster
+    data = EXAMPLE_DATA_PAPER / "trajectory.csv"
+    options = dict(preset="paper", popsize=4, generations=3, polish=False, seed=5, batch_size=2)
+    free = ["cilia.friction_mu0=0.1:0.35"]
+    here = fit_trajectory(data, free, **options)
+    with get_task_stream(client=client) as stream, DaskBackend(client=client) as backend:
+        there = fit_trajectory(data, free, backend=backend, **options)
+    assert json.dumps(there.as_dict()) == json.dumps(here.as_dict())
+    assert there.values.tolist() == here.values.tolist()
+    assert there.history == here.history and len(here.history) == 3
+    # the runs went to the workers, split so that both have one: "before", two batches of two
+    # per generation, the optimum, its Jacobian (two runs, one batch each) and "after"
+    batches = [t for t in stream.data if str(t["key"]).startswith("ciliahop-_sample_batch")]
+    assert len(batches) == 1 + 2 * 3 + 1 + 2 + 1
+    assert here.evaluations == there.evaluations == 4 * 3 + 1 + 2
+
+
+@pytest.mark.slow
+def test_the_frequency_command_on_a_scheduler_prints_the_in_process_json(design_dask_cluster):
+    cluster, _ = design_dask_cluster
+    args = ["frequency", "--preset", "paper", "--duties", "0.3,0.6,0.9", "--json"]
+    here = invoke(*args)
+    there = invoke(*args, "--scheduler", cluster.scheduler_address, "--batch-size", "1")
+    assert here.exit_code == 0 and there.exit_code == 0, there.output
+    assert there.stdout == here.stdout
+    payload = json.loads(here.stdout)
+    assert payload["duty"] == [0.3, 0.6, 0.9] and len(payload["frequency_hz"]) == 3
+    # the sensor reads the motor's no-load frequency within the FFT's resolution (0.5 Hz)
+    resolution_hz = payload["resolution_hz"]
+    assert resolution_hz == 0.5
+    for measured, no_load in zip(
+        payload["frequency_hz"], payload["no_load_frequency_hz"], strict=True
+    ):
+        assert measured == pytest.approx(no_load, abs=resolution_hz)

@@ -776,7 +776,7 @@ def simulate_batch_resolved(
                 f"overrides[{i}]: the core refused the parameters: {result.error['message']}"
             )
         if raise_on_failure and not result.ok:
-            raise _failure(result)
+            raise run_failure(result)
     return results
 
 

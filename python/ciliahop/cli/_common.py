@@ -352,3 +352,63 @@ def simulate_with_progress(
         except SimulationError as err:
             return err.result, err
     return result, None
+
+
+def backend_options(command: F) -> F:
+    """--scheduler, --cluster, --workers, --batch-size and --connect-timeout: where batches of
+    runs execute (`backend_from_options`), for the design commands and the experiments."""
+    options = [
+        click.option(
+            "--scheduler",
+            metavar="tcp://HOST:PORT",
+            help=(
+                "Send batches to the Dask scheduler at this address (workers need ciliahop "
+                "installed). Default: run in this process on every core."
+            ),
+        ),
+        click.option(
+            "--cluster",
+            type=click.Choice(["local"]),
+            help="Start a local Dask cluster of single-threaded worker processes for the run.",
+        ),
+        click.option(
+            "--workers",
+            type=click.IntRange(min=1),
+            metavar="N",
+            help="Worker processes of --cluster local (default: one per core).",
+        ),
+        click.option(
+            "--batch-size",
+            type=click.IntRange(min=1),
+            default=256,
+            show_default=True,
+            metavar="RUNS",
+            help="Runs per batch (one Dask task); smaller when there are few runs.",
+        ),
+        click.option(
+            "--connect-timeout",
+            "connect_timeout_s",
+            type=click.FloatRange(min=0.1),
+            default=10.0,
+            show_default=True,
+            metavar="SECONDS",
+            help="Give up on a scheduler that does not answer, or has no workers, after this.",
+        ),
+    ]
+    for option in reversed(options):
+        command = option(command)
+    return command
+
+
+def backend_from_options(
+    scheduler: str | None, cluster: str | None, workers: int | None, timeout_s: float
+) -> Any:
+    """The back end the options name (in this process unless --scheduler or --cluster);
+    close it after use."""
+    from ..design.backends import make_backend
+
+    if workers is not None and cluster is None:
+        fail("--workers applies to --cluster local; a scheduler's workers are its own")
+    return make_backend(
+        scheduler=scheduler, cluster=cluster, workers=workers, connect_timeout_s=timeout_s
+    )

@@ -8,7 +8,6 @@ from __future__ import annotations
 import math
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Self
 
@@ -19,6 +18,8 @@ from rich.text import Text
 from .._plain import plain
 from ._common import (
     EXIT_INTERRUPTED,
+    backend_from_options,
+    backend_options,
     check_output_path,
     config_options,
     fail,
@@ -39,65 +40,6 @@ COMMANDS: list[click.Command] = []
 
 EXIT_BUDGET = 3
 """Exit code of a sweep stopped by its --max-wall-time (the rest can be resumed)."""
-
-F = Callable[..., Any]
-
-
-def backend_options(command: F) -> F:
-    """--scheduler, --cluster, --workers, --batch-size and --connect-timeout."""
-    options = [
-        click.option(
-            "--scheduler",
-            metavar="tcp://HOST:PORT",
-            help=(
-                "Send batches to the Dask scheduler at this address (workers need ciliahop "
-                "installed). Default: run in this process on every core."
-            ),
-        ),
-        click.option(
-            "--cluster",
-            type=click.Choice(["local"]),
-            help="Start a local Dask cluster of single-threaded worker processes for the run.",
-        ),
-        click.option(
-            "--workers",
-            type=click.IntRange(min=1),
-            metavar="N",
-            help="Worker processes of --cluster local (default: one per core).",
-        ),
-        click.option(
-            "--batch-size",
-            type=click.IntRange(min=1),
-            default=256,
-            show_default=True,
-            metavar="RUNS",
-            help="Runs per batch (one Dask task); smaller when there are few runs.",
-        ),
-        click.option(
-            "--connect-timeout",
-            "connect_timeout_s",
-            type=click.FloatRange(min=0.1),
-            default=10.0,
-            show_default=True,
-            metavar="SECONDS",
-            help="Give up on a scheduler that does not answer, or has no workers, after this.",
-        ),
-    ]
-    for option in reversed(options):
-        command = option(command)
-    return command
-
-
-def _backend(
-    scheduler: str | None, cluster: str | None, workers: int | None, timeout_s: float
-) -> Any:
-    from ..design.backends import make_backend
-
-    if workers is not None and cluster is None:
-        fail("--workers applies to --cluster local; a scheduler's workers are its own")
-    return make_backend(
-        scheduler=scheduler, cluster=cluster, workers=workers, connect_timeout_s=timeout_s
-    )
 
 
 class RunProgress:
@@ -279,7 +221,7 @@ def sweep(
     spec, base = _load(spec_path, preset, config, sets)
     plan = SweepPlan.make(spec, base)
     check_directory(out, plan.manifest(), resume=resume, bad=[] if resume else None)
-    backend = _backend(scheduler, cluster, workers, connect_timeout_s)
+    backend = backend_from_options(scheduler, cluster, workers, connect_timeout_s)
     _say_what_points_are(spec, spec_path)
     written = {"runs": 0}
 
@@ -422,7 +364,7 @@ def optimize(
     click.echo(f"optimizing the {base.contact.law} law's robot", err=True)
     for note in notes:
         click.echo(f"note: {note}", err=True)
-    backend = _backend(scheduler, cluster, workers, connect_timeout_s)
+    backend = backend_from_options(scheduler, cluster, workers, connect_timeout_s)
     _say_what_points_are(spec, spec_path)
     try:
         with backend, RunProgress("optimize") as progress:
@@ -530,7 +472,7 @@ def sensitivity(
     from ..design.sensitivity import check_spec
 
     check_spec(spec, base)  # before any cluster starts
-    backend = _backend(scheduler, cluster, workers, connect_timeout_s)
+    backend = backend_from_options(scheduler, cluster, workers, connect_timeout_s)
     _say_what_points_are(spec, spec_path)
     try:
         with backend, RunProgress("sensitivity") as progress:

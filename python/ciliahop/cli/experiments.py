@@ -19,6 +19,8 @@ from .._io import atomic_path, partial_path
 from .._plain import plain
 from ._common import (
     EXIT_INTERRUPTED,
+    backend_from_options,
+    backend_options,
     check_output_path,
     config_options,
     fail,
@@ -173,6 +175,7 @@ def _parse_point(text: str | None) -> tuple[float, float] | None:
 )
 @_plot_option("Plot Fig. 7: frequency against duty with the fit and the no-load line.")
 @_json_option("Print the results as one JSON object on stdout instead of the tables.")
+@backend_options
 @reports_errors
 def frequency(
     preset: str,
@@ -188,6 +191,11 @@ def frequency(
     output: Path | None,
     plot: Path | None,
     as_json: bool,
+    scheduler: str | None,
+    cluster: str | None,
+    workers: int | None,
+    batch_size: int,
+    connect_timeout_s: float,
 ) -> None:
     """Vibration frequency against PWM duty (the paper's Fig. 7).
 
@@ -211,16 +219,19 @@ def frequency(
         fail(f"--settle {settle_s}: must be a finite number ≥ 0 (s)")
     params = load_from_options(preset, config, sets)
     data = exp.read_frequency_measurements(measured) if measured is not None else None
-    sweep = exp.frequency_sweep(
-        duty_values,
-        preset=None,
-        config=params,
-        settle_s=settle_s,
-        window_s=window_s,
-        rate_hz=rate_hz,
-        sensor_point_m=point,
-        axis=axis,
-    )
+    with backend_from_options(scheduler, cluster, workers, connect_timeout_s) as backend:
+        sweep = exp.frequency_sweep(
+            duty_values,
+            preset=None,
+            config=params,
+            settle_s=settle_s,
+            window_s=window_s,
+            rate_hz=rate_hz,
+            sensor_point_m=point,
+            axis=axis,
+            backend=backend,
+            batch_size=batch_size,
+        )
     voltage = exp.estimate_supply_voltage(data.duty, data.frequency_hz, params) if data else None
     make_parent(output)
     make_parent(plot)
@@ -509,6 +520,7 @@ _ALIGN = click.option(
 )
 @_plot_option("Plot Fig. 9: measured and simulated X, velocity and their difference.")
 @_json_option("Print one JSON object: rmse_x_m, final_error_x_m, mean_velocity_error_m_s and more.")
+@backend_options
 @reports_errors
 def compare(
     measured: Path,
@@ -521,6 +533,11 @@ def compare(
     sensor: str | None,
     plot: Path | None,
     as_json: bool,
+    scheduler: str | None,
+    cluster: str | None,
+    workers: int | None,
+    batch_size: int,
+    connect_timeout_s: float,
 ) -> None:
     """Compare a measured trajectory with the simulation (the paper's Figs. 4b and 9).
 
@@ -540,9 +557,11 @@ def compare(
     check_output_path(plot, "--plot", (".png",))
     params = load_from_options(preset, config, sets)
     trajectory = exp.read_trajectory(measured)
-    comparison = exp.compare_with_params(
-        trajectory, params, cutoff_hz=cutoff_hz, align=align, sensor=sensor
-    )
+    del batch_size  # one run: one batch
+    with backend_from_options(scheduler, cluster, workers, connect_timeout_s) as backend:
+        comparison = exp.compare_with_params(
+            trajectory, params, cutoff_hz=cutoff_hz, align=align, sensor=sensor, backend=backend
+        )
     make_parent(output)
     make_parent(plot)
     if output is not None:
@@ -637,6 +656,7 @@ COMMANDS.append(compare)
     'Print one JSON object: {"params": {KEY: {"value", "stderr", ...}}, "rmse_x_m", '
     '"before", "after", ...}.'
 )
+@backend_options
 @reports_errors
 def fit(
     measured: Path,
@@ -655,6 +675,11 @@ def fit(
     output: Path | None,
     plot: Path | None,
     as_json: bool,
+    scheduler: str | None,
+    cluster: str | None,
+    workers: int | None,
+    batch_size: int,
+    connect_timeout_s: float,
 ) -> None:
     """Tune config keys to a measured trajectory (the tuning proposed for Fig. 9).
 
@@ -680,21 +705,24 @@ def fit(
     free_list = exp.parse_free(list(free), params)
     trajectory = cmp.read_trajectory(measured)
     console = stderr_console()
+    backend = backend_from_options(scheduler, cluster, workers, connect_timeout_s)
     try:
-        with console.status("fitting", spinner="dots") if console.is_terminal else _Null():
-            result = _fit(
-                exp,
+        with backend, console.status("fitting", spinner="dots") if console.is_terminal else _Null():
+            result = exp.fit_trajectory(
                 trajectory,
                 free_list,
-                params,
-                popsize,
-                generations,
-                sigma0,
-                seed,
-                no_polish,
-                jacobian_step,
-                cutoff_hz,
-                align,
+                preset=None,
+                config=params,
+                popsize=popsize,
+                generations=generations,
+                sigma0=sigma0,
+                seed=seed,
+                polish=not no_polish,
+                jacobian_step=jacobian_step,
+                cutoff_hz=cutoff_hz,
+                align=align,
+                backend=backend,
+                batch_size=batch_size,
             )
     except exp.FitInterrupted as err:
         _write_partial_fit(err, output, fmt)
@@ -704,13 +732,13 @@ def fit(
         if fmt == ".toml":
             exp.write_tuned_config(result, output)
         else:
-            table = result.params_dict()
+            fitted = result.params_dict()
             _write_csv(
                 output,
                 {
-                    "key": list(table),
+                    "key": list(fitted),
                     **{
-                        name: [row[name] for row in table.values()]
+                        name: [row[name] for row in fitted.values()]
                         for name in ("value", "stderr", "initial", "lo", "hi")
                     },
                 },
@@ -749,36 +777,6 @@ def fit(
     out.print(metrics)
     out.print(f"{result.evaluations} simulations, {len(result.history)} CMA-ES generations")
     _report_files(out, output, plot, what="tuned config" if fmt == ".toml" else "table")
-
-
-def _fit(
-    exp: Any,
-    trajectory: Any,
-    free_list: Any,
-    params: Any,
-    popsize: int,
-    generations: int,
-    sigma0: float,
-    seed: int,
-    no_polish: bool,
-    jacobian_step: float,
-    cutoff_hz: float,
-    align: str,
-) -> Any:
-    return exp.fit_trajectory(
-        trajectory,
-        free_list,
-        preset=None,
-        config=params,
-        popsize=popsize,
-        generations=generations,
-        sigma0=sigma0,
-        seed=seed,
-        polish=not no_polish,
-        jacobian_step=jacobian_step,
-        cutoff_hz=cutoff_hz,
-        align=align,
-    )
 
 
 def _write_partial_fit(err: Any, output: Path | None, fmt: str | None) -> None:

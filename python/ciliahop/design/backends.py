@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import uuid
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
@@ -28,10 +29,13 @@ __all__ = [
     "RunOutcome",
     "gait_batch",
     "make_backend",
+    "map_runs",
     "run_batch",
 ]
 
 DEFAULT_CONNECT_TIMEOUT_S = 10.0
+DEFAULT_BATCH_SIZE = 256
+"""Runs per batch (one Dask task) unless the caller gives its own (`--batch-size`)."""
 
 # (status, error message or None, metric values in the requested order; None unless ok)
 RunOutcome = tuple[str, str | None, list[float | int | None]]
@@ -164,6 +168,15 @@ class Backend:
     def describe(self) -> str:
         raise NotImplementedError
 
+    def map_in_order(
+        self, fn: Callable[..., Sequence[Any]], chunks: Sequence[Sequence[Any]], *args: Any
+    ) -> list[Any]:
+        """`fn(chunk, *args)` of every chunk, their items concatenated in the chunks' order."""
+        prefix = f"{getattr(fn, '__name__', 'batch')}-{uuid.uuid4().hex[:12]}"
+        tasks = ((f"{prefix}-{k}", (chunk, *args)) for k, chunk in enumerate(chunks))
+        done = dict(self.imap_unordered(fn, tasks))
+        return [item for k in range(len(chunks)) for item in done[f"{prefix}-{k}"]]
+
     def close(self) -> None:
         pass
 
@@ -182,7 +195,15 @@ class InProcessBackend(Backend):
     def __init__(self, *, in_flight: int = 2) -> None:
         self.in_flight = max(1, in_flight)
         self.parallel_batches = 1
-        self._pool = ThreadPoolExecutor(max_workers=self.in_flight, thread_name_prefix="ciliahop")
+        self._pool_instance: ThreadPoolExecutor | None = None
+
+    @property
+    def _pool(self) -> ThreadPoolExecutor:
+        if self._pool_instance is None:
+            self._pool_instance = ThreadPoolExecutor(
+                max_workers=self.in_flight, thread_name_prefix="ciliahop"
+            )
+        return self._pool_instance
 
     def describe(self) -> str:
         threads = os.environ.get("RAYON_NUM_THREADS") or str(os.cpu_count() or 1)
@@ -211,8 +232,17 @@ class InProcessBackend(Backend):
             for future in pending:
                 future.cancel()
 
+    def map_in_order(
+        self, fn: Callable[..., Sequence[Any]], chunks: Sequence[Sequence[Any]], *args: Any
+    ) -> list[Any]:
+        """In the calling thread, one chunk after the other: each batch already spreads over
+        every core, and Ctrl-C reaches the core's batch as it does `simulate_batch` called
+        directly."""
+        return [item for chunk in chunks for item in fn(chunk, *args)]
+
     def close(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        if self._pool_instance is not None:
+            self._pool_instance.shutdown(wait=True, cancel_futures=True)
 
 
 class DaskBackend(Backend):
@@ -457,6 +487,23 @@ def make_backend(
     return DaskBackend(
         scheduler, cluster=cluster, workers=workers, connect_timeout_s=connect_timeout_s
     )
+
+
+def map_runs(
+    backend: Backend | None,
+    fn: Callable[..., Sequence[Any]],
+    items: Sequence[Any],
+    *args: Any,
+    batch_size: int = DEFAULT_BATCH_SIZE,
+) -> list[Any]:
+    """`fn(chunk, *args)` over `items` split into batches for `backend` (in this process when
+    None), one output per item in the items' order. `fn` is a module-level function taking
+    and returning picklable data, so that it runs on any Dask worker."""
+    if backend is None:
+        backend = InProcessBackend()
+    size = split_batches(len(items), batch_size, backend.parallel_batches)
+    chunks = [list(items[i : i + size]) for i in range(0, len(items), size)]
+    return backend.map_in_order(fn, chunks, *args)
 
 
 def split_batches(count: int, batch_size: int, parallel: int) -> int:

@@ -24,6 +24,7 @@ from scipy import signal
 from .._figures import add_grid, new_figure, save_png
 from ..api import ConfigArg, Result, run_failure, simulate_batch
 from ..config import DEFAULT_PRESET, Params, load_params
+from ..design.backends import DEFAULT_BATCH_SIZE, Backend, map_runs
 from ..errors import ConfigError
 from ._io import MeasurementError, read_table
 
@@ -294,27 +295,60 @@ def _check_sensor(sensor: str | None, params_list: Sequence[Params]) -> None:
 
 
 def simulate_at(
-    measured: Trajectory, params_list: Sequence[Params], *, sensor: str | None = None
+    measured: Trajectory,
+    params_list: Sequence[Params],
+    *,
+    sensor: str | None = None,
+    backend: Backend | None = None,
+    batch_size: int = DEFAULT_BATCH_SIZE,
 ) -> list[dict[str, npt.NDArray[np.float64]] | None]:
-    """Run each parameter set for the measured duration (in parallel) and sample X, Z and θ
-    at the measured instants (time since the first sample). A failed run gives None. With
-    `sensor` ("mocap"), X, Z and θ are the readings of the config's `[sensors.mocap]` (its
-    noise, bias and delay; held between readings) rather than the truth."""
+    """Run each parameter set for the measured duration (in parallel, on `backend`: in this
+    process when None) and sample X, Z and θ at the measured instants (time since the first
+    sample). A failed run gives None. With `sensor` ("mocap"), X, Z and θ are the readings of
+    the config's `[sensors.mocap]` (its noise, bias and delay; held between readings) rather
+    than the truth."""
+    runs = _sampled_runs(measured, params_list, sensor, backend, batch_size)
+    return [None if isinstance(run, Result) else run for run in runs]
+
+
+def _sampled_runs(
+    measured: Trajectory,
+    params_list: Sequence[Params],
+    sensor: str | None,
+    backend: Backend | None,
+    batch_size: int = DEFAULT_BATCH_SIZE,
+) -> list[dict[str, npt.NDArray[np.float64]] | Result]:
+    """`simulate_at`'s runs, a failed one as its `Result` (for its error)."""
     _check_sensor(sensor, params_list)
     rate = _simulation_rate(measured)
     t_rel = measured.t_rel_s
     duration = float(t_rel[-1]) + 1.0 / rate
-    results = simulate_batch(list(params_list), duration, preset=None, rate_hz=rate)
-    out: list[dict[str, npt.NDArray[np.float64]] | None] = []
+    return map_runs(
+        backend, _sample_batch, list(params_list), duration, rate, t_rel, sensor,
+        batch_size=batch_size,
+    )  # fmt: skip
+
+
+def _sample_batch(
+    params_list: Sequence[Params],
+    duration_s: float,
+    rate_hz: float,
+    t_rel_s: npt.NDArray[np.float64],
+    sensor: str | None,
+) -> list[dict[str, npt.NDArray[np.float64]] | Result]:
+    """One batch of `simulate_at` (on any worker): X, Z and θ at `t_rel_s`, or the failed
+    `Result`, so that only the measured instants travel back."""
+    results = simulate_batch(list(params_list), duration_s, preset=None, rate_hz=rate_hz)
+    out: list[dict[str, npt.NDArray[np.float64]] | Result] = []
     for result in results:
         if not result.ok:
-            out.append(None)
+            out.append(result)
             continue
         t = np.asarray(result["t_s"])
         out.append(
             {
                 name: np.interp(
-                    t_rel, t, np.asarray(result[name if sensor is None else f"{sensor}.{name}"])
+                    t_rel_s, t, np.asarray(result[name if sensor is None else f"{sensor}.{name}"])
                 )
                 for name in ("x_m", "z_m", "theta_rad")
             }
@@ -419,10 +453,12 @@ def compare_with_params(
     align: str = "fit",
     simulated: Mapping[str, npt.NDArray[np.float64]] | None = None,
     sensor: str | None = None,
+    backend: Backend | None = None,
 ) -> Comparison:
     """Compare `measured` with a run of `params` (or with `simulated`, the arrays of
     `simulate_at`, when already computed); with `sensor` ("mocap"), with what the run's
-    configured motion capture reads (`simulate_at`).
+    configured motion capture reads (`simulate_at`). The run goes to `backend` (in this
+    process when None).
 
     Raises:
         ConfigError: for a bad cutoff or alignment.
@@ -432,10 +468,10 @@ def compare_with_params(
     t = measured.t_rel_s
     v_measured = butterworth_velocity(t, measured.x_m, cutoff_hz)
     if simulated is None:
-        (simulated,) = simulate_at(measured, [params], sensor=sensor)
-        if simulated is None:
-            result = _failed_run(measured, params)
-            raise run_failure(result, "the simulation failed")
+        (run,) = _sampled_runs(measured, [params], sensor, backend)
+        if isinstance(run, Result):
+            raise run_failure(run, "the simulation failed")
+        simulated = run
     x_offset = _offset(simulated["x_m"], measured.x_m, align)
     x_sim = simulated["x_m"] + x_offset
     v_sim = butterworth_velocity(t, x_sim, cutoff_hz)
@@ -473,14 +509,6 @@ def compare_with_params(
     )
 
 
-def _failed_run(measured: Trajectory, params: Params) -> Result:
-    rate = _simulation_rate(measured)
-    (result,) = simulate_batch(
-        [params], measured.duration_s + 1.0 / rate, preset=None, rate_hz=rate
-    )
-    return result
-
-
 def compare_trajectory(
     measured: Trajectory | str | os.PathLike[str],
     *,
@@ -489,6 +517,7 @@ def compare_trajectory(
     overrides: Mapping[str, Any] | None = None,
     cutoff_hz: float = 2.0,
     align: str = "fit",
+    backend: Backend | None = None,
 ) -> Comparison:
     """Simulate the conditions of a measured trajectory and compare (Figs. 4b and 9).
 
@@ -497,11 +526,12 @@ def compare_trajectory(
         preset, config, overrides: the robot, as for `ciliahop.simulate`.
         cutoff_hz: the Butterworth cutoff for the velocities (Hz).
         align: "fit" or "first", see `ALIGN_MODES`.
+        backend: where the run goes (`ciliahop.design.backends`); None: this process.
     """
     if not isinstance(measured, Trajectory):
         measured = read_trajectory(measured)
     params = load_params(preset, config, overrides)
-    return compare_with_params(measured, params, cutoff_hz=cutoff_hz, align=align)
+    return compare_with_params(measured, params, cutoff_hz=cutoff_hz, align=align, backend=backend)
 
 
 # ---------------------------------------------------------------------------------------------

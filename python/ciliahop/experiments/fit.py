@@ -31,6 +31,7 @@ import numpy.typing as npt
 from .._io import atomic_path
 from ..api import ConfigArg
 from ..config import DEFAULT_PRESET, KEYS, Params, format_value, load_params
+from ..design.backends import DEFAULT_BATCH_SIZE, Backend
 from ..errors import CiliahopError, ConfigError, MeasurementError
 from .compare import (
     Comparison,
@@ -212,12 +213,20 @@ class _Objective:
     """Residuals of simulated minus measured X at unit-scaled parameters u ∈ [0, 1]^p."""
 
     def __init__(
-        self, measured: Trajectory, base: Params, free: list[FreeParameter], align: str
+        self,
+        measured: Trajectory,
+        base: Params,
+        free: list[FreeParameter],
+        align: str,
+        backend: Backend | None = None,
+        batch_size: int = DEFAULT_BATCH_SIZE,
     ) -> None:
         self.measured = measured
         self.base = base
         self.free = free
         self.align = align
+        self.backend = backend
+        self.batch_size = batch_size
         self.evaluations = 0
         self.best: tuple[float, npt.NDArray[np.float64]] | None = None  # (RMS, u) so far
 
@@ -228,7 +237,12 @@ class _Objective:
     def residuals(self, points: Sequence[npt.ArrayLike]) -> list[npt.NDArray[np.float64] | None]:
         """The aligned residual vectors of several points, simulated in one batch; the offset
         of the alignment is profiled out (removed), as in `compare`."""
-        runs = simulate_at(self.measured, [self.params(u) for u in points])
+        runs = simulate_at(
+            self.measured,
+            [self.params(u) for u in points],
+            backend=self.backend,
+            batch_size=self.batch_size,
+        )
         self.evaluations += len(points)
         out: list[npt.NDArray[np.float64] | None] = []
         for run in runs:
@@ -334,6 +348,8 @@ def fit_trajectory(
     jacobian_step: float = 0.01,
     cutoff_hz: float = 2.0,
     align: str = "fit",
+    backend: Backend | None = None,
+    batch_size: int = DEFAULT_BATCH_SIZE,
 ) -> FitResult:
     """Tune config keys within bounds to a measured X(t).
 
@@ -349,6 +365,9 @@ def fit_trajectory(
         jacobian_step: the central-difference step, as a fraction of each value.
         cutoff_hz: the Butterworth cutoff of the velocity metrics (Hz).
         align: "fit" or "first" (see `compare.ALIGN_MODES`).
+        backend: where each generation's batch runs (`ciliahop.design.backends`); None:
+            this process. The fit is the same on every back end.
+        batch_size: runs per batch (one Dask task).
 
     Returns:
         The `FitResult`.
@@ -380,8 +399,12 @@ def fit_trajectory(
             f"`jacobian_step` = {jacobian_step!r}: must be in (0, 0.5)", key="jacobian_step"
         )
     check_fittable(measured, free_list)
-    before = compare_with_params(measured, base, cutoff_hz=cutoff_hz, align=align)
-    objective = _Objective(measured, base, free_list, align)
+    if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
+        raise ConfigError(
+            f"`batch_size` = {batch_size!r}: must be an integer ≥ 1", key="batch_size"
+        )
+    before = compare_with_params(measured, base, cutoff_hz=cutoff_hz, align=align, backend=backend)
+    objective = _Objective(measured, base, free_list, align, backend, batch_size)
 
     initial: list[float] = []
     for f in free_list:
@@ -511,7 +534,9 @@ def _search(
         stderr = np.full(p, math.nan)
         correlation = np.full((p, p), math.nan)
     at_bound = [bool(x <= 1e-6 or x >= 1.0 - 1e-6) for x in u_best]
-    after = compare_with_params(measured, tuned, cutoff_hz=cutoff_hz, align=align)
+    after = compare_with_params(
+        measured, tuned, cutoff_hz=cutoff_hz, align=align, backend=objective.backend
+    )
     return FitResult(
         free=free_list,
         initial=np.asarray(initial),

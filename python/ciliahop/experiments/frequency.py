@@ -28,6 +28,7 @@ import numpy.typing as npt
 from .._figures import add_grid, new_figure, save_png
 from ..api import ConfigArg, Result, run_failure, simulate_batch
 from ..config import DEFAULT_PRESET, Params, load_params
+from ..design.backends import DEFAULT_BATCH_SIZE, Backend, map_runs
 from ..errors import ConfigError
 from ._io import MeasurementError, read_table
 
@@ -363,6 +364,8 @@ def frequency_sweep(
     rate_hz: float = 5000.0,
     sensor_point_m: tuple[float, float] | None = None,
     axis: str = "z",
+    backend: Backend | None = None,
+    batch_size: int = DEFAULT_BATCH_SIZE,
 ) -> FrequencySweep:
     """Simulate the vibration-sensor experiment of Fig. 7 at each duty.
 
@@ -381,6 +384,9 @@ def frequency_sweep(
         sensor_point_m: the sensor's (x, z) in the body frame (m); default the middle of the
             cilia base, (mean r_ix, mean r_iz).
         axis: the sensor's axis in the body frame, "z" (normal to the base) or "x".
+        backend: where the runs go (`ciliahop.design.backends`); None: this process. The
+            sweep is the same on every back end.
+        batch_size: runs per batch (one Dask task).
 
     Returns:
         The `FrequencySweep`.
@@ -424,25 +430,27 @@ def frequency_sweep(
             value=window_s,
         )
     duration = settle_s + window_s
-    runs = simulate_batch(
-        [{"motor.duty": float(d)} for d in values],
+    runs = map_runs(
+        backend,
+        _duty_batch,
+        [float(d) for d in values],
+        params,
         duration,
-        preset=None,
-        config=params,
-        rate_hz=rate_hz,
-        record_accelerations=True,
+        rate_hz,
+        samples,
+        sensor_point_m,
+        axis,
+        batch_size=batch_size,
     )
     freq = np.full(values.shape, math.nan)
     motor = np.full(values.shape, math.nan)
     resolution = math.nan
     for i, run in enumerate(runs):
-        if not run.ok:
+        if isinstance(run, Result):
             raise run_failure(run, f"the run at duty {values[i]:g} failed")
-        signal = sensor_signal(run, sensor_point_m, axis)[-samples:]
-        peak = dominant_frequency(signal, rate_hz)
+        peak, motor[i] = run
         freq[i] = peak.frequency_hz
         resolution = peak.resolution_hz
-        motor[i] = float(np.mean(np.asarray(run["motor_speed_rad_s"])[-samples:])) / (2 * math.pi)
     return FrequencySweep(
         duty=values,
         frequency_hz=freq,
@@ -457,6 +465,39 @@ def frequency_sweep(
         sensor_point_m=(float(sensor_point_m[0]), float(sensor_point_m[1])),
         axis=axis,
     )
+
+
+def _duty_batch(
+    duties: Sequence[float],
+    params: Params,
+    duration_s: float,
+    rate_hz: float,
+    samples: int,
+    sensor_point_m: tuple[float, float],
+    axis: str,
+) -> list[tuple[SpectralPeak, float] | Result]:
+    """One batch of `frequency_sweep` (on any worker): per duty, the sensor's dominant
+    frequency over the last `samples` and the mean motor frequency there (Hz), or the failed
+    `Result`, so that only these figures travel back."""
+    runs = simulate_batch(
+        [{"motor.duty": d} for d in duties],
+        duration_s,
+        preset=None,
+        config=params,
+        rate_hz=rate_hz,
+        record_accelerations=True,
+    )
+    out: list[tuple[SpectralPeak, float] | Result] = []
+    for run in runs:
+        if not run.ok:
+            out.append(run)
+            continue
+        signal = sensor_signal(run, sensor_point_m, axis)[-samples:]
+        speed_rad_s = np.asarray(run["motor_speed_rad_s"])[-samples:]
+        out.append(
+            (dominant_frequency(signal, rate_hz), float(np.mean(speed_rad_s)) / (2 * math.pi))
+        )
+    return out
 
 
 def plot_frequency(

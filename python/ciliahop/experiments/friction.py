@@ -21,7 +21,7 @@ from __future__ import annotations
 import itertools
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,8 +32,9 @@ from scipy import optimize, stats
 
 from .. import _core
 from .._figures import add_grid, new_figure, save_png
-from ..api import run_failure, simulate_batch
+from ..api import Result, run_failure, simulate_batch
 from ..config import Params, format_value
+from ..design.backends import Backend, map_runs
 from ..errors import CiliahopError, ConfigError
 from ._io import MeasurementError, read_table
 
@@ -672,6 +673,7 @@ def slope_test(
     tolerance_deg: float = 1e-3,
     hold_s: float = 1.0,
     max_tilt_deg: float = 89.0,
+    backend: Backend | None = None,
 ) -> SlopeTest:
     """Run the slope test in the simulator, both ways.
 
@@ -690,6 +692,8 @@ def slope_test(
         tolerance_deg: the width to which each onset is bracketed (deg).
         hold_s: how long each tilt is held (s).
         max_tilt_deg: the scan's largest tilt either way (deg), below 90.
+        backend: where each step's batch of tilts runs (`ciliahop.design.backends`); None:
+            this process.
 
     Returns:
         The `SlopeTest`; each onset is the first moving tilt of its final bracket.
@@ -738,12 +742,11 @@ def slope_test(
                     "body.theta0_rad": state.theta_rad,
                 }
             )
-        results = simulate_batch(entries, hold_s, preset=None, config=base, rate_hz=4.0 / hold_s)
+        results = map_runs(backend, _hold_batch, entries, base, hold_s)
         for alpha, result in zip(todo, results, strict=True):
-            if not result.ok:
+            if isinstance(result, Result):
                 raise run_failure(result, f"the slope test at α = {alpha:g}° failed")
-            x = np.asarray(result["x_m"])
-            moved = float(x[-1] - x[0])
+            moved = result
             done[alpha] = (moved, int(np.sign(moved)) if abs(moved) > threshold_m else 0)
 
     count = math.floor(2 * max_tilt_deg / step_deg + 1e-9)
@@ -794,6 +797,22 @@ def slope_test(
 
 # ---------------------------------------------------------------------------------------------
 # Fig. 8.
+
+
+def _hold_batch(
+    entries: Sequence[Mapping[str, float]], base: Params, hold_s: float
+) -> list[float | Result]:
+    """One batch of `slope_test` (on any worker): how far X_G moved (m) in `hold_s` from each
+    entry's rest, or the failed `Result`."""
+    results = simulate_batch(list(entries), hold_s, preset=None, config=base, rate_hz=4.0 / hold_s)
+    out: list[float | Result] = []
+    for result in results:
+        if not result.ok:
+            out.append(result)
+            continue
+        x = np.asarray(result["x_m"])
+        out.append(float(x[-1] - x[0]))
+    return out
 
 
 def plot_friction(
