@@ -726,3 +726,100 @@ def test_the_frequency_command_on_a_scheduler_prints_the_in_process_json(design_
         payload["frequency_hz"], payload["no_load_frequency_hz"], strict=True
     ):
         assert measured == pytest.approx(no_load, abs=resolution_hz)
+
+
+# --- reports as data ------------------------------------------------------------------------------
+
+
+def _printed(payload: dict) -> str:
+    """What --json prints: strict JSON indented by two, one trailing newline."""
+    from ciliahop._plain import jsonable
+
+    return json.dumps(jsonable(payload), indent=2, allow_nan=False) + "\n"
+
+
+def test_compare_json_is_the_comparison_report_as_the_command_assembled_it():
+    data = EXAMPLE_DATA_PAPER / "trajectory.csv"
+    printed = invoke("compare", data, "--preset", "paper", "--cutoff-hz", "3", "--json")
+    assert printed.exit_code == 0, printed.output
+    measured = read_trajectory(data)
+    params = ciliahop.load_params("paper")
+    comparison = compare_with_params(measured, params, cutoff_hz=3.0)
+    assert printed.stdout == comparison.to_json() + "\n"
+    # the report the command assembled before the result type held it, key for key
+    before = {
+        "contact_law": params.contact.law,
+        **comparison.metrics(),
+        "x_offset_m": comparison.x_offset_m,
+        "duration_s": measured.duration_s,
+        "samples": int(measured.t_s.shape[0]),
+        "cutoff_hz": 3.0,
+        "align": "fit",
+        "simulated": "true motion",
+    }
+    assert printed.stdout == _printed(before)
+    report = json.loads(printed.stdout)
+    assert report["contact_law"] == "printed" and report["samples"] == len(measured.t_s)
+    assert report["rmse_x_m"] == comparison.rmse_x_m > 0.0
+
+
+def test_frequency_json_with_measurements_is_the_sweep_report_as_the_command_assembled_it():
+    from ciliahop.experiments import read_frequency_measurements
+    from ciliahop.experiments.frequency import fit_line, no_load_frequency_hz
+
+    data = EXAMPLE_DATA / "frequency.csv"
+    args = ["frequency", "--duties", "0.25,0.75", "--measured", data, "--json"]
+    printed = invoke(*args, "--set", "motor.supply_voltage_v=3.3")
+    assert printed.exit_code == 0, printed.output
+    params = ciliahop.load_params(overrides={"motor.supply_voltage_v": 3.3})
+    sweep = frequency_sweep([0.25, 0.75], preset=None, config=params)
+    measured = read_frequency_measurements(data)
+    voltage = estimate_supply_voltage(measured.duty, measured.frequency_hz, params)
+    assert printed.stdout == sweep.to_json(measured) + "\n"
+    before = {
+        **sweep.table(),
+        "fit": sweep.fit.as_dict(),
+        "no_load_slope_hz": float(no_load_frequency_hz(params, 1.0)),
+        "supply_voltage_config_v": params.motor.supply_voltage_v,
+        "resolution_hz": sweep.resolution_hz,
+        "settle_s": sweep.settle_s,
+        "window_s": sweep.window_s,
+        "rate_hz": sweep.rate_hz,
+        "sensor_point_m": list(sweep.sensor_point_m),
+        "axis": sweep.axis,
+        "measured": {
+            "duty": measured.duty,
+            "frequency_hz": measured.frequency_hz,
+            "fit": fit_line(measured.duty, measured.frequency_hz).as_dict(),
+        },
+        "supply_voltage_v": voltage.supply_voltage_v,
+        "supply_voltage_stderr_v": voltage.stderr_v,
+        "measured_rms_residual_hz": voltage.rms_residual_hz,
+    }
+    assert printed.stdout == _printed(before)
+    # the example was made at 3.3 V with 1.5 Hz of noise
+    assert json.loads(printed.stdout)["supply_voltage_v"] == pytest.approx(3.3, abs=0.05)
+
+
+def test_friction_json_is_the_identification_report():
+    data = EXAMPLE_DATA / "slope_angles.csv"
+    printed = invoke("friction", data, "--json")
+    assert printed.exit_code == 0, printed.output
+    from ciliahop.experiments import read_slope_angles
+
+    identified = identify_mu0(read_slope_angles(data), PHI_DEG)
+    assert printed.stdout == identified.to_json() + "\n"
+    report = json.loads(printed.stdout)
+    assert list(report) == [
+        "mu0",
+        "mu0_forward",
+        "mu0_backward",
+        "ci95",
+        "std",
+        "n",
+        "cilia_angle_deg",
+        "forward",
+        "backward",
+    ]
+    assert report["n"] == 16 and report["cilia_angle_deg"] == PHI_DEG
+    assert report["ci95"][0] < 0.26 < report["ci95"][1]  # made at μ0 = 0.26

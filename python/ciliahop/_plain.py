@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping
 from typing import Any
 
 from pydantic import BaseModel
 
-__all__ = ["jsonable", "plain"]
+__all__ = ["json_text", "jsonable", "plain"]
 
 
 def plain(value: Any) -> Any:
@@ -28,6 +29,11 @@ def plain(value: Any) -> Any:
 def jsonable(value: Any) -> Any:
     """Strict JSON: `plain`, with every key a string and non-finite floats as None."""
     return _strict(plain(value))
+
+
+def json_text(value: Any) -> str:
+    """`value` as the commands print it with --json: strict JSON, indented by two."""
+    return json.dumps(jsonable(value), indent=2, allow_nan=False)
 
 
 def _strict(value: Any) -> Any:

@@ -4,7 +4,6 @@ units read from column names, and the summary table."""
 from __future__ import annotations
 
 import functools
-import json
 import math
 import os
 import signal
@@ -23,7 +22,7 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from .._plain import jsonable
+from .._plain import json_text
 from ..api import Result
 from ..config import (
     DEFAULT_PRESET,
@@ -270,7 +269,7 @@ def summary_table(title: str, groups: Mapping[str, Mapping[str, Any]]) -> Table:
 
 
 def print_json(payload: Mapping[str, Any]) -> None:
-    click.echo(json.dumps(jsonable(payload), indent=2, allow_nan=False))
+    click.echo(json_text(payload))
 
 
 class ProgressBar:

@@ -240,29 +240,9 @@ def frequency(
     if plot is not None:
         exp.plot_frequency(sweep, plot, measured=data, voltage=voltage)
 
-    payload: dict[str, Any] = {
-        **{k: v for k, v in sweep.table().items()},
-        "fit": sweep.fit.as_dict(),
-        "no_load_slope_hz": float(exp.no_load_frequency_hz(params, 1.0)),
-        "supply_voltage_config_v": params.motor.supply_voltage_v,
-        "resolution_hz": sweep.resolution_hz,
-        "settle_s": sweep.settle_s,
-        "window_s": sweep.window_s,
-        "rate_hz": sweep.rate_hz,
-        "sensor_point_m": list(sweep.sensor_point_m),
-        "axis": sweep.axis,
-    }
-    if data is not None and voltage is not None:
-        payload["measured"] = {
-            "duty": data.duty,
-            "frequency_hz": data.frequency_hz,
-            "fit": exp.fit_line(data.duty, data.frequency_hz).as_dict(),
-        }
-        payload["supply_voltage_v"] = voltage.supply_voltage_v
-        payload["supply_voltage_stderr_v"] = voltage.stderr_v
-        payload["measured_rms_residual_hz"] = voltage.rms_residual_hz
+    report = sweep.as_dict(data, voltage)
     if as_json:
-        print_json(plain(payload))
+        print_json(report)
         return
     console = stdout_console()
     console.print(_columns_table("Vibration frequency (Hz) by duty", sweep.table()))
@@ -270,7 +250,7 @@ def frequency(
     summary: dict[str, Any] = {
         "fit_slope_hz": fit.slope_hz,
         "fit_intercept_hz": fit.intercept_hz,
-        "no_load_slope_hz": payload["no_load_slope_hz"],
+        "no_load_slope_hz": report["no_load_slope_hz"],
         "fft_resolution_hz": sweep.resolution_hz,
     }
     if voltage is not None:
@@ -409,24 +389,8 @@ def friction(
     if plot is not None:
         exp.plot_friction(result, plot, test=test, prediction=prediction)
 
-    def details(estimate: Any) -> Any:
-        return None if estimate is None else estimate.as_dict()
-
-    payload: dict[str, Any] = {
-        "mu0": result.pooled.mean,
-        "mu0_forward": None if result.forward is None else result.forward.mean,
-        "mu0_backward": None if result.backward is None else result.backward.mean,
-        "ci95": list(result.pooled.ci95),
-        "std": result.pooled.std,
-        "n": result.pooled.n,
-        "cilia_angle_deg": phi,
-        "forward": details(result.forward),
-        "backward": details(result.backward),
-    }
-    if test is not None and prediction is not None:
-        payload["slope_test"] = {**test.as_dict(), "predicted": prediction.as_dict()}
     if as_json:
-        print_json(plain(payload))
+        print_json(result.as_dict(test, prediction))
         return
     console = stdout_console()
     rows: dict[str, Any] = {"pooled μ0": result.pooled}
@@ -568,24 +532,15 @@ def compare(
         _write_csv(output, comparison.table())
     if plot is not None:
         exp.plot_comparison([("simulated", comparison)], plot)
-    payload = {
-        "contact_law": params.contact.law,
-        **comparison.metrics(),
-        "x_offset_m": comparison.x_offset_m,
-        "duration_s": trajectory.duration_s,
-        "samples": int(trajectory.t_s.shape[0]),
-        "cutoff_hz": cutoff_hz,
-        "align": align,
-        "simulated": "true motion" if sensor is None else f"{sensor} readings",
-    }
+    report = comparison.as_dict()
     if as_json:
-        print_json(plain(payload))
+        print_json(report)
         return
     console = stdout_console()
     console.print(
         summary_table(
             f"{trajectory.name}: simulated ({params.contact.law} law) against measured",
-            {"metrics": {k: v for k, v in payload.items() if k != "contact_law"}},
+            {"metrics": {k: v for k, v in report.items() if k != "contact_law"}},
         )
     )
     _report_files(console, output, plot)
@@ -750,9 +705,8 @@ def fit(
             title=f"{trajectory.name}: X(t) before and after tuning "
             + ", ".join(f.key for f in result.free),
         )
-    payload = {"contact_law": params.contact.law, **result.as_dict()}
     if as_json:
-        print_json(plain(payload))
+        print_json(result.as_dict())
         return
     out = stdout_console()
     table = Table(title=f"Tuned parameters ({params.contact.law} law)", title_justify="left")

@@ -22,6 +22,7 @@ import numpy.typing as npt
 from scipy import signal
 
 from .._figures import add_grid, new_figure, save_png
+from .._plain import json_text
 from ..api import ConfigArg, Result, run_failure, simulate_batch
 from ..config import DEFAULT_PRESET, Params, load_params
 from ..design.backends import DEFAULT_BATCH_SIZE, Backend, map_runs
@@ -379,6 +380,8 @@ class Comparison:
         rms_velocity_error_m_s: RMS of simulated minus measured velocity (m/s).
         rmse_z_m, rmse_theta_rad: as rmse_x_m for Z and θ when measured, else None.
         x_offset_m: the shift added to the simulated X (m).
+        sensor: None when the true motion was compared, else the simulated sensor read
+            ("mocap").
     """
 
     measured: Trajectory
@@ -401,6 +404,7 @@ class Comparison:
     rms_velocity_error_m_s: float
     rmse_z_m: float | None
     rmse_theta_rad: float | None
+    sensor: str | None = None
 
     def metrics(self) -> dict[str, Any]:
         """The figures of merit, for JSON and tables."""
@@ -417,6 +421,24 @@ class Comparison:
         if self.rmse_theta_rad is not None:
             out["rmse_theta_rad"] = self.rmse_theta_rad
         return out
+
+    def as_dict(self) -> dict[str, Any]:
+        """The report of `ciliahop compare --json`: the law, the metrics and the comparison's
+        settings."""
+        return {
+            "contact_law": self.params.contact.law,
+            **self.metrics(),
+            "x_offset_m": self.x_offset_m,
+            "duration_s": self.measured.duration_s,
+            "samples": int(self.measured.t_s.shape[0]),
+            "cutoff_hz": self.cutoff_hz,
+            "align": self.align,
+            "simulated": "true motion" if self.sensor is None else f"{self.sensor} readings",
+        }
+
+    def to_json(self) -> str:
+        """`as_dict` as strict JSON (what `ciliahop compare --json` prints)."""
+        return json_text(self.as_dict())
 
     def table(self) -> dict[str, npt.NDArray[np.float64]]:
         """The columns of the output table."""
@@ -506,6 +528,7 @@ def compare_with_params(
         rms_velocity_error_m_s=float(np.sqrt(np.mean(dv**2))),
         rmse_z_m=rmse_z,
         rmse_theta_rad=rmse_th,
+        sensor=sensor,
     )
 
 

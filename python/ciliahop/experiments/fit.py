@@ -29,6 +29,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .._io import atomic_path
+from .._plain import json_text
 from ..api import ConfigArg
 from ..config import DEFAULT_PRESET, KEYS, Params, format_value, load_params
 from ..design.backends import DEFAULT_BATCH_SIZE, Backend
@@ -196,8 +197,10 @@ class FitResult:
         }
 
     def as_dict(self) -> dict[str, Any]:
-        """The parameters, the comparisons before and after and the fit's figures, for JSON."""
+        """The report of `ciliahop fit --json`: the law, the parameters, the comparisons
+        before and after and the fit's figures."""
         return {
+            "contact_law": self.before.params.contact.law,
             "params": self.params_dict(),
             "rmse_x_m": self.after.rmse_x_m,
             "before": self.before.metrics(),
@@ -207,6 +210,10 @@ class FitResult:
             "evaluations": self.evaluations,
             "generations": len(self.history),
         }
+
+    def to_json(self) -> str:
+        """`as_dict` as strict JSON (what `ciliahop fit --json` prints)."""
+        return json_text(self.as_dict())
 
 
 class _Objective:

@@ -26,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .._figures import add_grid, new_figure, save_png
+from .._plain import json_text
 from ..api import ConfigArg, Result, run_failure, simulate_batch
 from ..config import DEFAULT_PRESET, Params, load_params
 from ..design.backends import DEFAULT_BATCH_SIZE, Backend, map_runs
@@ -337,6 +338,47 @@ class FrequencySweep:
             "motor_frequency_hz": self.motor_frequency_hz,
             "no_load_frequency_hz": self.no_load_frequency_hz,
         }
+
+    def as_dict(
+        self,
+        measured: FrequencyMeasurements | None = None,
+        voltage: VoltageEstimate | None = None,
+    ) -> dict[str, Any]:
+        """The report of `ciliahop frequency --json`: the table's columns, the line fit and
+        the recording; with `measured`, its points and line fit and the supply voltage they
+        give (`voltage`, estimated here when not given)."""
+        report: dict[str, Any] = {
+            **self.table(),
+            "fit": self.fit.as_dict(),
+            "no_load_slope_hz": float(no_load_frequency_hz(self.params, 1.0)),
+            "supply_voltage_config_v": self.params.motor.supply_voltage_v,
+            "resolution_hz": self.resolution_hz,
+            "settle_s": self.settle_s,
+            "window_s": self.window_s,
+            "rate_hz": self.rate_hz,
+            "sensor_point_m": list(self.sensor_point_m),
+            "axis": self.axis,
+        }
+        if measured is not None:
+            if voltage is None:
+                voltage = estimate_supply_voltage(measured.duty, measured.frequency_hz, self.params)
+            report["measured"] = {
+                "duty": measured.duty,
+                "frequency_hz": measured.frequency_hz,
+                "fit": fit_line(measured.duty, measured.frequency_hz).as_dict(),
+            }
+            report["supply_voltage_v"] = voltage.supply_voltage_v
+            report["supply_voltage_stderr_v"] = voltage.stderr_v
+            report["measured_rms_residual_hz"] = voltage.rms_residual_hz
+        return report
+
+    def to_json(
+        self,
+        measured: FrequencyMeasurements | None = None,
+        voltage: VoltageEstimate | None = None,
+    ) -> str:
+        """`as_dict` as strict JSON (what `ciliahop frequency --json` prints)."""
+        return json_text(self.as_dict(measured, voltage))
 
 
 def _check_duties(duties: Sequence[float]) -> npt.NDArray[np.float64]:

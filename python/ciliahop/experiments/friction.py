@@ -32,6 +32,7 @@ from scipy import optimize, stats
 
 from .. import _core
 from .._figures import add_grid, new_figure, save_png
+from .._plain import json_text
 from ..api import Result, run_failure, simulate_batch
 from ..config import Params, format_value
 from ..design.backends import Backend, map_runs
@@ -242,6 +243,37 @@ class FrictionIdentification:
             "mu_apparent": self.mu_apparent,
             "mu0": self.mu0,
         }
+
+    def as_dict(
+        self, test: SlopeTest | None = None, prediction: OnsetPrediction | None = None
+    ) -> dict[str, Any]:
+        """The report of `ciliahop friction --json`: the pooled μ0 with its interval, each
+        direction's estimate, and with `test` and `prediction` the simulated slope test
+        beside the onsets the model predicts."""
+
+        def details(estimate: Estimate | None) -> dict[str, Any] | None:
+            return None if estimate is None else estimate.as_dict()
+
+        report: dict[str, Any] = {
+            "mu0": self.pooled.mean,
+            "mu0_forward": None if self.forward is None else self.forward.mean,
+            "mu0_backward": None if self.backward is None else self.backward.mean,
+            "ci95": list(self.pooled.ci95),
+            "std": self.pooled.std,
+            "n": self.pooled.n,
+            "cilia_angle_deg": self.phi_deg,
+            "forward": details(self.forward),
+            "backward": details(self.backward),
+        }
+        if test is not None and prediction is not None:
+            report["slope_test"] = {**test.as_dict(), "predicted": prediction.as_dict()}
+        return report
+
+    def to_json(
+        self, test: SlopeTest | None = None, prediction: OnsetPrediction | None = None
+    ) -> str:
+        """`as_dict` as strict JSON (what `ciliahop friction --json` prints)."""
+        return json_text(self.as_dict(test, prediction))
 
 
 def identify_mu0(angles: SlopeAngles, phi_deg: float) -> FrictionIdentification:
