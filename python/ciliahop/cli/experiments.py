@@ -19,6 +19,8 @@ from .._io import atomic_path, partial_path
 from .._plain import plain
 from ._common import (
     EXIT_INTERRUPTED,
+    backend_from_options,
+    backend_options,
     check_output_path,
     config_options,
     fail,
@@ -173,6 +175,7 @@ def _parse_point(text: str | None) -> tuple[float, float] | None:
 )
 @_plot_option("Plot Fig. 7: frequency against duty with the fit and the no-load line.")
 @_json_option("Print the results as one JSON object on stdout instead of the tables.")
+@backend_options
 @reports_errors
 def frequency(
     preset: str,
@@ -188,6 +191,11 @@ def frequency(
     output: Path | None,
     plot: Path | None,
     as_json: bool,
+    scheduler: str | None,
+    cluster: str | None,
+    workers: int | None,
+    batch_size: int,
+    connect_timeout_s: float,
 ) -> None:
     """Vibration frequency against PWM duty (the paper's Fig. 7).
 
@@ -211,16 +219,19 @@ def frequency(
         fail(f"--settle {settle_s}: must be a finite number ≥ 0 (s)")
     params = load_from_options(preset, config, sets)
     data = exp.read_frequency_measurements(measured) if measured is not None else None
-    sweep = exp.frequency_sweep(
-        duty_values,
-        preset=None,
-        config=params,
-        settle_s=settle_s,
-        window_s=window_s,
-        rate_hz=rate_hz,
-        sensor_point_m=point,
-        axis=axis,
-    )
+    with backend_from_options(scheduler, cluster, workers, connect_timeout_s) as backend:
+        sweep = exp.frequency_sweep(
+            duty_values,
+            preset=None,
+            config=params,
+            settle_s=settle_s,
+            window_s=window_s,
+            rate_hz=rate_hz,
+            sensor_point_m=point,
+            axis=axis,
+            backend=backend,
+            batch_size=batch_size,
+        )
     voltage = exp.estimate_supply_voltage(data.duty, data.frequency_hz, params) if data else None
     make_parent(output)
     make_parent(plot)
@@ -229,29 +240,9 @@ def frequency(
     if plot is not None:
         exp.plot_frequency(sweep, plot, measured=data, voltage=voltage)
 
-    payload: dict[str, Any] = {
-        **{k: v for k, v in sweep.table().items()},
-        "fit": sweep.fit.as_dict(),
-        "no_load_slope_hz": float(exp.no_load_frequency_hz(params, 1.0)),
-        "supply_voltage_config_v": params.motor.supply_voltage_v,
-        "resolution_hz": sweep.resolution_hz,
-        "settle_s": sweep.settle_s,
-        "window_s": sweep.window_s,
-        "rate_hz": sweep.rate_hz,
-        "sensor_point_m": list(sweep.sensor_point_m),
-        "axis": sweep.axis,
-    }
-    if data is not None and voltage is not None:
-        payload["measured"] = {
-            "duty": data.duty,
-            "frequency_hz": data.frequency_hz,
-            "fit": exp.fit_line(data.duty, data.frequency_hz).as_dict(),
-        }
-        payload["supply_voltage_v"] = voltage.supply_voltage_v
-        payload["supply_voltage_stderr_v"] = voltage.stderr_v
-        payload["measured_rms_residual_hz"] = voltage.rms_residual_hz
+    report = sweep.as_dict(data, voltage)
     if as_json:
-        print_json(plain(payload))
+        print_json(report)
         return
     console = stdout_console()
     console.print(_columns_table("Vibration frequency (Hz) by duty", sweep.table()))
@@ -259,7 +250,7 @@ def frequency(
     summary: dict[str, Any] = {
         "fit_slope_hz": fit.slope_hz,
         "fit_intercept_hz": fit.intercept_hz,
-        "no_load_slope_hz": payload["no_load_slope_hz"],
+        "no_load_slope_hz": report["no_load_slope_hz"],
         "fft_resolution_hz": sweep.resolution_hz,
     }
     if voltage is not None:
@@ -398,24 +389,8 @@ def friction(
     if plot is not None:
         exp.plot_friction(result, plot, test=test, prediction=prediction)
 
-    def details(estimate: Any) -> Any:
-        return None if estimate is None else estimate.as_dict()
-
-    payload: dict[str, Any] = {
-        "mu0": result.pooled.mean,
-        "mu0_forward": None if result.forward is None else result.forward.mean,
-        "mu0_backward": None if result.backward is None else result.backward.mean,
-        "ci95": list(result.pooled.ci95),
-        "std": result.pooled.std,
-        "n": result.pooled.n,
-        "cilia_angle_deg": phi,
-        "forward": details(result.forward),
-        "backward": details(result.backward),
-    }
-    if test is not None and prediction is not None:
-        payload["slope_test"] = {**test.as_dict(), "predicted": prediction.as_dict()}
     if as_json:
-        print_json(plain(payload))
+        print_json(result.as_dict(test, prediction))
         return
     console = stdout_console()
     rows: dict[str, Any] = {"pooled μ0": result.pooled}
@@ -509,6 +484,7 @@ _ALIGN = click.option(
 )
 @_plot_option("Plot Fig. 9: measured and simulated X, velocity and their difference.")
 @_json_option("Print one JSON object: rmse_x_m, final_error_x_m, mean_velocity_error_m_s and more.")
+@backend_options
 @reports_errors
 def compare(
     measured: Path,
@@ -521,6 +497,11 @@ def compare(
     sensor: str | None,
     plot: Path | None,
     as_json: bool,
+    scheduler: str | None,
+    cluster: str | None,
+    workers: int | None,
+    batch_size: int,
+    connect_timeout_s: float,
 ) -> None:
     """Compare a measured trajectory with the simulation (the paper's Figs. 4b and 9).
 
@@ -540,33 +521,26 @@ def compare(
     check_output_path(plot, "--plot", (".png",))
     params = load_from_options(preset, config, sets)
     trajectory = exp.read_trajectory(measured)
-    comparison = exp.compare_with_params(
-        trajectory, params, cutoff_hz=cutoff_hz, align=align, sensor=sensor
-    )
+    del batch_size  # one run: one batch
+    with backend_from_options(scheduler, cluster, workers, connect_timeout_s) as backend:
+        comparison = exp.compare_with_params(
+            trajectory, params, cutoff_hz=cutoff_hz, align=align, sensor=sensor, backend=backend
+        )
     make_parent(output)
     make_parent(plot)
     if output is not None:
         _write_csv(output, comparison.table())
     if plot is not None:
         exp.plot_comparison([("simulated", comparison)], plot)
-    payload = {
-        "contact_law": params.contact.law,
-        **comparison.metrics(),
-        "x_offset_m": comparison.x_offset_m,
-        "duration_s": trajectory.duration_s,
-        "samples": int(trajectory.t_s.shape[0]),
-        "cutoff_hz": cutoff_hz,
-        "align": align,
-        "simulated": "true motion" if sensor is None else f"{sensor} readings",
-    }
+    report = comparison.as_dict()
     if as_json:
-        print_json(plain(payload))
+        print_json(report)
         return
     console = stdout_console()
     console.print(
         summary_table(
             f"{trajectory.name}: simulated ({params.contact.law} law) against measured",
-            {"metrics": {k: v for k, v in payload.items() if k != "contact_law"}},
+            {"metrics": {k: v for k, v in report.items() if k != "contact_law"}},
         )
     )
     _report_files(console, output, plot)
@@ -637,6 +611,7 @@ COMMANDS.append(compare)
     'Print one JSON object: {"params": {KEY: {"value", "stderr", ...}}, "rmse_x_m", '
     '"before", "after", ...}.'
 )
+@backend_options
 @reports_errors
 def fit(
     measured: Path,
@@ -655,6 +630,11 @@ def fit(
     output: Path | None,
     plot: Path | None,
     as_json: bool,
+    scheduler: str | None,
+    cluster: str | None,
+    workers: int | None,
+    batch_size: int,
+    connect_timeout_s: float,
 ) -> None:
     """Tune config keys to a measured trajectory (the tuning proposed for Fig. 9).
 
@@ -680,21 +660,24 @@ def fit(
     free_list = exp.parse_free(list(free), params)
     trajectory = cmp.read_trajectory(measured)
     console = stderr_console()
+    backend = backend_from_options(scheduler, cluster, workers, connect_timeout_s)
     try:
-        with console.status("fitting", spinner="dots") if console.is_terminal else _Null():
-            result = _fit(
-                exp,
+        with backend, console.status("fitting", spinner="dots") if console.is_terminal else _Null():
+            result = exp.fit_trajectory(
                 trajectory,
                 free_list,
-                params,
-                popsize,
-                generations,
-                sigma0,
-                seed,
-                no_polish,
-                jacobian_step,
-                cutoff_hz,
-                align,
+                preset=None,
+                config=params,
+                popsize=popsize,
+                generations=generations,
+                sigma0=sigma0,
+                seed=seed,
+                polish=not no_polish,
+                jacobian_step=jacobian_step,
+                cutoff_hz=cutoff_hz,
+                align=align,
+                backend=backend,
+                batch_size=batch_size,
             )
     except exp.FitInterrupted as err:
         _write_partial_fit(err, output, fmt)
@@ -704,13 +687,13 @@ def fit(
         if fmt == ".toml":
             exp.write_tuned_config(result, output)
         else:
-            table = result.params_dict()
+            fitted = result.params_dict()
             _write_csv(
                 output,
                 {
-                    "key": list(table),
+                    "key": list(fitted),
                     **{
-                        name: [row[name] for row in table.values()]
+                        name: [row[name] for row in fitted.values()]
                         for name in ("value", "stderr", "initial", "lo", "hi")
                     },
                 },
@@ -722,9 +705,8 @@ def fit(
             title=f"{trajectory.name}: X(t) before and after tuning "
             + ", ".join(f.key for f in result.free),
         )
-    payload = {"contact_law": params.contact.law, **result.as_dict()}
     if as_json:
-        print_json(plain(payload))
+        print_json(result.as_dict())
         return
     out = stdout_console()
     table = Table(title=f"Tuned parameters ({params.contact.law} law)", title_justify="left")
@@ -749,36 +731,6 @@ def fit(
     out.print(metrics)
     out.print(f"{result.evaluations} simulations, {len(result.history)} CMA-ES generations")
     _report_files(out, output, plot, what="tuned config" if fmt == ".toml" else "table")
-
-
-def _fit(
-    exp: Any,
-    trajectory: Any,
-    free_list: Any,
-    params: Any,
-    popsize: int,
-    generations: int,
-    sigma0: float,
-    seed: int,
-    no_polish: bool,
-    jacobian_step: float,
-    cutoff_hz: float,
-    align: str,
-) -> Any:
-    return exp.fit_trajectory(
-        trajectory,
-        free_list,
-        preset=None,
-        config=params,
-        popsize=popsize,
-        generations=generations,
-        sigma0=sigma0,
-        seed=seed,
-        polish=not no_polish,
-        jacobian_step=jacobian_step,
-        cutoff_hz=cutoff_hz,
-        align=align,
-    )
 
 
 def _write_partial_fit(err: Any, output: Path | None, fmt: str | None) -> None:

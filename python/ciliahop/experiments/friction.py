@@ -21,7 +21,7 @@ from __future__ import annotations
 import itertools
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,8 +32,10 @@ from scipy import optimize, stats
 
 from .. import _core
 from .._figures import add_grid, new_figure, save_png
-from ..api import run_failure, simulate_batch
+from .._plain import json_text
+from ..api import Result, run_failure, simulate_batch
 from ..config import Params, format_value
+from ..design.backends import Backend, map_runs
 from ..errors import CiliahopError, ConfigError
 from ._io import MeasurementError, read_table
 
@@ -241,6 +243,37 @@ class FrictionIdentification:
             "mu_apparent": self.mu_apparent,
             "mu0": self.mu0,
         }
+
+    def as_dict(
+        self, test: SlopeTest | None = None, prediction: OnsetPrediction | None = None
+    ) -> dict[str, Any]:
+        """The report of `ciliahop friction --json`: the pooled μ0 with its interval, each
+        direction's estimate, and with `test` and `prediction` the simulated slope test
+        beside the onsets the model predicts."""
+
+        def details(estimate: Estimate | None) -> dict[str, Any] | None:
+            return None if estimate is None else estimate.as_dict()
+
+        report: dict[str, Any] = {
+            "mu0": self.pooled.mean,
+            "mu0_forward": None if self.forward is None else self.forward.mean,
+            "mu0_backward": None if self.backward is None else self.backward.mean,
+            "ci95": list(self.pooled.ci95),
+            "std": self.pooled.std,
+            "n": self.pooled.n,
+            "cilia_angle_deg": self.phi_deg,
+            "forward": details(self.forward),
+            "backward": details(self.backward),
+        }
+        if test is not None and prediction is not None:
+            report["slope_test"] = {**test.as_dict(), "predicted": prediction.as_dict()}
+        return report
+
+    def to_json(
+        self, test: SlopeTest | None = None, prediction: OnsetPrediction | None = None
+    ) -> str:
+        """`as_dict` as strict JSON (what `ciliahop friction --json` prints)."""
+        return json_text(self.as_dict(test, prediction))
 
 
 def identify_mu0(angles: SlopeAngles, phi_deg: float) -> FrictionIdentification:
@@ -672,6 +705,7 @@ def slope_test(
     tolerance_deg: float = 1e-3,
     hold_s: float = 1.0,
     max_tilt_deg: float = 89.0,
+    backend: Backend | None = None,
 ) -> SlopeTest:
     """Run the slope test in the simulator, both ways.
 
@@ -690,6 +724,8 @@ def slope_test(
         tolerance_deg: the width to which each onset is bracketed (deg).
         hold_s: how long each tilt is held (s).
         max_tilt_deg: the scan's largest tilt either way (deg), below 90.
+        backend: where each step's batch of tilts runs (`ciliahop.design.backends`); None:
+            this process.
 
     Returns:
         The `SlopeTest`; each onset is the first moving tilt of its final bracket.
@@ -738,12 +774,11 @@ def slope_test(
                     "body.theta0_rad": state.theta_rad,
                 }
             )
-        results = simulate_batch(entries, hold_s, preset=None, config=base, rate_hz=4.0 / hold_s)
+        results = map_runs(backend, _hold_batch, entries, base, hold_s)
         for alpha, result in zip(todo, results, strict=True):
-            if not result.ok:
+            if isinstance(result, Result):
                 raise run_failure(result, f"the slope test at α = {alpha:g}° failed")
-            x = np.asarray(result["x_m"])
-            moved = float(x[-1] - x[0])
+            moved = result
             done[alpha] = (moved, int(np.sign(moved)) if abs(moved) > threshold_m else 0)
 
     count = math.floor(2 * max_tilt_deg / step_deg + 1e-9)
@@ -794,6 +829,22 @@ def slope_test(
 
 # ---------------------------------------------------------------------------------------------
 # Fig. 8.
+
+
+def _hold_batch(
+    entries: Sequence[Mapping[str, float]], base: Params, hold_s: float
+) -> list[float | Result]:
+    """One batch of `slope_test` (on any worker): how far X_G moved (m) in `hold_s` from each
+    entry's rest, or the failed `Result`."""
+    results = simulate_batch(list(entries), hold_s, preset=None, config=base, rate_hz=4.0 / hold_s)
+    out: list[float | Result] = []
+    for result in results:
+        if not result.ok:
+            out.append(result)
+            continue
+        x = np.asarray(result["x_m"])
+        out.append(float(x[-1] - x[0]))
+    return out
 
 
 def plot_friction(
