@@ -785,8 +785,11 @@ def _imu_on(params: Params) -> bool:
     return "imu" in configured_sensors(params)
 
 
-def _per_run_list(name: str, values: Any, what: str) -> list[Any]:
-    """A batch's per-run argument as a list (a dict or a string is not one)."""
+def _per_run_list(name: str, values: Any, what: str, runs: int | None = None) -> list[Any]:
+    """A batch's per-run argument as a list (a dict or a string is not one); given `runs`, of
+    one entry per run, and None for every run where the argument is not given."""
+    if values is None and runs is not None:
+        return [None] * runs
     if isinstance(values, (Mapping, str, bytes)) or not isinstance(values, Iterable):
         raise ConfigError(
             f"`{name}` = {values!r:.40}: must be a list of {what}, one per run, not "
@@ -794,18 +797,16 @@ def _per_run_list(name: str, values: Any, what: str) -> list[Any]:
             key=name,
             value=values,
         )
-    return list(values)
+    given = list(values)
+    if runs is not None and len(given) != runs:
+        raise ConfigError(
+            f"`{name}` has {len(given)} entries for {runs} runs: give one per run", key=name
+        )
+    return given
 
 
 def _per_run_states(initial_states: Any, runs: int) -> list[HybridState | None]:
-    if initial_states is None:
-        return [None] * runs
-    given = _per_run_list("initial_states", initial_states, "states (or None)")
-    if len(given) != runs:
-        raise ConfigError(
-            f"`initial_states` has {len(given)} entries for {runs} runs: give one per run",
-            key="initial_states",
-        )
+    given = _per_run_list("initial_states", initial_states, "states (or None)", runs)
     states: list[HybridState | None] = []
     for i, state in enumerate(given):
         try:
@@ -816,14 +817,7 @@ def _per_run_states(initial_states: Any, runs: int) -> list[HybridState | None]:
 
 
 def _per_run_duties(held_duties: Any, runs: int) -> list[float | None]:
-    if held_duties is None:
-        return [None] * runs
-    duties = _per_run_list("held_duties", held_duties, "duties in [−1, 1] (or None)")
-    if len(duties) != runs:
-        raise ConfigError(
-            f"`held_duties` has {len(duties)} entries for {runs} runs: give one per run",
-            key="held_duties",
-        )
+    duties = _per_run_list("held_duties", held_duties, "duties in [−1, 1] (or None)", runs)
     return [_checked_duty(f"held_duties[{i}]", duty) for i, duty in enumerate(duties)]
 
 
