@@ -43,6 +43,7 @@ CASES = {
         "environment.gravity_m_s2": 9.81,
         "cilia.angle_deg": [70.0, 110.0] * 4,
     },
+    "segmented integrator": {"solver.method": "segmented"},
 }
 
 

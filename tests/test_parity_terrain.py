@@ -101,8 +101,20 @@ def step_down_case():
 # 4.1e-10 rad; step down 5.7e-11 m, 1.5e-10 m, 4.2e-10 rad (11 kinks). A tip sliding on a riser
 # relaxes at about k_h/c_h while the steps are set by the body: its micro-hops there converge
 # slowly. The bounds are about ten times that, inside the 1e-6 m and 1e-5 rad asked of the law.
+def segmented(build):
+    """The same case under the segmented integrator."""
+
+    def case():
+        d = build()
+        d["solver"]["method"] = "segmented"
+        return d
+
+    return case
+
+
 CASES = {
     "sinusoid with patches": (sinusoid_case, 1.5, 2e-9, 5e-9, 10),
+    "step down, segmented integrator": (segmented(step_down_case), 1.0, 2e-9, 5e-9, 8),
     "step up": (step_up_case, 0.5, 2e-9, 5e-9, 1),
     "step down": (step_down_case, 1.0, 2e-9, 5e-9, 8),
 }

@@ -1,5 +1,5 @@
 //! Run the default robot and print the summary and solver statistics:
-//! `cargo run --release --example default_robot -- DURATION_S [dop853|dopri5|rk4] [RTOL] [ATOL] [anchored|printed] [DUTY]`
+//! `cargo run --release --example default_robot -- DURATION_S [dop853|dopri5|rk4|segmented] [RTOL] [ATOL] [anchored|printed] [DUTY]`
 use ciliahop_core::{simulate, Params, RunOptions};
 
 fn main() {
@@ -8,6 +8,7 @@ fn main() {
     params.solver.method = match std::env::args().nth(2).as_deref() {
         Some("dopri5") => ciliahop_core::params::Method::Dopri5,
         Some("rk4") => ciliahop_core::params::Method::Rk4,
+        Some("segmented") => ciliahop_core::params::Method::Segmented,
         _ => ciliahop_core::params::Method::Dop853,
     };
     if let Some(r) = std::env::args().nth(3).and_then(|s| s.parse().ok()) {

@@ -6,18 +6,22 @@
 use crate::contact::{self, start::StartReport};
 use crate::control::{self as drive, ControlState};
 use crate::events::{self, Detector};
-use crate::integrate::{error_norm, ErrorScale, StepRule, Stepper, Verdict};
+use crate::integrate::{error_norm, Dopri5, ErrorScale, Stepper, Verdict};
 use crate::model::idx;
 use crate::params::Params;
 use crate::record::{AuditStart, EnergyAudit, Recording, RunTotals, Summary};
 use crate::run::{EventLog, EventRecord, Observer, Run, RunOptions, SimulationError, Stats, StopReason};
-use crate::state::{HybridState, StepState};
+use crate::state::{HybridState, SegmentState, StepState};
 use crate::stops::StopWatch;
 use crate::system::Model;
 
 /// The step after a switch that starts a tip sliding, as a fraction of the controller's: 0.3
 /// removes nearly every rejection there (15 % fewer evaluations on Table I).
 const AFTER_SLIP_START: f64 = 0.3;
+
+/// The segmented integrator hands the steps back to the long method once its short steps
+/// have gone this fraction of the long method's step without a switch.
+const HAND_BACK: f64 = 0.5;
 
 /// Room beyond `RunOptions::chunk_samples` in a chunk's columns: the chunk is handed out at the
 /// end of the step that fills it, and a step may add a few samples more.
@@ -44,6 +48,8 @@ pub struct Driver<'a, S: Stepper> {
     contact_time_s: f64,
     event_log: EventLog,
     control: StepState,
+    /// The segmented integrator's short method's memory (`integrate::Segmented`).
+    segment: SegmentState,
     /// The PWM carrier's and the controller's memory.
     drive: ControlState,
     /// The next of the drive's time events (s); +∞ without any.
@@ -112,6 +118,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
             contact_time_s: 0.0,
             event_log: EventLog::default(),
             control: StepState::default(),
+            segment: SegmentState::default(),
             drive: ControlState::default(),
             next_drive_event_s: f64::INFINITY,
             resumed,
@@ -154,7 +161,8 @@ impl<'a, S: Stepper> Driver<'a, S> {
         self.y_dense = y;
     }
 
-    fn initial_step(&mut self) -> f64 {
+    /// The first step of a method of `order` from (t, y, f).
+    fn initial_step(&mut self, order: u32) -> f64 {
         let s = &self.params.solver;
         if s.first_step_s > 0.0 {
             return s.first_step_s;
@@ -173,14 +181,15 @@ impl<'a, S: Stepper> Driver<'a, S> {
         let h1 = if d1.max(d2) <= 1e-15 {
             (h0 * 1e-3).max(1e-6)
         } else {
-            (0.01 / d1.max(d2)).powf(1.0 / (S::ORDER as f64 + 1.0))
+            (0.01 / d1.max(d2)).powf(1.0 / (order as f64 + 1.0))
         };
         (100.0 * h0).min(h1)
     }
 
-    /// Step control: attempt `h_try` from (t, y); on acceptance y1, f1 hold the new point and
-    /// `control.h` the next step.
-    fn attempt(&mut self, h_try: f64, lands_on_stop: bool) -> Attempt {
+    /// Step control: attempt `h_try` from (t, y) with the method selected (`short`: the
+    /// segmented integrator's short method); on acceptance y1, f1 hold the new point and that
+    /// method's memory the next step.
+    fn attempt(&mut self, h_try: f64, lands_on_stop: bool, short: bool) -> Attempt {
         let solver = &self.params.solver;
         let (model, detector) = (&mut self.model, &mut self.detector);
         // The stages sample the event functions inside the step: a function that dips below
@@ -211,11 +220,12 @@ impl<'a, S: Stepper> Driver<'a, S> {
         } else {
             self.stepper.error(solver.rtol, solver.atol, &self.scale)
         };
-        match StepRule::of::<S>().judge(&mut self.control, h_try, e, lands_on_stop) {
+        let memory = if short { &mut self.segment.short } else { &mut self.control };
+        match self.stepper.rule().judge(memory, h_try, e, lands_on_stop) {
             Verdict::Accepted => Attempt::Accepted,
             Verdict::Rejected => {
                 self.stats.rejected_steps += 1;
-                let h_s = self.control.h_s;
+                let h_s = memory.h_s;
                 if h_s < 1e-14 * self.t.abs().max(1.0) {
                     return Attempt::Failed(match non_finite {
                         Some(k) => SimulationError::NonFinite { t_s: self.t, field: name(k) },
@@ -391,6 +401,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
             y: self.y.clone(),
             law: self.model.law.state(),
             step: self.control,
+            segment: self.segment,
             recorded_until_s: self.t,
             energy_reference_j,
             control: self.drive,
@@ -456,7 +467,10 @@ impl<'a, S: Stepper> Driver<'a, S> {
         if resumed && state.step.h_s > 0.0 {
             self.control = state.step;
         } else {
-            self.control.h_s = if S::ADAPTIVE { self.initial_step() } else { solver.fixed_step_s };
+            self.control.h_s = if S::ADAPTIVE { self.initial_step(S::ORDER) } else { solver.fixed_step_s };
+        }
+        if resumed {
+            self.segment = state.segment;
         }
         let mut error = None;
         let mut watch = StopWatch::new(params, t_start, &y_start);
@@ -481,7 +495,13 @@ impl<'a, S: Stepper> Driver<'a, S> {
             let drive_stop =
                 self.next_drive_event_s < stops[stop_index] || (final_stop && self.next_drive_event_s.is_finite());
             let t_stop = if drive_stop { self.next_drive_event_s } else { stops[stop_index] };
-            let mut h_try = self.control.h_s.min(solver.max_step_s);
+            let short = S::SEGMENTED && self.segment.short_next;
+            self.stepper.select_short(short);
+            if short && self.segment.short.h_s == 0.0 {
+                self.segment.short.h_s = self.initial_step(<Dopri5 as Stepper>::ORDER);
+            }
+            let h_control = if short { self.segment.short.h_s } else { self.control.h_s };
+            let mut h_try = h_control.min(solver.max_step_s);
             // A breakpoint of the duty ends a step; the run's end does not: the step that
             // passes it is the uninterrupted run's, and the end is read off its dense output.
             let lands_on_stop = (drive_stop || !final_stop)
@@ -494,7 +514,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
                 before_end = Some(self.hybrid_state(energy_reference));
             }
             self.model.law.begin_step(params, t);
-            match self.attempt(h_try, lands_on_stop) {
+            match self.attempt(h_try, lands_on_stop, short) {
                 Attempt::Rejected => continue,
                 Attempt::Failed(e) => {
                     error = Some(e);
@@ -503,6 +523,9 @@ impl<'a, S: Stepper> Driver<'a, S> {
                 Attempt::Accepted => {}
             }
             self.stats.steps += 1;
+            if short {
+                self.stats.short_steps += 1;
+            }
             self.detector.end.copy_from_slice(self.model.law.events());
 
             let event = self.first_event(h_try).filter(|&theta| !passes_end || t + theta * h_try < t_final);
@@ -543,11 +566,20 @@ impl<'a, S: Stepper> Driver<'a, S> {
                 };
                 let sliding_before = self.model.law.sliding();
                 self.switch_at(h_try, theta_event, t_event, &mut touching, counted_from);
+                if S::SEGMENTED {
+                    // The segment after a switch is short: the short method takes it.
+                    self.segment.short_next = true;
+                    self.segment.covered_s = 0.0;
+                }
                 if self.model.law.sliding() > sliding_before {
                     // A tip started sliding: its anchor relaxes at about k_h/c_h, which the error
                     // of the step before did not see; the controller's step would mostly be
                     // rejected (docs/performance.md).
-                    self.control.h_s *= AFTER_SLIP_START;
+                    if S::SEGMENTED {
+                        self.segment.short.h_s *= AFTER_SLIP_START;
+                    } else {
+                        self.control.h_s *= AFTER_SLIP_START;
+                    }
                 }
                 if self.t >= stops[stop_index] {
                     stop_index = (stop_index + 1).min(stops.len() - 1);
@@ -573,6 +605,12 @@ impl<'a, S: Stepper> Driver<'a, S> {
                 break;
             } else {
                 let t_new = if lands_on_stop { t_stop } else { t + h_try };
+                if short {
+                    self.segment.covered_s += t_new - t;
+                    if self.segment.covered_s >= HAND_BACK * self.control.h_s {
+                        self.segment.short_next = false;
+                    }
+                }
                 self.record_until(t, h_try, t_new);
                 if touching {
                     self.contact_time_s += (t_new - t.max(counted_from)).max(0.0);

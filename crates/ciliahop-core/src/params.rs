@@ -347,6 +347,9 @@ pub enum Method {
     Dop853,
     /// Classical Runge–Kutta, fixed step, a reference.
     Rk4,
+    /// DOP853 on long steps, DOPRI5 on the short segments between switches
+    /// (`integrate::Segmented`).
+    Segmented,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]

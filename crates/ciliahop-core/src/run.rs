@@ -126,6 +126,8 @@ impl std::error::Error for SimulationError {}
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Stats {
     pub steps: u64,
+    /// Accepted steps of the segmented integrator's short method (`solver.method = "segmented"`).
+    pub short_steps: u64,
     pub rejected_steps: u64,
     pub rhs_evaluations: u64,
     /// Instants at which modes changed.

@@ -5,12 +5,12 @@
 use crate::contact::start::StartReport;
 use crate::control::ControlState;
 use crate::driver::Driver;
-use crate::integrate::{Dop853, Dopri5, Rk4};
+use crate::integrate::{Dop853, Dopri5, Rk4, Segmented};
 use crate::model::{idx, BASE};
 use crate::params::{InvalidParameter, Method, Params};
 use crate::record::{Recording, Summary};
 pub use crate::run::{EventLog, EventRecord, Observer, Run, RunOptions, SimulationError, Stats, StopReason};
-use crate::state::{HybridState, StepState};
+use crate::state::{HybridState, SegmentState, StepState};
 use crate::system::Model;
 
 /// Run the model from its start, telling `observer` how far it got (a closure `|t_s| -> bool`
@@ -46,6 +46,7 @@ fn run(params: &Params, options: &RunOptions, resume: Option<&HybridState>, obse
                     y: y0,
                     law: model.law.state(),
                     step: StepState::default(),
+                    segment: SegmentState::default(),
                     recorded_until_s: 0.0,
                     energy_reference_j: f64::NAN,
                     control: ControlState::default(),
@@ -62,16 +63,22 @@ fn run(params: &Params, options: &RunOptions, resume: Option<&HybridState>, obse
             Driver::new(model, options, $stepper, &state, resumed).run(state.clone(), start, observer)
         };
     }
+    // The smallest compiled size that holds the state (the printed law: BASE; eight anchored
+    // cilia: BASE + 8), else the largest.
+    macro_rules! sized {
+        ($method:ident) => {
+            match dimension {
+                0..=BASE => drive!($method::<BASE>::new(dimension)),
+                d if d <= BASE + 8 => drive!($method::<{ BASE + 8 }>::new(dimension)),
+                d if d <= BASE + 16 => drive!($method::<{ BASE + 16 }>::new(dimension)),
+                _ => drive!($method::<{ BASE + crate::params::MAX_CILIA }>::new(dimension)),
+            }
+        };
+    }
     match params.solver.method {
-        Method::Dopri5 => drive!(Dopri5::new(dimension)),
-        // The smallest compiled size that holds the state (the printed law: BASE; eight anchored
-        // cilia: BASE + 8), else the largest.
-        Method::Dop853 => match dimension {
-            0..=BASE => drive!(Dop853::<BASE>::new(dimension)),
-            d if d <= BASE + 8 => drive!(Dop853::<{ BASE + 8 }>::new(dimension)),
-            d if d <= BASE + 16 => drive!(Dop853::<{ BASE + 16 }>::new(dimension)),
-            _ => drive!(Dop853::<{ BASE + crate::params::MAX_CILIA }>::new(dimension)),
-        },
+        Method::Dopri5 => sized!(Dopri5),
+        Method::Dop853 => sized!(Dop853),
+        Method::Segmented => sized!(Segmented),
         Method::Rk4 => drive!(Rk4::new(dimension)),
     }
 }
@@ -97,8 +104,10 @@ fn check_state(model: &Model, s: &HybridState) -> Result<(), String> {
             s.t_s, s.recorded_until_s
         ));
     }
-    if !(s.step.h_s >= 0.0 && s.step.h_s.is_finite()) {
-        return Err(format!("step h_s = {}: need a finite step >= 0 (0: choose one afresh)", s.step.h_s));
+    for (name, h_s) in [("step", s.step.h_s), ("segment.short", s.segment.short.h_s)] {
+        if !(h_s >= 0.0 && h_s.is_finite()) {
+            return Err(format!("{name} h_s = {h_s}: need a finite step >= 0 (0: choose one afresh)"));
+        }
     }
     Ok(())
 }
@@ -119,6 +128,7 @@ fn failed_before_start(params: &Params, error: SimulationError) -> Run {
             y: vec![f64::NAN; BASE],
             law: crate::contact::ContactLaw::new(params).state(),
             step: StepState::default(),
+            segment: SegmentState::default(),
             recorded_until_s: 0.0,
             energy_reference_j: f64::NAN,
             control: ControlState::default(),

@@ -5,7 +5,7 @@
 
 use crate::contact::LawState;
 use crate::control::ControlState;
-pub use crate::integrate::step_control::StepState;
+pub use crate::integrate::step_control::{SegmentState, StepState};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct HybridState {
@@ -16,6 +16,8 @@ pub struct HybridState {
     pub y: Vec<f64>,
     pub law: LawState,
     pub step: StepState,
+    /// The segmented integrator's memory (unused by the single methods).
+    pub segment: SegmentState,
     /// The time up to which the run that saved this state recorded its samples (s), ≥ `t_s`:
     /// a run resumed from it records only later samples and ends `duration_s` after it. NaN
     /// (with `t_s` = 0): nothing recorded yet, the run records from t = 0 (a start on a gait).

@@ -23,7 +23,7 @@ use ciliahop_core::params::{
     InitialHeight, Method, Motor, Params, ReactionTorque, SolverOptions, Stops, TipFriction,
 };
 use ciliahop_core::record::{Figure, Recording, Summary};
-use ciliahop_core::state::StepState;
+use ciliahop_core::state::{SegmentState, StepState};
 use ciliahop_core::{HybridState, Observer, Run, RunOptions};
 use numpy::{IntoPyArray, PyReadonlyArray2};
 use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyTypeError, PyValueError};
@@ -269,7 +269,12 @@ fn to_params(params: &Bound<'_, PyDict>) -> PyResult<Params> {
         method: choice(
             &text(&s, "solver", "method")?,
             "solver.method",
-            &[("dopri5", Method::Dopri5), ("dop853", Method::Dop853), ("rk4", Method::Rk4)],
+            &[
+                ("dopri5", Method::Dopri5),
+                ("dop853", Method::Dop853),
+                ("rk4", Method::Rk4),
+                ("segmented", Method::Segmented),
+            ],
         )?,
         rtol: float(&s, "solver", "rtol")?,
         atol: float(&s, "solver", "atol")?,
@@ -397,6 +402,7 @@ fn to_python<'py>(py: Python<'py>, run: Run) -> PyResult<Bound<'py, PyDict>> {
     let st = &run.stats;
     let stats = PyDict::new(py);
     stats.set_item("steps", st.steps)?;
+    stats.set_item("short_steps", st.short_steps)?;
     stats.set_item("rejected_steps", st.rejected_steps)?;
     stats.set_item("rhs_evaluations", st.rhs_evaluations)?;
     stats.set_item("events", st.events)?;
@@ -445,6 +451,14 @@ fn state_dict<'py>(py: Python<'py>, s: &HybridState) -> PyResult<Bound<'py, PyDi
     step.set_item("err_previous", s.step.err_previous)?;
     step.set_item("rejected_last", s.step.rejected_last)?;
     d.set_item("step", step)?;
+    let g = &s.segment;
+    let segment = PyDict::new(py);
+    segment.set_item("h_s", g.short.h_s)?;
+    segment.set_item("err_previous", g.short.err_previous)?;
+    segment.set_item("rejected_last", g.short.rejected_last)?;
+    segment.set_item("short_next", g.short_next)?;
+    segment.set_item("covered_s", g.covered_s)?;
+    d.set_item("segment", segment)?;
     let c = &s.control;
     let control = PyDict::new(py);
     control.set_item("updates", c.updates)?;
@@ -537,8 +551,26 @@ fn state_from_dict(d: &Bound<'_, PyDict>) -> PyResult<HybridState> {
             }
         }
     };
+    // A state saved before the segmented integrator: its memory empty.
+    let segment = match d.get_item("segment")? {
+        None => SegmentState::default(),
+        Some(g) => {
+            let g: Bound<'_, PyDict> =
+                g.downcast_into().map_err(|_| PyValueError::new_err("initial_state: `segment` must be a dict"))?;
+            SegmentState {
+                short: StepState {
+                    h_s: get(&g, "h_s")?,
+                    err_previous: get(&g, "err_previous")?,
+                    rejected_last: get(&g, "rejected_last")?,
+                },
+                short_next: get(&g, "short_next")?,
+                covered_s: get(&g, "covered_s")?,
+            }
+        }
+    };
     Ok(HybridState {
         control,
+        segment,
         t_s: get(d, "t_s")?,
         y: get(d, "y")?,
         law,

@@ -35,28 +35,49 @@ pub const D: [f64; 7] = [
     69997945.0 / 29380423.0,
 ];
 
-pub struct Dopri5 {
-    /// The 7 stages, row after row of the state's length.
-    k: Vec<Vec<f64>>,
-    y0: Vec<f64>,
-    y1: Vec<f64>,
-    stage: Vec<f64>,
+/// DOPRI5 on states of up to `N` components (the stage buffers inline, as DOP853's); the
+/// arithmetic runs over the run's dimension only, in the same order at every size.
+pub struct Dopri5<const N: usize = 16> {
+    dim: usize,
+    /// The 7 stages; k[6] = f(y1).
+    k: [[f64; N]; 7],
+    y0: [f64; N],
+    y1: [f64; N],
+    stage: [f64; N],
     h: f64,
+    /// Shampine's fifth interpolation term h Σ d_j k_j of the last step, once computed.
+    dense_term: [f64; N],
+    dense_ready: bool,
 }
 
-impl Dopri5 {
+impl<const N: usize> Dopri5<N> {
     pub fn new(dimension: usize) -> Self {
+        assert!(dimension <= N, "DOPRI5<{N}> cannot hold {dimension} components");
         Dopri5 {
-            k: vec![vec![0.0; dimension]; 7],
-            y0: vec![0.0; dimension],
-            y1: vec![0.0; dimension],
-            stage: vec![0.0; dimension],
+            dim: dimension,
+            k: [[0.0; N]; 7],
+            y0: [0.0; N],
+            y1: [0.0; N],
+            stage: [0.0; N],
             h: 0.0,
+            dense_term: [0.0; N],
+            dense_ready: false,
         }
+    }
+
+    /// Component n of the dense output at θ.
+    #[inline(always)]
+    fn interpolate(&self, theta: f64, n: usize) -> f64 {
+        debug_assert!(self.dense_ready, "prepare_dense must run before dense");
+        let th1 = 1.0 - theta;
+        let r2 = self.y1[n] - self.y0[n];
+        let r3 = self.h * self.k[0][n] - r2;
+        let r4 = r2 - self.h * self.k[6][n] - r3;
+        self.y0[n] + theta * (r2 + th1 * (r3 + theta * (r4 + th1 * self.dense_term[n])))
     }
 }
 
-impl Stepper for Dopri5 {
+impl<const N: usize> Stepper for Dopri5<N> {
     const ORDER: u32 = 5;
     const ADAPTIVE: bool = true;
     const ERROR_ORDER: u32 = 4;
@@ -74,8 +95,8 @@ impl Stepper for Dopri5 {
         y1: &mut [f64],
         f1: &mut [f64],
     ) {
-        let dim = y.len();
-        self.k[0].copy_from_slice(f0);
+        let dim = self.dim;
+        self.k[0][..dim].copy_from_slice(f0);
         for i in 1..7 {
             for n in 0..dim {
                 let mut acc = 0.0;
@@ -84,20 +105,21 @@ impl Stepper for Dopri5 {
                 }
                 self.stage[n] = y[n] + h * acc;
             }
-            rhs(t + C[i] * h, &self.stage, &mut self.k[i]);
+            rhs(t + C[i] * h, &self.stage[..dim], &mut self.k[i][..dim]);
         }
         // Stage 7 sits at y1 (FSAL): its derivative is f1.
-        y1.copy_from_slice(&self.stage);
-        f1.copy_from_slice(&self.k[6]);
-        self.y0.copy_from_slice(y);
-        self.y1.copy_from_slice(y1);
+        y1.copy_from_slice(&self.stage[..dim]);
+        f1.copy_from_slice(&self.k[6][..dim]);
+        self.y0[..dim].copy_from_slice(y);
+        self.y1[..dim].copy_from_slice(y1);
         self.h = h;
+        self.dense_ready = false;
     }
 
     fn error(&self, rtol: f64, atol: f64, scale: &[ErrorScale]) -> f64 {
         let mut sum = 0.0;
         let mut count = 0usize;
-        for n in 0..self.y0.len() {
+        for n in 0..self.dim {
             if let Some(sc) = tolerance_scale(self.y0[n], self.y1[n], rtol, atol, scale[n]) {
                 let mut acc = 0.0;
                 for j in 0..7 {
@@ -115,19 +137,30 @@ impl Stepper for Dopri5 {
         }
     }
 
-    fn dense(&self, theta: f64, out: &mut [f64]) {
-        let h = self.h;
-        let th1 = 1.0 - theta;
-        for n in 0..self.y0.len() {
-            let r2 = self.y1[n] - self.y0[n];
-            let r3 = h * self.k[0][n] - r2;
-            let r4 = r2 - h * self.k[6][n] - r3;
+    /// Shampine's interpolant needs no stage beyond the seven: only its sums, once a step.
+    fn prepare_dense<F: FnMut(f64, &[f64], &mut [f64])>(&mut self, _rhs: &mut F) {
+        if self.dense_ready {
+            return;
+        }
+        for n in 0..self.dim {
             let mut r5 = 0.0;
             for j in 0..7 {
                 r5 += D[j] * self.k[j][n];
             }
-            r5 *= h;
-            out[n] = self.y0[n] + theta * (r2 + th1 * (r3 + theta * (r4 + th1 * r5)));
+            self.dense_term[n] = r5 * self.h;
+        }
+        self.dense_ready = true;
+    }
+
+    fn dense(&self, theta: f64, out: &mut [f64]) {
+        for (n, o) in out.iter_mut().enumerate().take(self.dim) {
+            *o = self.interpolate(theta, n);
+        }
+    }
+
+    fn dense_components(&self, theta: f64, indices: &[usize], out: &mut [f64]) {
+        for &n in indices {
+            out[n] = self.interpolate(theta, n);
         }
     }
 }
@@ -150,5 +183,43 @@ mod tests {
             let s: f64 = (0..7).map(|i| B[i] * C[i].powi(q - 1)).sum();
             assert!((s - 1.0 / q as f64).abs() < 1e-14, "q = {q}: {s}");
         }
+    }
+
+    /// y_k' = −λ_k y_k, λ_k = 1 + k/80: ten steps of 0.1 on 17 components in the size N.
+    fn decay_run<const N: usize>() -> (Vec<f64>, Vec<f64>, f64) {
+        let dimension = 17;
+        let mut rhs = |_t: f64, y: &[f64], dy: &mut [f64]| {
+            for (k, (d, v)) in dy.iter_mut().zip(y).enumerate() {
+                *d = -(1.0 + k as f64 / 80.0) * v;
+            }
+        };
+        let mut s = Dopri5::<N>::new(dimension);
+        let (mut y, mut f) = (vec![1.0; dimension], vec![0.0; dimension]);
+        rhs(0.0, &y, &mut f);
+        let (mut y1, mut f1, mut mid) = (vec![0.0; dimension], vec![0.0; dimension], vec![0.0; dimension]);
+        let mut err = 0.0;
+        for step in 0..10 {
+            s.attempt(&mut rhs, 0.1 * step as f64, &y, &f, 0.1, &mut y1, &mut f1);
+            err = s.error(1e-6, 1e-9, &[ErrorScale::Relative; 17]);
+            s.prepare_dense(&mut rhs);
+            s.dense(0.5, &mut mid);
+            std::mem::swap(&mut y, &mut y1);
+            std::mem::swap(&mut f, &mut f1);
+        }
+        (y, mid, err)
+    }
+
+    /// Every size `simulate` compiles holds a 17-component state with the arithmetic of the
+    /// size that fits it exactly, and integrates it to 5th order.
+    #[test]
+    fn every_compiled_size_integrates_its_state_alone() {
+        let exact = decay_run::<17>();
+        for (k, v) in exact.0.iter().enumerate() {
+            let want = (-(1.0 + k as f64 / 80.0)).exp();
+            assert!((v - want).abs() < 1e-8, "y[{k}] = {v}, exact {want}");
+        }
+        assert_eq!(decay_run::<25>(), exact);
+        assert_eq!(decay_run::<33>(), exact);
+        assert_eq!(decay_run::<81>(), exact);
     }
 }

@@ -4,12 +4,14 @@
 pub mod dop853;
 pub mod dopri5;
 pub mod rk4;
+pub mod segmented;
 pub mod step_control;
 
 pub use dop853::Dop853;
 pub use dopri5::Dopri5;
 pub use rk4::Rk4;
-pub use step_control::{StepRule, Verdict};
+pub use segmented::Segmented;
+pub use step_control::{SegmentState, StepRule, Verdict};
 
 /// A Runge–Kutta method that attempts one step and then interpolates within it. The state's
 /// length is fixed at construction (`new(dimension)`): it follows the contact law.
@@ -24,6 +26,19 @@ pub trait Stepper {
     const PI_BETA: f64;
     const MIN_FACTOR: f64;
     const MAX_FACTOR: f64;
+    /// Whether it holds a second, lower-order method for short segments (`select_short`).
+    const SEGMENTED: bool = false;
+
+    /// Choose the method of the next attempt: the short segments' (true) or the long steps'.
+    fn select_short(&mut self, _short: bool) {}
+
+    /// The step-control constants of the method the next attempt uses.
+    fn rule(&self) -> StepRule
+    where
+        Self: Sized,
+    {
+        StepRule::of::<Self>()
+    }
 
     /// Attempt a step of size `h` from (t, y) with f0 = f(t, y). Writes the new state to `y1`
     /// and its derivative f(t + h, y1) to `f1`; the last right-hand-side evaluation is always
@@ -159,7 +174,7 @@ mod tests {
     #[test]
     fn dopri5_converges_at_fifth_order_and_interpolates_at_fourth() {
         // The dense output's local error is O(h^5), so its global-in-the-step error shows order ≥ 4.
-        check_orders(|| Dopri5::new(2), 5.0, 4.0);
+        check_orders(|| Dopri5::<2>::new(2), 5.0, 4.0);
     }
 
     #[test]
@@ -186,7 +201,7 @@ mod tests {
 
     #[test]
     fn dopri5_error_estimate_is_of_fourth_order() {
-        let mut s = Dopri5::new(2);
+        let mut s = Dopri5::<2>::new(2);
         let mut rhs = oscillator;
         let mut f = [0.0; 2];
         rhs(0.0, &[1.0, 0.0], &mut f);

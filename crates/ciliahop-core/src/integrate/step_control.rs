@@ -21,6 +21,15 @@ impl Default for StepState {
     }
 }
 
+/// The segmented integrator's memory (`integrate::Segmented`): the short method's controller,
+/// whether it takes the next step, and how far its steps have reached since the last switch.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SegmentState {
+    pub short: StepState,
+    pub short_next: bool,
+    pub covered_s: f64,
+}
+
 /// A method's step-control constants.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepRule {
