@@ -1,6 +1,6 @@
 """Throughput of a design sweep: in-process batches, a Python loop of single runs, and Dask.
 
-The sweep of the issue: RUNS simulations of DURATION s of the default robot (preset table1; or
+A design sweep: RUNS simulations of DURATION s of the default robot (preset table1; or
 --preset paper, the printed law),
 cilia angle in [50°, 75°] and supply voltage in [2, 4] V by Latin hypercube, with every
 summary metric recorded to a Parquet dataset. It reports
@@ -61,6 +61,11 @@ def main() -> int:
         help="the robot: table1 (the anchored law, default) or paper (the printed law)",
     )
     parser.add_argument(
+        "--method",
+        default=None,
+        help="solver.method of every run (the preset's: dop853), e.g. segmented",
+    )
+    parser.add_argument(
         "--workers", type=int, default=os.cpu_count() or 1, help="Dask workers (one per core)"
     )
     parser.add_argument("--no-dask", action="store_true", help="skip the Dask back end")
@@ -68,10 +73,12 @@ def main() -> int:
     args = parser.parse_args()
 
     spec = parse_spec(make_spec(args.runs, args.duration), file="bench")
-    base = ciliahop.load_params(preset=args.preset)
+    method = {} if args.method is None else {"solver.method": args.method}
+    base = ciliahop.load_params(preset=args.preset, overrides=method)
     figures: dict[str, object] = {
         "runs": args.runs,
         "preset": args.preset,
+        "method": base.solver.method,
         "duration_s": args.duration,
         "batch_size": args.batch_size,
         "cores": os.cpu_count(),
@@ -84,28 +91,32 @@ def main() -> int:
             print(text, flush=True)
 
     say(
-        f"sweep of {args.runs} runs × {args.duration:g} s of preset {args.preset}, angle and "
+        f"sweep of {args.runs} runs × {args.duration:g} s of preset {args.preset} "
+        f"({figures['method']}), angle and "
         "supply voltage varied "
         f"(load average {figures['load_average_before']:.2f} on {os.cpu_count()} cores)"
     )
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
         # warm up (imports, the summary probe) so that neither back end pays it
         run_sweep(parse_spec(make_spec(4, 0.01)), base, Path(tmp) / "warm-up")
-        started = time.perf_counter()
+        started, started_cpu = time.perf_counter(), time.process_time()
         with InProcessBackend() as backend:
             local = run_sweep(
                 spec, base, Path(tmp) / "local", backend=backend, batch_size=args.batch_size
             )
         in_process_s = time.perf_counter() - started
+        in_process_cpu_s = time.process_time() - started_cpu
         figures.update(
             in_process_s=in_process_s,
+            in_process_cpu_s=in_process_cpu_s,
             in_process_runs_per_s=args.runs / in_process_s,
             ok=local.ok,
             failed=local.failed,
             invalid=local.invalid,
         )
         say(
-            f"in-process: {in_process_s:.1f} s, {args.runs / in_process_s:.1f} runs/s "
+            f"in-process: {in_process_s:.1f} s, {args.runs / in_process_s:.1f} runs/s, "
+            f"{in_process_cpu_s:.0f} s of CPU time "
             f"({local.ok} ok, {local.failed} failed, {local.invalid} invalid)"
         )
 
@@ -114,7 +125,7 @@ def main() -> int:
         points = frame[list(spec.parameters)].head(args.loop_runs).to_dict("records")
         started = time.perf_counter()
         for point in points:
-            ciliahop.simulate(args.duration, preset=args.preset, overrides=point)
+            ciliahop.simulate(args.duration, preset=args.preset, overrides={**point, **method})
         per_run_s = (time.perf_counter() - started) / len(points)
         loop_s = per_run_s * args.runs
         figures.update(

@@ -2,6 +2,7 @@
 
     python benchmarks/bench_vs_scipy.py [--law printed|anchored] [--duration 30]
                                         [--scipy-duration D] [--rtol R] [--atol A]
+                                        [--method dop853 segmented]
 
 `--law printed` (preset paper, tests/reference_model.py; rtol 1e-8, atol 1e-11 unless given)
 or `--law anchored` (preset table1, tests/reference_anchored.py; rtol 1e-10, atol 1e-13). The
@@ -9,7 +10,8 @@ core runs `--duration` seconds; the reference (SciPy DOP853 with a NumPy right-h
 same equations and events) runs `--scipy-duration` seconds (default: the same) on the core's
 resolved parameters, and its time is scaled linearly to `--duration` when shorter. Under the
 printed law a second SciPy run evaluates the cilia as NumPy arrays (`VectorisedRobot`), and
-both ratios are printed.
+both ratios are printed. With several `--method`s the core runs under each (alternated, best
+of five each) and every ratio is printed.
 """
 
 from __future__ import annotations
@@ -122,6 +124,9 @@ def main(argv=None):
     parser.add_argument("--rtol", type=float, default=None)
     parser.add_argument("--atol", type=float, default=None)
     parser.add_argument("--rate-hz", type=float, default=1000.0)
+    parser.add_argument(
+        "--method", nargs="+", default=["dop853"], help="the core's solver.method(s)"
+    )
     args = parser.parse_args(argv)
     preset, reference, simulate_reference, rtol, atol = LAWS[args.law]
     args.rtol = rtol if args.rtol is None else args.rtol
@@ -143,14 +148,24 @@ def main(argv=None):
 
     params = reference.default_params()
     core = None
+    cores: dict[str, tuple[float, object]] = {}
     if ciliahop is not None:
         ciliahop.simulate(0.01, preset=preset, overrides=overrides)  # warm-up
         # The best of a few runs: the core's run is short enough for scheduler noise to show.
-        core_wall = math.inf
+        walls = dict.fromkeys(args.method, math.inf)
         for _ in range(5):
-            start = time.perf_counter()
-            core = ciliahop.simulate(T, preset=preset, overrides=overrides, rate_hz=args.rate_hz)
-            core_wall = min(core_wall, time.perf_counter() - start)
+            for method in args.method:
+                start = time.perf_counter()
+                run = ciliahop.simulate(
+                    T,
+                    preset=preset,
+                    overrides={**overrides, "solver.method": method},
+                    rate_hz=args.rate_hz,
+                )
+                walls[method] = min(walls[method], time.perf_counter() - start)
+                cores[method] = (walls[method], run)
+        core = cores[args.method[0]][1]
+        # The SciPy reference takes the tolerances, not the method: the first method's params.
         params = core.params.to_core_dict()
         differing = _param_differences(params, reference.default_params())
         if differing:
@@ -175,11 +190,11 @@ def main(argv=None):
     scaled = T_ref < T
 
     print()
-    if core is not None:
-        stats = core.stats
+    for method, (core_wall, run) in cores.items():
+        stats = run.stats
         print(
             f"ciliahop  : {core_wall:10.3f} s wall for {T:g} s simulated "
-            f"({1e3 * core_wall / T:.3f} ms per simulated s)"
+            f"({1e3 * core_wall / T:.3f} ms per simulated s), {method}"
         )
         print(
             f"            steps {stats.get('steps')}, rhs evaluations "
@@ -202,18 +217,19 @@ def main(argv=None):
         )
     for label, ref_wall, _, ref in runs:
         name = label.strip()
-        if core is not None:
+        for method, (core_wall, run) in cores.items():
             print(
-                f"ratio     : {name} / ciliahop = {ref_wall * T / T_ref / core_wall:.1f}"
+                f"ratio     : {name} / ciliahop ({method}) = "
+                f"{ref_wall * T / T_ref / core_wall:.1f}"
                 + (" (with the scaled SciPy time)" if scaled else "")
             )
-            x_core = _value_at(_column(core, "t_s"), _column(core, "x_m"), T_ref)
+            x_core = _value_at(_column(run, "t_s"), _column(run, "x_m"), T_ref)
             x_ref = ref["x_m"][-1]
             print(
-                f"final X at t = {T_ref:g} s: ciliahop {x_core:.15g} m, {name} {x_ref:.15g} m, "
-                f"difference {x_core - x_ref:.3e} m"
+                f"final X at t = {T_ref:g} s: ciliahop ({method}) {x_core:.15g} m, "
+                f"{name} {x_ref:.15g} m, difference {x_core - x_ref:.3e} m"
             )
-        else:
+        if not cores:
             print(f"final X at t = {T_ref:g} s: {name} {ref['x_m'][-1]:.15g} m")
     return 0
 
