@@ -23,6 +23,11 @@ const AFTER_SLIP_START: f64 = 0.3;
 /// have gone this fraction of the long method's step without a switch.
 const HAND_BACK: f64 = 0.5;
 
+/// The long method's first step after a hand-back is at most this many of the short method's:
+/// its own step, from the last long stretch (a flight), is mostly rejected in a contact phase
+/// (3,196 rejections in 30 s of the default robot without this bound, 6 with it).
+const LONG_AFTER_SHORT: f64 = 4.0;
+
 /// Room beyond `RunOptions::chunk_samples` in a chunk's columns: the chunk is handed out at the
 /// end of the step that fills it, and a step may add a few samples more.
 const CHUNK_SLACK: usize = 64;
@@ -609,6 +614,7 @@ impl<'a, S: Stepper> Driver<'a, S> {
                     self.segment.covered_s += t_new - t;
                     if self.segment.covered_s >= HAND_BACK * self.control.h_s {
                         self.segment.short_next = false;
+                        self.control.h_s = self.control.h_s.min(LONG_AFTER_SHORT * self.segment.short.h_s);
                     }
                 }
                 self.record_until(t, h_try, t_new);

@@ -29,7 +29,7 @@ fn throughput_j(r: &Run) -> f64 {
 #[test]
 fn the_default_robot_keeps_the_converged_path_and_its_events() {
     let (a, b) = (run(&segmented(Params::table1()), 2.0, 1000.0), run(&converged(Params::table1()), 2.0, 1000.0));
-    // Observed 8.4e-10 m (X), 6.7e-11 m (Z) and 3.8e-10 rad against DOP853 at rtol 1e-12; today's
+    // Observed 8.9e-10 m (X), 9.3e-11 m (Z) and 2.8e-10 rad against DOP853 at rtol 1e-12; today's
     // path at the default tolerances keeps within 3e-10 m, 4e-10 m and 6e-9 rad.
     for (name, tolerance) in [("x_m", 2e-9), ("z_m", 4e-10), ("theta_rad", 6e-9)] {
         let worst = col(&a, name).iter().zip(col(&b, name)).map(|(u, v)| (u - v).abs()).fold(0.0, f64::max);
@@ -40,8 +40,8 @@ fn the_default_robot_keeps_the_converged_path_and_its_events() {
         assert_eq!(ka.get(kind), kb.get(kind), "{kind:?}: {ka:?} {kb:?}");
     }
     assert_eq!(ka.get(EventKind::TouchDown), 2216);
-    // Most steps are the short method's (18,679 of 21,288), and the run costs fewer evaluations
-    // than today's: 161,694 against 219,714.
+    // Most steps are the short method's (18,640 of 21,261), and the run costs fewer evaluations
+    // than today's: 161,238 against 219,714.
     let today = run(&Params::table1(), 2.0, 1000.0);
     assert!(a.stats.short_steps > a.stats.steps * 3 / 4, "{:?}", a.stats);
     assert!(
@@ -56,7 +56,7 @@ fn the_default_robot_keeps_the_converged_path_and_its_events() {
 fn over_ten_seconds_the_energy_audit_closes_to_1e_7_of_the_throughput() {
     let r = run(&segmented(Params::table1()), 10.0, 100.0);
     let created = r.summary.audit.energy_created_j.abs();
-    // Observed 8.7e-13 J of 1.67e-5 J (5.2e-8); today's path 1.6e-12 J (9.4e-8); the gate is 1e-6.
+    // Observed 8.5e-13 J of 1.67e-5 J (5.1e-8); today's path 1.6e-12 J (9.4e-8); the gate is 1e-6.
     assert!(created < 1e-7 * throughput_j(&r), "{created:e} of {:e}", throughput_j(&r));
     assert!(r.stats.events > 50_000, "{}", r.stats.events);
 }
