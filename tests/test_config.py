@@ -104,6 +104,7 @@ BEYOND_TABLE_1 = {
     "run.stuck_window_s": 30.0,
     "run.stuck_progress_m": 1.0e-3,
     "motor.pwm_hz": 0.0,
+    "motor.pwm_edges": "auto",
     "control.kind": "feedforward",
     "control.rate_hz": 1000.0,
     "control.target_speed_m_s": 1.0e-3,

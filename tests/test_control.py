@@ -52,8 +52,14 @@ def test_goto_stops_within_half_a_millimetre_of_a_target_10_mm_away():
     assert off < len(v) - 20 and not v[off:].any()
 
 
-def test_a_run_under_a_controller_is_deterministic_and_resumes_bit_for_bit():
-    overrides = {"control.kind": "speed", "motor.pwm_hz": 2000.0, "control.duty_max": 0.6}
+@pytest.mark.parametrize(("pwm_hz", "edges"), [(2000.0, "resolved"), (33_333.0, "averaged")])
+def test_a_run_under_a_controller_is_deterministic_and_resumes_bit_for_bit(pwm_hz, edges):
+    overrides = {
+        "control.kind": "speed",
+        "motor.pwm_hz": pwm_hz,
+        "motor.pwm_edges": edges,
+        "control.duty_max": 0.6,
+    }
     whole = ciliahop.simulate(0.4, overrides=overrides)
     again = ciliahop.simulate(0.4, overrides=overrides)
     first = ciliahop.simulate(0.2, overrides=overrides)
@@ -66,6 +72,32 @@ def test_a_run_under_a_controller_is_deterministic_and_resumes_bit_for_bit():
         joined = np.concatenate([first[name], rest[name]])
         assert joined.tobytes() == whole[name].tobytes(), name
     assert rest.final_state.raw == whole.final_state.raw
+
+
+def test_averaged_edges_cost_the_averaged_drive_and_close_the_energy_audit():
+    def run(pwm_hz: float, edges: str) -> ciliahop.Result:
+        overrides = {"motor.duty": 0.5, "motor.pwm_hz": pwm_hz, "motor.pwm_edges": edges}
+        return ciliahop.simulate(0.3, overrides=overrides, rate_hz=1000)
+
+    averaged_drive = run(0.0, "auto")
+    resolved, averaged, auto = (run(50_000.0, edges) for edges in ("resolved", "averaged", "auto"))
+    # the edges of 15,000 periods against none: 30,771 steps against the averaged drive's 1,123
+    assert resolved.stats["steps"] > 30_000
+    assert averaged.stats["steps"] == auto.stats["steps"] == averaged_drive.stats["steps"] < 1200
+    np.testing.assert_array_equal(averaged["x_m"], averaged_drive["x_m"])
+    # the square wave's extra winding loss d(1 - d) V²/R, drawn and dissipated: 0.0614 J
+    base_j = averaged_drive.summary["energy_drawn_j"]
+    excess_j = averaged.summary["energy_drawn_j"] - base_j
+    assert excess_j == pytest.approx(0.25 * 9.0 / 11.0 * 0.3, rel=1e-12)
+    assert excess_j == pytest.approx(resolved.summary["energy_drawn_j"] - base_j, rel=1e-6)
+    assert abs(averaged.summary["energy_created_j"]) < 1e-9 * excess_j
+    # auto keeps 20 kHz resolved: its predicted ripple of ω, 1 / (f τ_m) = 1.7e-3, is above 1e-3
+    assert run(20_000.0, "auto").stats["steps"] > 12_000
+
+
+def test_a_bad_pwm_edges_value_is_refused_with_the_key_and_the_valid_values():
+    with pytest.raises(ConfigError, match=r'motor\.pwm_edges.*"auto", "resolved", "averaged"'):
+        ciliahop.simulate(0.01, overrides={"motor.pwm_hz": 5e4, "motor.pwm_edges": "sometimes"})
 
 
 def test_a_python_controller_is_called_at_each_update_with_sensor_readings():

@@ -4,7 +4,7 @@
 //! constant: the carrier's level, or the held duty (zero-order hold).
 
 use crate::model::idx;
-use crate::params::{ControlKind, Params};
+use crate::params::{ControlKind, Params, PwmEdges};
 
 /// Events closer than this (relative to t) are one instant: k / 1000 and 10 k / 10000 may
 /// differ in their last bit, and a step of 1e-19 s between them would be wasted.
@@ -75,10 +75,53 @@ impl Default for ControlState {
     }
 }
 
-/// Whether a run has any time events of the drive (otherwise it is today's averaged,
-/// feed-forward drive, untouched).
+/// Whether a run has any time events of the drive (otherwise it is the averaged,
+/// feed-forward drive, untouched but for the ripple's loss of averaged edges).
 pub fn has_events(p: &Params) -> bool {
-    p.motor.pwm_hz > 0.0 || p.control.kind != ControlKind::Feedforward
+    resolves_edges(p) || p.control.kind != ControlKind::Feedforward
+}
+
+/// `motor.pwm_edges = "auto"` averages the edges where the carrier's predicted relative ripple
+/// of the rotor speed, 1 / (f τ_m), is at most this (docs/control.md, "Averaged edges"): from
+/// 34 kHz on Table I's motor (τ_m = 29 ms).
+pub const AUTO_AVERAGED_RIPPLE: f64 = 1e-3;
+
+/// The carrier's bound on the relative peak-to-peak ripple of the rotor speed: the torque's
+/// square wave of K_τ V/R over the period 1/f gives Δω = (1 − d) d V K_τ / (R J_M f) about
+/// the speed d V / K_E, so Δω/ω = (1 − d) / (f τ_m) ≤ 1 / (f τ_m); an inductance only smooths
+/// the current, and lowers it.
+pub fn predicted_speed_ripple(p: &Params) -> f64 {
+    1.0 / (p.motor.pwm_hz * crate::model::motor::time_constant_s(&p.motor))
+}
+
+/// Whether the carrier's edges are averaged away: the motion integrated with the
+/// period-averaged supply, the ripple's loss added to the energy in closed form.
+pub fn averages_edges(p: &Params) -> bool {
+    p.motor.pwm_hz > 0.0
+        && match p.motor.pwm_edges {
+            PwmEdges::Resolved => false,
+            PwmEdges::Averaged => true,
+            PwmEdges::Auto => predicted_speed_ripple(p) <= AUTO_AVERAGED_RIPPLE,
+        }
+}
+
+/// Whether each of the carrier's edges is a time event.
+pub fn resolves_edges(p: &Params) -> bool {
+    p.motor.pwm_hz > 0.0 && !averages_edges(p)
+}
+
+/// The index k of the first carrier period that starts at or after t (within `SAME_INSTANT`):
+/// k / f ≥ t.
+fn next_period_index(t_s: f64, pwm_hz: f64) -> u64 {
+    let due = t_s - SAME_INSTANT * t_s.abs().max(1.0);
+    let mut k = (due * pwm_hz).ceil().max(0.0) as u64;
+    while (k as f64) / pwm_hz < due {
+        k += 1;
+    }
+    while k > 0 && ((k - 1) as f64) / pwm_hz >= due {
+        k -= 1;
+    }
+    k
 }
 
 impl ControlState {
@@ -92,11 +135,16 @@ impl ControlState {
     }
 
     /// The carrier's next edge (s): the fall within the current period, else the next period's
-    /// start; +∞ without a carrier.
+    /// start; +∞ without a carrier. With averaged edges, the start of the period that latches
+    /// a new held duty, +∞ while the duty stays.
     pub fn next_edge_s(&self, p: &Params) -> f64 {
         let f = p.motor.pwm_hz;
         if !(f > 0.0) {
             return f64::INFINITY;
+        }
+        if averages_edges(p) {
+            let pending = p.control.kind != ControlKind::Feedforward && self.duty != self.pwm_duty;
+            return if pending { self.pwm_periods as f64 / f } else { f64::INFINITY };
         }
         let on_fraction = self.pwm_duty.abs();
         if self.pwm_periods > 0 && self.pwm_on && on_fraction < 1.0 - EDGE_MARGIN {
@@ -119,10 +167,13 @@ impl ControlState {
         }
     }
 
-    /// The voltage's factor on the supply until the next event: the carrier's level (±1 or 0)
-    /// or the held duty; None for the feed-forward averaged drive (the schedule at each t).
+    /// The voltage's factor on the supply until the next event: the carrier's level (±1 or 0),
+    /// the duty latched by the averaged carrier or the held duty; None for the feed-forward
+    /// averaged drive (the schedule at each t, averaged edges too).
     pub fn switch(&self, p: &Params) -> Option<f64> {
-        if p.motor.pwm_hz > 0.0 {
+        if averages_edges(p) {
+            (p.control.kind != ControlKind::Feedforward).then_some(self.pwm_duty)
+        } else if p.motor.pwm_hz > 0.0 {
             Some(if self.pwm_on { self.pwm_duty.signum() } else { 0.0 })
         } else if p.control.kind != ControlKind::Feedforward {
             Some(self.duty)
@@ -146,6 +197,11 @@ impl ControlState {
         while self.next_update_s(p) <= due {
             self.update(p, t_s, y, external);
             any = true;
+        }
+        if any && averages_edges(p) && self.duty != self.pwm_duty {
+            // The periods since the last latch began without an event: the new duty latches at
+            // the next one's start, as the resolved carrier's does.
+            self.pwm_periods = self.pwm_periods.max(next_period_index(t_s, p.motor.pwm_hz));
         }
         while self.next_edge_s(p) <= due {
             let start = self.pwm_periods as f64 / p.motor.pwm_hz;

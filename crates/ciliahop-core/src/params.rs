@@ -188,6 +188,30 @@ pub struct Motor {
     /// The PWM carrier (Hz): 0 applies the averaged voltage duty × supply; a frequency
     /// switches the supply on for the fraction |duty| of each period (docs/control.md).
     pub pwm_hz: f64,
+    /// Whether the carrier's edges are time events or averaged away (docs/control.md).
+    pub pwm_edges: PwmEdges,
+}
+
+/// How a run treats the carrier's edges (docs/control.md, "Switched PWM").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PwmEdges {
+    /// `Averaged` where the carrier is far above the motor's bandwidth
+    /// (`control::averages_edges`), else `Resolved`.
+    Auto,
+    /// Every edge a time event.
+    Resolved,
+    /// The period-averaged supply, the ripple's winding loss added to the energy in closed form.
+    Averaged,
+}
+
+impl PwmEdges {
+    pub fn name(self) -> &'static str {
+        match self {
+            PwmEdges::Auto => "auto",
+            PwmEdges::Resolved => "resolved",
+            PwmEdges::Averaged => "averaged",
+        }
+    }
 }
 
 /// Who sets the duty (docs/control.md).
@@ -528,6 +552,7 @@ impl Params {
                 gravity_load_torque: false,
                 eccentric: Eccentric::Coupled,
                 pwm_hz: 0.0,
+                pwm_edges: PwmEdges::Auto,
             },
             body_contact: BodyContact::around(&cilia),
             cilia,

@@ -23,6 +23,11 @@ pub struct Model<'a> {
     /// The voltage's factor on the supply between the drive's time events (the PWM level or
     /// the held duty, `ControlState::switch`); None: the duty schedule at each t.
     pub switch: Option<f64>,
+    /// The averaged carrier's frequency (Hz; 0: none, or its edges are time events) and the
+    /// last duty's ripple loss `motor::pwm_ripple_loss_w` (duty, W): the duty changes at the
+    /// drive's events only, the loss needs three exponentials.
+    averaged_pwm_hz: f64,
+    ripple_loss: (f64, f64),
 }
 
 impl<'a> Model<'a> {
@@ -35,6 +40,8 @@ impl<'a> Model<'a> {
             gravity_m_s2: gravity_in_surface_frame(params),
             body_reach_m: body_contact::reach_m(&params.body_contact),
             switch: None,
+            averaged_pwm_hz: if crate::control::averages_edges(params) { params.motor.pwm_hz } else { 0.0 },
+            ripple_loss: (f64::NAN, 0.0),
         }
     }
 
@@ -47,12 +54,29 @@ impl<'a> Model<'a> {
         self.law.events().len()
     }
 
+    /// The voltage's factor on the supply at t: the switch's, else the duty schedule's.
+    #[inline]
+    fn supply_factor(&self, t_s: f64) -> f64 {
+        match self.switch {
+            None => self.params.motor.duty.at(t_s),
+            Some(level) => level,
+        }
+    }
+
     #[inline]
     pub fn voltage_v(&self, t_s: f64) -> f64 {
-        match self.switch {
-            None => self.params.motor.duty.at(t_s) * self.params.motor.supply_voltage_v,
-            Some(level) => level * self.params.motor.supply_voltage_v,
+        self.supply_factor(t_s) * self.params.motor.supply_voltage_v
+    }
+
+    /// The averaged carrier's ripple loss at t (W), drawn and dissipated on top of the
+    /// averaged voltage's.
+    #[inline]
+    fn ripple_loss_w(&mut self, t_s: f64) -> f64 {
+        let duty = self.supply_factor(t_s);
+        if duty.to_bits() != self.ripple_loss.0.to_bits() {
+            self.ripple_loss = (duty, motor::pwm_ripple_loss_w(&self.params.motor, duty, self.averaged_pwm_hz));
         }
+        self.ripple_loss.1
     }
 
     /// Eqs. 8-11 at (t, y): voltage, current, torques and the centrifugal force.
@@ -124,6 +148,12 @@ impl<'a> Model<'a> {
         dy[idx::CURRENT] = mo.current_dot_a_s; // eq. 10
         dy[idx::ENERGY_DRAWN] = mo.electrical_power_w;
         dy[idx::ENERGY_DISSIPATED] = load.combined_dissipation_w;
+        if self.averaged_pwm_hz > 0.0 {
+            // The averaged carrier's ripple: as much more drawn as dissipated in the winding.
+            let ripple_w = self.ripple_loss_w(t_s);
+            dy[idx::ENERGY_DRAWN] += ripple_w;
+            dy[idx::ENERGY_DISSIPATED] += ripple_w;
+        }
         if coupled {
             let a = drive::accelerations(&p.motor, &self.carrier(y, &pose, &load, mo.net_torque_n_m));
             dy[idx::VX] = a.com_m_s2[0];

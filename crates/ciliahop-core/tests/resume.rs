@@ -153,3 +153,25 @@ fn the_goto_controller_resumes_bit_for_bit() {
     p.stops.target_x_m = p.body.x0_m + 0.01;
     assert_resumes_bit_for_bit(&p, 0.5, &[0.25], 20);
 }
+
+#[test]
+fn averaged_carrier_edges_under_a_speed_controller_resume_bit_for_bit() {
+    let mut p = Params::table1();
+    p.motor.pwm_hz = 33_333.0;
+    p.motor.pwm_edges = ciliahop_core::params::PwmEdges::Averaged;
+    p.motor.inductance_h = 1e-3;
+    p.control.kind = ciliahop_core::params::ControlKind::Speed;
+    p.control.duty_max = 0.6;
+    // Cuts on an update, between an update and the period start that latches its duty, and
+    // between updates; the carrier's periods do not fall on the updates.
+    assert_resumes_bit_for_bit(&p, 0.5, &[0.2, 0.200005, 0.35], 200);
+}
+
+#[test]
+fn a_feedforward_drive_with_averaged_edges_resumes_bit_for_bit() {
+    let mut p = Params::table1();
+    p.motor.pwm_hz = 50_000.0;
+    p.motor.duty.points = vec![(0.0, 1.0), (0.3, 1.0), (0.31, 0.6)];
+    assert!(ciliahop_core::control::averages_edges(&p), "auto averages 50 kHz");
+    assert_resumes_bit_for_bit(&p, 0.5, &[0.2, 0.305], 200);
+}

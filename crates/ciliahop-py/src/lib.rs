@@ -20,7 +20,7 @@ use ciliahop_core::ground::Surface;
 use ciliahop_core::model::idx;
 use ciliahop_core::params::{
     Body, BodyContact, Cilium, Contact, ContactLawKind, Control, ControlKind, DutySchedule, Eccentric, FrictionLaw,
-    InitialHeight, Method, Motor, Params, ReactionTorque, SolverOptions, Stops, TipFriction,
+    InitialHeight, Method, Motor, Params, PwmEdges, ReactionTorque, SolverOptions, Stops, TipFriction,
 };
 use ciliahop_core::record::{Figure, Recording, Summary};
 use ciliahop_core::state::StepState;
@@ -242,6 +242,14 @@ fn to_params(params: &Bound<'_, PyDict>) -> PyResult<Params> {
             &[("coupled", Eccentric::Coupled), ("centrifugal", Eccentric::Centrifugal)],
         )?,
         pwm_hz: optional_float(&m, "motor", "pwm_hz", 0.0)?,
+        pwm_edges: match optional(&m, "motor", "pwm_edges")? {
+            Some(v) => choice(
+                &v.extract::<String>().map_err(|_| PyTypeError::new_err("`motor.pwm_edges` must be a string"))?,
+                "motor.pwm_edges",
+                &[("auto", PwmEdges::Auto), ("resolved", PwmEdges::Resolved), ("averaged", PwmEdges::Averaged)],
+            )?,
+            None => PwmEdges::Auto,
+        },
     };
     let ct = section(params, "contact")?;
     let law = text(&ct, "contact", "friction_law")?;

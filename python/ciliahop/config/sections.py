@@ -254,7 +254,16 @@ class MotorSection(_Section):
     """PWM carrier frequency (Hz). 0: the averaged, "pseudo-constant" voltage duty × supply
     (the paper's drive). A frequency switches the supply on for the fraction |duty| of each
     period (latched at the period's start; the sign of the duty is the direction) and off
-    otherwise; each edge ends a step (docs/control.md)."""
+    otherwise; each edge ends a step, unless `pwm_edges` averages them (docs/control.md)."""
+
+    pwm_edges: Annotated[
+        Literal["auto", "resolved", "averaged"], _check(_Choice("auto", "resolved", "averaged"))
+    ] = _field("auto", "–", "")
+    """How a carrier's edges are treated: "resolved" (each a time event: the switched supply
+    as it is), "averaged" (the motion under the period-averaged supply, the ripple's extra
+    winding loss added to the energy drawn and dissipated in closed form: the cost of the
+    averaged drive) or "auto" (averaged where the carrier's predicted relative ripple of the
+    rotor speed, 1 / (pwm_hz · τ_m), is at most 1e-3, else resolved; docs/control.md)."""
 
 
 class ControlSection(_Section):

@@ -93,6 +93,42 @@ pub fn step_response(m: &Motor, voltage_v: f64, t_s: f64) -> (f64, f64) {
     (speed, m.torque_constant_n_m_a * voltage_v / m.resistance_ohm * decay)
 }
 
+/// What a carrier of `pwm_hz` switching the supply for the fraction |duty| of each period adds
+/// to the winding's loss over the averaged voltage duty × supply (W), at a frozen speed ω:
+/// the power of the current's ripple about its mean, R ⟨i_ac²⟩, which is also the extra power
+/// drawn (⟨V_ac i_ac⟩ = R ⟨i_ac²⟩ + L ⟨i_ac di_ac/dt⟩, the last zero over a period), so the
+/// energy audit still closes. Eq. 10's winding L di/dt = V − R i − K_E ω in its periodic
+/// steady state: the mean current is the averaged drive's and the back-EMF drops out of the
+/// ripple (docs/control.md, "Averaged edges"). With a = R / (L f) periods per time constant
+/// and α = e^(−d a), β = e^(−(1−d) a):
+///
+///   P = (V²/R) [d(1 − d) − (1 − α)(1 − β) / (a (1 − α β))],
+///
+/// which is d(1 − d) V²/R with L_M = 0 (the current a square wave) and R ΔI²/12,
+/// ΔI = V d(1 − d)/(L f), once f ≫ R/L (the current a triangle).
+pub fn pwm_ripple_loss_w(m: &Motor, duty: f64, pwm_hz: f64) -> f64 {
+    let d = duty.abs().min(1.0);
+    let e = 1.0 - d;
+    let full_w = m.supply_voltage_v * m.supply_voltage_v / m.resistance_ohm;
+    if m.inductance_h <= 0.0 {
+        return full_w * d * e;
+    }
+    let a = m.resistance_ohm / (m.inductance_h * pwm_hz);
+    let bracket = if a < 0.1 {
+        // The series in a: the closed form loses digits to cancellation there (terms beyond
+        // a⁶ are below 1e-12 of the first).
+        let a2 = a * a;
+        d * d * e * e * a2 / 12.0
+            * (1.0
+                + a2 * (2.0 * d * d - 2.0 * d - 1.0) / 60.0
+                + a2 * a2 * (3.0 * d.powi(4) - 6.0 * d.powi(3) - d * d + 4.0 * d + 2.0) / 5040.0)
+    } else {
+        let (rise, fall) = (-(-d * a).exp_m1(), -(-e * a).exp_m1());
+        d * e - rise * fall / (a * -(-a).exp_m1())
+    };
+    full_w * bracket
+}
+
 /// J_M R_M / (K_τ K_E): the motor's mechanical time constant (s).
 pub fn time_constant_s(m: &Motor) -> f64 {
     m.rotor_inertia_kg_m2 * m.resistance_ohm / (m.torque_constant_n_m_a * m.back_emf_v_s_rad)
@@ -112,5 +148,47 @@ mod tests {
         let out = evaluate(&m, 3.0, 0.0, w_inf, 0.0, 0.0, 0.0, 0.0);
         assert!((out.force_x_n - 2.82).abs() < 0.01, "{}", out.force_x_n);
         assert!(out.current_a.abs() < 1e-9);
+    }
+
+    /// The ripple's loss against its two limits and against the periodic steady state of
+    /// eq. 10 stepped period after period in closed form.
+    #[test]
+    fn the_ripple_loss_is_the_square_waves_without_inductance_and_the_triangles_far_above_r_over_l() {
+        let mut m = Params::table1().motor;
+        let full_w = 9.0 / 11.0;
+        assert_eq!(pwm_ripple_loss_w(&m, 0.5, 20_000.0), 0.25 * full_w);
+        assert_eq!(pwm_ripple_loss_w(&m, -0.3, 1.0), 0.21 * full_w);
+        m.inductance_h = 1e-3;
+        for d in [0.1, 0.5, 0.8] {
+            let f = 1e6;
+            let ripple_a = 3.0 * d * (1.0 - d) / (1e-3 * f);
+            let triangle_w = 11.0 * ripple_a * ripple_a / 12.0;
+            // Short of the limit by the series' first correction a²(2d² − 2d − 1)/60, a = R/(L f).
+            let a = 11.0 / (1e-3 * f);
+            let correction = a * a * (2.0 * d * d - 2.0 * d - 1.0) / 60.0;
+            assert!((pwm_ripple_loss_w(&m, d, f) / triangle_w - 1.0 - correction).abs() < 1e-9);
+            // The series and the closed form meet at a = 0.1.
+            let f_switch = 11.0 / (1e-3 * 0.1);
+            let (below, above) = (pwm_ripple_loss_w(&m, d, f_switch * 1.000001), pwm_ripple_loss_w(&m, d, f_switch));
+            assert!((below / above - 1.0).abs() < 1e-5, "{below} {above}");
+        }
+        // The steady state by brute force: 2,000 sub-steps a period of the exact RL solution
+        // with the ripple's voltage V_ac (the back-EMF drops out), after 200 periods.
+        let (d, f) = (0.3, 2000.0);
+        let tau_s = 1e-3 / 11.0;
+        let (mut i_a, mut mean_square, n) = (0.0, 0.0, 2000);
+        let dt = 1.0 / (f * n as f64);
+        for period in 0..201 {
+            for k in 0..n {
+                let v_ac = if (k as f64) < d * n as f64 { 3.0 * (1.0 - d) } else { -3.0 * d };
+                let target_a = v_ac / 11.0;
+                i_a = target_a + (i_a - target_a) * (-dt / tau_s).exp();
+                if period == 200 {
+                    mean_square += i_a * i_a / n as f64;
+                }
+            }
+        }
+        let loss_w = pwm_ripple_loss_w(&m, d, f);
+        assert!((11.0 * mean_square / loss_w - 1.0).abs() < 2e-3, "{} against {loss_w}", 11.0 * mean_square);
     }
 }
