@@ -135,6 +135,10 @@ def start_sigint(
         ("cilia.stiffness_n_m=[2e3,2e3,2e3,2e3,2e3,2e3,2e3,1e9]", ["`cilia.stiffness_n_m[7]`"]),
         ("motor.inductance_h=1e-12", ["`motor.inductance_h`", "electrical time constant"]),
         ("solver.rtol=1e-20", ["`solver.rtol`", "double precision"]),
+        (
+            "motor.pwm_edges=sometimes",
+            ['`motor.pwm_edges` = "sometimes"', '"resolved", "averaged"'],
+        ),
     ],
 )
 def test_absurd_values_are_refused_by_their_key(setting, fragments):
