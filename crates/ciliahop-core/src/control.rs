@@ -52,7 +52,9 @@ pub struct ControlState {
     pub speed_m_s: f64,
     /// Go-to: the motor went off at the target (for good).
     pub arrived: bool,
-    /// Carrier periods begun; the current one began at (periods − 1) / pwm_hz.
+    /// Carrier periods begun; the current one began at (periods − 1) / pwm_hz. With averaged
+    /// edges, those begun by the last latch, or the index of the period that latches a pending
+    /// duty (the periods between begin without an event).
     pub pwm_periods: u64,
     /// The signed on-fraction latched at the current period's start, and the switch.
     pub pwm_duty: f64,

@@ -204,16 +204,6 @@ pub enum PwmEdges {
     Averaged,
 }
 
-impl PwmEdges {
-    pub fn name(self) -> &'static str {
-        match self {
-            PwmEdges::Auto => "auto",
-            PwmEdges::Resolved => "resolved",
-            PwmEdges::Averaged => "averaged",
-        }
-    }
-}
-
 /// Who sets the duty (docs/control.md).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ControlKind {

@@ -115,8 +115,8 @@ pub fn pwm_ripple_loss_w(m: &Motor, duty: f64, pwm_hz: f64) -> f64 {
     }
     let a = m.resistance_ohm / (m.inductance_h * pwm_hz);
     let bracket = if a < 0.1 {
-        // The series in a: the closed form loses digits to cancellation there (terms beyond
-        // a⁶ are below 1e-12 of the first).
+        // The series in a: the closed form loses digits to cancellation there (the next term
+        // is below 2e-5 a⁶ ≤ 2e-11 of the first).
         let a2 = a * a;
         d * d * e * e * a2 / 12.0
             * (1.0
