@@ -221,3 +221,20 @@ fn under_averaged_edges_a_controllers_new_duty_starts_with_the_next_carrier_peri
         resolved.stats.steps
     );
 }
+
+#[test]
+fn under_a_duty_schedule_averaged_edges_add_the_ripple_loss_of_the_duty_at_each_instant() {
+    // 0.2 to 0.8 over 0.1 s, then 0.8: ∫ d(1 − d) dt = 0.022 + 0.016 s, times V²/R.
+    let mut p = at_duty(0.5, 50_000.0);
+    p.motor.duty.points = vec![(0.0, 0.2), (0.1, 0.8)];
+    let mut averaged_drive = p.clone();
+    averaged_drive.motor.pwm_hz = 0.0;
+    let base_j = drawn(&run(&averaged_drive, 0.2, 1000.0));
+    let averaged = drawn(&run(&with_edges(&p, PwmEdges::Averaged), 0.2, 1000.0)) - base_j;
+    let expected_j = 0.038 * 9.0 / 11.0;
+    assert!((averaged / expected_j - 1.0).abs() < 1e-9, "{averaged} J against {expected_j} J");
+    // The resolved carrier latches the ramp once a period, a staircase of 2e-5 s steps:
+    // measured 2.4e-5 apart.
+    let resolved = drawn(&run(&p, 0.2, 1000.0)) - base_j;
+    assert!((averaged / resolved - 1.0).abs() < 1e-4, "{averaged} J against {resolved} J");
+}
