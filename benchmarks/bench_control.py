@@ -36,6 +36,8 @@ def one(duration_s: float, pwm_hz: float, inductance_h: float, edges: str) -> di
         "motor.pwm_hz": pwm_hz,
         "motor.inductance_h": inductance_h,
         "motor.pwm_edges": edges,
+        # the step counts of docs/control.md's table are DOP853's
+        "solver.method": "dop853",
     }
     # samples fine enough to see a resolved carrier's ripple (an averaged one has none)
     rate_hz = max(20_000.0, 20.0 * pwm_hz) if edges == "resolved" else 20_000.0

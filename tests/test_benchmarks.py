@@ -74,7 +74,7 @@ def test_bench_vs_scipy_agrees_with_its_reference() -> None:
     )
     # Both SciPy references: the tests' own, and its cilia vectorised with NumPy.
     for name in ("SciPy ref", "vectorised"):
-        assert _number(rf"ratio\s*: {name} / ciliahop = (\S+)", out) > 1
+        assert _number(rf"ratio\s*: {name} / ciliahop \(dop853\) = (\S+)", out) > 1
         assert abs(_number(rf"{name} \S+ m, difference (\S+) m", out)) < 1e-9
 
 
@@ -83,9 +83,14 @@ def test_bench_work_precision_converges_to_its_reference() -> None:
         "bench_work_precision.py",
         *("--duration", "0.5", "--preset", "paper", "--rtol", "1e-6", "1e-9", "--repeat", "1"),
     )
-    rows = {line.split()[1]: line.split() for line in out.splitlines() if line.startswith("paper")}
-    # The position error falls as the tolerance tightens, and is 0 for the reference itself.
-    assert float(rows["1e-09"][4]) < float(rows["1e-06"][4])
-    assert float(rows["ref"][4]) == 0.0
+    rows = {
+        tuple(line.split()[1:3]): line.split() for line in out.splitlines() if line.startswith("paper")
+    }
+    # Both methods: the position error falls as the tolerance tightens, and is 0 for the
+    # reference itself.
+    for method in ("dop853", "segmented"):
+        assert float(rows[method, "1e-09"][5]) < float(rows[method, "1e-06"][5])
+    assert float(rows["dop853", "ref"][5]) == 0.0
     # DOP853: at least 12 evaluations per event, more at tighter tolerances.
-    assert 12 <= float(rows["1e-06"][6]) < float(rows["1e-09"][6]) < float(rows["ref"][6])
+    low, high, ref = (float(rows["dop853", k][7]) for k in ("1e-06", "1e-09", "ref"))
+    assert 12 <= low < high < ref

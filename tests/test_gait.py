@@ -180,8 +180,9 @@ def test_a_run_can_start_on_the_steady_gait(table1):
 
 def test_every_point_has_a_speed_to_rank_by(table1):
     """`speed_m_s` is the gait's speed where one closed and the long-run mean where none did
-    (55° at 3 V: two cilia stay down through the revolution and no period closes; the
-    brute-force runs at 50° and 60° find none up to 16 either)."""
+    (55° at 3 V under DOP853: two cilia stay down through the revolution and no period closes
+    from the state the warm-up reaches; a weakly stable period-1 orbit exists there, which the
+    next test finds)."""
     m = table1.metrics()
     assert m["speed_m_s"] == table1.steady_speed_m_s == pytest.approx(2.22613e-3, rel=1e-4)
     assert m["speed_stderr_m_s"] == 0.0
@@ -196,6 +197,24 @@ def test_every_point_has_a_speed_to_rank_by(table1):
     # 2.370 mm/s over the 20 s window after a minute, known to about 0.2 %
     assert 2.2e-3 < m["speed_m_s"] < 2.5e-3
     assert 0.0 < m["speed_stderr_m_s"] < 0.01 * m["speed_m_s"]
+
+
+@pytest.mark.slow
+def test_at_55_degrees_a_weakly_stable_gait_is_found_under_the_segmented_integrator():
+    """The segmented integrator's warm-up ends near an orbit that DOP853's does not: a period-1
+    gait at 2.4314 mm/s, 2.6 % above DOP853's long-run mean from rest (2.370 mm/s after 83 s),
+    with Floquet multipliers at |λ| = 0.99994 (τ near two minutes: the run from rest is still
+    spiralling in). DOP853 at rtol 1e-12 from the orbit's state stays on it."""
+    overrides = {"cilia.angle_deg": 55.0, "motor.supply_voltage_v": 3.0}
+    g = steady_gait(overrides={**overrides, "solver.method": "segmented"}, max_period=2)
+    assert g.found and g.period_revs == 1 and g.stable
+    assert g.steady_speed_m_s == pytest.approx(2.43143e-3, rel=1e-4)
+    assert 0.9999 < max(abs(g.multipliers)) < 1.0
+    tight = {"solver.method": "dop853", "solver.rtol": 1e-12, "solver.atol": 1e-15}
+    r = ciliahop.simulate(5.0, overrides={**overrides, **tight}, initial_state=g.orbit_state)
+    x, t = np.asarray(r["x_m"]), np.asarray(r["t_s"])
+    # observed 2.43116 mm/s over these 5 s (the orbit's phase at the first sample aside)
+    assert (x[-1] - x[0]) / (t[-1] - t[0]) == pytest.approx(g.steady_speed_m_s, rel=5e-4)
 
 
 def test_an_optimiser_counts_a_point_without_a_gait_by_its_finite_metrics(monkeypatch):

@@ -385,7 +385,7 @@ pub struct SolverOptions {
 impl Default for SolverOptions {
     fn default() -> Self {
         SolverOptions {
-            method: Method::Dop853,
+            method: Method::Segmented,
             rtol: 1e-10,
             atol: 1e-13,
             max_step_s: f64::INFINITY,
@@ -497,6 +497,9 @@ impl Params {
     /// equal those of earlier versions bit for bit.
     pub fn paper() -> Self {
         let mut p = Params { contact: Contact::printed(), ..Params::table1() };
+        // The printed law switches 43 times a second: the segmented integrator gains nothing
+        // there, and the preset's stored reference output is DOP853's.
+        p.solver.method = Method::Dop853;
         p.solver.rtol = 1e-8;
         p.solver.atol = 1e-11;
         p.motor.eccentric = Eccentric::Centrifugal;

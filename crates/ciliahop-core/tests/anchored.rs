@@ -264,10 +264,12 @@ fn the_rest_exists_over_the_range_of_angles_and_matches_the_documented_set_at_50
 
 #[test]
 fn default_tolerances_of_the_anchored_law_are_pinned_against_a_converged_run() {
-    // The default robot at its default tolerances (rtol 1e-10, atol 1e-13) against rtol 1e-12,
-    // atol 1e-15 over 2 s: observed 3.3e-11 m (X), 4.2e-11 m (Z) and 5.8e-10 rad (θ); the
-    // bounds are about ten times that, so that a loss of accuracy shows.
-    let p = Params::table1();
+    // The default robot at its default tolerances (rtol 1e-10, atol 1e-13) under DOP853, the
+    // reference method, against rtol 1e-12, atol 1e-15 over 2 s: observed 3.3e-11 m (X),
+    // 4.2e-11 m (Z) and 5.8e-10 rad (θ); the bounds are about ten times that, so that a loss of
+    // accuracy shows. The default method's pin is in tests/segmented.rs.
+    let mut p = Params::table1();
+    p.solver.method = Method::Dop853;
     let mut converged = p.clone();
     converged.solver.rtol = 1e-12;
     converged.solver.atol = 1e-15;

@@ -18,6 +18,8 @@ fn at_duty(duty: f64, pwm_hz: f64) -> Params {
     p.motor.duty = ciliahop_core::params::DutySchedule::constant(duty);
     p.motor.pwm_hz = pwm_hz;
     p.motor.pwm_edges = PwmEdges::Resolved;
+    // The step counts below, and docs/control.md's table, are DOP853's.
+    p.solver.method = ciliahop_core::params::Method::Dop853;
     p
 }
 

@@ -1,5 +1,5 @@
 //! The segmented integrator (`solver.method = "segmented"`: DOP853 on long steps, DOPRI5 on
-//! the short segments between switches) against the accuracy gates of today's DOP853 path:
+//! the short segments between switches) against the accuracy gates of DOP853's path:
 //! the converged run, the same events, the energy audit, rest, resumption and the batch.
 
 use ciliahop_core::events::EventKind;
@@ -15,7 +15,15 @@ fn segmented(mut p: Params) -> Params {
     p
 }
 
+/// DOP853 (today's path, the reference method) at the same tolerances.
+fn dop853(mut p: Params) -> Params {
+    p.solver.method = Method::Dop853;
+    p
+}
+
+/// DOP853 at rtol 1e-12, atol 1e-15: the reference.
 fn converged(mut p: Params) -> Params {
+    p.solver.method = Method::Dop853;
     p.solver.rtol = 1e-12;
     p.solver.atol = 1e-15;
     p
@@ -42,7 +50,7 @@ fn the_default_robot_keeps_the_converged_path_and_its_events() {
     assert_eq!(ka.get(EventKind::TouchDown), 2216);
     // Most steps are the short method's (18,640 of 21,261), and the run costs fewer evaluations
     // than today's: 161,238 against 219,714.
-    let today = run(&Params::table1(), 2.0, 1000.0);
+    let today = run(&dop853(Params::table1()), 2.0, 1000.0);
     assert!(a.stats.short_steps > a.stats.steps * 3 / 4, "{:?}", a.stats);
     assert!(
         (a.stats.rhs_evaluations as f64) < 0.8 * today.stats.rhs_evaluations as f64,

@@ -362,9 +362,10 @@ class SolverSection(_Section):
         _check(_Choice("dopri5", "dop853", "rk4", "segmented")),
     ] = _field("dop853", "–", "")
     """Integrator: "dop853" (Dormand-Prince 8(5,3), adaptive, 7th-order dense output; the
-    default), "dopri5" (Dormand-Prince 5(4), adaptive), "segmented" (DOP853 on long steps,
-    DOPRI5 on the short segments between switches; docs/numerics.md) or "rk4" (classical,
-    fixed step of fixed_step_s, a reference)."""
+    default and the reference), "segmented" (DOP853 on long steps, DOPRI5 on the short segments
+    between switches: 1.35x faster on the anchored law; docs/numerics.md), "dopri5"
+    (Dormand-Prince 5(4), adaptive) or "rk4" (classical, fixed step of fixed_step_s, a
+    reference)."""
 
     rtol: Positive = _field(1.0e-10, "–", "")
     """Relative tolerance of the adaptive step control. 1e-10 by default, where the anchored
