@@ -83,9 +83,8 @@ def test_bench_work_precision_converges_to_its_reference() -> None:
         "bench_work_precision.py",
         *("--duration", "0.5", "--preset", "paper", "--rtol", "1e-6", "1e-9", "--repeat", "1"),
     )
-    rows = {
-        tuple(line.split()[1:3]): line.split() for line in out.splitlines() if line.startswith("paper")
-    }
+    lines = [line.split() for line in out.splitlines() if line.startswith("paper")]
+    rows = {tuple(words[1:3]): words for words in lines}
     # Both methods: the position error falls as the tolerance tightens, and is 0 for the
     # reference itself.
     for method in ("dop853", "segmented"):
