@@ -23,7 +23,7 @@ run: $(VENV)/.installed
 # The Python suite on every core (pytest-xdist), a module's tests on one worker (they share
 # module-scoped fixtures).
 test: $(VENV)/.installed
-	cargo test --release -p ciliahop-core
+	cargo test --profile release-tests -p ciliahop-core
 	$(BIN)/python -m pytest -q -n auto --dist loadscope
 
 test-fast: $(VENV)/.installed

@@ -24,3 +24,21 @@ def design_dask_cluster() -> Iterator[tuple[Any, Any]]:
     yield cluster, client
     client.close()
     cluster.close()
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The modules with the most tests marked slow first, each module's tests in their order:
+    `make test` hands whole modules to its workers in this order (pytest-xdist's loadscope),
+    so that the long ones start at once and the short ones fill in at the end."""
+    del config
+    slow: dict[str, int] = {}
+    for item in items:
+        module = item.nodeid.split("::")[0]
+        slow[module] = slow.get(module, 0) + (item.get_closest_marker("slow") is not None)
+    order = {module: rank for rank, module in enumerate(slow)}
+
+    def key(item: pytest.Item) -> tuple[int, int]:
+        module = item.nodeid.split("::")[0]
+        return -slow[module], order[module]
+
+    items.sort(key=key)
