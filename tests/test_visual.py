@@ -20,6 +20,7 @@ from click.testing import CliRunner
 pytest.importorskip("ciliahop._core", reason="the compiled core is not built")
 
 import ciliahop
+from ciliahop import _core
 from ciliahop.cli import main
 from ciliahop.visual import FrameRenderer, Robot, State, read_run, scene, write_animation
 from ciliahop.visual.animate import (
@@ -88,6 +89,36 @@ def deflected_tips(params, x, z, theta):
             )
         )
     return np.array(tips), undeformed[:, 1]
+
+
+def test_the_cores_cilia_geometry_is_eq4_and_the_deflection(robot, run):
+    """`_core.cilia_geometry` against eq. 4 and docs/model.md's deflection written out, over
+    states in the air, pressed in and pitched both ways; and against the printed law's static
+    tip offsets a_i, b_i (`printed_static_forces`), another caller of the same equations."""
+    core = run.params.to_core_dict()
+    rest = robot.rest_height_m
+    states = [(0.05, rest + 1e-4, 0.0), (0.05, rest - 2e-5, 3e-3), (-0.01, rest + 2e-5, -4e-3)]
+    x, z, theta = (np.array(column) for column in zip(*states, strict=True))
+    cilia = _core.cilia_geometry(core, x, z, theta)
+    assert cilia["tip_z_m"].shape == (3, 8)
+    for k, (xk, zk, thk) in enumerate(states):
+        tips, p_z = deflected_tips(run.params, xk, zk, thk)
+        undeformed = eq4_tips(run.params, xk, zk, thk)
+        np.testing.assert_allclose(cilia["tip_x_m"][k], undeformed[:, 0], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(cilia["tip_z_m"][k], p_z, rtol=0, atol=1e-15)
+        drawn = np.column_stack([cilia["deflected_tip_x_m"][k], cilia["deflected_tip_z_m"][k]])
+        np.testing.assert_allclose(drawn, tips, rtol=0, atol=1e-15)
+        air = p_z > 0
+        assert np.array_equal(cilia["h_star_m"][k][air], robot.length_m[air])
+        assert np.array_equal(cilia["phi_star_rad"][k][air], robot.angle_rad[air])
+        a, b, _, _ = _core.printed_static_forces(core, zk, thk)
+        np.testing.assert_allclose(cilia["tip_z_m"][k], zk + np.asarray(b), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(cilia["tip_x_m"][k], xk + np.asarray(a), rtol=0, atol=1e-15)
+    # the first state is in the air, the second presses the rear cilia in by up to 22 µm
+    assert np.all(cilia["tip_z_m"][0] > 0) and cilia["tip_z_m"][1].min() < -2e-5
+    assert np.count_nonzero(cilia["tip_z_m"][1] <= 0) == 5
+    with pytest.raises(ValueError, match="one length"):
+        _core.cilia_geometry(core, x, z[:2], theta)
 
 
 def touching_state(robot: Robot) -> State:

@@ -15,6 +15,7 @@ import numpy.typing as npt
 __all__ = [
     "__version__",
     "cancel",
+    "cilia_geometry",
     "config_keys",
     "equilibrium_height",
     "printed_static_forces",
@@ -124,6 +125,28 @@ def printed_static_forces(
 ) -> tuple[list[float], list[float], list[float], list[float]]:
     """The printed law's static geometry at height z and pitch θ, all rates zero, per cilium:
     the tip offsets a_i, b_i of eq. 4 and the transmitted forces F_ix, F_iz of eq. 6."""
+
+@type_check_only
+class CiliaGeometry(TypedDict):
+    root_x_m: npt.NDArray[np.float64]
+    root_z_m: npt.NDArray[np.float64]
+    tip_x_m: npt.NDArray[np.float64]
+    tip_z_m: npt.NDArray[np.float64]
+    h_star_m: npt.NDArray[np.float64]
+    phi_star_rad: npt.NDArray[np.float64]
+    deflected_tip_x_m: npt.NDArray[np.float64]
+    deflected_tip_z_m: npt.NDArray[np.float64]
+
+def cilia_geometry(
+    params: dict[str, Any],
+    x_m: npt.NDArray[np.float64],
+    z_m: npt.NDArray[np.float64],
+    theta_rad: npt.NDArray[np.float64],
+) -> CiliaGeometry:
+    """The printed law's cilia geometry at the given states by the core's equations, arrays of
+    shape (states, n) (m, rad): the roots, the undeformed tips of eq. 4 (``tip_z_m`` is p_iz),
+    the deflected lengths h* and angles φ* of eq. 6 (h and φ in the air) and the deflected
+    tips root − h* (cos(θ+φ*), sin(θ+φ*))."""
 
 def config_keys(params: dict[str, Any]) -> list[str]:
     """The dotted config keys the core reads from a resolved dict, in its order."""

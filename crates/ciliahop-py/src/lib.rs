@@ -25,7 +25,7 @@ use ciliahop_core::params::{
 use ciliahop_core::record::{Figure, Recording, Summary};
 use ciliahop_core::state::StepState;
 use ciliahop_core::{HybridState, Observer, Run, RunOptions};
-use numpy::{IntoPyArray, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -643,6 +643,81 @@ fn printed_static_forces(params: &Bound<'_, PyDict>, z_m: f64, theta_rad: f64) -
     Ok((a, b, fx, fz))
 }
 
+/// The cilia of the printed law's geometry at given states, by the core's equations: per state
+/// and cilium (arrays of shape (states, n)) the roots, the undeformed tips of eq. 4 (their
+/// heights are the p_iz of contact), the deflected lengths h* and angles φ* of eq. 6's
+/// equivalent deformation (h and φ in the air) and the deflected tips
+/// root − h* (cos(θ+φ*), sin(θ+φ*)). All in m and rad.
+#[pyfunction]
+fn cilia_geometry<'py>(
+    py: Python<'py>,
+    params: &Bound<'py, PyDict>,
+    x_m: PyReadonlyArray1<'py, f64>,
+    z_m: PyReadonlyArray1<'py, f64>,
+    theta_rad: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use ciliahop_core::model::cilia;
+    let p = to_params(params)?;
+    let (x, z, theta) = (x_m.as_slice()?, z_m.as_slice()?, theta_rad.as_slice()?);
+    if x.len() != z.len() || x.len() != theta.len() {
+        return Err(PyValueError::new_err(format!(
+            "x_m, z_m and theta_rad must have one length: {}, {} and {}",
+            x.len(),
+            z.len(),
+            theta.len()
+        )));
+    }
+    let shape = (x.len(), p.cilia.len());
+    let mut columns: [Vec<f64>; 8] = Default::default();
+    for column in &mut columns {
+        column.reserve(shape.0 * shape.1);
+    }
+    for k in 0..shape.0 {
+        let (sin_theta, cos_theta) = ciliahop_core::trig::sin_cos(theta[k]);
+        let pose =
+            cilia::Pose { x_m: x[k], z_m: z[k], sin_theta, cos_theta, vx_m_s: 0.0, vz_m_s: 0.0, theta_dot_rad_s: 0.0 };
+        for c in &p.cilia {
+            let root = cilia::root(c, &pose);
+            let tip = cilia::tip(c, &pose);
+            // In the air the cilium keeps h and φ; on the surface, eq. 6's deformation.
+            let (h_star, bend) = if tip.pz_m <= 0.0 { cilia::deflection(c, &tip) } else { (c.length_m, 0.0) };
+            let (sin_bend, cos_bend) = ciliahop_core::trig::sin_cos(bend);
+            let sin_dir = tip.sin_tilt * cos_bend + tip.cos_tilt * sin_bend;
+            let cos_dir = tip.cos_tilt * cos_bend - tip.sin_tilt * sin_bend;
+            let values = [
+                root.x_m,
+                root.z_m,
+                pose.x_m + tip.a_m,
+                tip.pz_m,
+                h_star,
+                c.angle_rad + bend,
+                root.x_m - h_star * cos_dir,
+                root.z_m - h_star * sin_dir,
+            ];
+            for (column, value) in columns.iter_mut().zip(values) {
+                column.push(value);
+            }
+        }
+    }
+    let names = [
+        "root_x_m",
+        "root_z_m",
+        "tip_x_m",
+        "tip_z_m",
+        "h_star_m",
+        "phi_star_rad",
+        "deflected_tip_x_m",
+        "deflected_tip_z_m",
+    ];
+    let d = PyDict::new(py);
+    for (name, column) in names.into_iter().zip(columns) {
+        let array = numpy::ndarray::Array2::from_shape_vec(shape, column)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        d.set_item(name, array.into_pyarray(py))?;
+    }
+    Ok(d)
+}
+
 /// Raise ValueError naming the first invalid field.
 #[pyfunction]
 fn validate(params: &Bound<'_, PyDict>) -> PyResult<()> {
@@ -974,6 +1049,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(terrain_profile, m)?)?;
     m.add_function(wrap_pyfunction!(start_state, m)?)?;
     m.add_function(wrap_pyfunction!(printed_static_forces, m)?)?;
+    m.add_function(wrap_pyfunction!(cilia_geometry, m)?)?;
     m.add_function(wrap_pyfunction!(schema, m)?)?;
     m.add_function(wrap_pyfunction!(config_keys, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;

@@ -12,6 +12,8 @@ import re
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from .. import _core
 from .._plain import plain
 from ..errors import ConfigError
@@ -292,12 +294,18 @@ def _check_start_height(params: Any) -> None:
     z0 = params.body.z0_m
     if isinstance(z0, str):
         return
-    theta = params.body.theta0_rad
-    st, ct = math.sin(theta), math.cos(theta)
-    rx, rz = _per_cilium(params, "root_x_m"), _per_cilium(params, "root_z_m")
-    lengths, angles = _per_cilium(params, "length_m"), _per_cilium(params, "angle_deg")
-    for i, (x, z, h, phi) in enumerate(zip(rx, rz, lengths, angles, strict=True)):
-        root = z0 + x * st + z * ct
+    try:
+        cilia = _core.cilia_geometry(
+            core_dict(params),
+            np.zeros(1),
+            np.full(1, float(z0)),
+            np.full(1, float(params.body.theta0_rad)),
+        )
+    except ValueError as err:
+        raise _core_refusal(str(err)) from None
+    lengths = _per_cilium(params, "length_m")
+    roots, tips = cilia["root_z_m"][0], cilia["tip_z_m"][0]  # eq. 4
+    for i, (root, tip, h) in enumerate(zip(roots.tolist(), tips.tolist(), lengths, strict=True)):
         if root < 0.0:
             raise _refuse(
                 "body.z0_m",
@@ -305,10 +313,10 @@ def _check_start_height(params: Any) -> None:
                 f"starts the root of cilium {i} at z = {root:.6g} m, below the surface (z < 0); "
                 f'give a height ≥ {z0 - root:.6g} m or "equilibrium"',
             )
-        tip = root - h * math.sin(math.radians(phi) + theta)
-        pressed = -tip / max(abs(math.sin(math.radians(phi) + theta)), 1e-12)
+        sin_tilt = abs(root - tip) / h  # |sin(θ + φ_i)|: the tip is h below the root
+        pressed = -tip / max(sin_tilt, 1e-12)
         if tip < 0.0 and pressed > 0.5 * h:
-            need = z0 - tip - 0.5 * h * abs(math.sin(math.radians(phi) + theta))
+            need = z0 - tip - 0.5 * h * sin_tilt
             raise _refuse(
                 "body.z0_m",
                 z0,

@@ -1,7 +1,8 @@
 """Seeing a run: the robot drawn hopping (`write_animation`) and a one-page HTML report
 (`write_report`).
 
-`scene` holds the geometry of a frame as pure functions (eq. 4 tips, the deflections h*, φ*);
+`scene` holds the geometry of a frame as pure functions (eq. 4 tips, the deflections h*, φ*,
+from the core's equations);
 `animate` draws and streams the frames; `report` assembles the page.
 """
 

@@ -29,7 +29,15 @@ from ..api import read_parquet as read_run
 from ..errors import ConfigError
 from ..terrain import is_flat
 from .ground import draw_ground
-from .scene import Robot, State, force_columns, scene, tip_columns, vertical_excursion_m
+from .scene import (
+    Robot,
+    State,
+    cilia_geometry,
+    force_columns,
+    scene,
+    tip_columns,
+    vertical_excursion_m,
+)
 
 __all__ = [
     "FORMATS",
@@ -248,7 +256,7 @@ class FrameRenderer:
         # The scene's window: the same scale in x and z (the exaggeration is in the points).
         w_px, h_px = self.size_px[0] * scene_box[2], self.size_px[1] * scene_box[3]
         outline_x = robot.outline_m[:, 0]
-        tips_x = robot.root_x_m - robot.length_m * np.cos(robot.angle_rad)
+        tips_x = robot.rest_tip_m[:, 0]
         left = min(float(outline_x.min()), float(tips_x.min()))
         right = max(float(outline_x.max()), float(tips_x.max()))
         length = right - left
@@ -490,7 +498,7 @@ class FrameRenderer:
         if "clearance_m" in self.result:
             clearance = np.asarray(self.result["clearance_m"], float)[i0:i1]
         else:
-            clearance = np.array([self._lowest_tip(i) for i in range(i0, i1)])
+            clearance = self._lowest_tips(i0, i1)
         stride = max(1, len(t) // 20000)
         scale, unit = (1e3, "mm") if float(np.max(np.abs(clearance))) > 5e-3 else (1e6, "µm")
         strip.plot(t[::stride], clearance[::stride] * scale, color=TRAIL_COLOUR, linewidth=0.8)
@@ -516,12 +524,12 @@ class FrameRenderer:
         strip.grid(True, linewidth=0.3)
         self.cursor = strip.axvline(float(t[0]), color="black", linewidth=1.0)
 
-    def _lowest_tip(self, i: int) -> float:
+    def _lowest_tips(self, i0: int, i1: int) -> npt.NDArray[np.float64]:
+        """The lowest tip's height at samples i0..i1 (m)."""
         if self._tips is not None:
-            return float(self._tips[0][i][:, 1].min())  # the core's tips above the surface
-        from .scene import deflections
-
-        return float(deflections(self.robot, self._z[i], self._theta[i])[0].min())
+            return self._tips[0][i0:i1, :, 1].min(axis=1)  # the core's tips above the surface
+        z, theta = self._z[i0:i1], self._theta[i0:i1]
+        return cilia_geometry(self.robot, np.zeros_like(z), z, theta)["tip_z_m"].min(axis=1)
 
     # -- frames --------------------------------------------------------------------------------
 

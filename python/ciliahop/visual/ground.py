@@ -139,8 +139,8 @@ def plot_terrain(
     ax.fill(outline[:, 0], outline[:, 1] * mm, facecolor="#c6d4e1", edgecolor="#34495e", zorder=3)
     roots_z = ground0 + robot.rest_height_m + robot.root_z_m
     roots_x = x0 + robot.root_x_m
-    tips_x = roots_x - robot.length_m * np.cos(robot.angle_rad)
-    tips_z = roots_z - robot.length_m * np.sin(robot.angle_rad)
+    tips_x = x0 + robot.rest_tip_m[:, 0]
+    tips_z = ground0 + robot.rest_height_m + robot.rest_tip_m[:, 1]
     for rx, rz, tx, tz in zip(roots_x, roots_z, tips_x, tips_z, strict=True):
         ax.plot([rx, tx], [rz * mm, tz * mm], color="#7f7f7f", linewidth=1.2, zorder=4)
     # a bar of the robot's length, for the scale along the track

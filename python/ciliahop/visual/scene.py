@@ -15,8 +15,8 @@ touches the surface is still drawn on it. With ``factor = 1`` the frame is the t
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -24,6 +24,7 @@ import numpy.typing as npt
 from .. import _core
 
 if TYPE_CHECKING:
+    from .._core import CiliaGeometry
     from ..api import Result
     from ..config import Params
 
@@ -31,13 +32,11 @@ __all__ = [
     "Robot",
     "Scene",
     "State",
-    "deflections",
+    "cilia_geometry",
     "exaggerate",
     "force_columns",
-    "roots",
     "scene",
     "tip_columns",
-    "tip_offsets",
     "vertical_excursion_m",
 ]
 
@@ -58,7 +57,10 @@ class Robot:
         outline_m: the schematic body outline, (k, 2) polygon in the body frame (m).
         shaft_m: the motor shaft (g_mx, g_mz), where the centrifugal force acts, body frame (m).
         eccentric_radius_m: r_e, radius of the eccentric mass's circle (m).
+        rest_tip_m: the undeformed tips' offsets (a_i, b_i) from the COM at θ = 0, (n, 2) (m,
+            eq. 4).
         rest_height_m: Z_G at rest: θ = 0 and the lowest undeformed tip on the surface (m).
+        core_params: the resolved parameters as the core takes them (`to_core_dict`).
     """
 
     root_x_m: Array
@@ -68,7 +70,9 @@ class Robot:
     outline_m: Array
     shaft_m: Array
     eccentric_radius_m: float
+    rest_tip_m: Array
     rest_height_m: float
+    core_params: dict[str, Any] = field(compare=False, repr=False, default_factory=dict)
 
     @property
     def count(self) -> int:
@@ -85,6 +89,8 @@ class Robot:
         phi = np.radians(np.asarray(cilia["angle_deg"], dtype=float))
         shaft = np.array([motor["force_point_x_m"], motor["force_point_z_m"]], dtype=float)
         r_e = float(motor["eccentric_radius_m"])
+        level = _core.cilia_geometry(core, np.zeros(1), np.zeros(1), np.zeros(1))
+        rest_tip = np.column_stack([level["tip_x_m"][0], level["tip_z_m"][0]])
         return cls(
             root_x_m=rx,
             root_z_m=rz,
@@ -93,8 +99,10 @@ class Robot:
             outline_m=_outline(rx, rz, shaft, r_e),
             shaft_m=shaft,
             eccentric_radius_m=r_e,
-            # eq. 4 at θ = 0: p_iz = Z_G + r_iz − h_i sin φ_i; the lowest tip at 0
-            rest_height_m=float(np.max(h * np.sin(phi) - rz)),
+            rest_tip_m=rest_tip,
+            # eq. 4 at θ = 0: p_iz = Z_G + b_i; the lowest tip at 0
+            rest_height_m=float(np.max(-rest_tip[:, 1])),
+            core_params=core,
         )
 
 
@@ -180,38 +188,18 @@ def force_columns(result: Result) -> tuple[Array, Array] | None:
     return fx, fz
 
 
-def roots(robot: Robot, x_m: float, z_m: float, theta_rad: float) -> Array:
-    """World positions of the cilia roots, (n, 2) (m): the COM plus the rotated r_i."""
-    c, s = np.cos(theta_rad), np.sin(theta_rad)
-    rx, rz = robot.root_x_m, robot.root_z_m
-    return np.column_stack([x_m + rx * c - rz * s, z_m + rx * s + rz * c])
+def cilia_geometry(
+    robot: Robot, x_m: Array | float, z_m: Array | float, theta_rad: Array | float
+) -> CiliaGeometry:
+    """The core's cilia geometry at the given states (`ciliahop._core.cilia_geometry`), arrays
+    of shape (states, n): the roots, eq. 4's undeformed tips (``tip_z_m`` is p_iz), the
+    deflected lengths h* and angles φ* of docs/model.md (eq. 6's equivalent deformation, h and
+    φ in the air) and the deflected tips root − h* (cos(θ+φ*), sin(θ+φ*)), in m and rad."""
 
+    def column(values: Array | float) -> Array:
+        return np.ascontiguousarray(np.atleast_1d(np.asarray(values, dtype=float)))
 
-def tip_offsets(robot: Robot, theta_rad: float) -> tuple[Array, Array]:
-    """Eq. 4: the offsets (a_i, b_i) of the undeformed tips from the COM (m), so that the tip
-    is at (X_G + a_i, Z_G + b_i)."""
-    c, s = np.cos(theta_rad), np.sin(theta_rad)
-    rx, rz, h, phi = robot.root_x_m, robot.root_z_m, robot.length_m, robot.angle_rad
-    a = rx * c - rz * s - h * np.cos(theta_rad + phi)
-    b = rx * s + rz * c - h * np.sin(theta_rad + phi)
-    return a, b
-
-
-def deflections(robot: Robot, z_m: float, theta_rad: float) -> tuple[Array, Array, Array]:
-    """The undeformed tip heights p_iz (eq. 4) and the deflected lengths h*_i and angles φ*_i
-    of docs/model.md (eq. 6's equivalent deformation): for p_iz ≤ 0, h* = h + p_iz sin(θ+φ) and
-    φ* = φ + p_iz cos(θ+φ)/h; a cilium in the air keeps h and φ.
-
-    Returns:
-        (p_z_m, h_star_m, phi_star_rad), each (n,).
-    """
-    _, b = tip_offsets(robot, theta_rad)
-    p_z = z_m + b
-    tilt = theta_rad + robot.angle_rad
-    pressed = np.minimum(p_z, 0.0)  # zero in the air: no deflection
-    h_star = robot.length_m + pressed * np.sin(tilt)
-    phi_star = robot.angle_rad + pressed * np.cos(tilt) / robot.length_m
-    return p_z, h_star, phi_star
+    return _core.cilia_geometry(robot.core_params, column(x_m), column(z_m), column(theta_rad))
 
 
 def exaggerate(points_m: Array, rest_z_m: Array | float, factor: float) -> Array:
@@ -281,10 +269,11 @@ def scene(robot: Robot, state: State, factor: float = 1.0, ground_m: float = 0.0
     outline, outline_rest = body_points(robot.outline_m)
     (com, shaft), (com_rest, shaft_rest) = body_points(np.vstack([[0.0, 0.0], robot.shaft_m]))
 
-    root = roots(robot, x, z, theta)
+    cilia = cilia_geometry(robot, x, z, theta)
+    root = np.column_stack([cilia["root_x_m"][0], cilia["root_z_m"][0]])
     root_rest = z_rest + robot.root_z_m
-    p_z, h_star, phi_star = deflections(robot, z, theta)
-    tip_rest = root_rest - robot.length_m * np.sin(robot.angle_rad)
+    p_z, h_star, phi_star = cilia["tip_z_m"][0], cilia["h_star_m"][0], cilia["phi_star_rad"][0]
+    tip_rest = z_rest + robot.rest_tip_m[:, 1]
     if state.tip_m is not None and state.mode is not None:
         tips = np.asarray(state.tip_m, dtype=float)
         names = np.asarray(_core.schema()["modes"])[np.asarray(state.mode, dtype=np.intp)]
@@ -294,8 +283,7 @@ def scene(robot: Robot, state: State, factor: float = 1.0, ground_m: float = 0.0
         h_star = np.hypot(delta[:, 0], delta[:, 1])
         phi_star = np.arctan2(-delta[:, 1], -delta[:, 0]) - theta
     else:
-        tilt = theta + phi_star
-        tips = root - h_star[:, None] * np.column_stack([np.cos(tilt), np.sin(tilt)])
+        tips = np.column_stack([cilia["deflected_tip_x_m"][0], cilia["deflected_tip_z_m"][0]])
         in_contact = p_z <= 0.0
         sliding = np.zeros(robot.count, dtype=bool)
 
@@ -330,7 +318,7 @@ def vertical_excursion_m(robot: Robot, z_m: Array, theta_rad: Array) -> float:
     the given states (m): what the exaggeration has to make visible."""
     z_all, theta_all = np.asarray(z_m, dtype=float), np.asarray(theta_rad, dtype=float)
     local = np.vstack([robot.outline_m, np.column_stack([robot.root_x_m, robot.root_z_m])])
-    tip_rest = robot.rest_height_m + robot.root_z_m - robot.length_m * np.sin(robot.angle_rad)
+    tip_rest = robot.rest_height_m + robot.rest_tip_m[:, 1]
     largest = 0.0
     chunk = 65536  # bounded temporaries on long runs
     for k in range(0, z_all.size, chunk):
@@ -338,12 +326,7 @@ def vertical_excursion_m(robot: Robot, z_m: Array, theta_rad: Array) -> float:
         theta = theta_all[k : k + chunk, None]
         c, s = np.cos(theta), np.sin(theta)
         body = z + local[:, 0] * s + local[:, 1] * c - (robot.rest_height_m + local[:, 1])
-        tip = (
-            z
-            + robot.root_x_m * s
-            + robot.root_z_m * c
-            - robot.length_m * np.sin(theta + robot.angle_rad)
-            - tip_rest
-        )
+        x = np.zeros(z.shape[0])
+        tip = cilia_geometry(robot, x, z[:, 0], theta[:, 0])["tip_z_m"] - tip_rest
         largest = max(largest, float(np.max(np.abs(body))), float(np.max(np.abs(tip))))
     return largest

@@ -87,14 +87,21 @@ pub struct ContactForce {
     pub damper_power_w: f64,
 }
 
+/// The printed law's equivalent deformation of a cilium whose tip is at or below the surface
+/// (docs/model.md, eq. 6): h* = h + p_iz sin(θ+φ) (m) and φ* − φ = p_iz cos(θ+φ)/h (rad).
+#[inline(always)]
+pub fn deflection(c: &Cilium, tip: &Tip) -> (f64, f64) {
+    let p = tip.pz_m;
+    (c.length_m + p * tip.sin_tilt, p * tip.cos_tilt / c.length_m)
+}
+
 #[inline]
 pub fn contact_force(c: &Cilium, pose: &Pose, tip: &Tip) -> ContactForce {
     let p = tip.pz_m;
     let (s, co) = (tip.sin_tilt, tip.cos_tilt);
     let w = pose.theta_dot_rad_s;
     // Equivalent deformation h* and rotation φ* and their rates (docs/model.md; the damper acts on ḣ*).
-    let h_star = c.length_m + p * s;
-    let phi_shift = p * co / c.length_m; // φ* − φ
+    let (h_star, phi_shift) = deflection(c, tip);
     let h_star_dot = tip.vz_m_s * s + p * co * w;
     let phi_star_dot = (tip.vz_m_s * co - p * s * w) / c.length_m;
     let f_h = -c.stiffness_n_m * p * s - c.damping_n_s_m * h_star_dot;
