@@ -96,13 +96,15 @@ def step_down_case():
 
 
 # (case, duration, bound on |ΔX| and |ΔZ| (m), bound on |Δθ| (rad), fewest kinks). Observed:
-# sinusoid |ΔX| 9.9e-12 m (18 kinks; it depends on the step sequence: 3.0e-14 m before the
-# shorter step after a slip start of the core's driver); step up 5.9e-11 m, 1.3e-10 m,
+# sinusoid in 0.75 s (a quarter of the reference's cost of 1.5 s) 8.1e-12 m, 1.1e-11 m,
+# 1.1e-10 rad, 11 kinks and 808 touch-downs (in 1.5 s |ΔX| 9.9e-12 m, 18 kinks; it depends on
+# the step sequence: 3.0e-14 m before the shorter step after a slip start of the core's
+# driver); step up 5.9e-11 m, 1.3e-10 m,
 # 4.1e-10 rad; step down 5.7e-11 m, 1.5e-10 m, 4.2e-10 rad (11 kinks). A tip sliding on a riser
 # relaxes at about k_h/c_h while the steps are set by the body: its micro-hops there converge
 # slowly. The bounds are about ten times that, inside the 1e-6 m and 1e-5 rad asked of the law.
 CASES = {
-    "sinusoid with patches": (sinusoid_case, 1.5, 2e-9, 5e-9, 10),
+    "sinusoid with patches": (sinusoid_case, 0.75, 2e-9, 5e-9, 10),
     "step up": (step_up_case, 0.5, 2e-9, 5e-9, 1),
     "step down": (step_down_case, 1.0, 2e-9, 5e-9, 8),
 }
