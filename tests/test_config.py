@@ -464,8 +464,8 @@ def test_anchored_law_refusals_name_the_key_and_the_way_out(overrides, key, frag
 def test_the_paper_example_message():
     err = refusal(preset="paper", overrides={"cilia.angle_deg": 80})
     assert str(err) == (
-        "`cilia.angle_deg` = 80 makes μ0·|tanφ| = 1.30 ≥ 1 (eq. 7 undefined for |φ| between "
-        "77.0° and 103.0° at μ0 = 0.23)"
+        "`cilia.angle_deg` = 80 makes μ0·|tanφ| = 1.30 ≥ 1 at `cilia.friction_mu0` = 0.23 (eq. 7 "
+        "undefined for |φ| between 77.0° and 103.0° at μ0 = 0.23; at 80° it needs μ0 < 0.176)"
     )
     assert err.key == "cilia.angle_deg" and err.value == 80
 
@@ -501,11 +501,18 @@ def test_the_band_moves_with_mu0():
 def test_the_key_set_last_is_blamed(tmp_path):
     config = write(tmp_path, "[cilia]\nangle_deg = 70\n")
     err = refusal(preset="paper", config=config, overrides={"cilia.friction_mu0": 0.5})
-    assert err.key == "cilia.friction_mu0"
-    assert "`cilia.friction_mu0` = 0.5 makes μ0·|tanφ| = 1.37 ≥ 1 at `cilia.angle_deg` = 70" in str(
+    # the message names both keys; the key set last (the override's μ0) is blamed
+    assert err.key == "cilia.friction_mu0" and err.value == 0.5
+    assert "`cilia.angle_deg` = 70 makes μ0·|tanφ| = 1.37 ≥ 1 at `cilia.friction_mu0` = 0.5" in str(
         err
     )
     assert "μ0 < 0.364" in str(err)
+    # from a file: pointed at the line of the key set last
+    late = write(tmp_path, "[cilia]\nangle_deg = 70\nfriction_mu0 = 0.5\n")
+    err = refusal(preset="paper", config=late, overrides={"cilia.angle_deg": 70})
+    assert err.key == "cilia.angle_deg" and err.line is None  # the override, not the file
+    err = refusal(preset="paper", config=late)
+    assert (err.key, err.line) == ("cilia.angle_deg", 2)  # one layer: the core's own key
 
 
 # --- TOML files: syntax, file and line ------------------------------------------------------

@@ -1,6 +1,7 @@
-"""Each rule across keys, written once in the Python front (`ciliahop.config.checks`, the eq. 7
-predicate `ContactSection.uses_eq7`), fires from the API and from the command line with the
-same one-line message naming the key, its value and what is valid; and the core's own
+"""Each rule across keys, written once in the core (`Params::validate`, the anchored law's
+`Law::validate`) and mapped to the keys as written by `ciliahop.config.checks`, fires from the
+API and from the command line, from overrides and from a config file, with the same one-line
+message naming the key, its value and what is valid (and the file and line); and the core's
 validation, the guard for direct callers of `ciliahop._core`, refuses the same key."""
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ RULES = {
     "anchored: axial damping": (
         ["cilia.damping_n_s_m=0.0"],
         "cilia.damping_n_s_m",
-        "`cilia.damping_n_s_m` = 0.0: the anchored law needs an axial damping > 0",
+        "`cilia.damping_n_s_m` = 0: the anchored law needs an axial damping > 0",
         'give a value > 0 (N·s/m) or set `contact.law` = "printed"',
     ),
     "anchored: Coulomb friction": (
@@ -46,6 +47,26 @@ RULES = {
         "cilia.angle_deg",
         "`cilia.angle_deg` = 80 makes μ0·|tanφ| = 1.30 ≥ 1",
         "eq. 7 undefined for |φ| between 77.0° and 103.0° at μ0 = 0.23",
+    ),
+    "coupled drive: rotor inertia": (
+        ["motor.rotor_inertia_kg_m2=1e-8"],
+        "motor.rotor_inertia_kg_m2",
+        "`motor.rotor_inertia_kg_m2` = 1e-8 is not more than `motor.eccentric_mass_kg` · "
+        "`motor.eccentric_radius_m`² = 1.08e-8",
+        "J_r = J_M − m r_e² > 0 (J_M includes the eccentric mass) or set "
+        '`motor.eccentric` = "centrifugal"',
+    ),
+    "coupled drive: reaction torque": (
+        ['motor.reaction_torque="paper"'],
+        "motor.reaction_torque",
+        '`motor.reaction_torque` = "paper": the coupled drive applies the physical reaction',
+        'use "physical" or set `motor.eccentric` = "centrifugal" (eqs. 8 and 11 as printed)',
+    ),
+    "coupled drive: gravity load torque": (
+        ["motor.gravity_load_torque=true"],
+        "motor.gravity_load_torque",
+        "`motor.gravity_load_torque` = true: the coupled drive has the eccentric mass's weight",
+        'use false or set `motor.eccentric` = "centrifugal"',
     ),
     "outline counter-clockwise": (
         [f"body.outline_m={OUTLINE_CW}"],
@@ -90,6 +111,16 @@ def test_each_rule_fires_from_the_api_and_the_cli_with_one_message(rule, tmp_pat
     line = 1 + next(i for i, text in enumerate(body.splitlines()) if text.startswith(field))
     assert (Path(str(located.value.file)), located.value.line) == (config, line)
     assert str(located.value) == f"{config}:{line}: {message}"
+
+    # the same file through the API's simulate and the command line's --config
+    with pytest.raises(ConfigError) as simulated:
+        ciliahop.simulate(0.01, config=config)
+    assert str(simulated.value) == f"{config}:{line}: {message}"
+    result = CliRunner().invoke(main, ["simulate", "--duration", "0.01", "--config", str(config)])
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert lines == [f"error: {config}:{line}: {message}"], result.output
 
 
 def test_the_eq7_rule_binds_only_where_eq7_is_in_use() -> None:

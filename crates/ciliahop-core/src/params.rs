@@ -474,6 +474,34 @@ impl fmt::Display for InvalidParameter {
 
 impl std::error::Error for InvalidParameter {}
 
+/// A number for a message as a config file would write it: at most 10 significant digits, with
+/// an exponent below 1e-4 and from 1e16 up.
+pub fn shown(v: f64) -> String {
+    if !v.is_finite() {
+        return if v.is_nan() {
+            "nan".into()
+        } else if v > 0.0 {
+            "inf".into()
+        } else {
+            "-inf".into()
+        };
+    }
+    let rounded = significant(v, 10);
+    if rounded != 0.0 && !(1e-4..1e16).contains(&rounded.abs()) {
+        format!("{rounded:e}")
+    } else {
+        format!("{rounded}")
+    }
+}
+
+/// `v` rounded to `digits` significant digits.
+fn significant(v: f64, digits: usize) -> f64 {
+    format!("{:.*e}", digits - 1, v).parse().unwrap_or(v)
+}
+
+/// The way out of the coupled drive's refusals.
+const CENTRIFUGAL: &str = "or set `motor.eccentric` = \"centrifugal\" (eqs. 8 and 11 as printed)";
+
 impl Params {
     /// Table I with the printed contact law (the `paper` preset): eqs. 1-7 as printed.
     /// The tolerances are the earlier defaults (rtol 1e-8, atol 1e-11), so that its runs
@@ -599,11 +627,24 @@ impl Params {
             non_negative(&key("rot_stiffness_n_m_rad"), c.rot_stiffness_n_m_rad)?;
             non_negative(&key("rot_damping_n_m_s_rad"), c.rot_damping_n_m_s_rad)?;
             non_negative(&key("friction_mu0"), c.friction_mu0)?;
-            let q = c.friction_mu0 * (c.sin_angle / c.cos_angle).abs();
+            let tan_angle = (c.sin_angle / c.cos_angle).abs();
+            let q = c.friction_mu0 * tan_angle;
             if eq7_used && (q >= 1.0 || !q.is_finite()) {
+                // Eq. 7's μ± = μ0 / (1 ± μ0 tan φ): undefined from μ0 |tan φ| = 1 on.
+                let degrees = c.angle_rad.to_degrees();
+                let (phi, mu) = (shown(degrees), shown(c.friction_mu0));
+                let limit_deg = (1.0 / c.friction_mu0).atan().to_degrees();
+                let modulo = if degrees.abs() <= 180.0 { "" } else { " modulo 180°" };
+                let product = if q < 100.0 { format!("{q:.2}") } else { shown(significant(q, 3)) };
                 return bad(
                     &key("angle_deg"),
-                    format!("= {:.3}° makes μ0·|tanφ| = {q:.3} ≥ 1: eq. 7 is undefined", c.angle_rad.to_degrees()),
+                    format!(
+                        "= {phi} makes μ0·|tanφ| = {product} ≥ 1 at `cilia.friction_mu0[{i}]` = {mu} (eq. 7 \
+                         undefined for |φ| between {limit_deg:.1}° and {:.1}°{modulo} at μ0 = {mu}; at {phi}° it \
+                         needs μ0 < {})",
+                        180.0 - limit_deg,
+                        shown(significant(1.0 / tan_angle, 3))
+                    ),
                 );
             }
         }
@@ -613,6 +654,23 @@ impl Params {
             return bad("body.outline_m", format!("= {:?}: give 3 to {most} finite [x, z] vertices", bc.outline_m));
         }
         let n = bc.outline_m.len();
+        let twice_area: f64 = (0..n)
+            .map(|k| {
+                let (a, b) = (bc.outline_m[k], bc.outline_m[(k + 1) % n]);
+                a[0] * b[1] - b[0] * a[1]
+            })
+            .sum();
+        if !(twice_area > 0.0) {
+            return bad(
+                "body.outline_m",
+                format!(
+                    "= {:?}: the vertices run {}; give them counter-clockwise in the body frame (x forward, \
+                     z up)",
+                    bc.outline_m,
+                    if twice_area < 0.0 { "clockwise" } else { "without area" }
+                ),
+            );
+        }
         for k in 0..n {
             let (a, b, c) = (bc.outline_m[k], bc.outline_m[(k + 1) % n], bc.outline_m[(k + 2) % n]);
             let turn = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]);
@@ -620,8 +678,8 @@ impl Params {
                 return bad(
                     "body.outline_m",
                     format!(
-                        "= {:?}: the vertices must go counter-clockwise around a convex polygon (at vertex {} \
-                         the outline turns clockwise or runs straight)",
+                        "= {:?}: the outline is not convex (at vertex {} it turns clockwise or runs \
+                         straight); give the vertices of a convex polygon counter-clockwise in the body frame",
                         bc.outline_m,
                         (k + 1) % n
                     ),
@@ -677,34 +735,52 @@ impl Params {
         finite("motor.initial_angle_rad", m.initial_angle_rad)?;
         finite("motor.supply_voltage_v", m.supply_voltage_v)?;
         if m.eccentric == Eccentric::Coupled {
-            let rotor = m.rotor_inertia_kg_m2 - m.eccentric_mass_kg * m.eccentric_radius_m * m.eccentric_radius_m;
-            if !(rotor > 0.0) {
+            let eccentric_inertia = m.eccentric_mass_kg * m.eccentric_radius_m * m.eccentric_radius_m;
+            if !(m.rotor_inertia_kg_m2 - eccentric_inertia > 0.0) {
                 return bad(
                     "motor.rotor_inertia_kg_m2",
                     format!(
-                        "= {}: the coupled drive needs J_r = J_M − m r_e² > 0, and motor.eccentric_mass_kg ·                          motor.eccentric_radius_m² = {:e} leaves {rotor:e}",
-                        m.rotor_inertia_kg_m2,
-                        m.eccentric_mass_kg * m.eccentric_radius_m * m.eccentric_radius_m
+                        "= {} is not more than `motor.eccentric_mass_kg` · `motor.eccentric_radius_m`² = {}: \
+                         the coupled drive needs J_r = J_M − m r_e² > 0 (J_M includes the eccentric mass) \
+                         {CENTRIFUGAL}",
+                        shown(m.rotor_inertia_kg_m2),
+                        shown(eccentric_inertia)
                     ),
                 );
             }
-            if m.reaction_torque != ReactionTorque::Physical {
+            let reaction = match m.reaction_torque {
+                ReactionTorque::Physical => None,
+                ReactionTorque::Paper => Some("paper"),
+                ReactionTorque::Off => Some("off"),
+            };
+            if let Some(name) = reaction {
                 return bad(
                     "motor.reaction_torque",
-                    "is part of the coupled drive: only \"physical\" (or motor.eccentric = \"centrifugal\")".into(),
+                    format!(
+                        "= \"{name}\": the coupled drive applies the physical reaction as part of the \
+                         coupling; use \"physical\" {CENTRIFUGAL}"
+                    ),
                 );
             }
             if m.gravity_load_torque {
                 return bad(
                     "motor.gravity_load_torque",
-                    "= true: the coupled drive has the eccentric mass's weight in it already; use false (or \
-                     motor.eccentric = \"centrifugal\")"
-                        .into(),
+                    format!(
+                        "= true: the coupled drive has the eccentric mass's weight in it already; use false \
+                         {CENTRIFUGAL}"
+                    ),
                 );
             }
         }
-        if m.reaction_torque == ReactionTorque::Paper {
-            positive("motor.shaft_offset_m", m.shaft_offset_m)?;
+        if m.reaction_torque == ReactionTorque::Paper && !(m.shaft_offset_m.is_finite() && m.shaft_offset_m > 0.0) {
+            return bad(
+                "motor.shaft_offset_m",
+                format!(
+                    "= {}: must be > 0 with `motor.reaction_torque` = \"paper\", which divides the torque \
+                     by it (m)",
+                    shown(m.shaft_offset_m)
+                ),
+            );
         }
         if m.duty.points.is_empty() {
             return bad("motor.duty", "is empty: give a number or [[t_s, duty], ...]".into());
@@ -791,6 +867,31 @@ mod tests {
         q.validate().unwrap();
         q.contact.tip_friction = TipFriction::Eq7;
         assert_eq!(q.validate().unwrap_err().field, "cilia.angle_deg[3]");
+    }
+
+    #[test]
+    fn refusals_name_the_value_the_other_key_and_what_is_valid() {
+        let mut p = Params::paper();
+        p.cilia[3] = Cilium::new(0.01596, 80.0, 0.005, -0.02, 2e3, 0.1, 1e-5, 1e-5, 0.23);
+        assert_eq!(
+            p.validate().unwrap_err().to_string(),
+            "`cilia.angle_deg[3]`: = 80 makes μ0·|tanφ| = 1.30 ≥ 1 at `cilia.friction_mu0[3]` = 0.23 (eq. 7 \
+             undefined for |φ| between 77.0° and 103.0° at μ0 = 0.23; at 80° it needs μ0 < 0.176)"
+        );
+        let mut q = Params::table1();
+        q.motor.rotor_inertia_kg_m2 = 1e-8;
+        let e = q.validate().unwrap_err();
+        assert_eq!(e.field, "motor.rotor_inertia_kg_m2");
+        assert!(
+            e.message.starts_with(
+                "= 1e-8 is not more than `motor.eccentric_mass_kg` · `motor.eccentric_radius_m`² = 1.08e-8"
+            ),
+            "{e}"
+        );
+        assert_eq!(
+            (shown(77.100_000_000_000_01), shown(0.0), shown(2.5e16)),
+            ("77.1".into(), "0".into(), "2.5e16".into())
+        );
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! Thin PyO3 binding of ciliahop-core: resolved-parameter dicts in, NumPy arrays out, the GIL
-//! released while the core runs. All validation that names config keys for users lives in
-//! Python (`ciliahop.config`); this layer only converts types.
+//! released while the core runs. The rules across keys are the core's (`contact::validate`);
+//! `ciliahop.config` maps its refusals to the keys, files and lines users wrote. This layer
+//! only converts types.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{channel, RecvTimeoutError};

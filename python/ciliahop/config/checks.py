@@ -1,6 +1,8 @@
 """The checks of a parameter set as a whole, run by `load.load_params` after each key has passed
-its own: per-cilium list lengths, the drive, the anchored law, the outline, eq. 7, the terrain
-and the start on it, then the plausible ranges and the time scales of the dynamics.
+its own: per-cilium list lengths and the terrain's parts, the plausible ranges, then the
+core's rules across keys (the anchored law, eq. 7, the outline, the drive; `_core.validate`,
+mapped to the keys as written) and the start on a terrain, then the start height and the time
+scales of the dynamics.
 
 Every refusal is a `ConfigError` naming the key (and the cilium index), the value and what
 would be valid."""
@@ -15,7 +17,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import _core
-from .._plain import plain
 from ..errors import ConfigError
 from ..formatting import format_short, format_value
 from ..lowering import core_dict
@@ -29,9 +30,8 @@ if TYPE_CHECKING:
     from .load import _Layer
 
 
-def _check_consistency(params: Params, origin: Mapping[str, _Layer]) -> None:
-    """Checks across keys: per-cilium list lengths, r_m > 0 for the paper's reaction torque,
-    and eq. 7's μ0·|tan φ| < 1."""
+def _check_consistency(params: Params) -> None:
+    """Per-cilium list lengths and the terrain's parts: what the core's dict needs."""
     cilia = params.cilia
     n = cilia.count
     for name in PER_CILIUM_FIELDS:
@@ -44,155 +44,26 @@ def _check_consistency(params: Params, origin: Mapping[str, _Layer]) -> None:
                 key=key,
                 value=list(value),
             )
-
-    if params.contact.law == "anchored":
-        _check_anchored(params, origin)
-    _check_outline(params)
-    _check_terrain(params)
-
-    _check_drive(params)
-    if params.motor.reaction_torque == "paper" and not params.motor.shaft_offset_m > 0.0:
-        raise ConfigError(
-            f"`motor.shaft_offset_m` = {format_value(params.motor.shaft_offset_m)}: must be > 0 "
-            'with `motor.reaction_torque` = "paper", which divides the torque by it (m)',
-            key="motor.shaft_offset_m",
-            value=params.motor.shaft_offset_m,
-        )
-
-    def rank(key: str) -> int:
-        layer = origin.get(key)
-        return -1 if layer is None else layer.rank
-
-    if not params.contact.uses_eq7:
-        return
-    angles, mus = cilia.values("angle_deg"), cilia.values("friction_mu0")
-    per_angle = isinstance(cilia.angle_deg, tuple)
-    per_mu = isinstance(cilia.friction_mu0, tuple)
-    for i, (phi, mu0) in enumerate(zip(angles, mus, strict=True)):
-        product = mu0 * abs(math.tan(math.radians(phi)))
-        if product < 1.0:
-            continue
-        shown = f"{product:.2f}" if product < 100 else f"{product:.3g}"
-        limit = math.degrees(math.atan(1.0 / mu0))
-        phi_text, mu_text = f"{phi:.10g}", f"{mu0:.10g}"
-        if rank("cilia.friction_mu0") > rank("cilia.angle_deg"):
-            key = f"cilia.friction_mu0[{i}]" if per_mu else "cilia.friction_mu0"
-            angle_key = f"cilia.angle_deg[{i}]" if per_angle else "cilia.angle_deg"
-            mu_max = 1.0 / abs(math.tan(math.radians(phi)))
-            raise ConfigError(
-                f"`{key}` = {mu_text} makes μ0·|tanφ| = {shown} ≥ 1 at `{angle_key}` = "
-                f"{phi_text} (eq. 7 needs μ0 < {mu_max:.3g} at {phi_text}°)",
-                key=key,
-                value=mu0,
-            )
-        key = f"cilia.angle_deg[{i}]" if per_angle else "cilia.angle_deg"
-        modulo = "" if abs(phi) <= 180.0 else " modulo 180°"
-        raise ConfigError(
-            f"`{key}` = {phi_text} makes μ0·|tanφ| = {shown} ≥ 1 (eq. 7 undefined for |φ| "
-            f"between {limit:.1f}° and {180.0 - limit:.1f}°{modulo} at μ0 = {mu_text})",
-            key=key,
-            value=phi,
-        )
+    composed_arrays(params)  # every part of the terrain checked by the config's own rules
 
 
-def _check_drive(params: Params) -> None:
-    """The coupled drive's own requirements: a rotor with inertia of its own, no separate
-    reaction or load torque (both are part of the coupling)."""
-    m = params.motor
-    if m.eccentric != "coupled":
-        return
-    centrifugal = 'or set `motor.eccentric` = "centrifugal" (eqs. 8 and 11 as printed)'
-    rotor = m.rotor_inertia_kg_m2 - m.eccentric_mass_kg * m.eccentric_radius_m**2
-    if not rotor > 0.0:
-        raise ConfigError(
-            f"`motor.rotor_inertia_kg_m2` = {format_value(m.rotor_inertia_kg_m2)} is not more than "
-            f"`motor.eccentric_mass_kg` · `motor.eccentric_radius_m`² = "
-            f"{format_value(m.eccentric_mass_kg * m.eccentric_radius_m**2)}: the coupled drive "
-            f"needs J_r = J_M − m r_e² > 0 (J_M includes the eccentric mass) {centrifugal}",
-            key="motor.rotor_inertia_kg_m2",
-            value=m.rotor_inertia_kg_m2,
-        )
-    if m.reaction_torque != "physical":
-        raise ConfigError(
-            f'`motor.reaction_torque` = "{m.reaction_torque}": the coupled drive applies the '
-            f'physical reaction as part of the coupling; use "physical" {centrifugal}',
-            key="motor.reaction_torque",
-            value=m.reaction_torque,
-        )
-    if m.gravity_load_torque:
-        raise ConfigError(
-            "`motor.gravity_load_torque` = true: the coupled drive has the eccentric mass's "
-            f"weight in it already; use false {centrifugal}",
-            key="motor.gravity_load_torque",
-            value=True,
-        )
-
-
-def _check_anchored(params: Params, origin: Mapping[str, _Layer]) -> None:
-    """The anchored law's own requirements: axial damping, Coulomb friction, unilateral contact."""
-    del origin
-    printed = 'or set `contact.law` = "printed"'
-    for i, c_h in enumerate(params.cilia.values("damping_n_s_m")):
-        if not c_h > 0.0:
-            per = isinstance(params.cilia.damping_n_s_m, tuple)
-            key = f"cilia.damping_n_s_m[{i}]" if per else "cilia.damping_n_s_m"
-            raise ConfigError(
-                f"`{key}` = {format_value(c_h)}: the anchored law needs an axial damping > 0 "
-                f"(a massless tip slides at the rate its damper allows); give a value > 0 (N·s/m) "
-                f"{printed}",
-                key=key,
-                value=c_h,
-            )
-    if params.contact.friction_law != "coulomb":
-        raise ConfigError(
-            f'`contact.friction_law` = "{params.contact.friction_law}" is a printed-law option: '
-            f'the anchored law has Coulomb friction; use "coulomb" {printed}',
-            key="contact.friction_law",
-            value=params.contact.friction_law,
-        )
-    if not params.contact.unilateral:
-        raise ConfigError(
-            "`contact.unilateral` = false is a printed-law option: an anchored tip can only push; "
-            f"use true {printed}",
-            key="contact.unilateral",
-            value=False,
-        )
-
-
-def _check_outline(params: Params) -> None:
-    """The body outline runs counter-clockwise (a positive area), as the core's contact needs."""
-    outline = params.body.outline_m
-    if not outline:
-        return
-    area = 0.5 * sum(
-        x0 * z1 - x1 * z0
-        for (x0, z0), (x1, z1) in zip(outline, (*outline[1:], outline[0]), strict=True)
-    )
-    if not area > 0.0:
-        turn = "clockwise" if area < 0 else "without area"
-        raise ConfigError(
-            f"`body.outline_m` = {format_value(outline)}: the vertices run {turn}; give them "
-            "counter-clockwise in the body frame (x forward, z up)",
-            key="body.outline_m",
-            value=plain(outline),
-        )
-
-
-def _check_terrain(params: Params) -> None:
-    """Compose the terrain (every part's checks), then the core's own checks of it and of the
-    start on it: the equilibrium start needs level ground under every tip."""
-    composed_arrays(params)
-    if is_flat(params):
-        return
-    core = core_dict(params)
+def _check_core_rules(params: Params, origin: Mapping[str, _Layer]) -> None:
+    """The core's rules across keys (the anchored law's options, eq. 7 where it is in use, the
+    outline, the drive), written once in `Params::validate` and the laws' `validate`, refused
+    naming the keys as written; then the start on a terrain."""
     try:
-        _core.validate(core)
+        _core.validate(core_dict(params))
     except ValueError as err:
-        raise _core_refusal(str(err)) from None
-    if params.body.z0_m != "equilibrium":
-        return  # placed by `_check_anchored_placement`
+        raise _core_refusal(str(err), params, origin) from None
+    _check_terrain_start(params)
+
+
+def _check_terrain_start(params: Params) -> None:
+    """The core's start on a terrain: the equilibrium start needs level ground under every tip."""
+    if is_flat(params) or params.body.z0_m != "equilibrium":
+        return  # a numeric start is placed by `_check_anchored_placement`
     try:
-        _core.start_state(core)
+        _core.start_state(core_dict(params))
     except ValueError as err:
         text = str(err).removeprefix("invalid parameter ")
         raise ConfigError(
@@ -204,12 +75,37 @@ def _check_terrain(params: Params) -> None:
         ) from None
 
 
-def _core_refusal(text: str) -> ConfigError:
-    """The core's "invalid parameter `key`: ..." as a ConfigError naming the key."""
+_NAMED_KEY = re.compile(r"`([a-z_0-9]+)\.([a-z_0-9]+)(?:\[(\d+)\])?`")
+
+
+def _core_refusal(
+    text: str, params: Params, origin: Mapping[str, _Layer] | None = None
+) -> ConfigError:
+    """The core's "`key`: = value: why" as a ConfigError. A per-cilium key given as one number
+    loses its index (``cilia.angle_deg``, not ``cilia.angle_deg[3]``); a refusal naming several
+    keys blames, and points at, the one set last (a config's μ0 over the preset's angle)."""
     named = re.match(r"(?:invalid parameter )?`([^`]+)`:? ?(.*)", text, re.S)
-    if named:
-        return ConfigError(f"`{named[1]}` {named[2]}", key=named[1])
-    return ConfigError(f"the core refused the parameters: {text}")
+    if not named:
+        return ConfigError(f"the core refused the parameters: {text}")
+
+    def lookup(match: re.Match[str]) -> tuple[str, Any]:
+        section, name, index = match[1], match[2], match[3]
+        value = getattr(getattr(params, section, None), name, None)
+        if index is not None and isinstance(value, (tuple, list)) and int(index) < len(value):
+            return f"{section}.{name}[{index}]", value[int(index)]
+        return f"{section}.{name}", value
+
+    message = _NAMED_KEY.sub(lambda m: f"`{lookup(m)[0]}`", f"`{named[1]}` {named[2]}")
+    keys = [lookup(m) for m in _NAMED_KEY.finditer(f"`{named[1]}` {named[2]}")]
+    if not keys:
+        return ConfigError(message, key=named[1])
+
+    def rank(key: str) -> int:
+        layer = (origin or {}).get(key.split("[")[0])
+        return -1 if layer is None else layer.rank
+
+    key, value = max(keys, key=lambda entry: rank(entry[0]))  # the first of the latest
+    return ConfigError(message, key=key, value=value)
 
 
 def _check_anchored_placement(params: Params) -> None:
@@ -255,8 +151,9 @@ def _values(value: Any, shown: str, rest: list[str]) -> Any:
         yield shown, value
 
 
-def check_ranges(params: Any) -> None:
-    """Refuse the first value outside its plausible range, then the cross-key checks."""
+def check_ranges(params: Any, origin: Mapping[str, _Layer] | None = None) -> None:
+    """Refuse the first value outside its plausible range, then the core's rules across keys
+    (blaming the key set last in `origin`'s layers), the start height and the time scales."""
     for key, allowed in RANGES.items():
         if key == "motor.duty":
             continue  # a constant or a schedule, checked by the config itself
@@ -278,6 +175,7 @@ def check_ranges(params: Any) -> None:
                 item,
                 f"outside the plausible range {allowed.text(_unit(key))}{reason}",
             )
+    _check_core_rules(params, origin or {})
     _check_start_height(params)
     _check_timescales(params)
 
@@ -294,15 +192,12 @@ def _check_start_height(params: Any) -> None:
     z0 = params.body.z0_m
     if isinstance(z0, str):
         return
-    try:
-        cilia = _core.cilia_geometry(
-            core_dict(params),
-            np.zeros(1),
-            np.full(1, float(z0)),
-            np.full(1, float(params.body.theta0_rad)),
-        )
-    except ValueError as err:
-        raise _core_refusal(str(err)) from None
+    cilia = _core.cilia_geometry(
+        core_dict(params),
+        np.zeros(1),
+        np.full(1, float(z0)),
+        np.full(1, float(params.body.theta0_rad)),
+    )
     lengths = _per_cilium(params, "length_m")
     roots, tips = cilia["root_z_m"][0], cilia["tip_z_m"][0]  # eq. 4
     for i, (root, tip, h) in enumerate(zip(roots.tolist(), tips.tolist(), lengths, strict=True)):

@@ -168,8 +168,8 @@ def _resolve(layers: list[_Layer]) -> Params:
         raise locate(_translate(exc)) from None
     params._from_site = from_site
     try:
-        _check_consistency(params, origin)
-        check_ranges(params)
+        _check_consistency(params)
+        check_ranges(params, origin)
         _check_anchored_placement(params)
     except ConfigError as err:
         raise locate(err) from None

@@ -340,8 +340,8 @@ class ContactSection(_Section):
     @property
     def uses_eq7(self) -> bool:
         """Eq. 7 (and so its μ0·|tanφ| < 1) is in use: the printed law, or anchored tips with
-        `tip_friction = "eq7"`; the isotropic anchored law has no such limit. The one place the
-        rule is written in Python (the core's validation has its own, for direct callers)."""
+        `tip_friction = "eq7"`; the isotropic anchored law has no such limit. The rule itself is
+        the core's (`Params::validate`); the design boxes read this to cut their corners."""
         return self.law == "printed" or self.tip_friction == "eq7"
 
 

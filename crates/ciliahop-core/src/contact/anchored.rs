@@ -695,20 +695,20 @@ impl Law for AnchoredLaw {
     /// The printed law's options are refused, and a tip needs an axial damper to slide.
     fn validate(&self, params: &Params) -> Result<(), InvalidParameter> {
         let bad = |field: String, message: String| Err(InvalidParameter { field, message });
+        const PRINTED: &str = "or set `contact.law` = \"printed\"";
         if matches!(params.contact.friction_law, FrictionLaw::Smooth { .. }) {
             return bad(
                 "contact.friction_law".into(),
-                "= \"smooth\" is a printed-law option; the anchored law has Coulomb friction \
-                 (set contact.friction_law = \"coulomb\" or contact.law = \"printed\")"
-                    .into(),
+                format!(
+                    "= \"smooth\" is a printed-law option: the anchored law has Coulomb friction; use \
+                     \"coulomb\" {PRINTED}"
+                ),
             );
         }
         if !params.contact.unilateral {
             return bad(
                 "contact.unilateral".into(),
-                "= false is a printed-law option; an anchored tip can only push \
-                 (set contact.unilateral = true or contact.law = \"printed\")"
-                    .into(),
+                format!("= false is a printed-law option: an anchored tip can only push; use true {PRINTED}"),
             );
         }
         for (i, c) in params.cilia.iter().enumerate() {
@@ -716,9 +716,9 @@ impl Law for AnchoredLaw {
                 return bad(
                     format!("cilia.damping_n_s_m[{i}]"),
                     format!(
-                        "= {}: the anchored law needs an axial damping > 0 (a massless tip slides at the \
-                         rate the damper allows); give a value > 0 or set contact.law = \"printed\"",
-                        c.damping_n_s_m
+                        "= {}: the anchored law needs an axial damping > 0 (a massless tip slides at the rate \
+                         its damper allows); give a value > 0 (N·s/m) {PRINTED}",
+                        crate::params::shown(c.damping_n_s_m)
                     ),
                 );
             }

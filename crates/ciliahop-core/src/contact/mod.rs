@@ -336,7 +336,7 @@ mod tests {
         p.cilia[2].damping_n_s_m = 0.0;
         let e = validate(&p).unwrap_err();
         assert_eq!(e.field, "cilia.damping_n_s_m[2]");
-        assert!(e.message.contains("contact.law = \"printed\""), "{e}");
+        assert!(e.message.contains("`contact.law` = \"printed\""), "{e}");
         validate(&Params { contact: Contact::printed(), ..p }).unwrap();
     }
 }
