@@ -728,6 +728,41 @@ def test_the_frequency_command_on_a_scheduler_prints_the_in_process_json(design_
         assert measured == pytest.approx(no_load, abs=resolution_hz)
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize(("law", "rounds"), [("printed", 4), ("anchored", 7)])
+def test_the_friction_command_on_a_scheduler_prints_the_in_process_json(
+    design_dask_cluster, law, rounds
+):
+    from distributed import get_task_stream
+
+    cluster, client = design_dask_cluster
+    args = ["friction", EXAMPLE_DATA / "slope_angles.csv", "--simulate", "--json"]
+    args += ["--step", "4", "--tolerance", "0.05", "--set", f'contact.law="{law}"']
+    here = invoke(*args)
+    with get_task_stream(client=client) as stream:
+        there = invoke(*args, "--scheduler", cluster.scheduler_address, "--batch-size", "64")
+    assert here.exit_code == 0 and there.exit_code == 0, there.output
+    assert there.stdout == here.stdout
+    test = json.loads(here.stdout)["slope_test"]
+    # Rounds of tilts: the scan's 45 (−88° to 88° by 4°), then 7 a bisection step: the anchored
+    # law's two onsets take three steps each (4° → 0.5° → 0.0625° → 0.0078° < 0.05°), the
+    # printed law's three in all (its forward onset is downhill, at −11.94°). Every round is
+    # split in two batches, one per worker.
+    name = "_anchored_rest_batch" if law == "anchored" else "_hold_batch"
+    keys = [str(t["key"]) for t in stream.data if str(t["key"]).startswith(f"ciliahop-{name}")]
+    assert len(keys) == 2 * rounds, keys
+    assert test["runs"] == 45 + 7 * (rounds - 1)
+    assert abs(test["onset_forward_deg"] - test["predicted"]["forward_deg"]) < 0.01
+
+
+def test_the_cluster_options_of_friction_apply_to_the_slope_test():
+    result = invoke("friction", EXAMPLE_DATA / "slope_angles.csv", "--cluster", "local")
+    assert result.exit_code == 2
+    assert result.output.strip() == (
+        "error: --scheduler, --cluster and --workers apply to --simulate: the slope test's runs"
+    )
+
+
 # --- reports as data ------------------------------------------------------------------------------
 
 

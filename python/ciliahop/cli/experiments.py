@@ -337,6 +337,7 @@ COMMANDS.append(frequency)
     "Print one JSON object: mu0 (pooled), mu0_forward, mu0_backward, ci95 (pooled), std, n, "
     "per direction details, and slope_test with --simulate."
 )
+@backend_options
 @reports_errors
 def friction(
     angles: Path,
@@ -351,6 +352,11 @@ def friction(
     output: Path | None,
     plot: Path | None,
     as_json: bool,
+    scheduler: str | None,
+    cluster: str | None,
+    workers: int | None,
+    batch_size: int,
+    connect_timeout_s: float,
 ) -> None:
     """Identify the friction coefficient μ0 from slope-test angles (the paper's Fig. 8).
 
@@ -364,11 +370,14 @@ def friction(
     Examples:
       ciliahop friction angles.csv --plot fig8.png
       ciliahop friction angles.csv --simulate --json
+      ciliahop friction angles.csv --simulate --cluster local
     """
     from ..experiments import friction as exp
 
     check_output_path(output, "--output", (".csv",))
     check_output_path(plot, "--plot", (".png",))
+    if not run_test and (scheduler or cluster or workers):
+        fail("--scheduler, --cluster and --workers apply to --simulate: the slope test's runs")
     params = load_from_options(preset, config, sets)
     phi = exp.cilia_angle_deg(params)
     trials = exp.read_slope_angles(angles)
@@ -379,9 +388,15 @@ def friction(
         mu0 = result.pooled.mean if simulate_with == "identified" else None
         test_params = params if mu0 is None else params.with_overrides({"cilia.friction_mu0": mu0})
         prediction = exp.predicted_onset(test_params)
-        test = exp.slope_test(
-            test_params, step_deg=step_deg, tolerance_deg=tolerance_deg, hold_s=hold_s
-        )
+        with backend_from_options(scheduler, cluster, workers, connect_timeout_s) as backend:
+            test = exp.slope_test(
+                test_params,
+                step_deg=step_deg,
+                tolerance_deg=tolerance_deg,
+                hold_s=hold_s,
+                backend=backend,
+                batch_size=batch_size,
+            )
     make_parent(output)
     make_parent(plot)
     if output is not None:

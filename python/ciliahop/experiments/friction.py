@@ -35,7 +35,7 @@ from .._figures import add_grid, new_figure, save_png
 from .._plain import json_text
 from ..api import Result, run_failure, simulate_batch
 from ..config import Params, format_value
-from ..design.backends import Backend, map_runs
+from ..design.backends import DEFAULT_BATCH_SIZE, Backend, map_runs
 from ..errors import CiliahopError, ConfigError
 from ._io import MeasurementError, read_table
 
@@ -706,6 +706,7 @@ def slope_test(
     hold_s: float = 1.0,
     max_tilt_deg: float = 89.0,
     backend: Backend | None = None,
+    batch_size: int = DEFAULT_BATCH_SIZE,
 ) -> SlopeTest:
     """Run the slope test in the simulator, both ways.
 
@@ -726,6 +727,7 @@ def slope_test(
         max_tilt_deg: the scan's largest tilt either way (deg), below 90.
         backend: where each step's batch of tilts runs (`ciliahop.design.backends`); None:
             this process.
+        batch_size: tilts per batch (one Dask task).
 
     Returns:
         The `SlopeTest`; each onset is the first moving tilt of its final bracket.
@@ -753,16 +755,9 @@ def slope_test(
         if not todo:
             return
         if anchored:
-            # The quasi-static plate: the robot is held at α exactly when the core finds its
-            # anchored rest there (the weight ramped on at that tilt); with the motor off a
-            # rest stays a rest. Past the onset there is none: it slides downhill.
-            for alpha in todo:
-                tilted = base.with_overrides({"environment.slope_deg": alpha})
-                try:
-                    _core.start_state(tilted.to_core_dict())
-                    done[alpha] = (0.0, 0)
-                except ValueError:
-                    done[alpha] = (math.nan, 1 if alpha > 0 else -1)
+            held = map_runs(backend, _anchored_rest_batch, todo, base, batch_size=batch_size)
+            for alpha, at_rest in zip(todo, held, strict=True):
+                done[alpha] = (0.0, 0) if at_rest else (math.nan, 1 if alpha > 0 else -1)
             return
         entries = []
         for alpha in todo:
@@ -774,7 +769,7 @@ def slope_test(
                     "body.theta0_rad": state.theta_rad,
                 }
             )
-        results = map_runs(backend, _hold_batch, entries, base, hold_s)
+        results = map_runs(backend, _hold_batch, entries, base, hold_s, batch_size=batch_size)
         for alpha, result in zip(todo, results, strict=True):
             if isinstance(result, Result):
                 raise run_failure(result, f"the slope test at α = {alpha:g}° failed")
@@ -829,6 +824,22 @@ def slope_test(
 
 # ---------------------------------------------------------------------------------------------
 # Fig. 8.
+
+
+def _anchored_rest_batch(tilts: Sequence[float], base: Params) -> list[bool]:
+    """One batch of `slope_test` under the anchored law (on any worker): whether the robot is
+    held at each tilt α (deg). The quasi-static plate holds it at α exactly when the core finds
+    its anchored rest there (the weight ramped on at that tilt); with the motor off a rest stays
+    a rest. Past the onset there is none: it slides downhill."""
+    held = []
+    for alpha in tilts:
+        tilted = base.with_overrides({"environment.slope_deg": float(alpha)})
+        try:
+            _core.start_state(tilted.to_core_dict())
+            held.append(True)
+        except ValueError:
+            held.append(False)
+    return held
 
 
 def _hold_batch(
