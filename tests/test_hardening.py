@@ -797,6 +797,7 @@ def _ends(key: str):
 _GEOMETRY = {
     "body.z0_m": "the default cilia put their roots below z = 0 at a start height of 0",
     "motor.duty": "a constant or a schedule, checked by the config itself",
+    "control.duty_max": "its lower end, -1, is below the default `control.duty_min` = 0",
 }
 
 

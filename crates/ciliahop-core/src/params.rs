@@ -421,7 +421,8 @@ impl BodyContact {
         let xs = cilia.iter().map(|c| c.root_x_m);
         let (x_lo, x_hi) = xs.fold((0.0f64, 0.0f64), |(lo, hi), x| (lo.min(x), hi.max(x)));
         let z_lo = cilia.iter().map(|c| c.root_z_m).fold(0.0f64, f64::min);
-        let z_hi = -z_lo;
+        // Symmetric about the COM, and up to roots above it: a box with area for any roots off z = 0.
+        let z_hi = cilia.iter().map(|c| c.root_z_m).fold(-z_lo, f64::max);
         BodyContact {
             outline_m: vec![[x_lo, z_lo], [x_hi, z_lo], [x_hi, z_hi], [x_lo, z_hi]],
             stiffness_n_m: 1e3,

@@ -80,7 +80,8 @@ class BodySection(_Section):
     """The body's outline for its collisions with the terrain: [x, z] vertices in the body
     frame (m), counter-clockwise, at least 3 and at most 16 (the core tests every vertex
     against the terrain at every evaluation). Unset: the rectangle x from the smallest to the
-    largest root x (and 0), z from the lowest root z to as far above the centre of mass."""
+    largest root x (and 0), z from the lowest root z (and 0) to as far above the centre of mass
+    (or up to the highest root, if higher)."""
 
     contact_stiffness_n_m: NonNegative = _field(1.0e3, "N/m", "k_b")
     """Stiffness k_b of the body's penalty contact with the terrain (N/m): a vertex pressed
