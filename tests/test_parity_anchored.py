@@ -14,9 +14,9 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import reference_anchored as ra
 
-# 0.5 s: 50 samples, over 400 touch-downs and as many lift-offs matched event for event (400 to
-# 800 a case), a third of the reference's cost of 1.5 s
-DURATION_S = 0.5
+# 0.25 s: 26 samples, 123 to 247 touch-downs and as many lift-offs a case matched event for
+# event, a quarter of the reference's cost of 0.5 s (the motor's spin-up makes the events denser)
+DURATION_S = 0.25
 RATE_HZ = 100.0
 TIGHT = {"solver.rtol": 1e-11, "solver.atol": 1e-14}
 
@@ -44,16 +44,16 @@ def test_anchored_core_matches_the_reference(overrides):
         result.params.to_core_dict(), DURATION_S, rate_hz=RATE_HZ, rtol=1e-11, atol=1e-14, info=info
     )
     assert len(reference["t_s"]) == len(result)
-    # Observed over these cases in 0.5 s at most 4.3e-11 m (X), 6.3e-11 m (Z) and 4.5e-11 rad
-    # (θ); the soft bending cilium reaches 1.9e-10 m (X), 3.4e-10 m (Z) and 4.4e-10 rad (θ) (in
-    # 1.5 s: 2.9e-10 m, 4.3e-10 m, 1.4e-9 rad). The bounds are a few times that, far inside the
-    # 1e-6 m and 1e-5 rad asked of the law.
+    # Observed over these cases in 0.25 s at most 2.6e-11 m (X), 4.8e-11 m (Z) and 2.2e-11 rad
+    # (θ); the soft bending cilium reaches 9.9e-11 m (X), 2.0e-10 m (Z) and 1.6e-10 rad (θ) (in
+    # 0.5 s: 1.9e-10 m, 3.4e-10 m, 4.4e-10 rad; in 1.5 s: 2.9e-10 m, 4.3e-10 m, 1.4e-9 rad). The
+    # bounds are ten times that, far inside the 1e-6 m and 1e-5 rad asked of the law.
     for name, tolerance in [("x_m", 2e-9), ("z_m", 2e-9), ("theta_rad", 5e-9)]:
         error = np.max(np.abs(np.asarray(reference[name]) - result[name]))
         assert error < tolerance, f"{name}: {error:.3e}"
     assert info["touch_downs"] == result.stats["touch_down_events"]
     assert info["lift_offs"] == result.stats["lift_off_events"]
-    assert result.stats["touch_down_events"] > 250  # observed 263 (four cilia) to 528
+    assert result.stats["touch_down_events"] > 120  # observed 123 (four cilia) to 247
 
 
 @pytest.mark.slow
