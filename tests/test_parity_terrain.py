@@ -99,13 +99,14 @@ def step_down_case():
 # sinusoid in 0.75 s (a quarter of the reference's cost of 1.5 s) 8.1e-12 m, 1.1e-11 m,
 # 1.1e-10 rad, 11 kinks and 808 touch-downs (in 1.5 s |ΔX| 9.9e-12 m, 18 kinks; it depends on
 # the step sequence: 3.0e-14 m before the shorter step after a slip start of the core's
-# driver); step up 5.9e-11 m, 1.3e-10 m,
-# 4.1e-10 rad; step down 5.7e-11 m, 1.5e-10 m, 4.2e-10 rad (11 kinks). A tip sliding on a riser
+# driver); step up in 0.25 s (the tip 5.2 µm up the riser; a quarter of the cost of 0.5 s)
+# 1.8e-11 m, 3.9e-11 m, 1.1e-10 rad, 1 kink, 252 touch-downs (in 0.5 s 5.9e-11 m, 1.3e-10 m,
+# 4.1e-10 rad); step down 5.7e-11 m, 1.5e-10 m, 4.2e-10 rad (11 kinks). A tip sliding on a riser
 # relaxes at about k_h/c_h while the steps are set by the body: its micro-hops there converge
 # slowly. The bounds are about ten times that, inside the 1e-6 m and 1e-5 rad asked of the law.
 CASES = {
     "sinusoid with patches": (sinusoid_case, 0.75, 2e-9, 5e-9, 10),
-    "step up": (step_up_case, 0.5, 2e-9, 5e-9, 1),
+    "step up": (step_up_case, 0.25, 2e-9, 5e-9, 1),
     "step down": (step_down_case, 1.0, 2e-9, 5e-9, 8),
 }
 
