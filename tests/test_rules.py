@@ -128,6 +128,20 @@ def test_the_eq7_rule_binds_only_where_eq7_is_in_use() -> None:
     assert load_params(overrides={"cilia.angle_deg": 80}).contact.uses_eq7 is False
     assert load_params(preset="paper").contact.uses_eq7 is True
     assert load_params(overrides={"contact.tip_friction": "eq7"}).contact.uses_eq7 is True
+    # the predicate is the core's: every law and tip friction
+    table = {
+        (law, tip): _core.uses_eq7(law, tip)
+        for law in ("anchored", "printed")
+        for tip in ("isotropic", "eq7")
+    }
+    assert table == {
+        ("anchored", "isotropic"): False,
+        ("anchored", "eq7"): True,
+        ("printed", "isotropic"): True,
+        ("printed", "eq7"): True,
+    }
+    with pytest.raises(ValueError, match=r"`contact\.law` = \"stiff\""):
+        _core.uses_eq7("stiff", "eq7")
 
 
 @pytest.mark.parametrize("rule", RULES.values(), ids=RULES.keys())

@@ -24,6 +24,7 @@ __all__ = [
     "simulate_batch",
     "start_state",
     "terrain_profile",
+    "uses_eq7",
     "validate",
 ]
 
@@ -147,6 +148,10 @@ def cilia_geometry(
     shape (states, n) (m, rad): the roots, the undeformed tips of eq. 4 (``tip_z_m`` is p_iz),
     the deflected lengths h* and angles φ* of eq. 6 (h and φ in the air) and the deflected
     tips root − h* (cos(θ+φ*), sin(θ+φ*))."""
+
+def uses_eq7(law: str, tip_friction: str) -> bool:
+    """Whether eq. 7 (and its μ0·|tanφ| < 1) is in use for this `contact.law` and
+    `contact.tip_friction`: the core's rule."""
 
 def config_keys(params: dict[str, Any]) -> list[str]:
     """The dotted config keys the core reads from a resolved dict, in its order."""

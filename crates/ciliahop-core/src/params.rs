@@ -323,6 +323,13 @@ pub struct Contact {
 }
 
 impl Contact {
+    /// Eq. 7's coefficients are in use, and with them its μ0·|tanφ| < 1: the printed law, or
+    /// anchored tips with `contact.tip_friction = "eq7"` (the isotropic anchored law has no
+    /// such limit).
+    pub fn uses_eq7(&self) -> bool {
+        self.law != ContactLawKind::Anchored || self.tip_friction == TipFriction::Eq7
+    }
+
     /// The anchored law with isotropic tip friction (the model page's default).
     pub fn anchored() -> Self {
         Contact {
@@ -612,8 +619,7 @@ impl Params {
             );
         }
         non_negative("environment.drag_n_s_m", self.drag_n_s_m)?;
-        let anchored = self.contact.law == ContactLawKind::Anchored;
-        let eq7_used = !anchored || self.contact.tip_friction == TipFriction::Eq7;
+        let eq7_used = self.contact.uses_eq7();
         if self.cilia.is_empty() || self.cilia.len() > MAX_CILIA {
             return bad("cilia.count", format!("= {}: must be an integer from 1 to {MAX_CILIA}", self.cilia.len()));
         }

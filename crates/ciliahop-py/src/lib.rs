@@ -719,6 +719,26 @@ fn cilia_geometry<'py>(
     Ok(d)
 }
 
+/// Whether eq. 7 is in use for this `contact.law` and `contact.tip_friction` (the core's
+/// `Contact::uses_eq7`, where its μ0·|tanφ| < 1 binds).
+#[pyfunction]
+fn uses_eq7(law: &str, tip_friction: &str) -> PyResult<bool> {
+    let contact = Contact {
+        law: choice(
+            law,
+            "contact.law",
+            &[("anchored", ContactLawKind::Anchored), ("printed", ContactLawKind::Printed)],
+        )?,
+        tip_friction: choice(
+            tip_friction,
+            "contact.tip_friction",
+            &[("isotropic", TipFriction::Isotropic), ("eq7", TipFriction::Eq7)],
+        )?,
+        ..Contact::anchored()
+    };
+    Ok(contact.uses_eq7())
+}
+
 /// Raise ValueError naming the first invalid field.
 #[pyfunction]
 fn validate(params: &Bound<'_, PyDict>) -> PyResult<()> {
@@ -1051,6 +1071,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(start_state, m)?)?;
     m.add_function(wrap_pyfunction!(printed_static_forces, m)?)?;
     m.add_function(wrap_pyfunction!(cilia_geometry, m)?)?;
+    m.add_function(wrap_pyfunction!(uses_eq7, m)?)?;
     m.add_function(wrap_pyfunction!(schema, m)?)?;
     m.add_function(wrap_pyfunction!(config_keys, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;

@@ -8,6 +8,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field
 
+from .. import _core
 from ..sites import SITES
 from ._values import (
     DutySchedule,
@@ -341,9 +342,10 @@ class ContactSection(_Section):
     @property
     def uses_eq7(self) -> bool:
         """Eq. 7 (and so its μ0·|tanφ| < 1) is in use: the printed law, or anchored tips with
-        `tip_friction = "eq7"`; the isotropic anchored law has no such limit. The rule itself is
-        the core's (`Params::validate`); the design boxes read this to cut their corners."""
-        return self.law == "printed" or self.tip_friction == "eq7"
+        `tip_friction = "eq7"`; the isotropic anchored law has no such limit. The core's rule
+        (`Contact::uses_eq7`, which `Params::validate` applies); the design boxes read it to cut
+        their corners."""
+        return _core.uses_eq7(self.law, self.tip_friction)
 
 
 class SolverSection(_Section):
