@@ -8,6 +8,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field
 
+from .. import _core
 from ..sites import SITES
 from ._values import (
     DutySchedule,
@@ -80,7 +81,8 @@ class BodySection(_Section):
     """The body's outline for its collisions with the terrain: [x, z] vertices in the body
     frame (m), counter-clockwise, at least 3 and at most 16 (the core tests every vertex
     against the terrain at every evaluation). Unset: the rectangle x from the smallest to the
-    largest root x (and 0), z from the lowest root z to as far above the centre of mass."""
+    largest root x (and 0), z from the lowest root z (and 0) to as far above the centre of mass
+    (or up to the highest root, if higher)."""
 
     contact_stiffness_n_m: NonNegative = _field(1.0e3, "N/m", "k_b")
     """Stiffness k_b of the body's penalty contact with the terrain (N/m): a vertex pressed
@@ -349,9 +351,10 @@ class ContactSection(_Section):
     @property
     def uses_eq7(self) -> bool:
         """Eq. 7 (and so its μ0·|tanφ| < 1) is in use: the printed law, or anchored tips with
-        `tip_friction = "eq7"`; the isotropic anchored law has no such limit. The one place the
-        rule is written in Python (the core's validation has its own, for direct callers)."""
-        return self.law == "printed" or self.tip_friction == "eq7"
+        `tip_friction = "eq7"`; the isotropic anchored law has no such limit. The core's rule
+        (`Contact::uses_eq7`, which `Params::validate` applies); the design boxes read it to cut
+        their corners."""
+        return _core.uses_eq7(self.law, self.tip_friction)
 
 
 class SolverSection(_Section):
