@@ -29,10 +29,12 @@ test: $(VENV)/.installed
 test-fast: $(VENV)/.installed
 	$(BIN)/python -m pytest -q -m "not slow"
 
-# The `lint` extra of pyproject.toml alone, beside the installed package (no second build).
+# An extra of pyproject.toml alone, beside the installed package: `pip install ".[extra]"`
+# would build the extension once more.
+install_extra = $(BIN)/python -c 'import tomllib; print(*tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]["$(1)"], sep="\n")' > $(VENV)/$(1)-requirements.txt && $(BIN)/python -m pip install --quiet -r $(VENV)/$(1)-requirements.txt
+
 $(VENV)/.lint-installed: $(VENV)/.installed pyproject.toml
-	$(BIN)/python -c 'import tomllib; print(*tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]["lint"], sep="\n")' > $(VENV)/lint-requirements.txt
-	$(BIN)/python -m pip install --quiet -r $(VENV)/lint-requirements.txt
+	$(call install_extra,lint)
 	touch $@
 
 lint: $(VENV)/.lint-installed
@@ -61,8 +63,8 @@ clean:
 # with --strict: a broken link or anchor, a missing docstring or a failing cell fails it.
 .PHONY: wheel check-wheel notebook docs clean-docs
 
-$(VENV)/.installed-wheel: $(VENV)/.installed
-	$(BIN)/python -m pip install --quiet ".[wheel]"
+$(VENV)/.installed-wheel: $(VENV)/.installed pyproject.toml
+	$(call install_extra,wheel)
 	touch $@
 
 wheel: $(VENV)/.installed-wheel
@@ -72,8 +74,8 @@ wheel: $(VENV)/.installed-wheel
 check-wheel: wheel
 	bash .ci/check-wheel dist/ciliahop-*-abi3-*.whl
 
-$(VENV)/.installed-docs: $(VENV)/.installed
-	$(BIN)/python -m pip install --quiet ".[docs]"
+$(VENV)/.installed-docs: $(VENV)/.installed pyproject.toml
+	$(call install_extra,docs)
 	touch $@
 
 docs/tutorial.ipynb: docs/tutorial.md $(VENV)/.installed-docs

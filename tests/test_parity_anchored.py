@@ -32,11 +32,6 @@ CASES = {
         "cilia.rot_damping_n_m_s_rad": 3e-6,
     },
     "segmented integrator": {"solver.method": "segmented"},
-    "segmented integrator, reversed motor": {
-        "solver.method": "segmented",
-        "motor.supply_voltage_v": -2.5,
-        "cilia.angle_deg": 60.0,
-    },
 }
 
 

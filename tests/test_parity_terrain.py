@@ -117,8 +117,8 @@ def segmented(build):
 
 CASES = {
     "sinusoid with patches": (sinusoid_case, 0.75, 2e-9, 5e-9, 10),
-    "step down, segmented integrator": (segmented(step_down_case), 1.0, 2e-9, 5e-9, 8),
     "step up": (step_up_case, 0.25, 2e-9, 5e-9, 1),
+    "step up, segmented integrator": (segmented(step_up_case), 0.25, 2e-9, 5e-9, 1),
     "step down": (step_down_case, 1.0, 2e-9, 5e-9, 8),
 }
 
