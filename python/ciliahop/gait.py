@@ -571,8 +571,8 @@ def _no_gait(
         simulated_s=mapping.simulated_s,
         newton_iterations=0,
         reason=(
-            "no periodic gait found (quasi-periodic or chaotic): no period of "
-            f"{', '.join(tried)} revolutions closed"
+            "no periodic gait found (quasi-periodic, chaotic, or an orbit too weakly attracting "
+            f"for the warm-up to reach): no period of {', '.join(tried)} revolutions closed"
         ),
         long_run_speed_m_s=float(np.mean(speeds)),
         long_run_speed_stderr_m_s=float(np.std(speeds, ddof=1) / math.sqrt(parts)),
