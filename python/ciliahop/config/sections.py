@@ -366,7 +366,7 @@ class SolverSection(_Section):
     ] = _field("dop853", "–", "")
     """Integrator: "dop853" (Dormand-Prince 8(5,3), adaptive, 7th-order dense output; the
     default and the reference), "segmented" (DOP853 on long steps, DOPRI5 on the short segments
-    between switches: 1.35x faster on the anchored law; docs/numerics.md), "dopri5"
+    between switches: 1.3x faster on the anchored law; docs/numerics.md), "dopri5"
     (Dormand-Prince 5(4), adaptive) or "rk4" (classical, fixed step of fixed_step_s, a
     reference)."""
 
