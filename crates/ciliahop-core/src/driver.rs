@@ -580,11 +580,8 @@ impl<'a, S: Stepper> Driver<'a, S> {
                     // A tip started sliding: its anchor relaxes at about k_h/c_h, which the error
                     // of the step before did not see; the controller's step would mostly be
                     // rejected (docs/performance.md).
-                    if S::SEGMENTED {
-                        self.segment.short.h_s *= AFTER_SLIP_START;
-                    } else {
-                        self.control.h_s *= AFTER_SLIP_START;
-                    }
+                    let next = if S::SEGMENTED { &mut self.segment.short } else { &mut self.control };
+                    next.h_s *= AFTER_SLIP_START;
                 }
                 if self.t >= stops[stop_index] {
                     stop_index = (stop_index + 1).min(stops.len() - 1);

@@ -4,7 +4,7 @@
 
 use ciliahop_core::model::drive::{eccentric_offset, CarrierLoad};
 use ciliahop_core::model::idx;
-use ciliahop_core::params::{DutySchedule, Eccentric, InitialHeight, Params};
+use ciliahop_core::params::{DutySchedule, Eccentric, InitialHeight, Method, Params};
 use ciliahop_core::system::Model;
 use ciliahop_core::Run;
 
@@ -63,8 +63,9 @@ fn spin_up(p: &Params) -> Run {
 
 #[test]
 fn free_flight_conserves_momentum_angular_momentum_and_the_centre_of_mass() {
-    for spinning in [false, true] {
+    for (spinning, method) in [(false, Method::Dop853), (true, Method::Dop853), (true, Method::Segmented)] {
         let mut p = free_flight(Eccentric::Coupled);
+        p.solver.method = method;
         if spinning {
             // Start from the end of a spin-up: the rotor at speed, the carrier moving.
             let first = spin_up(&p);
