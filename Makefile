@@ -10,10 +10,16 @@ SOURCES := pyproject.toml Cargo.toml $(shell find crates python -type f -not -pa
 
 .PHONY: run test test-fast lint bench bench-sweep clean
 
+# The package goes in from the abi3 wheel that `make wheel` ships, built once here: pip's own
+# build of "." would compile the extension again, for the Python of an isolated environment.
 $(VENV)/.installed: $(SOURCES)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet ".[test]"
+	$(call install_extra,wheel)
+	rm -f dist/ciliahop-*.whl
+	$(BIN)/maturin build --release --out dist
+	wheel="$$(ls dist/ciliahop-*.whl)" && $(BIN)/python -m pip install --quiet --force-reinstall --no-deps "$$wheel" \
+		&& $(BIN)/python -m pip install --quiet "$$wheel[test]"
 	touch $@
 
 run: $(VENV)/.installed
