@@ -40,12 +40,13 @@ def test_bench_core_reports_both_laws_the_batch_and_memory() -> None:
         *("--duration", "0.5", "--repeat", "1", "--batch", "4", "--batch-duration", "0.2"),
         *("--batch-repeat", "1", "--long", "0.5"),
     )
-    for law in ("anchored", "printed"):
+    # Stages a step at least: table1's segmented integrator, DOPRI5's 6 (one shared with the
+    # step before) on the short segments; the printed-law preset's DOP853, 12 (one shared).
+    for law, stages in (("anchored", 6), ("printed", 11)):
         line = next(line for line in out.splitlines() if line.strip().startswith(law))
         steps = _number(r"second (\d+) steps", line)
         rhs = _number(r"(\d+) RHS evaluations", line)
-        # DOP853: 12 stages a step at least (one shared with the step before).
-        assert rhs >= 11 * steps > 0
+        assert rhs >= stages * steps > 0
         assert abs(_number(r"energy created (\S+) J", line)) < 1e-9
     # the batch's speed-up is a wall-time ratio: printed, not bounded (it depends on the load)
     assert _number(r"speed-up (\S+)", out) > 0

@@ -58,7 +58,7 @@ TABLE_1 = {
     "contact.friction_law": "coulomb",
     "contact.smooth_velocity_m_s": 1.0e-4,
     "contact.unilateral": True,
-    "solver.method": "dop853",
+    "solver.method": "segmented",
     "solver.rtol": 1e-10,
     "solver.atol": 1e-13,
     "solver.max_step_s": math.inf,
@@ -174,10 +174,11 @@ def test_model_defaults_equal_the_table1_preset():
     assert load_params(preset=None) == load_params("table1") == Params()
 
 
-def test_paper_presets_differ_from_table1_in_the_law_tolerances_and_start():
+def test_paper_presets_differ_from_table1_in_the_law_integrator_tolerances_and_start():
     paper = load_params("paper")
     printed = {
         "contact.law": "printed",
+        "solver.method": "dop853",
         "solver.rtol": 1e-8,
         "solver.atol": 1e-11,
         "motor.eccentric": "centrifugal",

@@ -81,9 +81,9 @@ def test_averaged_edges_cost_the_averaged_drive_and_close_the_energy_audit():
 
     averaged_drive = run(0.0, "auto")
     resolved, averaged, auto = (run(50_000.0, edges) for edges in ("resolved", "averaged", "auto"))
-    # the edges of 15,000 periods against none: 30,771 steps against the averaged drive's 1,123
+    # the edges of 15,000 periods against none: 30,806 steps against the averaged drive's 1,661
     assert resolved.stats["steps"] > 30_000
-    assert averaged.stats["steps"] == auto.stats["steps"] == averaged_drive.stats["steps"] < 1200
+    assert averaged.stats["steps"] == auto.stats["steps"] == averaged_drive.stats["steps"] < 1700
     np.testing.assert_array_equal(averaged["x_m"], averaged_drive["x_m"])
     # the square wave's extra winding loss d(1 - d) V²/R, drawn and dissipated: 0.0614 J
     base_j = averaged_drive.summary["energy_drawn_j"]

@@ -187,7 +187,12 @@ def test_every_point_has_a_speed_to_rank_by(table1):
     assert m["speed_m_s"] == table1.steady_speed_m_s == pytest.approx(2.22613e-3, rel=1e-4)
     assert m["speed_stderr_m_s"] == 0.0
     g = steady_gait(
-        overrides={"cilia.angle_deg": 55.0, "motor.supply_voltage_v": 3.0}, max_period=2
+        overrides={
+            "cilia.angle_deg": 55.0,
+            "motor.supply_voltage_v": 3.0,
+            "solver.method": "dop853",
+        },
+        max_period=2,
     )
     assert not g.found and "no periodic gait found" in g.reason
     m = g.metrics()

@@ -31,7 +31,7 @@ CASES = {
         "cilia.rot_stiffness_n_m_rad": 6e-6,
         "cilia.rot_damping_n_m_s_rad": 3e-6,
     },
-    "segmented integrator": {"solver.method": "segmented"},
+    "DOP853 integrator": {"solver.method": "dop853"},
 }
 
 

@@ -104,12 +104,12 @@ def step_down_case():
 # 4.1e-10 rad); step down 5.7e-11 m, 1.5e-10 m, 4.2e-10 rad (11 kinks). A tip sliding on a riser
 # relaxes at about k_h/c_h while the steps are set by the body: its micro-hops there converge
 # slowly. The bounds are about ten times that, inside the 1e-6 m and 1e-5 rad asked of the law.
-def segmented(build):
-    """The same case under the segmented integrator."""
+def under_dop853(build):
+    """The same case under DOP853 (the default is the segmented integrator)."""
 
     def case():
         d = build()
-        d["solver"]["method"] = "segmented"
+        d["solver"]["method"] = "dop853"
         return d
 
     return case
@@ -118,7 +118,7 @@ def segmented(build):
 CASES = {
     "sinusoid with patches": (sinusoid_case, 0.75, 2e-9, 5e-9, 10),
     "step up": (step_up_case, 0.25, 2e-9, 5e-9, 1),
-    "step up, segmented integrator": (segmented(step_up_case), 0.25, 2e-9, 5e-9, 1),
+    "step up, DOP853 integrator": (under_dop853(step_up_case), 0.25, 2e-9, 5e-9, 1),
     "step down": (step_down_case, 1.0, 2e-9, 5e-9, 8),
 }
 

@@ -363,12 +363,12 @@ class SolverSection(_Section):
     method: Annotated[
         Literal["dopri5", "dop853", "rk4", "segmented"],
         _check(_Choice("dopri5", "dop853", "rk4", "segmented")),
-    ] = _field("dop853", "–", "")
-    """Integrator: "dop853" (Dormand-Prince 8(5,3), adaptive, 7th-order dense output; the
-    default and the reference), "segmented" (DOP853 on long steps, DOPRI5 on the short segments
-    between switches: 1.3x faster on the anchored law; docs/numerics.md), "dopri5"
-    (Dormand-Prince 5(4), adaptive) or "rk4" (classical, fixed step of fixed_step_s, a
-    reference)."""
+    ] = _field("segmented", "–", "")
+    """Integrator: "segmented" (the default: DOP853 on long steps, DOPRI5 on the short segments
+    between switches; 1.3x faster than "dop853" on the anchored law, and closer to the converged
+    run; docs/numerics.md), "dop853" (Dormand-Prince 8(5,3), adaptive, 7th-order dense output;
+    the reference, and the printed-law presets'), "dopri5" (Dormand-Prince 5(4), adaptive) or
+    "rk4" (classical, fixed step of fixed_step_s, a reference)."""
 
     rtol: Positive = _field(1.0e-10, "–", "")
     """Relative tolerance of the adaptive step control. 1e-10 by default, where the anchored
