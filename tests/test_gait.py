@@ -36,8 +36,33 @@ def test_table1_walks_a_stable_period_one_gait(table1):
     assert 0.0 < g.contact_fraction < 1.0 and g.hop_height_m > 0.0
     assert g.energy_per_metre_j_m > 0.0 and g.mean_current_a > 0.0
     assert abs(g.energy_created_j) < 1e-6 * g.energy_per_revolution_j
-    # the cost: a fraction of the minutes a run takes to settle
-    assert g.simulated_s < 3.0
+    # the cost: a fraction of the minutes a run takes to settle (3.4 s with the multipliers'
+    # ten-period Jacobian)
+    assert g.simulated_s < 4.0
+
+
+@pytest.mark.slow
+def test_the_slow_time_constant_is_the_decay_of_a_perturbation_from_the_orbit(table1):
+    """A run from the orbit with Ẋ raised by 2e-5 m/s against one from the orbit itself: their
+    speed difference (1 s windows) decays at the slowest multiplier's rate, τ = 22.2 s over
+    10–40 s (22.3 s over 10–80 s). The solver's τ, from the ten-period Jacobian, is 22.0 s;
+    one period's Jacobian gave 19.0 s, 15 % short."""
+    raw = dict(table1.orbit_state.raw)
+    raw["y"] = [*raw["y"]]
+    raw["y"][3] += 2e-5
+    kicked = ciliahop.simulate(40.0, initial_state=raw, rate_hz=1000.0)
+    steady = ciliahop.simulate(40.0, initial_state=table1.orbit_state, rate_hz=1000.0)
+    gap_m = np.asarray(kicked["x_m"]) - np.asarray(steady["x_m"])
+    t = np.asarray(kicked["t_s"])
+    edges = np.arange(0, len(t), 1000)
+    speed = np.diff(gap_m[edges]) / np.diff(t[edges])
+    middle = 0.5 * (t[edges][1:] + t[edges][:-1])
+    late = middle > 10.0
+    assert np.all(speed[late] > 0.0)  # no sign change: one real slow mode
+    slope = np.polyfit(middle[late], np.log(speed[late]), 1)[0]
+    decay_tau_s = -1.0 / slope
+    assert decay_tau_s == pytest.approx(22.2, rel=0.01)
+    assert table1.slow_time_constant_s == pytest.approx(decay_tau_s, rel=0.03)
 
 
 def test_the_orbit_is_a_fixed_point_a_run_from_it_keeps(table1):

@@ -56,6 +56,8 @@ _SCALES = {
     "anchor_m": 1e-3,
 }
 _REVOLUTION = 2.0 * math.pi
+# Periods of the map whose Jacobian gives the multipliers' moduli (`_multipliers`).
+_SPAN = 10
 
 
 GAIT_METRICS: dict[str, type] = {
@@ -96,8 +98,8 @@ class Gait:
         stable: all Floquet multipliers inside the unit circle.
         multipliers: the Floquet multipliers (eigenvalues of the k-revolution map's Jacobian),
             largest modulus first.
-        slow_time_constant_s: τ of the multiplier nearest 1 (λ = e^(−kT/τ)): how slowly a
-            run approaches the gait (s).
+        slow_time_constant_s: τ of the largest multiplier's modulus (|λ| = e^(−kT/τ)): how
+            slowly a run approaches the gait (s).
         residual: max_j |P_k(s)_j − s_j| / scale_j at the orbit: the convergence certificate.
         hop_height_m, contact_fraction, mean_motor_speed_rad_s, mean_current_a: over one
             period.
@@ -436,8 +438,7 @@ def steady_gait(
                 if refined is not None:
                     k = shorter
                     s, jacobian, iterations, residual = refined
-            eigenvalues = np.linalg.eigvals(jacobian).astype(np.complex128)
-            multipliers = eigenvalues[np.argsort(-np.abs(eigenvalues))]
+            multipliers = _multipliers(mapping, s, k, jacobian)
             stable = bool(np.all(np.abs(multipliers) < 1.0))
             flip = bool(np.any((multipliers.real < -1.0) & (np.abs(multipliers.imag) < 1e-9)))
             if not stable and flip and periods is None and 2 * k <= max_period:
@@ -503,8 +504,8 @@ def _gait(
     advance = float(end["y"][_X])
     drawn = float(summary["energy_drawn_j"])
     voltage = mapping.params.motor.supply_voltage_v * _duty(mapping.params)
-    near_one = multipliers[np.argmin(np.abs(multipliers - 1.0))]
-    slow = abs(near_one)
+    # the largest modulus, real or a complex pair: the mode a run approaches the gait by last
+    slow = float(np.max(np.abs(multipliers)))
     tau = -period / math.log(slow) if 0.0 < slow < 1.0 else math.inf
     return Gait(
         found=True,
@@ -663,6 +664,34 @@ def _newton_in_layout(
         if not halved:
             jacobian = None
     return None
+
+
+def _multipliers(
+    mapping: _Map, s: npt.NDArray[np.float64], k: int, jacobian: npt.NDArray[np.float64]
+) -> npt.NDArray[np.complex128]:
+    """The Floquet multipliers at the orbit through s, largest modulus first.
+
+    Their moduli come from the Jacobian of P_k applied `_SPAN` times, their phases from
+    `jacobian` (P_k's). The slow multipliers lie within 1e-3 of 1, and a difference of one
+    period's maps resolves 1 − |λ| only to about 1e-4 (Table I: τ = 19.0 s where a
+    perturbation from the orbit decays at 22.3 s); over `_SPAN` periods 1 − |λ|^N is N
+    times larger against the same integration error (22.0 s). Ranked by modulus, the i-th
+    of the span's eigenvalues gives the i-th of the period's its modulus. Where the span's
+    map leaves the contact layout, the one-period multipliers stand."""
+    one = np.linalg.eigvals(jacobian).astype(np.complex128)
+    one = one[np.argsort(-np.abs(one))]
+    assert mapping.template is not None
+    scale = np.asarray([_SCALES[name] for name in mapping.layout(mapping.template)])
+    spanned, _ = mapping.apply(s, k * _SPAN)
+    if not np.all(np.isfinite(spanned)):
+        return one
+    span_jacobian = _jacobian(mapping, s, spanned, k * _SPAN, scale)
+    if span_jacobian is None:
+        return one
+    moduli = np.sort(np.abs(np.linalg.eigvals(span_jacobian)))[::-1] ** (1.0 / _SPAN)
+    magnitude = np.abs(one)
+    phases = np.divide(one, magnitude, out=np.ones_like(one), where=magnitude > 0.0)
+    return (moduli * phases).astype(np.complex128)
 
 
 def _jacobian(

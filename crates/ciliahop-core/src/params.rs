@@ -369,7 +369,7 @@ pub enum Method {
     /// Classical Runge–Kutta, fixed step, a reference.
     Rk4,
     /// DOP853 on long steps, DOPRI5 on the short segments between switches
-    /// (`integrate::Segmented`).
+    /// (`integrate::Segmented`): the default; `Params::paper()` keeps DOP853.
     Segmented,
 }
 
