@@ -12,12 +12,16 @@ SOURCES := pyproject.toml Cargo.toml $(shell find crates python -type f -not -pa
 
 # The package goes in from the abi3 wheel that `make wheel` ships, built once here: pip's own
 # build of "." would compile the extension again, for the Python of an isolated environment.
+# Its requirements download and install while the extension compiles.
 $(VENV)/.installed: $(SOURCES)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(call install_extra,wheel)
 	rm -f dist/ciliahop-*.whl
-	$(BIN)/maturin build --release --out dist
+	$(BIN)/python -c 'import tomllib; p = tomllib.load(open("pyproject.toml", "rb"))["project"]; print(*p["dependencies"], *p["optional-dependencies"]["test"], sep="\n")' > $(VENV)/requirements.txt
+	$(BIN)/python -m pip install --quiet -r $(VENV)/requirements.txt & requirements=$$!; \
+		$(BIN)/maturin build --release --out dist; built=$$?; \
+		wait $$requirements && [ $$built -eq 0 ]
 	wheel="$$(ls dist/ciliahop-*.whl)" && $(BIN)/python -m pip install --quiet --force-reinstall --no-deps "$$wheel" \
 		&& $(BIN)/python -m pip install --quiet "$$wheel[test]"
 	touch $@
