@@ -10,8 +10,9 @@ core runs `--duration` seconds; the reference (SciPy DOP853 with a NumPy right-h
 same equations and events) runs `--scipy-duration` seconds (default: the same) on the core's
 resolved parameters, and its time is scaled linearly to `--duration` when shorter. Under the
 printed law a second SciPy run evaluates the cilia as NumPy arrays (`VectorisedRobot`), and
-both ratios are printed. With several `--method`s the core runs under each (alternated, best
-of five each) and every ratio is printed.
+both ratios are printed. The core runs under the preset's `solver.method` (table1: segmented,
+paper: dop853) unless `--method` names others; with several it runs under each (alternated,
+best of five each) and every ratio is printed.
 """
 
 from __future__ import annotations
@@ -125,7 +126,10 @@ def main(argv=None):
     parser.add_argument("--atol", type=float, default=None)
     parser.add_argument("--rate-hz", type=float, default=1000.0)
     parser.add_argument(
-        "--method", nargs="+", default=["dop853"], help="the core's solver.method(s)"
+        "--method",
+        nargs="+",
+        default=None,
+        help="the core's solver.method(s); default: the preset's",
     )
     args = parser.parse_args(argv)
     preset, reference, simulate_reference, rtol, atol = LAWS[args.law]
@@ -150,6 +154,8 @@ def main(argv=None):
     core = None
     cores: dict[str, tuple[float, object]] = {}
     if ciliahop is not None:
+        if args.method is None:
+            args.method = [ciliahop.load_params(preset).solver.method]
         ciliahop.simulate(0.01, preset=preset, overrides=overrides)  # warm-up
         # The best of a few runs: the core's run is short enough for scheduler noise to show.
         walls = dict.fromkeys(args.method, math.inf)
