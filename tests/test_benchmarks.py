@@ -79,11 +79,18 @@ def test_bench_vs_scipy_agrees_with_its_reference() -> None:
         assert abs(_number(rf"{name} \S+ m, difference (\S+) m", out)) < 1e-9
 
 
-def test_bench_work_precision_converges_to_its_reference() -> None:
+def test_bench_work_precision_converges_to_its_reference(tmp_path) -> None:
+    plot = tmp_path / "work_precision.png"
     out = _run(
         "bench_work_precision.py",
-        *("--duration", "0.5", "--preset", "paper", "--rtol", "1e-6", "1e-9", "--repeat", "1"),
+        *("--duration", "0.5", "--preset", "paper", "--rtol", "1e-6", "1e-9", "--repeat", "2"),
+        *("--plot", str(plot)),
     )
+    # the figure: one preset's row, 990 × 396 pixels at 110 dpi
+    from PIL import Image
+
+    with Image.open(plot) as image:
+        assert image.format == "PNG" and image.size == (990, 396)
     lines = [line.split() for line in out.splitlines() if line.startswith("paper")]
     rows = {tuple(words[1:3]): words for words in lines}
     # Both methods: the position error falls as the tolerance tightens, and is 0 for the
