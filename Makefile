@@ -12,20 +12,18 @@ SOURCES := pyproject.toml Cargo.toml $(shell find crates python -type f -not -pa
 
 # The package goes in from the abi3 wheel that `make wheel` ships, built once here: pip's own
 # build of "." would compile the extension again, for the Python of an isolated environment.
-# Its requirements download and install while the extension compiles. pip does not byte-compile
-# (--no-compile): Python compiles what it imports, once, where every module of scipy, pandas,
-# dask and matplotlib compiled at install took half the install's time.
+# Its requirements download and install while the extension compiles.
 $(VENV)/.installed: $(SOURCES)
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(call install_extra,wheel)
 	rm -f dist/ciliahop-*.whl
 	$(BIN)/python -c 'import tomllib; p = tomllib.load(open("pyproject.toml", "rb"))["project"]; print(*p["dependencies"], *p["optional-dependencies"]["test"], sep="\n")' > $(VENV)/requirements.txt
-	$(BIN)/python -m pip install --quiet --no-compile -r $(VENV)/requirements.txt & requirements=$$!; \
+	$(BIN)/python -m pip install --quiet -r $(VENV)/requirements.txt & requirements=$$!; \
 		$(BIN)/maturin build --release --out dist; built=$$?; \
 		wait $$requirements && [ $$built -eq 0 ]
-	wheel="$$(ls dist/ciliahop-*.whl)" && $(BIN)/python -m pip install --quiet --no-compile --force-reinstall --no-deps "$$wheel" \
-		&& $(BIN)/python -m pip install --quiet --no-compile "$$wheel[test]"
+	wheel="$$(ls dist/ciliahop-*.whl)" && $(BIN)/python -m pip install --quiet --force-reinstall --no-deps "$$wheel" \
+		&& $(BIN)/python -m pip install --quiet "$$wheel[test]"
 	touch $@
 
 run: $(VENV)/.installed
@@ -43,7 +41,7 @@ test-fast: $(VENV)/.installed
 
 # An extra of pyproject.toml alone, beside the installed package: `pip install ".[extra]"`
 # would build the extension once more.
-install_extra = $(BIN)/python -c 'import tomllib; print(*tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]["$(1)"], sep="\n")' > $(VENV)/$(1)-requirements.txt && $(BIN)/python -m pip install --quiet --no-compile -r $(VENV)/$(1)-requirements.txt
+install_extra = $(BIN)/python -c 'import tomllib; print(*tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]["$(1)"], sep="\n")' > $(VENV)/$(1)-requirements.txt && $(BIN)/python -m pip install --quiet -r $(VENV)/$(1)-requirements.txt
 
 $(VENV)/.lint-installed: $(VENV)/.installed pyproject.toml
 	$(call install_extra,lint)
