@@ -18,7 +18,7 @@ $(VENV)/.installed: $(SOURCES)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(call install_extra,wheel)
 	rm -f dist/ciliahop-*.whl
-	$(BIN)/python -c 'import tomllib; p = tomllib.load(open("pyproject.toml", "rb"))["project"]; print(*p["dependencies"], *p["optional-dependencies"]["test"], sep="\n")' > $(VENV)/requirements.txt
+	$(call requirements,. test) > $(VENV)/requirements.txt
 	$(BIN)/python -m pip install --quiet -r $(VENV)/requirements.txt & requirements=$$!; \
 		$(BIN)/maturin build --release --out dist; built=$$?; \
 		wait $$requirements && [ $$built -eq 0 ]
@@ -39,9 +39,12 @@ test: $(VENV)/.installed
 test-fast: $(VENV)/.installed
 	$(BIN)/python -m pytest -q -m "not slow"
 
+# The requirements pyproject.toml gives for each of $(1): "." the package's own, else an extra.
+requirements = $(BIN)/python -c 'import sys, tomllib; p = tomllib.load(open("pyproject.toml", "rb"))["project"]; print(*(r for g in sys.argv[1:] for r in (p["dependencies"] if g == "." else p["optional-dependencies"][g])), sep="\n")' $(1)
+
 # An extra of pyproject.toml alone, beside the installed package: `pip install ".[extra]"`
 # would build the extension once more.
-install_extra = $(BIN)/python -c 'import tomllib; print(*tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]["$(1)"], sep="\n")' > $(VENV)/$(1)-requirements.txt && $(BIN)/python -m pip install --quiet -r $(VENV)/$(1)-requirements.txt
+install_extra = $(call requirements,$(1)) > $(VENV)/$(1)-requirements.txt && $(BIN)/python -m pip install --quiet -r $(VENV)/$(1)-requirements.txt
 
 $(VENV)/.lint-installed: $(VENV)/.installed pyproject.toml
 	$(call install_extra,lint)

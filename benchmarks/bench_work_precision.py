@@ -20,25 +20,19 @@ errors, a line per method and a row per preset, each point labelled with its rto
 from __future__ import annotations
 
 import argparse
-import math
 import time
 
 import numpy as np
 
 
-def _run(preset: str, duration_s: float, rtol: float, atol: float, repeat: int, method: str):
+def _run(preset: str, duration_s: float, rtol: float, atol: float, method: str):
+    """One run and its (wall, CPU) time."""
     import ciliahop
 
     overrides = {"solver.rtol": rtol, "solver.atol": atol, "solver.method": method}
-    best, best_cpu = math.inf, math.inf
-    result = None
-    for _ in range(repeat):
-        start, start_cpu = time.perf_counter(), time.process_time()
-        result = ciliahop.simulate(duration_s, preset=preset, overrides=overrides)
-        best = min(best, time.perf_counter() - start)
-        best_cpu = min(best_cpu, time.process_time() - start_cpu)
-    assert result is not None
-    return (best, best_cpu), result
+    start, start_cpu = time.perf_counter(), time.process_time()
+    result = ciliahop.simulate(duration_s, preset=preset, overrides=overrides)
+    return (time.perf_counter() - start, time.process_time() - start_cpu), result
 
 
 def _errors(run, reference) -> tuple[float, float]:
@@ -139,14 +133,14 @@ def main(argv: list[str] | None = None) -> None:
     )
     points: dict[tuple[str, str], list[tuple[float, float, float, float]]] = {}
     for preset in args.preset:
-        ref_wall, reference = _run(preset, args.duration, 1e-12, 1e-15, 1, "dop853")
+        ref_wall, reference = _run(preset, args.duration, 1e-12, 1e-15, "dop853")
         # The methods alternate at each tolerance, and each repeat passes over every point, so
         # that a minute in which the machine is slow costs one timing of each, not all of one.
         grid = [(rtol, method) for rtol in args.rtol for method in args.method]
         best: dict[tuple[float, str], tuple[tuple[float, float], object]] = {}
         for _ in range(args.repeat):
             for rtol, method in grid:
-                times, run = _run(preset, args.duration, rtol, 1e-3 * rtol, 1, method)
+                times, run = _run(preset, args.duration, rtol, 1e-3 * rtol, method)
                 if (rtol, method) in best:
                     kept = best[rtol, method][0]
                     times = (min(times[0], kept[0]), min(times[1], kept[1]))

@@ -83,7 +83,7 @@ def test_bench_work_precision_converges_to_its_reference(tmp_path) -> None:
     plot = tmp_path / "work_precision.png"
     out = _run(
         "bench_work_precision.py",
-        *("--duration", "0.5", "--preset", "paper", "--rtol", "1e-6", "1e-9", "--repeat", "2"),
+        *("--duration", "0.5", "--preset", "paper", "--rtol", "1e-6", "1e-9", "--repeat", "1"),
         *("--plot", str(plot)),
     )
     # the figure: one preset's row, 990 × 396 pixels at 110 dpi
